@@ -1,0 +1,310 @@
+//! Shortest paths on the lattice under weights `w` (per cell) and `u` (per primitive).
+//!
+//! A* with the Euclidean distance between cell centres as heuristic, scaled by
+//! `min_j w_j + min_l u_l` (SPEC §4 uses the distance alone, which this equals when some cell has
+//! weight 0 and some primitive weight 1). It is admissible and consistent: every edge costs at
+//! least `(min w + min u)` times its swept length, and a swept length is at least the distance
+//! between its end cells' centres. Ties are broken deterministically: lower `f`, then higher `g`,
+//! then lower vertex id; a predecessor is replaced only by a strictly cheaper one.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+use crate::features::PathFeatures;
+use crate::lattice::{Lattice, VertexId, HEADINGS};
+
+/// A planned path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Vertex ids from start to goal.
+    pub vertices: Vec<VertexId>,
+    /// `φ(P)` and `η(P)`.
+    pub features: PathFeatures,
+    /// `C(P, w, u)`, summed along the path as the search found it.
+    pub cost: f64,
+    /// Vertices expanded by the search.
+    pub expanded: usize,
+}
+
+/// Why no path was planned.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    /// A weight vector has the wrong length or a bad value.
+    #[error("{0}")]
+    Weights(String),
+    /// A vertex id that is not on the lattice.
+    #[error("{what} vertex {vertex} is out of range: the lattice has {vertices} vertices")]
+    OutOfRange {
+        /// `start` or `goal`.
+        what: &'static str,
+        /// The id.
+        vertex: VertexId,
+        /// Number of vertices.
+        vertices: usize,
+    },
+    /// The start or goal cell is an obstacle (or has no edges at all).
+    #[error("{what} vertex {vertex} lies in an obstacle or has no lattice edges")]
+    Blocked {
+        /// `start` or `goal`.
+        what: &'static str,
+        /// The id.
+        vertex: VertexId,
+    },
+    /// No lattice path joins start and goal.
+    #[error("the goal {goal} cannot be reached from the start {start}")]
+    Unreachable {
+        /// Start vertex.
+        start: VertexId,
+        /// Goal vertex.
+        goal: VertexId,
+    },
+}
+
+/// Check that `w` and `u` fit the lattice and give non-negative edge costs: `|w| = |M|`,
+/// `|u| = |B|`, all finite, `w ≥ 0`, `u ≥ 0` (the learner keeps `u ≥ 1`).
+pub fn check_weights(lattice: &Lattice, w: &[f64], u: &[f64]) -> Result<(), PlanError> {
+    if w.len() != lattice.cells() {
+        return Err(PlanError::Weights(format!(
+            "cell weight vector w has {} entries, expected {} (one per cell)",
+            w.len(),
+            lattice.cells()
+        )));
+    }
+    if u.len() != lattice.primitives().len() {
+        return Err(PlanError::Weights(format!(
+            "motion weight vector u has {} entries, expected {} (one per primitive)",
+            u.len(),
+            lattice.primitives().len()
+        )));
+    }
+    if let Some(j) = w.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
+        return Err(PlanError::Weights(format!(
+            "cell weight w[{j}] = {}: expected a finite number ≥ 0",
+            w[j]
+        )));
+    }
+    if let Some(l) = u.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
+        return Err(PlanError::Weights(format!(
+            "motion weight u[{l}] = {}: expected a finite number ≥ 0",
+            u[l]
+        )));
+    }
+    Ok(())
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Open {
+    f: f64,
+    g: f64,
+    v: VertexId,
+}
+
+impl PartialEq for Open {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+impl Eq for Open {}
+impl PartialOrd for Open {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Open {
+    // BinaryHeap is a max-heap: the "greatest" entry is the one to expand next.
+    fn cmp(&self, other: &Self) -> Ordering {
+        other
+            .f
+            .total_cmp(&self.f)
+            .then_with(|| self.g.total_cmp(&other.g))
+            .then_with(|| other.v.cmp(&self.v))
+    }
+}
+
+/// A shortest-path planner over one lattice; it keeps its search buffers between queries.
+#[derive(Debug, Clone)]
+pub struct Planner {
+    lattice: Lattice,
+    g: Vec<f64>,
+    parent: Vec<VertexId>,
+    stamp: Vec<u32>,
+    generation: u32,
+    heap: BinaryHeap<Open>,
+}
+
+impl Planner {
+    /// A planner for `lattice`.
+    pub fn new(lattice: Lattice) -> Self {
+        let n = lattice.num_vertices();
+        Self {
+            lattice,
+            g: vec![f64::INFINITY; n],
+            parent: vec![0; n],
+            stamp: vec![0; n],
+            generation: 0,
+            heap: BinaryHeap::new(),
+        }
+    }
+
+    /// The lattice it plans on.
+    pub fn lattice(&self) -> &Lattice {
+        &self.lattice
+    }
+
+    /// The cheapest path from `start` to `goal` under `w`, `u` (A*).
+    pub fn plan(
+        &mut self,
+        w: &[f64],
+        u: &[f64],
+        start: VertexId,
+        goal: VertexId,
+    ) -> Result<Plan, PlanError> {
+        check_weights(&self.lattice, w, u)?;
+        self.plan_checked(w, u, start, goal, true)
+    }
+
+    /// The cheapest path cost by plain Dijkstra (no heuristic), for cross-checks.
+    pub fn dijkstra(
+        &mut self,
+        w: &[f64],
+        u: &[f64],
+        start: VertexId,
+        goal: VertexId,
+    ) -> Result<Plan, PlanError> {
+        check_weights(&self.lattice, w, u)?;
+        self.plan_checked(w, u, start, goal, false)
+    }
+
+    /// [`Planner::plan`] for weights already checked with [`check_weights`].
+    pub fn plan_checked(
+        &mut self,
+        w: &[f64],
+        u: &[f64],
+        start: VertexId,
+        goal: VertexId,
+        heuristic: bool,
+    ) -> Result<Plan, PlanError> {
+        let lat = &self.lattice;
+        let n = lat.num_vertices();
+        for (what, v) in [("start", start), ("goal", goal)] {
+            if v as usize >= n {
+                return Err(PlanError::OutOfRange {
+                    what,
+                    vertex: v,
+                    vertices: n,
+                });
+            }
+        }
+        for (what, v) in [("start", start), ("goal", goal)] {
+            if lat.out_degree(v) == 0 && !(what == "goal" && v == start) {
+                // A goal with no out-edges lies in an obstacle (free cells always have the
+                // straight edge or are hemmed in, and then nothing reaches them either).
+                return Err(PlanError::Blocked { what, vertex: v });
+            }
+        }
+        let scale = if heuristic {
+            let min_w = w.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
+            let min_u = u.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
+            min_w + min_u
+        } else {
+            0.0
+        };
+        let width = lat.width();
+        let goal_cell = goal as usize / HEADINGS;
+        let (gx, gy) = ((goal_cell % width) as f64, (goal_cell / width) as f64);
+        let h = |v: VertexId| {
+            let c = v as usize / HEADINGS;
+            scale * ((c % width) as f64 - gx).hypot((c / width) as f64 - gy)
+        };
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.stamp.fill(0);
+            self.generation = 1;
+        }
+        let gen = self.generation;
+        self.heap.clear();
+        self.stamp[start as usize] = gen;
+        self.g[start as usize] = 0.0;
+        self.heap.push(Open {
+            f: h(start),
+            g: 0.0,
+            v: start,
+        });
+        let mut expanded = 0;
+        let mut found = false;
+        while let Some(Open { g, v, .. }) = self.heap.pop() {
+            if g > self.g[v as usize] {
+                continue; // stale entry
+            }
+            if v == goal {
+                found = true;
+                break;
+            }
+            expanded += 1;
+            for (_, t, l) in lat.out_edges(v) {
+                let ng = g + lat.edge_cost(v, l, w, u);
+                let ti = t as usize;
+                if self.stamp[ti] != gen || ng < self.g[ti] {
+                    self.stamp[ti] = gen;
+                    self.g[ti] = ng;
+                    self.parent[ti] = v;
+                    self.heap.push(Open {
+                        f: ng + h(t),
+                        g: ng,
+                        v: t,
+                    });
+                }
+            }
+        }
+        if !found {
+            return Err(PlanError::Unreachable { start, goal });
+        }
+        let cost = self.g[goal as usize];
+        let mut vertices = vec![goal];
+        let mut v = goal;
+        while v != start {
+            v = self.parent[v as usize];
+            vertices.push(v);
+        }
+        vertices.reverse();
+        let features = lat
+            .path_features(&vertices)
+            .map_err(|e| PlanError::Weights(format!("internal: planned path invalid: {e}")))?;
+        Ok(Plan {
+            vertices,
+            features,
+            cost,
+            expanded,
+        })
+    }
+
+    /// Whether `goal` can be reached from `start` at all (breadth-first, no weights).
+    pub fn reachable(&mut self, start: VertexId, goal: VertexId) -> bool {
+        let lat = &self.lattice;
+        let n = lat.num_vertices();
+        if start as usize >= n || goal as usize >= n {
+            return false;
+        }
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.stamp.fill(0);
+            self.generation = 1;
+        }
+        let gen = self.generation;
+        let mut queue = std::collections::VecDeque::new();
+        self.stamp[start as usize] = gen;
+        queue.push_back(start);
+        while let Some(v) = queue.pop_front() {
+            if v == goal {
+                return true;
+            }
+            for (_, t, _) in lat.out_edges(v) {
+                if self.stamp[t as usize] != gen {
+                    self.stamp[t as usize] = gen;
+                    queue.push_back(t);
+                }
+            }
+        }
+        false
+    }
+}

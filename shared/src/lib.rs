@@ -1,0 +1,3 @@
+//! Shared pieces of the lfc processes.
+pub mod naming;
+pub mod protocol;
