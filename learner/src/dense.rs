@@ -27,11 +27,6 @@ impl Chol {
         Some(c)
     }
 
-    /// Order of the factored matrix.
-    pub(crate) fn len(&self) -> usize {
-        self.l.len()
-    }
-
     /// Solves `L x = v`.
     pub(crate) fn forward(&self, v: &[f64]) -> Vec<f64> {
         let mut x = v.to_vec();
@@ -147,7 +142,10 @@ mod tests {
     use super::*;
 
     fn full(a: &[Vec<f64>]) -> Vec<Vec<f64>> {
-        a.iter().enumerate().map(|(i, r)| r[..=i].to_vec()).collect()
+        a.iter()
+            .enumerate()
+            .map(|(i, r)| r[..=i].to_vec())
+            .collect()
     }
 
     #[test]
@@ -156,21 +154,30 @@ mod tests {
         let a: Vec<Vec<f64>> = (0..n)
             .map(|i| {
                 (0..n)
-                    .map(|j| if i == j { 10.0 + i as f64 } else { 1.0 / (1.0 + (i + j) as f64) })
+                    .map(|j| {
+                        if i == j {
+                            10.0 + i as f64
+                        } else {
+                            1.0 / (1.0 + (i + j) as f64)
+                        }
+                    })
                     .collect()
             })
             .collect();
         let mut c = Chol::factor(&full(&a)).unwrap();
         c.remove(2);
         let keep: Vec<usize> = vec![0, 1, 3, 4, 5];
-        let sub: Vec<Vec<f64>> = keep.iter().map(|&i| keep.iter().map(|&j| a[i][j]).collect()).collect();
+        let sub: Vec<Vec<f64>> = keep
+            .iter()
+            .map(|&i| keep.iter().map(|&j| a[i][j]).collect())
+            .collect();
         let v = vec![1.0, -2.0, 0.5, 3.0, 1.5];
         let x = c.solve(&v);
         for i in 0..5 {
             let s: f64 = (0..5).map(|j| sub[i][j] * x[j]).sum();
             assert!((s - v[i]).abs() < 1e-12);
         }
-        assert_eq!(c.len(), 5);
+        assert_eq!(c.l.len(), 5);
     }
 
     #[test]

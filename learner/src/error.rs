@@ -9,7 +9,9 @@ use crate::Method;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LearnError {
     /// λ of eq. (12) outside `[0, 1)` (λ = 1 is excluded by the paper: it drives every weight to 0).
-    #[error("invalid lambda {0}: lambda must be a finite number with 0 <= lambda < 1 (paper eq. 12)")]
+    #[error(
+        "invalid lambda {0}: lambda must be a finite number with 0 <= lambda < 1 (paper eq. 12)"
+    )]
     InvalidLambda(f64),
     /// The margin ε of eq. (10) of a correction is not a finite positive number.
     #[error("invalid margin {margin} for correction row {row}: the margin epsilon must be finite and > 0 (paper eq. 10)")]
@@ -30,7 +32,9 @@ pub enum LearnError {
         got: usize,
     },
     /// The map shape itself is unusable (no cells, or too many cells for `u32` cell indices).
-    #[error("invalid problem shape {width} x {height} cells with {primitives} primitives: {reason}")]
+    #[error(
+        "invalid problem shape {width} x {height} cells with {primitives} primitives: {reason}"
+    )]
     InvalidShape {
         /// Cells per row.
         width: usize,

@@ -24,6 +24,7 @@ pub mod error;
 pub mod kkt;
 pub mod naive;
 pub mod problem;
+pub mod service;
 mod sparse_chol;
 
 use std::fmt;

@@ -1,1 +1,79 @@
-fn main() { println!("{} {}", env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION")); }
+//! `learner`: serves the weight update of eq. (11) for one trial over IPC.
+
+use std::process::ExitCode;
+
+use anyhow::{bail, Context, Result};
+use clap::Parser;
+use learner::service::LearnerService;
+use learner::{Margin, Method, QpShape};
+use lfc_shared::{parent_watch, RunId, Server, LEARNER};
+use planner::{CostMap, PrimitiveSet};
+
+/// Serve weight updates to the orchestrator of run `--run-id`.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Args {
+    /// The run's id (the orchestrator passes it).
+    #[arg(long)]
+    run_id: String,
+    /// `campus`, a Moving AI `.map` file or a ROS map_server `.yaml` file (its size fixes `w`).
+    #[arg(long, default_value = "campus")]
+    map: String,
+    /// Cost cells of N × N map pixels.
+    #[arg(long, default_value_t = 1)]
+    downsample: usize,
+    /// `dual` (exact active set, default), `clarabel` (interior point) or `naive` (eq. 13).
+    #[arg(long, default_value = "dual")]
+    method: String,
+    /// Generalisation weight λ ∈ [0, 1) of eq. (12).
+    #[arg(long, default_value_t = 0.5)]
+    lambda: f64,
+    /// Margin ε of every correction's inequality, in cost units.
+    #[arg(long, conflicts_with = "epsilon_relative")]
+    epsilon: Option<f64>,
+    /// Margin as a share of the presented path's cost: ε_k = r · C(P^k, w^k, u^k).
+    #[arg(long)]
+    epsilon_relative: Option<f64>,
+}
+
+fn run(args: Args) -> Result<()> {
+    let run = RunId::new(&args.run_id).context("--run-id")?;
+    let map =
+        CostMap::load(&args.map, args.downsample).with_context(|| format!("--map {}", args.map))?;
+    let method: Method = args.method.parse().context("--method")?;
+    let margin = match (args.epsilon, args.epsilon_relative) {
+        (_, Some(r)) if r > 0.0 && r.is_finite() => Margin::RelativeToPresented(r),
+        (_, Some(r)) => bail!("--epsilon-relative {r}: expected a positive number"),
+        (Some(e), None) if e > 0.0 && e.is_finite() => Margin::Absolute(e),
+        (Some(e), None) => bail!("--epsilon {e}: expected a positive number"),
+        (None, None) => Margin::Absolute(3.0),
+    };
+    let shape = QpShape {
+        width: map.width(),
+        height: map.height(),
+        primitives: PrimitiveSet::paper().len(),
+    };
+    let update = learner::new_update(method, shape, args.lambda).context("--lambda / --method")?;
+    let mut server = Server::create(&run, LEARNER).context("creating the learner service")?;
+    server.set_info(format!("learner {method} {}", env!("CARGO_PKG_VERSION")));
+    let mut handler = LearnerService::new(update, margin, shape.cells(), shape.primitives);
+    let mut gone = parent_watch();
+    let reason = server.serve(&mut handler, &mut gone).context("serving")?;
+    tracing::debug!("learner stops: {reason:?}");
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(tracing_subscriber::EnvFilter::from_env("LFC_LOG"))
+        .init();
+    let args = Args::parse();
+    match run(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("learner: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

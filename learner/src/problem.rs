@@ -323,7 +323,10 @@ pub fn roughness(shape: &QpShape, w: &[f64]) -> f64 {
 }
 
 /// Validates a whole set of corrections against `shape` and returns their rows.
-pub fn rows_of(shape: &QpShape, corrections: &[Correction]) -> Result<Vec<ConstraintRow>, LearnError> {
+pub fn rows_of(
+    shape: &QpShape,
+    corrections: &[Correction],
+) -> Result<Vec<ConstraintRow>, LearnError> {
     corrections
         .iter()
         .enumerate()
@@ -343,7 +346,9 @@ mod tests {
             primitives: 2,
         };
         let lambda = 0.3;
-        let w: Vec<f64> = (0..12).map(|i| 1.0 + 0.1 * (i as f64) - 0.02 * (i * i) as f64).collect();
+        let w: Vec<f64> = (0..12)
+            .map(|i| 1.0 + 0.1 * (i as f64) - 0.02 * (i * i) as f64)
+            .collect();
         let u = vec![1.5, 2.0];
         let dw: Vec<f64> = w.iter().map(|v| v - 1.0).collect();
         let du: Vec<f64> = u.iter().map(|v| v - 1.0).collect();

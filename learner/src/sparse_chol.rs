@@ -1,31 +1,233 @@
-//! Sparse Cholesky factorisation `H = L Lᵀ` (faer, fill-reducing ordering) of the cell block of
-//! the Hessian, or of a principal submatrix of it, and solves with many right-hand sides.
+//! Sparse Cholesky factorisation `H = L Lᵀ` (faer) of the cell block of the Hessian, or of a
+//! principal submatrix of it, and solves with many right-hand sides.
+//!
+//! The full grid Hessian is ordered by geometric nested dissection of the grid (separators are
+//! middle rows / columns), which on a 2-D grid gives the optimal `O(n log n)` fill; other
+//! matrices use faer's approximate minimum degree ordering.
 
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::perm::PermRef;
+use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+    SymbolicCholeskyRaw, SymmetricOrdering,
+};
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMat, Triplet};
-use faer::{Mat, Side};
+use faer::{Conj, Mat, Side};
 
-/// A factored symmetric positive definite sparse matrix.
+/// A factored symmetric positive definite sparse matrix `P H Pᵀ = L Lᵀ`.
 #[derive(Debug)]
 pub(crate) struct SparseChol {
-    llt: Llt<usize, f64>,
+    symbolic: SymbolicCholesky<usize>,
+    values: Vec<f64>,
     n: usize,
+    /// `fwd[new] = old` index.
+    fwd: Vec<usize>,
+    /// `inv[old] = new` index.
+    inv: Vec<usize>,
+}
+
+/// A sparse vector in the factor's order: sorted indices and their values.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(crate) struct SparseVec {
+    /// Positions (in the factor's order), increasing.
+    pub(crate) idx: Vec<u32>,
+    /// Values at those positions.
+    pub(crate) val: Vec<f64>,
+}
+
+impl SparseVec {
+    /// `self · x` for a dense `x` in the factor's order.
+    pub(crate) fn dot_dense(&self, x: &[f64]) -> f64 {
+        self.idx
+            .iter()
+            .zip(&self.val)
+            .map(|(&i, v)| v * x[i as usize])
+            .sum()
+    }
+
+    /// `x += a · self`.
+    pub(crate) fn axpy_into(&self, a: f64, x: &mut [f64]) {
+        for (&i, v) in self.idx.iter().zip(&self.val) {
+            x[i as usize] += a * v;
+        }
+    }
 }
 
 impl SparseChol {
-    /// Factors the `n × n` matrix given by its upper-triangle triplets `(row ≤ col, value)`.
-    pub(crate) fn from_upper_triplets(n: usize, upper: &[(usize, usize, f64)]) -> Result<Self, String> {
-        let trips: Vec<Triplet<usize, usize, f64>> =
-            upper.iter().map(|&(i, j, v)| Triplet::new(i, j, v)).collect();
+    /// Factors the `n × n` matrix given by its upper-triangle triplets `(row ≤ col, value)`,
+    /// with elimination order `order` (old indices, first eliminated first) or, if `None`,
+    /// approximate minimum degree. `supernodal` forces the supernodal layout, which
+    /// [`SparseChol::forward_sparse`] and [`SparseChol::backward`] need.
+    pub(crate) fn from_upper_triplets(
+        n: usize,
+        upper: &[(usize, usize, f64)],
+        order: Option<&[usize]>,
+        supernodal: bool,
+    ) -> Result<Self, String> {
+        let trips: Vec<Triplet<usize, usize, f64>> = upper
+            .iter()
+            .map(|&(i, j, v)| Triplet::new(i, j, v))
+            .collect();
         let h = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trips)
             .map_err(|e| format!("could not assemble the sparse Hessian: {e:?}"))?;
         drop(trips);
-        let symbolic = SymbolicLlt::try_new(h.symbolic(), Side::Upper)
+        let inverse: Option<Vec<usize>> = match order {
+            Some(fwd) => {
+                if fwd.len() != n {
+                    return Err("ordering of the wrong length".to_string());
+                }
+                let mut inv = vec![usize::MAX; n];
+                for (new, &old) in fwd.iter().enumerate() {
+                    if old >= n || inv[old] != usize::MAX {
+                        return Err("ordering is not a permutation".to_string());
+                    }
+                    inv[old] = new;
+                }
+                Some(inv)
+            }
+            None => None,
+        };
+        let ordering = match (order, &inverse) {
+            (Some(fwd), Some(inv)) => SymmetricOrdering::Custom(PermRef::new_checked(fwd, inv, n)),
+            _ => SymmetricOrdering::Amd,
+        };
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: if supernodal {
+                SupernodalThreshold::FORCE_SUPERNODAL
+            } else {
+                SupernodalThreshold::AUTO
+            },
+            ..Default::default()
+        };
+        let symbolic = factorize_symbolic_cholesky(h.symbolic(), Side::Upper, ordering, params)
             .map_err(|e| format!("symbolic Cholesky failed: {e:?}"))?;
-        let llt = Llt::try_new_with_symbolic(symbolic, h.as_ref(), Side::Upper)
-            .map_err(|e| format!("numeric Cholesky failed (Hessian not positive definite?): {e:?}"))?;
-        Ok(Self { llt, n })
+        let mut values = Vec::new();
+        values
+            .try_reserve_exact(symbolic.len_val())
+            .map_err(|_| "out of memory for the Cholesky factor".to_string())?;
+        values.resize(symbolic.len_val(), 0.0);
+        let par = faer::get_global_parallelism();
+        let mut mem = MemBuffer::try_new(
+            symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
+        )
+        .map_err(|_| "out of memory for the Cholesky workspace".to_string())?;
+        symbolic
+            .factorize_numeric_llt::<f64>(
+                &mut values,
+                h.as_ref(),
+                Side::Upper,
+                Default::default(),
+                par,
+                MemStack::new(&mut mem),
+                Default::default(),
+            )
+            .map_err(|e| {
+                format!("numeric Cholesky failed (Hessian not positive definite?): {e:?}")
+            })?;
+        let (fwd, inv) = match symbolic.perm() {
+            Some(p) => {
+                let (f, i) = p.arrays();
+                (f.to_vec(), i.to_vec())
+            }
+            None => ((0..n).collect(), (0..n).collect()),
+        };
+        Ok(Self {
+            symbolic,
+            values,
+            n,
+            fwd,
+            inv,
+        })
+    }
+
+    /// `z = L⁻¹ P b` for a sparse `b` given as `(original index, value)`, with `P H Pᵀ = L Lᵀ`;
+    /// returned sparse, in the factor's order. Supernodes whose part of `z` is zero are skipped,
+    /// so the work is proportional to the part of `L` reachable from `b`'s support. `work` must
+    /// be `n` zeros; it is left zeroed. `None` if the factor is not supernodal.
+    pub(crate) fn forward_sparse(&self, b: &[(usize, f64)], work: &mut [f64]) -> Option<SparseVec> {
+        let SymbolicCholeskyRaw::Supernodal(sn) = self.symbolic.raw() else {
+            return None;
+        };
+        let mut first = usize::MAX;
+        for &(j, v) in b {
+            let p = self.inv[j];
+            work[p] += v;
+            first = first.min(p);
+        }
+        if first == usize::MAX {
+            return Some(SparseVec::default());
+        }
+        let begin = sn.supernode_begin();
+        let end = sn.supernode_end();
+        let rptr = sn.col_ptr_for_row_idx();
+        let vptr = sn.col_ptr_for_val();
+        let rows = sn.row_idx();
+        let s0 = begin.partition_point(|&b| b <= first).saturating_sub(1);
+        for s in s0..begin.len() {
+            let (start, stop) = (begin[s], end[s]);
+            if work[start..stop].iter().all(|&v| v == 0.0) {
+                continue;
+            }
+            let ncols = stop - start;
+            let pattern = &rows[rptr[s]..rptr[s + 1]];
+            let nrows = ncols + pattern.len();
+            let block = &self.values[vptr[s]..vptr[s + 1]];
+            for c in 0..ncols {
+                let col = &block[c * nrows..(c + 1) * nrows];
+                let xc = work[start + c] / col[c];
+                work[start + c] = xc;
+                if xc == 0.0 {
+                    continue;
+                }
+                for r in c + 1..ncols {
+                    work[start + r] -= col[r] * xc;
+                }
+                for (&i, &l) in pattern.iter().zip(&col[ncols..]) {
+                    work[i] -= l * xc;
+                }
+            }
+        }
+        let mut out = SparseVec::default();
+        for (i, v) in work
+            .iter_mut()
+            .enumerate()
+            .skip(begin.get(s0).copied().unwrap_or(0))
+        {
+            if *v != 0.0 {
+                out.idx.push(i as u32);
+                out.val.push(*v);
+                *v = 0.0;
+            }
+        }
+        Some(out)
+    }
+
+    /// `y = Pᵀ L⁻ᵀ v` for a dense `v` in the factor's order; returned in original order. With
+    /// `v = Σ μ_j z_j` (from [`SparseChol::forward_sparse`]) this is `H⁻¹ Σ μ_j b_j`. `None` if
+    /// the factor is not supernodal.
+    pub(crate) fn backward(&self, v: Vec<f64>) -> Option<Vec<f64>> {
+        let SymbolicCholeskyRaw::Supernodal(sn) = self.symbolic.raw() else {
+            return None;
+        };
+        let par = faer::get_global_parallelism();
+        let mut x = Mat::<f64>::zeros(self.n, 1);
+        x.col_as_slice_mut(0).copy_from_slice(&v);
+        drop(v);
+        let mut mem = MemBuffer::new(sn.solve_in_place_scratch::<f64>(1, par));
+        SupernodalLltRef::<usize, f64>::new(sn, &self.values).l_transpose_solve_with_conj(
+            Conj::No,
+            x.as_mut(),
+            par,
+            MemStack::new(&mut mem),
+        );
+        let xs = x.col_as_slice(0);
+        let mut y = vec![0.0; self.n];
+        for (i, &old) in self.fwd.iter().enumerate() {
+            y[old] = xs[i];
+        }
+        Some(y)
     }
 
     /// Order of the matrix.
@@ -42,9 +244,132 @@ impl SparseChol {
         for (j, c) in cols.iter().enumerate() {
             rhs.col_as_slice_mut(j).copy_from_slice(c);
         }
-        self.llt.solve_in_place(rhs.as_mut());
+        let par = faer::get_global_parallelism();
+        let mut mem = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(cols.len(), par));
+        LltRef::<usize, f64>::new(&self.symbolic, &self.values).solve_in_place_with_conj(
+            Conj::No,
+            rhs.as_mut(),
+            par,
+            MemStack::new(&mut mem),
+        );
         for (j, c) in cols.iter_mut().enumerate() {
             c.copy_from_slice(rhs.col_as_slice(j));
+        }
+    }
+}
+
+/// Elimination order of the cells of a `width × height` grid (cell `j = row * width + col`) by
+/// geometric nested dissection: order each half of the rectangle recursively, then the middle
+/// line that separates them.
+pub(crate) fn grid_nested_dissection(width: usize, height: usize) -> Vec<usize> {
+    let mut out = Vec::with_capacity(width * height);
+    // explicit stack of rectangles [c0, c1) × [r0, r1) and separators to emit after them
+    enum Job {
+        Rect(usize, usize, usize, usize),
+        Emit(usize, usize, usize, usize),
+    }
+    let mut stack = vec![Job::Rect(0, width, 0, height)];
+    while let Some(job) = stack.pop() {
+        match job {
+            Job::Emit(c0, c1, r0, r1) => {
+                for r in r0..r1 {
+                    for c in c0..c1 {
+                        out.push(r * width + c);
+                    }
+                }
+            }
+            Job::Rect(c0, c1, r0, r1) => {
+                let (w, h) = (c1 - c0, r1 - r0);
+                if w == 0 || h == 0 {
+                    continue;
+                }
+                if w * h <= 16 || w.min(h) <= 1 {
+                    stack.push(Job::Emit(c0, c1, r0, r1));
+                } else if w >= h {
+                    let mid = c0 + w / 2;
+                    // popped in reverse: left, right, then separator column
+                    stack.push(Job::Emit(mid, mid + 1, r0, r1));
+                    stack.push(Job::Rect(mid + 1, c1, r0, r1));
+                    stack.push(Job::Rect(c0, mid, r0, r1));
+                } else {
+                    let mid = r0 + h / 2;
+                    stack.push(Job::Emit(c0, c1, mid, mid + 1));
+                    stack.push(Job::Rect(c0, c1, mid + 1, r1));
+                    stack.push(Job::Rect(c0, c1, r0, mid));
+                }
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nested_dissection_is_a_permutation() {
+        for (w, h) in [(1, 1), (64, 43), (7, 3), (1, 9), (100, 100)] {
+            let mut o = grid_nested_dissection(w, h);
+            o.sort_unstable();
+            assert_eq!(o, (0..w * h).collect::<Vec<_>>());
+        }
+    }
+
+    #[test]
+    fn factor_solves() {
+        // 1-D Laplacian + 2I on 5 nodes
+        let n = 5;
+        let mut t = Vec::new();
+        for i in 0..n {
+            t.push((i, i, 4.0));
+            if i + 1 < n {
+                t.push((i, i + 1, -1.0));
+            }
+        }
+        let order: Vec<usize> = vec![4, 0, 2, 1, 3];
+        for (ord, sup) in [
+            (None, false),
+            (Some(&order[..]), false),
+            (Some(&order[..]), true),
+        ] {
+            let f = SparseChol::from_upper_triplets(n, &t, ord, sup).unwrap();
+            let mut cols = vec![vec![1.0, 2.0, 3.0, 4.0, 5.0]];
+            f.solve_columns(&mut cols);
+            let y = &cols[0];
+            for i in 0..n {
+                let mut s = 4.0 * y[i];
+                if i > 0 {
+                    s -= y[i - 1];
+                }
+                if i + 1 < n {
+                    s -= y[i + 1];
+                }
+                assert!((s - (i + 1) as f64).abs() < 1e-12);
+            }
+            if sup {
+                // forward (sparse) then backward gives the same solution
+                let b: Vec<(usize, f64)> = (0..n).map(|i| (i, (i + 1) as f64)).collect();
+                let mut work = vec![0.0; n];
+                let z = f.forward_sparse(&b, &mut work).unwrap();
+                assert!(work.iter().all(|&v| v == 0.0));
+                let mut dense = vec![0.0; n];
+                z.axpy_into(1.0, &mut dense);
+                let y2 = f.backward(dense).unwrap();
+                for i in 0..n {
+                    assert!((y2[i] - y[i]).abs() < 1e-12);
+                }
+                // a sparse right-hand side
+                let z1 = f.forward_sparse(&[(2, 1.0)], &mut work).unwrap();
+                let mut dense = vec![0.0; n];
+                z1.axpy_into(1.0, &mut dense);
+                let e2 = f.backward(dense).unwrap();
+                let mut cols = vec![vec![0.0, 0.0, 1.0, 0.0, 0.0]];
+                f.solve_columns(&mut cols);
+                for i in 0..n {
+                    assert!((e2[i] - cols[0][i]).abs() < 1e-12);
+                }
+            }
         }
     }
 }

@@ -1,1 +1,12 @@
-//! placeholder
+//! The orchestrator: runs the paper's Algorithm 1 over the planner, learner and user processes,
+//! the paper's experiments, and the benchmarks; and the user-facing commands around them.
+
+pub mod commands;
+pub mod config;
+pub mod exit;
+pub mod ipc;
+pub mod local;
+pub mod ports;
+pub mod results;
+pub mod runner;
+pub mod trial;

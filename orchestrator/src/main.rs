@@ -1,1 +1,72 @@
-fn main() { println!("{} {}", env!("CARGO_PKG_NAME"), env!("CARGO_PKG_VERSION")); }
+//! `orchestrator`: the command users launch.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use orchestrator::commands;
+use orchestrator::exit::report;
+
+/// Learning user preferences from corrections on state lattices.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Cli {
+    /// Only warnings and errors.
+    #[arg(long, global = true)]
+    quiet: bool,
+    /// More detail (repeat for even more).
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    verbose: u8,
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+/// The defaults of `run`, for a bare `orchestrator`.
+#[derive(Debug, Parser)]
+struct Defaults {
+    #[command(flatten)]
+    run: commands::run::RunArgs,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Print a map's size, free cells, lattice vertices and edges, and draw it.
+    Map(commands::map::MapArgs),
+    /// Plan one path at the prior weights and print it with its cost and features.
+    Plan(commands::plan::PlanArgs),
+    /// Run one trial of Algorithm 1 over the planner, learner and user processes.
+    Run(Box<commands::run::RunArgs>),
+    /// Run the benchmarks and print figures and ratios measured in the same run.
+    Bench(commands::bench::BenchArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let level = match (cli.quiet, cli.verbose) {
+        (true, _) => "warn",
+        (false, 0) => "info",
+        (false, 1) => "debug",
+        _ => "trace",
+    };
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("LFC_LOG")
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level)),
+        )
+        .init();
+    // With no subcommand: a full default trial on the embedded campus map.
+    let command = cli
+        .command
+        .unwrap_or_else(|| Command::Run(Box::new(Defaults::parse_from(["orchestrator"]).run)));
+    let result = match &command {
+        Command::Map(a) => commands::map::run(a),
+        Command::Plan(a) => commands::plan::run(a),
+        Command::Run(a) => commands::run::run(a),
+        Command::Bench(a) => commands::bench::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => report(&e),
+    }
+}

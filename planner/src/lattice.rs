@@ -230,7 +230,9 @@ impl Lattice {
     /// The primitive of the edge from `a` to `b`, if one joins them (the first in set order when
     /// several would).
     pub fn edge_between(&self, a: VertexId, b: VertexId) -> Option<usize> {
-        self.out_edges(a).find(|&(_, t, _)| t == b).map(|(_, _, l)| l)
+        self.out_edges(a)
+            .find(|&(_, t, _)| t == b)
+            .map(|(_, _, l)| l)
     }
 
     /// Validate a vertex sequence as a lattice path and compute its features `φ(P)` and `η(P)`
@@ -288,7 +290,9 @@ pub enum PathError {
     #[error("the path is empty: expected at least the start vertex")]
     Empty,
     /// A vertex id that is not on the lattice.
-    #[error("vertex {vertex} at position {index} is out of range: the lattice has {vertices} vertices")]
+    #[error(
+        "vertex {vertex} at position {index} is out of range: the lattice has {vertices} vertices"
+    )]
     OutOfRange {
         /// Position in the sequence.
         index: usize,

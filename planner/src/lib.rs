@@ -14,6 +14,7 @@ pub mod pgm;
 pub mod primitive;
 pub mod ros;
 pub mod search;
+pub mod service;
 pub mod tasks;
 
 pub use features::PathFeatures;

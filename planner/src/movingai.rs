@@ -55,7 +55,8 @@ pub fn parse(text: &str, path: &Path) -> Result<OccupancyGrid, MapError> {
             "no `map` line: expected a header `height H`, `width W`, `map` before the rows (empty or truncated file?)",
         ));
     }
-    let height = height.ok_or_else(|| MapError::format(path, None, "header has no `height` line"))?;
+    let height =
+        height.ok_or_else(|| MapError::format(path, None, "header has no `height` line"))?;
     let width = width.ok_or_else(|| MapError::format(path, None, "header has no `width` line"))?;
     let mut cells = Vec::with_capacity(width * height);
     let mut rows = 0;

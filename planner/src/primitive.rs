@@ -79,7 +79,10 @@ impl Primitive {
                 "primitive {name}: swept path must run from (0, 0) to (forward, left) = {end:?}"
             )));
         }
-        if polyline.iter().any(|p| !p.0.is_finite() || !p.1.is_finite()) {
+        if polyline
+            .iter()
+            .any(|p| !p.0.is_finite() || !p.1.is_finite())
+        {
             return Err(PrimitiveError(format!(
                 "primitive {name}: swept path has a non-finite point"
             )));
@@ -140,7 +143,9 @@ impl PrimitiveSet {
     /// A set from a list of primitives (at least one; no two with the same end pose).
     pub fn new(primitives: Vec<Primitive>) -> Result<Self, PrimitiveError> {
         if primitives.is_empty() {
-            return Err(PrimitiveError("a primitive set needs at least one primitive".into()));
+            return Err(PrimitiveError(
+                "a primitive set needs at least one primitive".into(),
+            ));
         }
         if primitives.len() > u8::MAX as usize {
             return Err(PrimitiveError(format!(

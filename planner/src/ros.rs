@@ -112,7 +112,10 @@ pub fn load(path: &Path) -> Result<RosMap, MapError> {
         return Err(MapError::format(
             path,
             None,
-            format!("origin has {} numbers, expected [x, y, yaw]", yaml.origin.len()),
+            format!(
+                "origin has {} numbers, expected [x, y, yaw]",
+                yaml.origin.len()
+            ),
         ));
     }
     for (name, v) in [
@@ -191,9 +194,18 @@ fn read_image(path: &Path) -> Result<(usize, usize, Vec<u32>, u32), MapError> {
         return Ok((img.width, img.height, img.values, img.max_value));
     }
     let img = image::load_from_memory(&bytes).map_err(|e| {
-        MapError::format(path, None, format!("not a readable PGM, PNG or BMP image: {e}"))
+        MapError::format(
+            path,
+            None,
+            format!("not a readable PGM, PNG or BMP image: {e}"),
+        )
     })?;
     let luma = img.to_luma8();
     let (w, h) = (luma.width() as usize, luma.height() as usize);
-    Ok((w, h, luma.into_raw().into_iter().map(u32::from).collect(), 255))
+    Ok((
+        w,
+        h,
+        luma.into_raw().into_iter().map(u32::from).collect(),
+        255,
+    ))
 }

@@ -9,6 +9,7 @@
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
+use std::sync::Arc;
 
 use crate::features::PathFeatures;
 use crate::lattice::{Lattice, VertexId, HEADINGS};
@@ -121,20 +122,33 @@ impl Ord for Open {
     }
 }
 
+/// The heuristic's factor: every edge costs at least `(min w + min u)` per unit of length.
+fn heuristic_scale(w: &[f64], u: &[f64]) -> f64 {
+    let min_w = w.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
+    let min_u = u.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
+    min_w + min_u
+}
+
 /// A shortest-path planner over one lattice; it keeps its search buffers between queries.
 #[derive(Debug, Clone)]
 pub struct Planner {
-    lattice: Lattice,
+    lattice: Arc<Lattice>,
     g: Vec<f64>,
     parent: Vec<VertexId>,
     stamp: Vec<u32>,
     generation: u32,
     heap: BinaryHeap<Open>,
+    edge_costs: Vec<f64>,
 }
 
 impl Planner {
     /// A planner for `lattice`.
     pub fn new(lattice: Lattice) -> Self {
+        Self::shared(Arc::new(lattice))
+    }
+
+    /// A planner for a lattice shared with other planners (one per thread, say).
+    pub fn shared(lattice: Arc<Lattice>) -> Self {
         let n = lattice.num_vertices();
         Self {
             lattice,
@@ -143,11 +157,17 @@ impl Planner {
             stamp: vec![0; n],
             generation: 0,
             heap: BinaryHeap::new(),
+            edge_costs: Vec::new(),
         }
     }
 
     /// The lattice it plans on.
     pub fn lattice(&self) -> &Lattice {
+        &self.lattice
+    }
+
+    /// The shared handle of the lattice.
+    pub fn lattice_arc(&self) -> &Arc<Lattice> {
         &self.lattice
     }
 
@@ -175,7 +195,8 @@ impl Planner {
         self.plan_checked(w, u, start, goal, false)
     }
 
-    /// [`Planner::plan`] for weights already checked with [`check_weights`].
+    /// [`Planner::plan`] for weights already checked with [`check_weights`]; `heuristic: false`
+    /// runs plain Dijkstra. Edge costs are computed as the search reaches them.
     pub fn plan_checked(
         &mut self,
         w: &[f64],
@@ -184,7 +205,52 @@ impl Planner {
         goal: VertexId,
         heuristic: bool,
     ) -> Result<Plan, PlanError> {
-        let lat = &self.lattice;
+        let scale = if heuristic {
+            heuristic_scale(w, u)
+        } else {
+            0.0
+        };
+        let lat = Arc::clone(&self.lattice);
+        self.search(start, goal, scale, |_, v, l| lat.edge_cost(v, l, w, u))
+    }
+
+    /// Plan every task under the same weights: the edge costs of eq. (1) are computed once for
+    /// the whole lattice, then each task is an A* query over them.
+    pub fn plan_many(
+        &mut self,
+        w: &[f64],
+        u: &[f64],
+        tasks: &[crate::tasks::Task],
+    ) -> Result<Vec<Result<Plan, PlanError>>, PlanError> {
+        check_weights(&self.lattice, w, u)?;
+        let lat = Arc::clone(&self.lattice);
+        let mut costs = std::mem::take(&mut self.edge_costs);
+        costs.clear();
+        costs.resize(lat.num_edges(), 0.0);
+        for v in 0..lat.num_vertices() as VertexId {
+            for (e, _, l) in lat.out_edges(v) {
+                costs[e] = lat.edge_cost(v, l, w, u);
+            }
+        }
+        let scale = heuristic_scale(w, u);
+        let plans = tasks
+            .iter()
+            .map(|t| self.search(t.start, t.goal, scale, |e, _, _| costs[e]))
+            .collect();
+        self.edge_costs = costs;
+        Ok(plans)
+    }
+
+    /// A* from `start` to `goal` with heuristic `scale × distance` and edge costs from `cost`
+    /// (called with edge index, source vertex and primitive).
+    fn search(
+        &mut self,
+        start: VertexId,
+        goal: VertexId,
+        scale: f64,
+        cost: impl Fn(usize, VertexId, usize) -> f64,
+    ) -> Result<Plan, PlanError> {
+        let lat = Arc::clone(&self.lattice);
         let n = lat.num_vertices();
         for (what, v) in [("start", start), ("goal", goal)] {
             if v as usize >= n {
@@ -197,18 +263,11 @@ impl Planner {
         }
         for (what, v) in [("start", start), ("goal", goal)] {
             if lat.out_degree(v) == 0 && !(what == "goal" && v == start) {
-                // A goal with no out-edges lies in an obstacle (free cells always have the
-                // straight edge or are hemmed in, and then nothing reaches them either).
+                // A goal with no out-edges lies in an obstacle (a free cell hemmed in so that no
+                // primitive leaves it cannot be entered either).
                 return Err(PlanError::Blocked { what, vertex: v });
             }
         }
-        let scale = if heuristic {
-            let min_w = w.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
-            let min_u = u.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
-            min_w + min_u
-        } else {
-            0.0
-        };
         let width = lat.width();
         let goal_cell = goal as usize / HEADINGS;
         let (gx, gy) = ((goal_cell % width) as f64, (goal_cell / width) as f64);
@@ -216,12 +275,7 @@ impl Planner {
             let c = v as usize / HEADINGS;
             scale * ((c % width) as f64 - gx).hypot((c / width) as f64 - gy)
         };
-        self.generation = self.generation.wrapping_add(1);
-        if self.generation == 0 {
-            self.stamp.fill(0);
-            self.generation = 1;
-        }
-        let gen = self.generation;
+        let gen = self.next_generation();
         self.heap.clear();
         self.stamp[start as usize] = gen;
         self.g[start as usize] = 0.0;
@@ -241,8 +295,8 @@ impl Planner {
                 break;
             }
             expanded += 1;
-            for (_, t, l) in lat.out_edges(v) {
-                let ng = g + lat.edge_cost(v, l, w, u);
+            for (e, t, l) in lat.out_edges(v) {
+                let ng = g + cost(e, v, l);
                 let ti = t as usize;
                 if self.stamp[ti] != gen || ng < self.g[ti] {
                     self.stamp[ti] = gen;
@@ -278,19 +332,23 @@ impl Planner {
         })
     }
 
-    /// Whether `goal` can be reached from `start` at all (breadth-first, no weights).
-    pub fn reachable(&mut self, start: VertexId, goal: VertexId) -> bool {
-        let lat = &self.lattice;
-        let n = lat.num_vertices();
-        if start as usize >= n || goal as usize >= n {
-            return false;
-        }
+    fn next_generation(&mut self) -> u32 {
         self.generation = self.generation.wrapping_add(1);
         if self.generation == 0 {
             self.stamp.fill(0);
             self.generation = 1;
         }
-        let gen = self.generation;
+        self.generation
+    }
+
+    /// Whether `goal` can be reached from `start` at all (breadth-first, no weights).
+    pub fn reachable(&mut self, start: VertexId, goal: VertexId) -> bool {
+        let lat = Arc::clone(&self.lattice);
+        let n = lat.num_vertices();
+        if start as usize >= n || goal as usize >= n {
+            return false;
+        }
+        let gen = self.next_generation();
         let mut queue = std::collections::VecDeque::new();
         self.stamp[start as usize] = gen;
         queue.push_back(start);

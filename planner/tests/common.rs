@@ -15,6 +15,9 @@ pub fn shared_map(name: &str) -> Option<PathBuf> {
     if std::env::var("CI").as_deref() == Ok("true") {
         panic!("map {} is missing under CI=true", p.display());
     }
-    eprintln!("skipping: {} not found (no ../shared beside the checkout)", p.display());
+    eprintln!(
+        "skipping: {} not found (no ../shared beside the checkout)",
+        p.display()
+    );
     None
 }

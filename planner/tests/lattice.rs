@@ -12,7 +12,12 @@ fn footprints_sum_to_primitive_length_at_every_heading() {
         for (l, p) in set.iter().enumerate() {
             let f = lat.footprint(h, l);
             let sum: f64 = f.cells.iter().map(|c| c.2).sum();
-            assert!((sum - p.length()).abs() < 1e-9, "{} at {h}: {sum} vs {}", p.name, p.length());
+            assert!(
+                (sum - p.length()).abs() < 1e-9,
+                "{} at {h}: {sum} vs {}",
+                p.name,
+                p.length()
+            );
             assert!(f.cells.iter().all(|c| c.2 > 0.0));
             // end pose lands on the lattice point the primitive names
             let fwd = HEADING_STEP[h];
@@ -25,7 +30,10 @@ fn footprints_sum_to_primitive_length_at_every_heading() {
             let last = f.polyline.last().unwrap();
             assert!((last.0 - 0.5 - expect.0 as f64).abs() < 1e-12);
             assert!((last.1 - 0.5 - expect.1 as f64).abs() < 1e-12);
-            assert_eq!(f.end_heading, (h as i64 + p.quarter_turns as i64).rem_euclid(4) as usize);
+            assert_eq!(
+                f.end_heading,
+                (h as i64 + p.quarter_turns as i64).rem_euclid(4) as usize
+            );
             // the swept path starts and ends in its start and end cells
             assert!(f.cells.iter().any(|c| (c.0, c.1) == (0, 0)));
             assert!(f.cells.iter().any(|c| (c.0, c.1) == f.end));
@@ -36,10 +44,21 @@ fn footprints_sum_to_primitive_length_at_every_heading() {
 #[test]
 fn primitive_set_matches_the_paper() {
     let set = PrimitiveSet::paper();
-    let poses: Vec<_> = set.iter().map(|p| (p.left, p.forward, p.quarter_turns)).collect();
+    let poses: Vec<_> = set
+        .iter()
+        .map(|p| (p.left, p.forward, p.quarter_turns))
+        .collect();
     assert_eq!(
         poses,
-        vec![(0, 1, 0), (1, 1, 1), (2, 1, 1), (1, 2, 1), (-1, 1, -1), (-2, 1, -1), (-1, 2, -1)]
+        vec![
+            (0, 1, 0),
+            (1, 1, 1),
+            (2, 1, 1),
+            (1, 2, 1),
+            (-1, 1, -1),
+            (-2, 1, -1),
+            (-1, 2, -1)
+        ]
     );
     assert!((set.get(0).length() - 1.0).abs() < 1e-12);
     // a quarter circle of radius 1 sampled with 64 chords

@@ -204,12 +204,20 @@ pub fn run_files(run: &RunId) -> Vec<PathBuf> {
 pub fn cleanup_run(run: &RunId) -> std::io::Result<usize> {
     let mut removed = 0;
     let mut first_error = None;
+    let nodes_dir = PathBuf::from(run_config(run).global.node_dir().to_string());
     for path in run_files(run) {
         let result = match std::fs::symlink_metadata(&path) {
             Ok(m) if m.is_dir() => std::fs::remove_dir_all(&path),
             Ok(_) => std::fs::remove_file(&path),
             Err(e) => Err(e),
         };
+        // A crashed node leaves `nodes/<node id>/` holding only its prefixed files: remove the
+        // directory once empty (remove_dir fails on a non-empty one, which is then kept).
+        if let Some(parent) = path.parent() {
+            if parent.parent() == Some(nodes_dir.as_path()) {
+                let _ = std::fs::remove_dir(parent);
+            }
+        }
         match result {
             Ok(()) => removed += 1,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}

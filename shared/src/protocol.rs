@@ -315,6 +315,12 @@ pub enum ProtocolError {
         /// What overflowed.
         what: String,
     },
+    /// A response does not match its request (kind or sequence number).
+    #[error("unexpected message: {what}")]
+    Unexpected {
+        /// What did not match.
+        what: String,
+    },
     /// The header's version is not [`PROTOCOL_VERSION`].
     #[error("protocol version {got}, expected {PROTOCOL_VERSION}")]
     BadVersion {
@@ -366,7 +372,12 @@ impl Layout {
     }
 
     /// Adds a section of `len` elements of type `ty` in `slot`, after the sections added so far.
-    pub fn try_add(mut self, slot: usize, ty: SectionType, len: usize) -> Result<Self, ProtocolError> {
+    pub fn try_add(
+        mut self,
+        slot: usize,
+        ty: SectionType,
+        len: usize,
+    ) -> Result<Self, ProtocolError> {
         if slot >= MAX_SECTIONS {
             return Err(ProtocolError::BadSlot { slot });
         }
@@ -560,7 +571,10 @@ pub struct PayloadReader<'a> {
 impl<'a> PayloadReader<'a> {
     /// A reader over `words` with the section table of a header. Fails if any section cannot
     /// lie inside the payload even as u32 (`offset + ceil(len/2) > words.len()`).
-    pub fn new(words: &'a [u64], sections: &[Section; MAX_SECTIONS]) -> Result<Self, ProtocolError> {
+    pub fn new(
+        words: &'a [u64],
+        sections: &[Section; MAX_SECTIONS],
+    ) -> Result<Self, ProtocolError> {
         let sections = *sections;
         for (slot, s) in sections.iter().enumerate() {
             Self::bounds(words.len(), slot, *s, SectionType::U32)?;

@@ -1,0 +1,438 @@
+//! The reference solver of eq. (11): Clarabel 0.11 (interior point) on the `d = x − 1` form,
+//! followed by polishing on the active set it identifies.
+//!
+//! Interior-point answers are off by up to 1e-4 near active bounds (cells at `w = 0`) even at tight
+//! tolerances, so the raw answer is polished: the rows and bounds Clarabel identifies as active
+//! (multiplier `z` larger than slack `s`) are imposed as equalities (bounds by fixing their
+//! variables), and the equality-constrained KKT system is solved exactly by a Schur complement
+//! in the row multipliers (sparse Cholesky of `H_FF` over the free cells). The polished point is
+//! accepted only if it is feasible and every multiplier is `≥ 0` (relative tolerance 1e-9); if
+//! not, the active set is corrected (violated constraints added, negative multipliers dropped) for
+//! a few rounds, and if that fails the raw answer is returned with
+//! [`SolveStatus::Approximate`]. Clarabel has no warm start: every push builds a new solver.
+
+use std::time::Instant;
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
+};
+
+use crate::dense::Chol;
+use crate::problem::{hessian_ww_upper, rows_of, ConstraintRow, QpShape};
+use crate::sparse_chol::SparseChol;
+use crate::{Correction, LearnError, Method, SolveStatus, Update, WeightUpdate};
+
+/// Clarabel's gap and feasibility tolerances (1e-12 does not converge reliably).
+const IPM_TOL: f64 = 1e-10;
+/// Relative tolerance of the polished point's feasibility and multiplier signs.
+const POLISH_TOL: f64 = 1e-9;
+/// Active-set corrections tried before giving up polishing.
+const POLISH_ROUNDS: usize = 8;
+
+/// The Clarabel learner ([`Method::Clarabel`]); see the module documentation.
+#[derive(Debug)]
+pub struct ClarabelQp {
+    shape: QpShape,
+    lambda: f64,
+    /// Upper triangle of `H` (cells then primitives), built once.
+    p: CscMatrix<f64>,
+    rows: Vec<ConstraintRow>,
+    w: Vec<f64>,
+    u: Vec<f64>,
+}
+
+/// An exactly solved equality-constrained subproblem.
+struct EqSolution {
+    dw: Vec<f64>,
+    du: Vec<f64>,
+    /// Multiplier per correction row (0 outside the active set).
+    mu: Vec<f64>,
+    /// Multiplier per fixed cell / primitive (0 for free ones).
+    nu_w: Vec<f64>,
+    nu_u: Vec<f64>,
+}
+
+impl ClarabelQp {
+    /// Validates λ and the shape and assembles the Hessian.
+    pub fn new(shape: QpShape, lambda: f64) -> Result<Self, LearnError> {
+        crate::problem::validate_lambda(lambda)?;
+        shape.validate()?;
+        let n = shape.cells();
+        let m = shape.primitives;
+        let mut tr = hessian_ww_upper(&shape, lambda);
+        tr.extend((0..m).map(|l| (n + l, n + l, 2.0)));
+        let (i, j, v) = unzip3(tr);
+        Ok(Self {
+            shape,
+            lambda,
+            p: CscMatrix::new_from_triplets(n + m, n + m, i, j, v),
+            rows: Vec::new(),
+            w: vec![1.0; n],
+            u: vec![1.0; m],
+        })
+    }
+
+    fn fail(reason: String) -> LearnError {
+        LearnError::SolverFailed {
+            method: Method::Clarabel,
+            reason,
+        }
+    }
+
+    /// Solves eq. (11) with the given rows; does not change `self`.
+    fn solve(&self, rows: &[ConstraintRow]) -> Result<Update, LearnError> {
+        let start = Instant::now();
+        let n = self.shape.cells();
+        let m = self.shape.primitives;
+        if rows.is_empty() {
+            return Ok(Update {
+                w: vec![1.0; n],
+                u: vec![1.0; m],
+                status: SolveStatus::Solved,
+                iterations: 0,
+                solve_time: start.elapsed(),
+                active_bounds: 0,
+            });
+        }
+        let k = rows.len();
+        // A = [G; −I], b = [b_k; 1 (w ≥ 0); 0 (u ≥ 1)], all in the nonnegative cone: A d ≤ b
+        let mut tr: Vec<(usize, usize, f64)> = Vec::new();
+        for (r, row) in rows.iter().enumerate() {
+            tr.extend(row.env.iter().map(|&(j, g)| (r, j, g)));
+            tr.extend(
+                row.motion
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, g)| **g != 0.0)
+                    .map(|(l, &g)| (r, n + l, g)),
+            );
+        }
+        tr.extend((0..n + m).map(|i| (k + i, i, -1.0)));
+        let (ai, aj, av) = unzip3(tr);
+        let a = CscMatrix::new_from_triplets(k + n + m, n + m, ai, aj, av);
+        let mut b: Vec<f64> = rows.iter().map(|r| r.rhs).collect();
+        b.extend(std::iter::repeat_n(1.0, n));
+        b.extend(std::iter::repeat_n(0.0, m));
+        let q = vec![0.0; n + m];
+        let cones = [NonnegativeConeT(k + n + m)];
+        let mut iterations = 0;
+        let mut raw: Option<(Vec<f64>, usize)> = None;
+        // tight tolerances first; if Clarabel stalls there, once more at its default ones
+        for tol in [IPM_TOL, 1e-8] {
+            let settings = DefaultSettingsBuilder::default()
+                .verbose(false)
+                .tol_gap_abs(tol)
+                .tol_gap_rel(tol)
+                .tol_feas(tol)
+                .tol_ktratio(1e-6_f64.min(tol * 100.0))
+                .max_iter(300)
+                .build()
+                .map_err(|e| Self::fail(format!("bad settings: {e}")))?;
+            let mut solver = DefaultSolver::new(&self.p, &q, &a, &b, &cones, settings)
+                .map_err(|e| Self::fail(format!("could not set up Clarabel: {e}")))?;
+            solver.solve();
+            let sol = &solver.solution;
+            iterations += sol.iterations;
+            let converged = match sol.status {
+                SolverStatus::Solved | SolverStatus::AlmostSolved => true,
+                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                    return Err(LearnError::Infeasible {
+                        reason: format!(
+                            "Clarabel found a certificate of primal infeasibility ({:?})",
+                            sol.status
+                        ),
+                    })
+                }
+                SolverStatus::MaxIterations
+                | SolverStatus::InsufficientProgress
+                | SolverStatus::NumericalError => false,
+                other => {
+                    return Err(Self::fail(format!(
+                        "Clarabel stopped with status {other:?}"
+                    )))
+                }
+            };
+            let (x, z, s) = (&sol.x, &sol.z, &sol.s);
+            // polishing verifies optimality itself, so even a stalled iterate may be polished
+            if let Some((eq, fixed)) = self.polish(rows, z, s)? {
+                let w: Vec<f64> = eq.dw.iter().map(|d| (1.0 + d).max(0.0)).collect();
+                let u: Vec<f64> = eq.du.iter().map(|d| (1.0 + d).max(1.0)).collect();
+                return Ok(Update {
+                    w,
+                    u,
+                    status: SolveStatus::Solved,
+                    iterations,
+                    solve_time: start.elapsed(),
+                    active_bounds: fixed,
+                });
+            }
+            if converged {
+                let fixed = (0..n + m).filter(|&i| z[k + i] > s[k + i]).count();
+                raw = Some((x.clone(), fixed));
+                break;
+            }
+        }
+        let Some((x, active_bounds)) = raw else {
+            return Err(Self::fail(
+                "Clarabel did not converge and its iterate could not be polished".to_string(),
+            ));
+        };
+        let mut w: Vec<f64> = x[..n].iter().map(|d| 1.0 + d).collect();
+        let mut u: Vec<f64> = x[n..].iter().map(|d| 1.0 + d).collect();
+        let status = SolveStatus::Approximate;
+        w.iter_mut().for_each(|v| *v = v.max(0.0));
+        u.iter_mut().for_each(|v| *v = v.max(1.0));
+        Ok(Update {
+            w,
+            u,
+            status,
+            iterations,
+            solve_time: start.elapsed(),
+            active_bounds,
+        })
+    }
+
+    /// Polishes on Clarabel's active set; `None` if no verified optimum was found.
+    fn polish(
+        &self,
+        rows: &[ConstraintRow],
+        z: &[f64],
+        s: &[f64],
+    ) -> Result<Option<(EqSolution, usize)>, LearnError> {
+        let n = self.shape.cells();
+        let m = self.shape.primitives;
+        let k = rows.len();
+        let mut act: Vec<bool> = (0..k).map(|i| z[i] > s[i]).collect();
+        let mut fix_w: Vec<bool> = (0..n).map(|i| z[k + i] > s[k + i]).collect();
+        let mut fix_u: Vec<bool> = (0..m).map(|l| z[k + n + l] > s[k + n + l]).collect();
+        for _ in 0..POLISH_ROUNDS {
+            let Some(eq) = self.solve_equality(rows, &act, &fix_w, &fix_u)? else {
+                return Ok(None);
+            };
+            let mscale = eq
+                .mu
+                .iter()
+                .chain(&eq.nu_w)
+                .chain(&eq.nu_u)
+                .fold(1.0f64, |a, v| a.max(v.abs()));
+            let mtol = POLISH_TOL * mscale;
+            let mut changed = false;
+            for (i, r) in rows.iter().enumerate() {
+                let v = r.dot(&eq.dw, &eq.du) - r.rhs;
+                let tol = POLISH_TOL * (1.0 + r.rhs.abs() + r.abs_dot(&eq.dw, &eq.du));
+                if !act[i] && v > tol {
+                    act[i] = true;
+                    changed = true;
+                } else if act[i] && eq.mu[i] < -mtol {
+                    act[i] = false;
+                    changed = true;
+                }
+            }
+            for j in 0..n {
+                if !fix_w[j] && eq.dw[j] < -1.0 - POLISH_TOL {
+                    fix_w[j] = true;
+                    changed = true;
+                } else if fix_w[j] && eq.nu_w[j] < -mtol {
+                    fix_w[j] = false;
+                    changed = true;
+                }
+            }
+            for l in 0..m {
+                if !fix_u[l] && eq.du[l] < -POLISH_TOL {
+                    fix_u[l] = true;
+                    changed = true;
+                } else if fix_u[l] && eq.nu_u[l] < -mtol {
+                    fix_u[l] = false;
+                    changed = true;
+                }
+            }
+            if !changed {
+                let fixed = fix_w.iter().chain(&fix_u).filter(|f| **f).count();
+                return Ok(Some((eq, fixed)));
+            }
+        }
+        Ok(None)
+    }
+
+    /// Solves `min ½ dᵀHd` s.t. `g_k·d = b_k` (k active), `d_j = −1` (fixed cells), `d_l = 0`
+    /// (fixed primitives) exactly; `None` if the active rows are linearly dependent.
+    fn solve_equality(
+        &self,
+        rows: &[ConstraintRow],
+        act: &[bool],
+        fix_w: &[bool],
+        fix_u: &[bool],
+    ) -> Result<Option<EqSolution>, LearnError> {
+        let shape = &self.shape;
+        let n = shape.cells();
+        let m = shape.primitives;
+        let lambda = self.lambda;
+        // free cells F, renumbered
+        let mut idx = vec![usize::MAX; n];
+        let mut nf = 0;
+        for j in 0..n {
+            if !fix_w[j] {
+                idx[j] = nf;
+                nf += 1;
+            }
+        }
+        let hff: Vec<(usize, usize, f64)> = hessian_ww_upper(shape, lambda)
+            .into_iter()
+            .filter(|&(i, j, _)| idx[i] != usize::MAX && idx[j] != usize::MAX)
+            .map(|(i, j, v)| (idx[i], idx[j], v))
+            .collect();
+        // H_FF d_F = −H_FB d_B − G_Fᵀ μ with d_B = −1: −H_FB d_B = −4λ · (fixed neighbours)
+        let mut d0 = vec![0.0; nf];
+        for (i, j) in shape.neighbour_pairs() {
+            match (idx[i] != usize::MAX, idx[j] != usize::MAX) {
+                (true, false) => d0[idx[i]] -= 4.0 * lambda,
+                (false, true) => d0[idx[j]] -= 4.0 * lambda,
+                _ => {}
+            }
+        }
+        let active: Vec<usize> = (0..rows.len()).filter(|&i| act[i]).collect();
+        let mut cols = vec![d0];
+        for &k in &active {
+            let mut c = vec![0.0; nf];
+            for &(j, g) in &rows[k].env {
+                if idx[j] != usize::MAX {
+                    c[idx[j]] = g;
+                }
+            }
+            cols.push(c);
+        }
+        let gf: Vec<Vec<f64>> = cols[1..].to_vec();
+        if nf > 0 {
+            let f = SparseChol::from_upper_triplets(nf, &hff, None, false).map_err(Self::fail)?;
+            debug_assert_eq!(f.n(), nf);
+            f.solve_columns(&mut cols);
+        }
+        let d0 = &cols[0];
+        let v = &cols[1..];
+        // u part: H_uu = 2I on free primitives
+        let gu = |k: usize, l: usize| if fix_u[l] { 0.0 } else { rows[k].motion[l] };
+        let na = active.len();
+        // Schur complement S_ab = g_a,F · H_FF⁻¹ g_b,F, rhs_a = g_a,F·d0 − (b_a − g_a,B·d_B)
+        let mut smat: Vec<Vec<f64>> = Vec::with_capacity(na);
+        let mut rhs = Vec::with_capacity(na);
+        for (a, &ka) in active.iter().enumerate() {
+            let mut row = Vec::with_capacity(a + 1);
+            for (b, &kb) in active.iter().enumerate().take(a + 1) {
+                let sw: f64 = gf[a].iter().zip(&v[b]).map(|(x, y)| x * y).sum();
+                let su: f64 = (0..m).map(|l| gu(ka, l) * gu(kb, l) / 2.0).sum();
+                row.push(sw + su);
+            }
+            smat.push(row);
+            let fixed_part: f64 = rows[ka]
+                .env
+                .iter()
+                .filter(|&&(j, _)| idx[j] == usize::MAX)
+                .map(|&(_, g)| -g)
+                .sum();
+            let g_d0: f64 = gf[a].iter().zip(d0).map(|(x, y)| x * y).sum();
+            rhs.push(g_d0 - (rows[ka].rhs - fixed_part));
+        }
+        let Some(ch) = Chol::factor(&smat) else {
+            return Ok(None);
+        };
+        let mu_a = ch.solve(&rhs);
+        let mut dw = vec![-1.0; n];
+        for j in 0..n {
+            if idx[j] != usize::MAX {
+                let f = idx[j];
+                dw[j] = d0[f] - mu_a.iter().zip(v).map(|(mu, vb)| mu * vb[f]).sum::<f64>();
+            }
+        }
+        let du: Vec<f64> = (0..m)
+            .map(|l| {
+                -mu_a
+                    .iter()
+                    .zip(&active)
+                    .map(|(mu, &k)| mu * gu(k, l))
+                    .sum::<f64>()
+                    / 2.0
+            })
+            .collect();
+        let mut mu = vec![0.0; rows.len()];
+        for (&k, &x) in active.iter().zip(&mu_a) {
+            mu[k] = x;
+        }
+        // bound multipliers from stationarity: ν = (H d + Gᵀ μ) on the fixed variables
+        let (hw, _) = crate::problem::hessian_mul(shape, lambda, &dw, &du);
+        let mut gtw = vec![0.0; n];
+        let mut gtu = vec![0.0; m];
+        for (&k, &x) in active.iter().zip(&mu_a) {
+            for &(j, g) in &rows[k].env {
+                gtw[j] += x * g;
+            }
+            for (l, g) in rows[k].motion.iter().enumerate() {
+                gtu[l] += x * g;
+            }
+        }
+        let nu_w = (0..n)
+            .map(|j| if fix_w[j] { hw[j] + gtw[j] } else { 0.0 })
+            .collect();
+        let nu_u = (0..m)
+            .map(|l| if fix_u[l] { 2.0 * du[l] + gtu[l] } else { 0.0 })
+            .collect();
+        Ok(Some(EqSolution {
+            dw,
+            du,
+            mu,
+            nu_w,
+            nu_u,
+        }))
+    }
+}
+
+fn unzip3(t: Vec<(usize, usize, f64)>) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+    let mut a = Vec::with_capacity(t.len());
+    let mut b = Vec::with_capacity(t.len());
+    let mut c = Vec::with_capacity(t.len());
+    for (x, y, z) in t {
+        a.push(x);
+        b.push(y);
+        c.push(z);
+    }
+    (a, b, c)
+}
+
+impl WeightUpdate for ClarabelQp {
+    fn push(&mut self, c: &Correction) -> Result<Update, LearnError> {
+        let row = ConstraintRow::new(&self.shape, c, self.rows.len())?;
+        self.rows.push(row);
+        match self.solve(&self.rows) {
+            Ok(up) => {
+                self.w.clone_from(&up.w);
+                self.u.clone_from(&up.u);
+                Ok(up)
+            }
+            Err(e) => {
+                self.rows.pop();
+                Err(e)
+            }
+        }
+    }
+
+    fn reset(&mut self, rows: &[Correction]) -> Result<Update, LearnError> {
+        let rows = rows_of(&self.shape, rows)?;
+        let up = self.solve(&rows)?;
+        self.rows = rows;
+        self.w.clone_from(&up.w);
+        self.u.clone_from(&up.u);
+        Ok(up)
+    }
+
+    fn weights(&self) -> (&[f64], &[f64]) {
+        (&self.w, &self.u)
+    }
+
+    fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    fn method(&self) -> Method {
+        Method::Clarabel
+    }
+}

@@ -1,0 +1,649 @@
+//! The default, exact solver of eq. (11): a dual active-set method (Goldfarb & Idnani, 1983)
+//! that works in the space of the few constraint rows instead of the `n` cells.
+//!
+//! In `d = x − 1` form the problem is `min ½ dᵀHd` s.t. `a_i·d ≤ b_i`, where the rows `a_i` are
+//! the correction rows `g_k` (eq. 10) and the bounds `−e_j·d ≤ 1` (`w_j ≥ 0`), `−e_l·d ≤ 0`
+//! (`u_l ≥ 1`). `H` is the same for the whole trial, so `H_ww` is factored once,
+//! `P H_ww Pᵀ = L Lᵀ` (faer supernodal sparse Cholesky; `P` is a nested-dissection order of the
+//! grid); `H_uu = 2I` is handled by division. Every *working* row `i` (all correction rows, plus
+//! bound rows added lazily once seen violated) keeps its half-solve `z_i = L⁻¹ P a_i`, which is
+//! sparse (only the part of `L` reachable from the row's cells is touched), and a row of the
+//! small matrix `M = A H⁻¹ Aᵀ`, `M_ij = z_i·z_j + a_u,i·a_u,j / 2`. For multipliers `μ ≥ 0` on
+//! the active set, `d = −H⁻¹ Σ μ_i a_i` and `a_i·d = −(Mμ)_i`, so the Goldfarb–Idnani
+//! iteration over the working rows needs only `M`:
+//!
+//! 1. pick the most violated working row `p` (violation scaled by `√M_pp`);
+//! 2. with the Cholesky factor of `M_AA`: `r = M_AA⁻¹ M_Ap`, `δ² = M_pp − M_pA r` (the step's
+//!    curvature; `δ² ≈ 0` means `a_p` depends on the active rows);
+//! 3. full step `t₂ = violation / δ²`, partial step `t₁ = min μ_j / r_j` over `r_j > 0`;
+//!    neither possible ⇒ the dual is unbounded ⇒ the problem is infeasible;
+//! 4. `μ_A −= t r`, `μ_p += t`; add `p` to the active set (full step) or drop the blocking row.
+//!
+//! When no working row is violated, the multipliers are recomputed exactly from the active set
+//! (`M_AA μ_A = −b_A`), `d` is formed by one dense backward solve `d_w = −Pᵀ L⁻ᵀ Σ μ_i z_i`,
+//! violated bounds are added as new working rows (the most violated first, in growing batches)
+//! and the iteration continues. A new correction is one new working row: the previous active
+//! set and multipliers are the warm start.
+//!
+//! Termination is exact: the method stops only when the KKT conditions hold, verified
+//! explicitly at the end to a relative tolerance [`KKT_TOL`] = 1e-9: primal feasibility of every
+//! row and bound, `μ ≥ 0`, complementary slackness (active rows hold with equality) and
+//! stationarity `‖Hd + Aᵀμ‖∞ ≤ 1e-9 · max(1, ‖Aᵀμ‖∞)`, computed from `d` by the grid stencil.
+
+use std::collections::HashMap;
+use std::time::Instant;
+
+use crate::dense::Chol;
+use crate::problem::{hessian_mul, hessian_ww_upper, ConstraintRow, QpShape};
+use crate::sparse_chol::{grid_nested_dissection, SparseChol, SparseVec};
+use crate::{Correction, LearnError, Method, SolveStatus, Update, WeightUpdate};
+
+/// Relative tolerance to which the final KKT conditions are verified.
+pub const KKT_TOL: f64 = 1e-9;
+/// Relative tolerance below which a working row counts as satisfied inside the iteration.
+const VIOL_TOL: f64 = 1e-11;
+/// `δ² ≤ DEP_TOL · M_pp` means the entering row depends linearly on the active rows.
+const DEP_TOL: f64 = 1e-11;
+/// Bounds violated by less than this (in weight units) are snapped, not added as rows.
+const BOUND_TOL: f64 = 1e-11;
+
+/// What a working row constrains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum Kind {
+    /// Correction row `k`: `g_k·d ≤ b_k`.
+    Row(usize),
+    /// `w_j ≥ 0`: `−d_j ≤ 1`.
+    W(usize),
+    /// `u_l ≥ 1`: `−d_l ≤ 0`.
+    U(usize),
+}
+
+/// A working row `a·d ≤ b` with its cached half-solve: `z = L⁻¹ P a_w` (sparse, in the
+/// factor's order; `P H_ww Pᵀ = L Lᵀ`) and the primitive part `a_u` (`H_uu = 2I`), so that
+/// `a_i·H⁻¹a_j = z_i·z_j + a_u,i·a_u,j / 2` and `H⁻¹ Σ μ_j a_j = [Pᵀ L⁻ᵀ Σ μ_j z_j; Σ μ_j a_u,j / 2]`.
+#[derive(Debug, Clone)]
+struct WorkRow {
+    kind: Kind,
+    b: f64,
+    z: SparseVec,
+    au: Vec<f64>,
+}
+
+/// Everything that changes with the rows (the factor does not).
+#[derive(Debug, Clone, Default)]
+struct State {
+    rows: Vec<ConstraintRow>,
+    work: Vec<WorkRow>,
+    /// Lower triangle of `M`: `m[i][j] = a_i·y_j`, `j ≤ i`.
+    m: Vec<Vec<f64>>,
+    bound_of: HashMap<Kind, usize>,
+    /// Active working rows, in the order of `chol`.
+    active: Vec<usize>,
+    /// Cholesky factor of `M_AA`.
+    chol: Chol,
+    /// Multiplier of every working row (0 when not active).
+    mu: Vec<f64>,
+    w: Vec<f64>,
+    u: Vec<f64>,
+    active_bounds: usize,
+}
+
+/// Snapshot to roll back a failed push.
+struct Mark {
+    rows: usize,
+    work: usize,
+    active: Vec<usize>,
+    chol: Chol,
+    mu: Vec<f64>,
+}
+
+/// The dual active-set learner ([`Method::Dual`]); see the module documentation.
+#[derive(Debug)]
+pub struct DualActiveSet {
+    shape: QpShape,
+    lambda: f64,
+    /// `P H_ww Pᵀ = L Lᵀ`, factored once.
+    factor: SparseChol,
+    /// `n` zeros, scratch space for the sparse solves.
+    scratch: Vec<f64>,
+    st: State,
+}
+
+impl DualActiveSet {
+    /// Validates λ and the shape, and factors `H_ww = 4λL + 2(1 − λ)I` (eq. 12).
+    pub fn new(shape: QpShape, lambda: f64) -> Result<Self, LearnError> {
+        crate::problem::validate_lambda(lambda)?;
+        shape.validate()?;
+        let n = shape.cells();
+        let order = grid_nested_dissection(shape.width, shape.height);
+        let factor = SparseChol::from_upper_triplets(
+            n,
+            &hessian_ww_upper(&shape, lambda),
+            Some(&order),
+            true,
+        )
+        .map_err(|reason| LearnError::SolverFailed {
+            method: Method::Dual,
+            reason,
+        })?;
+        Ok(Self {
+            shape,
+            lambda,
+            factor,
+            scratch: vec![0.0; n],
+            st: State::fresh(&shape),
+        })
+    }
+
+    /// The multipliers of the correction rows at the current solution (one per row, `≥ 0`).
+    pub fn row_multipliers(&self) -> Vec<f64> {
+        let mut out = vec![0.0; self.st.rows.len()];
+        for (i, wr) in self.st.work.iter().enumerate() {
+            if let Kind::Row(k) = wr.kind {
+                out[k] = self.st.mu[i];
+            }
+        }
+        out
+    }
+}
+
+impl State {
+    fn fresh(shape: &QpShape) -> Self {
+        State {
+            w: vec![1.0; shape.cells()],
+            u: vec![1.0; shape.primitives],
+            ..State::default()
+        }
+    }
+
+    fn mark(&self) -> Mark {
+        Mark {
+            rows: self.rows.len(),
+            work: self.work.len(),
+            active: self.active.clone(),
+            chol: self.chol.clone(),
+            mu: self.mu.clone(),
+        }
+    }
+
+    fn rollback(&mut self, mk: Mark) {
+        self.rows.truncate(mk.rows);
+        self.work.truncate(mk.work);
+        self.m.truncate(mk.work);
+        self.bound_of.retain(|_, &mut i| i < mk.work);
+        self.active = mk.active;
+        self.chol = mk.chol;
+        self.mu = mk.mu;
+    }
+
+    fn mij(&self, i: usize, j: usize) -> f64 {
+        if j <= i {
+            self.m[i][j]
+        } else {
+            self.m[j][i]
+        }
+    }
+
+    /// Adds working rows of these kinds: one sparse half-solve each, and their rows of `M`.
+    fn add_work(
+        &mut self,
+        factor: &SparseChol,
+        scratch: &mut [f64],
+        kinds: &[Kind],
+        shape: &QpShape,
+    ) -> Result<(), LearnError> {
+        let m = shape.primitives;
+        for &kind in kinds {
+            let (env, au, b): (Vec<(usize, f64)>, Vec<f64>, f64) = match kind {
+                Kind::Row(k) => (
+                    self.rows[k].env.clone(),
+                    self.rows[k].motion.clone(),
+                    self.rows[k].rhs,
+                ),
+                Kind::W(j) => (vec![(j, -1.0)], vec![0.0; m], 1.0),
+                Kind::U(l) => {
+                    let mut au = vec![0.0; m];
+                    au[l] = -1.0;
+                    (Vec::new(), au, 0.0)
+                }
+            };
+            let z =
+                factor
+                    .forward_sparse(&env, scratch)
+                    .ok_or_else(|| LearnError::SolverFailed {
+                        method: Method::Dual,
+                        reason: "the Hessian factor is not supernodal".to_string(),
+                    })?;
+            self.work.push(WorkRow { kind, b, z, au });
+            let p = self.work.len() - 1;
+            if !matches!(kind, Kind::Row(_)) {
+                self.bound_of.insert(kind, p);
+            }
+            // row p of M: z_p·z_j + a_u,p·a_u,j / 2 for j ≤ p
+            let wp = &self.work[p];
+            wp.z.axpy_into(1.0, scratch);
+            let mut row = Vec::with_capacity(p + 1);
+            for wj in &self.work {
+                let u: f64 = wp.au.iter().zip(&wj.au).map(|(a, b)| a * b).sum();
+                row.push(wj.z.dot_dense(scratch) + u / 2.0);
+            }
+            for &i in &wp.z.idx {
+                scratch[i as usize] = 0.0;
+            }
+            self.m.push(row);
+            self.mu.push(0.0);
+        }
+        Ok(())
+    }
+
+    /// `a_i·d − b_i` from the multipliers (`a_i·d = −(Mμ)_i`) and its tolerance.
+    fn slack(&self, i: usize, support: &[usize]) -> (f64, f64) {
+        let mut s = 0.0;
+        let mut mag = 0.0;
+        for &j in support {
+            let t = self.mij(i, j) * self.mu[j];
+            s -= t;
+            mag += t.abs();
+        }
+        let b = self.work[i].b;
+        (s - b, VIOL_TOL * (1.0 + b.abs() + mag))
+    }
+
+    /// Goldfarb–Idnani iterations over the working rows until none is violated.
+    fn iterate(&mut self, iters: &mut u32) -> Result<(), LearnError> {
+        let limit = 50 * (self.work.len() as u64 + 10) + 10_000;
+        let mut steps: u64 = 0;
+        let mut entering: Option<usize> = None;
+        loop {
+            steps += 1;
+            if steps > limit {
+                return Err(LearnError::SolverFailed {
+                    method: Method::Dual,
+                    reason: format!("no convergence after {limit} active-set steps (cycling?)"),
+                });
+            }
+            let mut support = self.active.clone();
+            if let Some(p) = entering {
+                support.push(p);
+            }
+            let p = match entering {
+                Some(p) => p,
+                None => {
+                    // most violated working row, violation scaled by its H⁻¹-norm √M_pp
+                    let mut best: Option<(f64, usize)> = None;
+                    for i in 0..self.work.len() {
+                        if self.active.contains(&i) {
+                            continue;
+                        }
+                        let (v, tol) = self.slack(i, &support);
+                        if v > tol {
+                            let score = v / self.mij(i, i).max(1e-300).sqrt();
+                            if best.is_none_or(|(s, _)| score > s) {
+                                best = Some((score, i));
+                            }
+                        }
+                    }
+                    match best {
+                        Some((_, p)) => p,
+                        None => return Ok(()),
+                    }
+                }
+            };
+            entering = Some(p);
+            let map: Vec<f64> = self.active.iter().map(|&j| self.mij(j, p)).collect();
+            let l = self.chol.forward(&map);
+            let mpp = self.mij(p, p);
+            let delta2 = mpp - l.iter().map(|v| v * v).sum::<f64>();
+            let r = self.chol.backward(&l);
+            let mut support = self.active.clone();
+            support.push(p);
+            let (viol, _) = self.slack(p, &support);
+            let dependent = !(delta2 > DEP_TOL * mpp);
+            let t2 = if dependent {
+                f64::INFINITY
+            } else {
+                viol.max(0.0) / delta2
+            };
+            let mut t1 = f64::INFINITY;
+            let mut block = None;
+            for (idx, &j) in self.active.iter().enumerate() {
+                if r[idx] > 0.0 {
+                    let t = self.mu[j] / r[idx];
+                    if t < t1 {
+                        t1 = t;
+                        block = Some(idx);
+                    }
+                }
+            }
+            if t1.is_infinite() && t2.is_infinite() {
+                return Err(LearnError::Infeasible {
+                    reason: format!(
+                        "{} is violated by {viol:.3e}, depends linearly on the active constraints and no multiplier can decrease (dual unbounded)",
+                        self.describe(p)
+                    ),
+                });
+            }
+            *iters += 1;
+            let t = t1.min(t2);
+            for (idx, &j) in self.active.iter().enumerate() {
+                self.mu[j] = (self.mu[j] - t * r[idx]).max(0.0);
+            }
+            self.mu[p] += t;
+            match block {
+                Some(k) if t1 < t2 => {
+                    // partial step: the blocking row leaves the active set
+                    let j = self.active[k];
+                    self.mu[j] = 0.0;
+                    self.active.remove(k);
+                    self.chol.remove(k);
+                }
+                _ => {
+                    self.chol.append(l, delta2.sqrt());
+                    self.active.push(p);
+                    entering = None;
+                }
+            }
+        }
+    }
+
+    fn describe(&self, i: usize) -> String {
+        match self.work[i].kind {
+            Kind::Row(k) => format!("correction row {k}"),
+            Kind::W(j) => format!("bound w[{j}] >= 0"),
+            Kind::U(l) => format!("bound u[{l}] >= 1"),
+        }
+    }
+
+    /// Re-solves `M_AA μ_A = −b_A` (the exact multipliers of the active set); keeps the
+    /// iteration's multipliers if rounding would make any of them negative.
+    fn refine_multipliers(&mut self) {
+        let b: Vec<f64> = self.active.iter().map(|&j| -self.work[j].b).collect();
+        let mu = self.chol.solve(&b);
+        let scale = mu.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+        if mu.iter().all(|v| v.is_finite() && *v >= -1e-12 * scale) {
+            for (&j, v) in self.active.iter().zip(mu) {
+                self.mu[j] = v.max(0.0);
+            }
+        }
+    }
+
+    /// `d = −H⁻¹ Σ_{j∈A} μ_j a_j`: one dense backward solve.
+    fn primal(
+        &self,
+        factor: &SparseChol,
+        shape: &QpShape,
+    ) -> Result<(Vec<f64>, Vec<f64>), LearnError> {
+        let mut v = vec![0.0; shape.cells()];
+        let mut du = vec![0.0; shape.primitives];
+        for &j in &self.active {
+            let (mu, wr) = (self.mu[j], &self.work[j]);
+            wr.z.axpy_into(-mu, &mut v);
+            for (d, a) in du.iter_mut().zip(&wr.au) {
+                *d -= mu * a / 2.0;
+            }
+        }
+        let dw = factor.backward(v).ok_or_else(|| LearnError::SolverFailed {
+            method: Method::Dual,
+            reason: "the Hessian factor is not supernodal".to_string(),
+        })?;
+        Ok((dw, du))
+    }
+
+    /// Solves to optimality over all constraints: iterate, then add violated bounds, repeat.
+    fn solve(
+        &mut self,
+        factor: &SparseChol,
+        scratch: &mut [f64],
+        shape: &QpShape,
+        lambda: f64,
+    ) -> Result<Update, LearnError> {
+        let start = Instant::now();
+        let mut iters = 0u32;
+        if self.rows.is_empty() {
+            return Ok(self.finish(
+                vec![0.0; shape.cells()],
+                vec![0.0; shape.primitives],
+                0,
+                start,
+            ));
+        }
+        if let Some(k) = self.rows.iter().position(|r| r.is_zero()) {
+            return Err(LearnError::Infeasible {
+                reason: format!(
+                    "correction row {k} has the presented path's features exactly, so 0 <= -epsilon would be required"
+                ),
+            });
+        }
+        let mut batch = 16usize;
+        loop {
+            self.iterate(&mut iters)?;
+            self.refine_multipliers();
+            let (dw, du) = self.primal(factor, shape)?;
+            // violated bounds not yet working rows
+            let mut viol: Vec<(f64, Kind)> = Vec::new();
+            for (j, &d) in dw.iter().enumerate() {
+                if d < -1.0 - BOUND_TOL && !self.bound_of.contains_key(&Kind::W(j)) {
+                    viol.push((-1.0 - d, Kind::W(j)));
+                }
+            }
+            for (l, &d) in du.iter().enumerate() {
+                if d < -BOUND_TOL && !self.bound_of.contains_key(&Kind::U(l)) {
+                    viol.push((-d, Kind::U(l)));
+                }
+            }
+            if viol.is_empty() {
+                self.verify(shape, lambda, &dw, &du)?;
+                return Ok(self.finish(dw, du, iters, start));
+            }
+            viol.sort_by(|a, b| b.0.total_cmp(&a.0));
+            viol.truncate(batch);
+            batch = (batch * 2).min(1024);
+            let kinds: Vec<Kind> = viol.into_iter().map(|(_, k)| k).collect();
+            self.add_work(factor, scratch, &kinds, shape)?;
+        }
+    }
+
+    /// Explicit KKT verification of the final point (see [`KKT_TOL`]).
+    fn verify(
+        &self,
+        shape: &QpShape,
+        lambda: f64,
+        dw: &[f64],
+        du: &[f64],
+    ) -> Result<(), LearnError> {
+        let fail = |what: String| LearnError::SolverFailed {
+            method: Method::Dual,
+            reason: format!("KKT verification failed: {what}"),
+        };
+        // stationarity: H d + Σ μ_j a_j = 0
+        let (mut gw, mut gu) = hessian_mul(shape, lambda, dw, du);
+        let mut aw = vec![0.0; dw.len()];
+        let mut au = vec![0.0; du.len()];
+        for &j in &self.active {
+            let mu = self.mu[j];
+            match self.work[j].kind {
+                Kind::Row(k) => {
+                    for &(c, g) in &self.rows[k].env {
+                        aw[c] += mu * g;
+                    }
+                    for (a, g) in au.iter_mut().zip(&self.rows[k].motion) {
+                        *a += mu * g;
+                    }
+                }
+                Kind::W(c) => aw[c] -= mu,
+                Kind::U(l) => au[l] -= mu,
+            }
+        }
+        let scale = aw.iter().chain(&au).fold(1.0f64, |a, v| a.max(v.abs()));
+        for (g, a) in gw.iter_mut().zip(&aw).chain(gu.iter_mut().zip(&au)) {
+            *g += a;
+        }
+        let stat = gw.iter().chain(&gu).fold(0.0f64, |a, v| a.max(v.abs()));
+        if !(stat <= KKT_TOL * scale) {
+            return Err(fail(format!(
+                "stationarity residual {stat:.3e} (scale {scale:.3e})"
+            )));
+        }
+        // primal feasibility of the rows, complementary slackness of the active ones
+        for (i, wr) in self.work.iter().enumerate() {
+            if let Kind::Row(k) = wr.kind {
+                let r = &self.rows[k];
+                let v = r.dot(dw, du) - r.rhs;
+                let tol = KKT_TOL * (1.0 + r.rhs.abs() + r.abs_dot(dw, du));
+                if v > tol {
+                    return Err(fail(format!("correction row {k} violated by {v:.3e}")));
+                }
+                if self.mu[i] > 0.0 && v.abs() > tol {
+                    return Err(fail(format!(
+                        "correction row {k} has multiplier {:.3e} but slack {v:.3e}",
+                        self.mu[i]
+                    )));
+                }
+            }
+        }
+        for &j in &self.active {
+            let (v, tol) = match self.work[j].kind {
+                Kind::W(c) => (dw[c] + 1.0, KKT_TOL),
+                Kind::U(l) => (du[l], KKT_TOL),
+                Kind::Row(_) => continue,
+            };
+            if v.abs() > tol {
+                return Err(fail(format!(
+                    "active {} has slack {v:.3e}",
+                    self.describe(j)
+                )));
+            }
+        }
+        // bounds (working bound rows were satisfied to VIOL_TOL, others to BOUND_TOL)
+        let worst = dw
+            .iter()
+            .map(|d| -1.0 - d)
+            .chain(du.iter().map(|d| -d))
+            .fold(0.0f64, f64::max);
+        if worst > KKT_TOL {
+            return Err(fail(format!("a bound is violated by {worst:.3e}")));
+        }
+        Ok(())
+    }
+
+    /// Stores the answer `x = 1 + d` (bounds snapped exactly) and reports it.
+    fn finish(&mut self, dw: Vec<f64>, du: Vec<f64>, iterations: u32, start: Instant) -> Update {
+        let mut w: Vec<f64> = dw.into_iter().map(|d| (1.0 + d).max(0.0)).collect();
+        let mut u: Vec<f64> = du.into_iter().map(|d| (1.0 + d).max(1.0)).collect();
+        let mut active_bounds = 0;
+        for &j in &self.active {
+            match self.work[j].kind {
+                Kind::W(c) => {
+                    w[c] = 0.0;
+                    active_bounds += 1;
+                }
+                Kind::U(l) => {
+                    u[l] = 1.0;
+                    active_bounds += 1;
+                }
+                Kind::Row(_) => {}
+            }
+        }
+        self.w = w;
+        self.u = u;
+        self.active_bounds = active_bounds;
+        Update {
+            w: self.w.clone(),
+            u: self.u.clone(),
+            status: SolveStatus::Solved,
+            iterations,
+            solve_time: start.elapsed(),
+            active_bounds,
+        }
+    }
+}
+
+impl WeightUpdate for DualActiveSet {
+    fn push(&mut self, c: &Correction) -> Result<Update, LearnError> {
+        let start = Instant::now();
+        let row = ConstraintRow::new(&self.shape, c, self.st.rows.len())?;
+        let mark = self.st.mark();
+        let k = self.st.rows.len();
+        self.st.rows.push(row);
+        let res = self
+            .st
+            .add_work(
+                &self.factor,
+                &mut self.scratch,
+                &[Kind::Row(k)],
+                &self.shape,
+            )
+            .and_then(|()| {
+                self.st
+                    .solve(&self.factor, &mut self.scratch, &self.shape, self.lambda)
+            });
+        match res {
+            Ok(mut up) => {
+                up.solve_time = start.elapsed();
+                Ok(up)
+            }
+            Err(e) => {
+                self.st.rollback(mark);
+                Err(e)
+            }
+        }
+    }
+
+    fn reset(&mut self, rows: &[Correction]) -> Result<Update, LearnError> {
+        let start = Instant::now();
+        let rows = crate::problem::rows_of(&self.shape, rows)?;
+        let mut st = State::fresh(&self.shape);
+        let kinds: Vec<Kind> = (0..rows.len()).map(Kind::Row).collect();
+        st.rows = rows;
+        st.add_work(&self.factor, &mut self.scratch, &kinds, &self.shape)?;
+        let mut up = st.solve(&self.factor, &mut self.scratch, &self.shape, self.lambda)?;
+        up.solve_time = start.elapsed();
+        self.st = st;
+        Ok(up)
+    }
+
+    fn weights(&self) -> (&[f64], &[f64]) {
+        (&self.st.w, &self.st.u)
+    }
+
+    fn len(&self) -> usize {
+        self.st.rows.len()
+    }
+
+    fn method(&self) -> Method {
+        Method::Dual
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use planner::features::PathFeatures;
+
+    #[test]
+    fn single_row_closed_form() {
+        // one row g·d ≤ b with H = 2I (λ = 0): d = b g / |g|² when violated (no bound active)
+        let shape = QpShape {
+            width: 3,
+            height: 1,
+            primitives: 1,
+        };
+        let mut s = DualActiveSet::new(shape, 0.0).unwrap();
+        let c = Correction::new(
+            PathFeatures {
+                env: vec![(0, 1.0)],
+                motion: vec![0.0],
+            },
+            PathFeatures {
+                env: vec![(1, 1.0)],
+                motion: vec![0.0],
+            },
+            0.5,
+        );
+        // g = e1 − e0, b = −0.5, need w1 − w0 ≤ −0.5: d = (0.25, −0.25)
+        let up = s.push(&c).unwrap();
+        assert!((up.w[0] - 1.25).abs() < 1e-14 && (up.w[1] - 0.75).abs() < 1e-14);
+        assert_eq!(up.w[2], 1.0);
+        assert_eq!(s.row_multipliers().len(), 1);
+    }
+}

@@ -1,0 +1,108 @@
+//! The learner as a service: answers `UPDATE` and `RESET` requests (see
+//! `lfc_shared::messages`). It keeps the trial's correction rows (and, for `dual`, the
+//! factorisation) between requests.
+
+use lfc_shared::messages::{self, features::read_features};
+use lfc_shared::protocol::{ErrorCode, PayloadReader, PayloadWriter, RequestHeader, RequestKind};
+use lfc_shared::rpc::{Handler, Reply, ServiceError};
+
+use crate::{Correction, LearnError, Margin, Update, WeightUpdate};
+
+/// Serves one learner over IPC.
+pub struct LearnerService {
+    update: Box<dyn WeightUpdate>,
+    margin: Margin,
+    primitives: usize,
+    cells: usize,
+    last: Option<Update>,
+}
+
+impl LearnerService {
+    /// Serve `update` with margin rule `margin`.
+    pub fn new(
+        update: Box<dyn WeightUpdate>,
+        margin: Margin,
+        cells: usize,
+        primitives: usize,
+    ) -> Self {
+        Self {
+            update,
+            margin,
+            primitives,
+            cells,
+            last: None,
+        }
+    }
+
+    fn margin(&self, presented_cost: f64) -> f64 {
+        match self.margin {
+            Margin::Absolute(e) => e,
+            Margin::RelativeToPresented(r) => r * presented_cost,
+        }
+    }
+
+    fn reply(&mut self, r: Result<Update, LearnError>) -> Result<Reply, ServiceError> {
+        match r {
+            Ok(up) => {
+                let scalars = [
+                    up.solve_time.as_secs_f64() * 1e3,
+                    up.iterations as f64,
+                    up.active_bounds as f64,
+                    0.0,
+                ];
+                self.last = Some(up);
+                Ok(Reply {
+                    layout: messages::update::response_layout(self.cells, self.primitives),
+                    scalars,
+                    flags: 0,
+                })
+            }
+            Err(LearnError::Infeasible { .. }) => Err(ServiceError::new(
+                ErrorCode::INFEASIBLE,
+                r.err().map(|e| e.to_string()).unwrap_or_default(),
+            )),
+            Err(e) => Err(ServiceError::invalid_value(e.to_string())),
+        }
+    }
+}
+
+impl Handler for LearnerService {
+    fn handle(
+        &mut self,
+        header: &RequestHeader,
+        r: &PayloadReader<'_>,
+    ) -> Result<Reply, ServiceError> {
+        let m = self.primitives;
+        let bad = |e: lfc_shared::ProtocolError| ServiceError::malformed(e.to_string());
+        match header.kind {
+            RequestKind::UPDATE => {
+                use messages::update::*;
+                let p = read_features(r, P_CELLS, P_LENGTHS, P_MOTION, m).map_err(bad)?;
+                let q = read_features(r, Q_CELLS, Q_LENGTHS, Q_MOTION, m).map_err(bad)?;
+                let c = Correction::new(p, q, self.margin(header.scalars[0]));
+                let result = self.update.push(&c);
+                self.reply(result)
+            }
+            RequestKind::RESET => {
+                let pairs = messages::reset::read_request(r, m).map_err(bad)?;
+                let rows: Vec<Correction> = pairs
+                    .into_iter()
+                    .map(|(p, q, cost)| {
+                        let e = self.margin(cost);
+                        Correction::new(p, q, e)
+                    })
+                    .collect();
+                let result = self.update.reset(&rows);
+                self.reply(result)
+            }
+            other => Err(ServiceError::unknown_kind(other)),
+        }
+    }
+
+    fn write(&mut self, out: &mut PayloadWriter<'_>) {
+        if let Some(up) = self.last.take() {
+            out.f64_mut(messages::update::W).copy_from_slice(&up.w);
+            out.f64_mut(messages::update::U).copy_from_slice(&up.u);
+        }
+    }
+}

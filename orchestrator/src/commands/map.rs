@@ -1,0 +1,66 @@
+//! `orchestrator map`: what a map looks like to the planner.
+
+use anyhow::Result;
+use planner::{CostMap, Lattice, PrimitiveSet};
+
+use crate::exit::input;
+
+/// Options of `orchestrator map`.
+#[derive(Debug, clap::Args)]
+pub struct MapArgs {
+    /// `campus` (the embedded map), a Moving AI `.map` file or a ROS map_server `.yaml` file.
+    #[arg(long, default_value = "campus")]
+    pub map: String,
+    /// Cost cells of N × N map pixels.
+    #[arg(long, default_value_t = 1)]
+    pub downsample: usize,
+}
+
+/// Load the map named by the flags, as bad input on failure.
+pub fn load_map(map: &str, downsample: usize) -> Result<CostMap> {
+    CostMap::load(map, downsample).map_err(input)
+}
+
+/// Print the map's size, its free cells, the lattice's vertices and edges, and draw it.
+pub fn run(args: &MapArgs) -> Result<()> {
+    let map = load_map(&args.map, args.downsample)?;
+    let t = std::time::Instant::now();
+    let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+    let build = t.elapsed();
+    println!("map        {} (downsample {})", args.map, args.downsample);
+    println!(
+        "size       {} × {} = {} cells",
+        map.width(),
+        map.height(),
+        map.cells()
+    );
+    println!(
+        "free       {} cells ({:.1} %)",
+        map.free_cells(),
+        100.0 * map.free_cells() as f64 / map.cells() as f64
+    );
+    println!("vertices   {}", lattice.num_vertices());
+    println!("edges      {}", lattice.num_edges());
+    println!("lattice    built in {:.1} ms", build.as_secs_f64() * 1e3);
+    println!();
+    print!("{}", draw(&map, 120));
+    Ok(())
+}
+
+/// The map as text (`#` obstacle, `.` free), scaled down to at most `max_cols` columns.
+pub fn draw(map: &CostMap, max_cols: usize) -> String {
+    let step = map.width().div_ceil(max_cols.max(1)).max(1);
+    let mut s = String::new();
+    for row in (0..map.height()).step_by(step) {
+        for col in (0..map.width()).step_by(step) {
+            let blocked = (row..(row + step).min(map.height()))
+                .flat_map(|r| (col..(col + step).min(map.width())).map(move |c| (c, r)))
+                .filter(|&(c, r)| map.is_obstacle(map.index(c, r)))
+                .count();
+            let total = step.min(map.width() - col) * step.min(map.height() - row);
+            s.push(if 2 * blocked > total { '#' } else { '.' });
+        }
+        s.push('\n');
+    }
+    s
+}

@@ -1,0 +1,202 @@
+//! `orchestrator run`: one trial of Algorithm 1 over the real processes.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use serde_json::json;
+
+use crate::config::{MarginRule, TrialConfig, UserSpec};
+use crate::exit::InputError;
+use crate::results::{load_state_file, OutDir, TrialKey};
+use crate::runner::{run_in_process, run_over_ipc, start_state, World};
+use crate::trial::TrialState;
+
+/// Options of `orchestrator run`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RunArgs {
+    /// `campus`, a Moving AI `.map` file or a ROS map_server `.yaml` file.
+    #[arg(long, default_value = "campus")]
+    pub map: String,
+    /// Cost cells of N × N map pixels.
+    #[arg(long, default_value_t = 1)]
+    pub downsample: usize,
+    /// Iterations K of Algorithm 1.
+    #[arg(long, default_value_t = 20)]
+    pub iterations: usize,
+    /// Training tasks (corrections are asked for these).
+    #[arg(long, default_value_t = 10)]
+    pub train: usize,
+    /// Test tasks (never corrected; they measure generalisation).
+    #[arg(long, default_value_t = 20)]
+    pub test: usize,
+    /// Areas of the simulated user's hidden preferences, drawn from its library of 60.
+    #[arg(long, default_value_t = 25)]
+    pub constraints: usize,
+    /// λ ∈ [0, 1): generalisation (neighbour smoothness) against regularisation (eq. 12).
+    #[arg(long, default_value_t = 0.5)]
+    pub lambda: f64,
+    /// Margin ε of each correction's inequality, in cost units (one free cell at the prior
+    /// costs 2).
+    #[arg(long, default_value_t = 3.0, conflicts_with = "epsilon_relative")]
+    pub epsilon: f64,
+    /// Margin as a share of the presented path's cost instead: ε_k = r · C(P^k, w^k, u^k).
+    #[arg(long)]
+    pub epsilon_relative: Option<f64>,
+    /// `dual` (default), `clarabel` or `naive`.
+    #[arg(long, default_value = "dual")]
+    pub method: String,
+    /// The built-in simulated user: `optimal` or `uniform`.
+    #[arg(long, default_value = "optimal")]
+    pub user: String,
+    /// Any other user process, by its command line; `--run-id ID --map MAP --downsample N
+    /// --seed S` are appended.
+    #[arg(long)]
+    pub user_cmd: Option<String>,
+    /// Hidden cell weights from a weight-grid file instead of the constraint library.
+    #[arg(long)]
+    pub preferences: Option<String>,
+    /// Seed of tasks, hidden preferences and the user's random choices.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Seconds a child may take to answer one request.
+    #[arg(long, default_value_t = 30.0)]
+    pub timeout: f64,
+    /// Rejected corrections in a row after which the trial stops.
+    #[arg(long, default_value_t = 5)]
+    pub max_rejections: usize,
+    /// Folder for results.
+    #[arg(long, default_value = "out/run")]
+    pub out: PathBuf,
+    /// Continue the interrupted run saved in this folder (its saved configuration is used).
+    #[arg(long)]
+    pub resume: Option<PathBuf>,
+    /// Call planner, learner and user in this process instead of as processes.
+    #[arg(long)]
+    pub in_process: bool,
+}
+
+impl RunArgs {
+    /// The trial configuration the flags describe.
+    pub fn config(&self) -> TrialConfig {
+        TrialConfig {
+            map: self.map.clone(),
+            downsample: self.downsample,
+            iterations: self.iterations,
+            train: self.train,
+            test: self.test,
+            constraints: self.constraints,
+            lambda: self.lambda,
+            margin: match self.epsilon_relative {
+                Some(r) => MarginRule::Relative(r),
+                None => MarginRule::Absolute(self.epsilon),
+            },
+            method: self.method.clone(),
+            user: match &self.user_cmd {
+                Some(c) => UserSpec::Command(c.clone()),
+                None => UserSpec::Simulated(self.user.clone()),
+            },
+            preferences: self.preferences.clone(),
+            seed: self.seed,
+            timeout_s: self.timeout,
+            max_rejections: self.max_rejections,
+        }
+    }
+}
+
+/// The key of the single trial of `run`.
+pub fn run_key() -> TrialKey {
+    TrialKey {
+        experiment: "run".into(),
+        arm: "run".into(),
+        trial: 0,
+    }
+}
+
+/// Run one trial and print its learning curve.
+pub fn run(args: &RunArgs) -> Result<()> {
+    let key = run_key();
+    let (out, config, resume) = match &args.resume {
+        Some(dir) => {
+            let out = OutDir::create(dir)?;
+            let path = out.state_path(&key);
+            if !path.exists() {
+                return Err(InputError(format!(
+                    "--resume {}: no saved trial state at {}",
+                    dir.display(),
+                    path.display()
+                ))
+                .into());
+            }
+            let saved = load_state_file(&path)?;
+            (out, saved.config, true)
+        }
+        None => (OutDir::create(&args.out)?, args.config(), false),
+    };
+    config.validate()?;
+    let world = World::load(&config)?;
+    let mut state = start_state(&world, &config, &key, Some(&out), resume)?;
+    out.write_json(
+        "config.json",
+        &json!({
+            "config": config,
+            "tasks": { "train": state.train, "test": state.test },
+            "orchestrator_version": env!("CARGO_PKG_VERSION"),
+            "transport": if args.in_process { "in-process" } else { "iceoryx2" },
+        }),
+    )?;
+    if state.finished() {
+        tracing::info!("the saved trial is already complete");
+    } else if args.in_process {
+        run_in_process(&world, &mut state, &key, Some(&out))?;
+    } else {
+        run_over_ipc(&world, &mut state, &key, Some(&out))?;
+    }
+    print_curve(&state);
+    out.write_json("summary.json", &trial_summary(&state))?;
+    println!("results in {}", out.root().display());
+    Ok(())
+}
+
+/// A machine-readable summary of one trial.
+pub fn trial_summary(state: &TrialState) -> serde_json::Value {
+    let last = state.last();
+    let total: f64 = state.records.iter().map(|r| r.total_ms).sum();
+    let ipc: f64 = state.records.iter().map(|r| r.ipc_ms).sum();
+    json!({
+        "final_train_error": last.and_then(|r| r.train_error),
+        "final_test_error": last.and_then(|r| r.test_error),
+        "corrections": state.pairs.len(),
+        "iterations": state.records.len().saturating_sub(1),
+        "trial_ms": total,
+        "ipc_ms": ipc,
+        "ipc_share": if total > 0.0 { ipc / total } else { 0.0 },
+    })
+}
+
+/// Print the learning curve and the time split.
+pub fn print_curve(state: &TrialState) {
+    let f = |e: Option<f64>| e.map(|x| format!("{x:.4}")).unwrap_or_else(|| "-".into());
+    println!(
+        "{:>4}  {:<12} {:>9} {:>9} {:>5} {:>9}",
+        "k", "event", "train", "test", "corr", "solver ms"
+    );
+    for r in &state.records {
+        println!(
+            "{:>4}  {:<12} {:>9} {:>9} {:>5} {:>9.2}",
+            r.iteration,
+            r.event,
+            f(r.train_error),
+            f(r.test_error),
+            r.corrections,
+            r.solver_ms
+        );
+    }
+    let total: f64 = state.records.iter().map(|r| r.total_ms).sum();
+    let ipc: f64 = state.records.iter().map(|r| r.ipc_ms).sum();
+    let solver: f64 = state.records.iter().map(|r| r.solver_ms).sum();
+    let planner: f64 = state.records.iter().map(|r| r.planner_ms).sum();
+    println!(
+        "trial {total:.1} ms: planner requests {planner:.1} ms, solver {solver:.1} ms, IPC {ipc:.2} ms ({:.1} % of the trial)",
+        if total > 0.0 { 100.0 * ipc / total } else { 0.0 }
+    );
+}

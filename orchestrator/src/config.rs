@@ -1,0 +1,132 @@
+//! What a trial needs to run, and to be rerun exactly.
+
+use serde::{Deserialize, Serialize};
+
+use crate::exit::InputError;
+
+/// How the margin `ε_k` of a correction's inequality (eq. 11) is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum MarginRule {
+    /// The same `ε` for every correction, in cost units (one free cell at the prior costs 2).
+    Absolute(f64),
+    /// `ε_k = r · C(P^k, w^k, u^k)`: a share of the presented path's cost under the weights it
+    /// was planned with (carries over between maps of different sizes).
+    Relative(f64),
+}
+
+/// Which user answers the corrections.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub enum UserSpec {
+    /// The built-in simulated user of this kind (`optimal` or `uniform`).
+    Simulated(String),
+    /// Any user process, by its command line (the documented arguments are appended).
+    Command(String),
+}
+
+/// Everything one trial of Algorithm 1 depends on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialConfig {
+    /// Map source: `campus`, a Moving AI file or a ROS YAML file.
+    pub map: String,
+    /// Cost cells of N × N map pixels.
+    pub downsample: usize,
+    /// Iterations `K`.
+    pub iterations: usize,
+    /// Training tasks.
+    pub train: usize,
+    /// Test tasks.
+    pub test: usize,
+    /// Areas the simulated user draws from its library of 60.
+    pub constraints: usize,
+    /// Generalisation weight `λ ∈ [0, 1)` (eq. 12).
+    pub lambda: f64,
+    /// The margin rule.
+    pub margin: MarginRule,
+    /// `dual`, `clarabel` or `naive`.
+    pub method: String,
+    /// Who corrects.
+    pub user: UserSpec,
+    /// Hidden preferences from a file instead of the constraint library.
+    pub preferences: Option<String>,
+    /// The trial's seed: tasks, the user's hidden weights and its random choices derive from it.
+    pub seed: u64,
+    /// Seconds a child may take to answer one request.
+    pub timeout_s: f64,
+    /// Rejected corrections in a row after which the trial stops.
+    pub max_rejections: usize,
+}
+
+impl Default for TrialConfig {
+    fn default() -> Self {
+        Self {
+            map: "campus".into(),
+            downsample: 1,
+            iterations: 20,
+            train: 10,
+            test: 20,
+            constraints: 25,
+            lambda: 0.5,
+            margin: MarginRule::Absolute(3.0),
+            method: "dual".into(),
+            user: UserSpec::Simulated("optimal".into()),
+            preferences: None,
+            seed: 1,
+            timeout_s: 30.0,
+            max_rejections: 5,
+        }
+    }
+}
+
+impl TrialConfig {
+    /// Check every parameter; the error names the flag and what was expected.
+    pub fn validate(&self) -> Result<(), InputError> {
+        let bad = |m: String| Err(InputError(m));
+        if self.iterations == 0 {
+            return bad("--iterations 0: expected at least 1 iteration".into());
+        }
+        if self.train == 0 {
+            return bad("--train 0: expected at least 1 training task".into());
+        }
+        if !(self.lambda >= 0.0 && self.lambda < 1.0) {
+            return bad(format!(
+                "--lambda {}: expected a number in [0, 1) (λ = 1 would drive all weights toward 0)",
+                self.lambda
+            ));
+        }
+        match self.margin {
+            MarginRule::Absolute(e) if !(e > 0.0 && e.is_finite()) => {
+                return bad(format!("--epsilon {e}: expected a positive number"))
+            }
+            MarginRule::Relative(r) if !(r > 0.0 && r.is_finite()) => {
+                return bad(format!(
+                    "--epsilon-relative {r}: expected a positive number"
+                ))
+            }
+            _ => {}
+        }
+        if !["dual", "clarabel", "naive"].contains(&self.method.as_str()) {
+            return bad(format!(
+                "--method {}: expected dual, clarabel or naive",
+                self.method
+            ));
+        }
+        if let UserSpec::Simulated(kind) = &self.user {
+            if !["optimal", "uniform"].contains(&kind.as_str()) {
+                return bad(format!("--user {kind}: expected optimal or uniform"));
+            }
+        }
+        if self.downsample == 0 {
+            return bad("--downsample 0: expected a whole number of at least 1".into());
+        }
+        if !(self.timeout_s > 0.0 && self.timeout_s.is_finite()) {
+            return bad(format!(
+                "--timeout {}: expected positive seconds",
+                self.timeout_s
+            ));
+        }
+        if self.max_rejections == 0 {
+            return bad("--max-rejections 0: expected at least 1".into());
+        }
+        Ok(())
+    }
+}

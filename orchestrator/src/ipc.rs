@@ -1,0 +1,553 @@
+//! The planner, learner and user as child processes, reached over iceoryx2 (SPEC §10).
+
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use lfc_shared::messages;
+use lfc_shared::{
+    cleanup_dead_nodes, cleanup_run, ChildProcess, Client, ErrorCode, Layout, RequestKind,
+    RpcError, RunId, LEARNER, PLANNER, USER,
+};
+use planner::{PathFeatures, Task, VertexId};
+
+use crate::config::{MarginRule, TrialConfig, UserSpec};
+use crate::exit::{InputError, ProcessError};
+use crate::ports::{LearnedWeights, LearnerPort, PlannedPath, PlannerPort, UserAnswer, UserPort};
+
+/// How long a child may take to come up.
+pub const STARTUP_TIMEOUT: Duration = Duration::from_secs(20);
+
+/// Where the other executables are: `LFC_BIN_DIR`, else beside this executable (or one folder
+/// up, for test executables in `target/<profile>/deps`).
+pub fn find_binary(name: &str) -> Result<PathBuf> {
+    if let Ok(dir) = std::env::var("LFC_BIN_DIR") {
+        let p = PathBuf::from(dir).join(name);
+        if p.is_file() {
+            return Ok(p);
+        }
+    }
+    let exe = std::env::current_exe().context("locating this executable")?;
+    for dir in exe.ancestors().skip(1).take(2) {
+        let p = dir.join(name);
+        if p.is_file() {
+            return Ok(p);
+        }
+    }
+    Err(InputError(format!(
+        "cannot find the `{name}` executable beside {} (build the workspace with `cargo build --release --workspace --bins`, or set LFC_BIN_DIR)",
+        exe.display()
+    ))
+    .into())
+}
+
+/// One child process and the client of its service.
+pub struct Peer {
+    client: Client,
+    process: ChildProcess,
+    timeout: Duration,
+    compute_ms: f64,
+}
+
+/// A fatal transport or process error, naming the child.
+fn fatal(process: &mut ChildProcess, e: RpcError) -> anyhow::Error {
+    // Prefer the exit status when the child is gone: it says more than "disconnected".
+    if let Err(dead) = process.check_alive() {
+        return ProcessError(dead.to_string()).into();
+    }
+    match e {
+        RpcError::Timeout { .. } => {
+            let name = process.name().to_string();
+            let pid = process.pid();
+            let _ = process.kill();
+            ProcessError(format!(
+                "{name} (pid {pid}) did not answer in time and was killed: {e}"
+            ))
+            .into()
+        }
+        other => ProcessError(format!(
+            "{} (pid {}): {other}",
+            process.name(),
+            process.pid()
+        ))
+        .into(),
+    }
+}
+
+impl Peer {
+    /// Spawn `cmd` as `name` and connect to its `service`.
+    pub fn start(
+        name: &str,
+        cmd: Command,
+        run: &RunId,
+        service: &str,
+        timeout: Duration,
+    ) -> Result<Self> {
+        let mut process = ChildProcess::spawn_command(name, cmd, true)
+            .map_err(|e| ProcessError(format!("starting {name}: {e}")))?;
+        let client = {
+            let mut alive = process.liveness();
+            Client::connect_with(run, service, STARTUP_TIMEOUT, &mut alive)
+        };
+        let client = match client {
+            Ok(c) => c,
+            Err(e) => return Err(fatal(&mut process, e).context(format!("{name} never came up"))),
+        };
+        tracing::info!("started {name} (pid {})", process.pid());
+        Ok(Self {
+            client,
+            process,
+            timeout,
+            compute_ms: 0.0,
+        })
+    }
+
+    /// The child's pid.
+    pub fn pid(&self) -> u32 {
+        self.process.pid()
+    }
+
+    /// Ask the child to exit and wait for it.
+    pub fn shutdown(&mut self) -> Result<()> {
+        {
+            let mut alive = self.process.liveness();
+            let _ = self.client.shutdown(Duration::from_secs(2), &mut alive);
+        }
+        self.process
+            .wait_exit(Duration::from_secs(3))
+            .map_err(|e| ProcessError(e.to_string()).into())
+    }
+}
+
+/// Build a request, send it, and hand the response to `read`; a remote refusal becomes
+/// `Ok(Err(text))`, everything else that fails is fatal.
+fn call<T>(
+    peer: &mut Peer,
+    kind: u32,
+    scalars: [f64; 4],
+    layout: &Layout,
+    fill: impl FnOnce(&mut lfc_shared::PayloadWriter<'_>),
+    read: impl FnOnce(&lfc_shared::Response<'_>) -> std::result::Result<T, String>,
+) -> Result<std::result::Result<T, (u32, String)>> {
+    let Peer {
+        client,
+        process,
+        timeout,
+        compute_ms,
+    } = peer;
+    let result = {
+        let mut alive = process.liveness();
+        match client.call(kind, scalars, layout, fill, *timeout, &mut alive) {
+            Ok(resp) => {
+                *compute_ms += resp.scalars()[0].max(0.0);
+                Ok(Ok(read(&resp).map_err(|e| (ErrorCode::MALFORMED, e))))
+            }
+            Err(RpcError::Remote { code, message, .. }) => Ok(Err((code, message))),
+            Err(e) => Err(e),
+        }
+    };
+    match result {
+        Ok(Ok(Ok(v))) => Ok(Ok(v)),
+        Ok(Ok(Err(e))) | Ok(Err(e)) => Ok(Err(e)),
+        Err(e) => Err(fatal(process, e)),
+    }
+}
+
+/// The planner process.
+pub struct IpcPlanner {
+    peer: Peer,
+    primitives: usize,
+}
+
+impl PlannerPort for IpcPlanner {
+    fn plan(&mut self, w: &[f64], u: &[f64], tasks: &[Task]) -> Result<Vec<PlannedPath>> {
+        let m = self.primitives;
+        let pairs: Vec<(u32, u32)> = tasks.iter().map(|t| (t.start, t.goal)).collect();
+        let layout = messages::plan::request_layout(w.len(), u.len(), tasks.len());
+        let r = call(
+            &mut self.peer,
+            RequestKind::PLAN,
+            [0.0; 4],
+            &layout,
+            |out| messages::plan::write_request(out, w, u, &pairs),
+            |resp| messages::plan::read_response(&resp.payload(), m).map_err(|e| e.to_string()),
+        )?;
+        match r {
+            Ok(paths) if paths.len() == tasks.len() => Ok(paths
+                .into_iter()
+                .map(|p| PlannedPath {
+                    vertices: p.vertices,
+                    features: p.features,
+                    cost: p.cost,
+                })
+                .collect()),
+            Ok(paths) => Err(ProcessError(format!(
+                "the planner returned {} paths for {} tasks",
+                paths.len(),
+                tasks.len()
+            ))
+            .into()),
+            Err((code, e)) => Err(ProcessError(format!(
+                "the planner refused to plan ({}): {e}",
+                ErrorCode::name(code)
+            ))
+            .into()),
+        }
+    }
+
+    fn features(
+        &mut self,
+        path: &[VertexId],
+        w: &[f64],
+        u: &[f64],
+    ) -> Result<std::result::Result<(PathFeatures, f64), String>> {
+        use messages::features::*;
+        let m = self.primitives;
+        let layout = request_layout(w.len(), u.len(), path.len());
+        let r = call(
+            &mut self.peer,
+            RequestKind::FEATURES,
+            [0.0; 4],
+            &layout,
+            |out| {
+                out.f64_mut(W).copy_from_slice(w);
+                out.f64_mut(U).copy_from_slice(u);
+                out.u32_mut(PATH).copy_from_slice(path);
+            },
+            |resp| {
+                read_features(&resp.payload(), ENV_CELLS, ENV_LENGTHS, MOTION, m)
+                    .map(|f| (f, resp.scalars()[1]))
+                    .map_err(|e| e.to_string())
+            },
+        )?;
+        Ok(r.map_err(|(_, e)| e))
+    }
+
+    fn take_compute_ms(&mut self) -> f64 {
+        std::mem::take(&mut self.peer.compute_ms)
+    }
+}
+
+/// The learner process.
+pub struct IpcLearner {
+    peer: Peer,
+    cells: usize,
+    primitives: usize,
+}
+
+fn read_weights(
+    resp: &lfc_shared::Response<'_>,
+    n: usize,
+    m: usize,
+) -> std::result::Result<LearnedWeights, String> {
+    let p = resp.payload();
+    let w = p
+        .f64_exact(messages::update::W, n)
+        .map_err(|e| e.to_string())?;
+    let u = p
+        .f64_exact(messages::update::U, m)
+        .map_err(|e| e.to_string())?;
+    let s = resp.scalars();
+    Ok(LearnedWeights {
+        w: w.to_vec(),
+        u: u.to_vec(),
+        status: "solved".into(),
+        iterations: s[1] as u32,
+        solve_ms: s[0],
+    })
+}
+
+impl LearnerPort for IpcLearner {
+    fn update(
+        &mut self,
+        presented: &PathFeatures,
+        corrected: &PathFeatures,
+        presented_cost: f64,
+    ) -> Result<std::result::Result<LearnedWeights, String>> {
+        let (n, m) = (self.cells, self.primitives);
+        let layout = messages::update::request_layout(presented, corrected);
+        let r = call(
+            &mut self.peer,
+            RequestKind::UPDATE,
+            [presented_cost, 0.0, 0.0, 0.0],
+            &layout,
+            |out| messages::update::write_request(out, presented, corrected),
+            |resp| read_weights(resp, n, m),
+        )?;
+        Ok(r.map_err(|(code, e)| format!("{}: {e}", ErrorCode::name(code))))
+    }
+
+    fn reset(
+        &mut self,
+        pairs: &[(PathFeatures, PathFeatures, f64)],
+    ) -> Result<std::result::Result<LearnedWeights, String>> {
+        let (n, m) = (self.cells, self.primitives);
+        let layout = messages::reset::request_layout(pairs, m);
+        let r = call(
+            &mut self.peer,
+            RequestKind::RESET,
+            [pairs.len() as f64, 0.0, 0.0, 0.0],
+            &layout,
+            |out| messages::reset::write_request(out, pairs),
+            |resp| read_weights(resp, n, m),
+        )?;
+        Ok(r.map_err(|(code, e)| format!("{}: {e}", ErrorCode::name(code))))
+    }
+
+    fn take_compute_ms(&mut self) -> f64 {
+        std::mem::take(&mut self.peer.compute_ms)
+    }
+}
+
+/// The user process (built-in or anybody's).
+pub struct IpcUser {
+    peer: Peer,
+}
+
+impl UserPort for IpcUser {
+    fn correct(
+        &mut self,
+        iteration: usize,
+        task: Task,
+        presented: &[VertexId],
+        w: &[f64],
+        u: &[f64],
+    ) -> Result<std::result::Result<UserAnswer, String>> {
+        use messages::correct::*;
+        let layout = request_layout(presented.len(), w.len(), u.len());
+        let r = call(
+            &mut self.peer,
+            RequestKind::CORRECT,
+            [iteration as f64, 0.0, 0.0, 0.0],
+            &layout,
+            |out| {
+                out.u32_mut(TASK).copy_from_slice(&[task.start, task.goal]);
+                out.u32_mut(PATH).copy_from_slice(presented);
+                out.f64_mut(W).copy_from_slice(w);
+                out.f64_mut(U).copy_from_slice(u);
+            },
+            |resp| match resp.flags() {
+                ACCEPT => Ok(UserAnswer::Accept),
+                CORRECTED => resp
+                    .payload()
+                    .u32(CORRECTION)
+                    .map(|q| UserAnswer::Correction(q.to_vec()))
+                    .map_err(|e| format!("a correction without a path: {e}")),
+                other => Err(format!(
+                    "unknown CORRECT flags {other}: expected 0 (accept) or 1 (corrected)"
+                )),
+            },
+        )?;
+        Ok(r.map_err(|(code, e)| format!("the user answered {}: {e}", ErrorCode::name(code))))
+    }
+
+    fn score(&mut self, tasks: &[Task], paths: &[Vec<VertexId>]) -> Result<Option<Vec<f64>>> {
+        use messages::score::*;
+        let pairs: Vec<(u32, u32)> = tasks.iter().map(|t| (t.start, t.goal)).collect();
+        let layout = request_layout(paths);
+        let n = tasks.len();
+        let r = call(
+            &mut self.peer,
+            RequestKind::SCORE,
+            [0.0; 4],
+            &layout,
+            |out| write_request(out, &pairs, paths),
+            |resp| {
+                resp.payload()
+                    .f64_exact(ERRORS, n)
+                    .map(<[f64]>::to_vec)
+                    .map_err(|e| e.to_string())
+            },
+        )?;
+        match r {
+            Ok(errors) => Ok(Some(errors)),
+            Err((ErrorCode::UNSUPPORTED, _)) => Ok(None),
+            Err((code, e)) => Err(ProcessError(format!(
+                "the user could not score the paths ({}): {e}",
+                ErrorCode::name(code)
+            ))
+            .into()),
+        }
+    }
+
+    fn take_compute_ms(&mut self) -> f64 {
+        std::mem::take(&mut self.peer.compute_ms)
+    }
+}
+
+/// The three children of one trial, and the run they share.
+pub struct Children {
+    /// The run id (in every service name).
+    pub run: RunId,
+    /// The planner process.
+    pub planner: IpcPlanner,
+    /// The learner process.
+    pub learner: IpcLearner,
+    /// The user process.
+    pub user: IpcUser,
+}
+
+fn base_args(run: &RunId, config: &TrialConfig) -> Vec<String> {
+    vec![
+        "--run-id".into(),
+        run.as_str().into(),
+        "--map".into(),
+        config.map.clone(),
+        "--downsample".into(),
+        config.downsample.to_string(),
+    ]
+}
+
+/// Split a `--user-cmd` command line into words (double or single quotes group words).
+pub fn split_command(line: &str) -> Result<Vec<String>> {
+    let mut words = Vec::new();
+    let mut cur = String::new();
+    let mut quote: Option<char> = None;
+    let mut any = false;
+    for c in line.chars() {
+        match (quote, c) {
+            (Some(q), c) if c == q => quote = None,
+            (Some(_), c) => cur.push(c),
+            (None, '"') | (None, '\'') => {
+                quote = Some(c);
+                any = true;
+            }
+            (None, c) if c.is_whitespace() => {
+                if any || !cur.is_empty() {
+                    words.push(std::mem::take(&mut cur));
+                    any = false;
+                }
+            }
+            (None, c) => cur.push(c),
+        }
+    }
+    if quote.is_some() {
+        return Err(InputError(format!("--user-cmd {line:?}: unbalanced quote")).into());
+    }
+    if any || !cur.is_empty() {
+        words.push(cur);
+    }
+    if words.is_empty() {
+        return Err(InputError("--user-cmd is empty: expected a command line".into()).into());
+    }
+    Ok(words)
+}
+
+impl Children {
+    /// Start the planner, learner and user of one trial, each connected.
+    pub fn start(config: &TrialConfig, cells: usize, primitives: usize) -> Result<Self> {
+        let run = RunId::fresh();
+        Self::start_in(run, config, cells, primitives)
+    }
+
+    /// As [`Children::start`], in the given run.
+    pub fn start_in(
+        run: RunId,
+        config: &TrialConfig,
+        cells: usize,
+        primitives: usize,
+    ) -> Result<Self> {
+        let report = cleanup_dead_nodes(&run, Duration::from_secs(1));
+        tracing::debug!("dead-node cleanup before start: {report:?}");
+        let timeout = Duration::from_secs_f64(config.timeout_s);
+        let base = base_args(&run, config);
+
+        let mut cmd = Command::new(find_binary("planner")?);
+        cmd.args(&base);
+        let planner = Peer::start("planner", cmd, &run, PLANNER, timeout)?;
+
+        let mut cmd = Command::new(find_binary("learner")?);
+        cmd.args(&base).args([
+            "--method".into(),
+            config.method.clone(),
+            "--lambda".into(),
+            config.lambda.to_string(),
+        ]);
+        match config.margin {
+            MarginRule::Absolute(e) => cmd.args(["--epsilon".to_string(), e.to_string()]),
+            MarginRule::Relative(r) => cmd.args(["--epsilon-relative".to_string(), r.to_string()]),
+        };
+        let learner = Peer::start("learner", cmd, &run, LEARNER, timeout)?;
+
+        let mut user_args = base.clone();
+        user_args.extend(["--seed".into(), config.seed.to_string()]);
+        let (name, cmd) = match &config.user {
+            UserSpec::Simulated(kind) => {
+                let mut cmd = Command::new(find_binary("user_sim")?);
+                cmd.args(&user_args).args([
+                    "--kind".into(),
+                    kind.clone(),
+                    "--constraints".into(),
+                    config.constraints.to_string(),
+                ]);
+                if let Some(p) = &config.preferences {
+                    cmd.args(["--preferences", p]);
+                }
+                ("user_sim".to_string(), cmd)
+            }
+            UserSpec::Command(line) => {
+                let words = split_command(line)?;
+                let mut cmd = Command::new(&words[0]);
+                cmd.args(&words[1..]).args(&user_args);
+                (format!("user process `{}`", words[0]), cmd)
+            }
+        };
+        let user = Peer::start(&name, cmd, &run, USER, timeout)?;
+        Ok(Self {
+            run,
+            planner: IpcPlanner {
+                peer: planner,
+                primitives,
+            },
+            learner: IpcLearner {
+                peer: learner,
+                cells,
+                primitives,
+            },
+            user: IpcUser { peer: user },
+        })
+    }
+
+    /// Pids of planner, learner and user.
+    pub fn pids(&self) -> [u32; 3] {
+        [
+            self.planner.peer.pid(),
+            self.learner.peer.pid(),
+            self.user.peer.pid(),
+        ]
+    }
+
+    /// Shut every child down and remove the run's iceoryx2 files.
+    pub fn shutdown(&mut self) -> Result<()> {
+        let run = self.run.clone();
+        let results = [
+            self.planner.peer.shutdown(),
+            self.learner.peer.shutdown(),
+            self.user.peer.shutdown(),
+        ];
+        let cleaned = cleanup_run(&run);
+        for r in results {
+            r?;
+        }
+        cleaned.with_context(|| format!("removing the iceoryx2 files of run {run}"))?;
+        Ok(())
+    }
+}
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        // Kill and reap the children first (a no-op for those already gone), then remove what
+        // they left.
+        for peer in [
+            &mut self.planner.peer,
+            &mut self.learner.peer,
+            &mut self.user.peer,
+        ] {
+            if peer.process.try_status().is_none() {
+                let _ = peer.process.kill();
+            }
+        }
+        let _ = cleanup_run(&self.run);
+    }
+}

@@ -1,0 +1,192 @@
+//! The planner, learner and user called in this process: the same trial without IPC (for
+//! benchmarks that measure the IPC share, and for tests of the loop itself).
+
+use std::time::Instant;
+
+use anyhow::Result;
+use learner::{Correction, QpShape, WeightUpdate};
+use planner::{PathFeatures, Planner, Task, VertexId};
+
+use crate::config::MarginRule;
+use crate::ports::{LearnedWeights, LearnerPort, PlannedPath, PlannerPort};
+use crate::trial::margin;
+
+/// The planner library as a port.
+pub struct LocalPlanner {
+    planner: Planner,
+    compute_ms: f64,
+}
+
+impl LocalPlanner {
+    /// Wrap a planner.
+    pub fn new(planner: Planner) -> Self {
+        Self {
+            planner,
+            compute_ms: 0.0,
+        }
+    }
+}
+
+impl PlannerPort for LocalPlanner {
+    fn plan(&mut self, w: &[f64], u: &[f64], tasks: &[Task]) -> Result<Vec<PlannedPath>> {
+        let t = Instant::now();
+        let plans = self.planner.plan_many(w, u, tasks)?;
+        let out = plans
+            .into_iter()
+            .map(|p| {
+                p.map(|p| PlannedPath {
+                    vertices: p.vertices,
+                    features: p.features,
+                    cost: p.cost,
+                })
+                .map_err(anyhow::Error::from)
+            })
+            .collect();
+        self.compute_ms += t.elapsed().as_secs_f64() * 1e3;
+        out
+    }
+
+    fn features(
+        &mut self,
+        path: &[VertexId],
+        w: &[f64],
+        u: &[f64],
+    ) -> Result<std::result::Result<(PathFeatures, f64), String>> {
+        let t = Instant::now();
+        let r = self
+            .planner
+            .lattice()
+            .path_features(path)
+            .map(|f| {
+                let c = f.cost(w, u);
+                (f, c)
+            })
+            .map_err(|e| e.to_string());
+        self.compute_ms += t.elapsed().as_secs_f64() * 1e3;
+        Ok(r)
+    }
+
+    fn take_compute_ms(&mut self) -> f64 {
+        std::mem::take(&mut self.compute_ms)
+    }
+}
+
+/// The learner library as a port.
+pub struct LocalLearner {
+    update: Box<dyn WeightUpdate>,
+    margin: MarginRule,
+    compute_ms: f64,
+}
+
+impl LocalLearner {
+    /// A learner of `method` for a map of `shape`.
+    pub fn new(method: &str, shape: QpShape, lambda: f64, margin: MarginRule) -> Result<Self> {
+        let method: learner::Method = method.parse().map_err(crate::exit::input)?;
+        let update = learner::new_update(method, shape, lambda).map_err(crate::exit::input)?;
+        Ok(Self {
+            update,
+            margin,
+            compute_ms: 0.0,
+        })
+    }
+
+    fn answer(
+        &mut self,
+        r: Result<learner::Update, learner::LearnError>,
+    ) -> std::result::Result<LearnedWeights, String> {
+        r.map(|up| {
+            self.compute_ms += up.solve_time.as_secs_f64() * 1e3;
+            LearnedWeights {
+                w: up.w,
+                u: up.u,
+                status: up.status.to_string(),
+                iterations: up.iterations,
+                solve_ms: up.solve_time.as_secs_f64() * 1e3,
+            }
+        })
+        .map_err(|e| e.to_string())
+    }
+}
+
+impl LearnerPort for LocalLearner {
+    fn update(
+        &mut self,
+        presented: &PathFeatures,
+        corrected: &PathFeatures,
+        presented_cost: f64,
+    ) -> Result<std::result::Result<LearnedWeights, String>> {
+        let c = Correction::new(
+            presented.clone(),
+            corrected.clone(),
+            margin(self.margin, presented_cost),
+        );
+        let r = self.update.push(&c);
+        Ok(self.answer(r))
+    }
+
+    fn reset(
+        &mut self,
+        pairs: &[(PathFeatures, PathFeatures, f64)],
+    ) -> Result<std::result::Result<LearnedWeights, String>> {
+        let rows: Vec<Correction> = pairs
+            .iter()
+            .map(|(p, q, cost)| Correction::new(p.clone(), q.clone(), margin(self.margin, *cost)))
+            .collect();
+        let r = self.update.reset(&rows);
+        Ok(self.answer(r))
+    }
+
+    fn take_compute_ms(&mut self) -> f64 {
+        std::mem::take(&mut self.compute_ms)
+    }
+}
+
+/// A simulated user as a port.
+pub struct LocalUser {
+    session: user_sim::session::Session,
+    compute_ms: f64,
+}
+
+impl LocalUser {
+    /// Wrap a simulated user.
+    pub fn new(session: user_sim::session::Session) -> Self {
+        Self {
+            session,
+            compute_ms: 0.0,
+        }
+    }
+}
+
+impl crate::ports::UserPort for LocalUser {
+    fn correct(
+        &mut self,
+        iteration: usize,
+        task: Task,
+        presented: &[VertexId],
+        w: &[f64],
+        u: &[f64],
+    ) -> Result<std::result::Result<crate::ports::UserAnswer, String>> {
+        let t = Instant::now();
+        let r = self
+            .session
+            .correct(iteration as u64, task, presented, w, u)
+            .map(|a| match a {
+                user_sim::Answer::Accept => crate::ports::UserAnswer::Accept,
+                user_sim::Answer::Correction(q) => crate::ports::UserAnswer::Correction(q),
+            })
+            .map_err(|e| e.to_string());
+        self.compute_ms += t.elapsed().as_secs_f64() * 1e3;
+        Ok(r)
+    }
+
+    fn score(&mut self, tasks: &[Task], paths: &[Vec<VertexId>]) -> Result<Option<Vec<f64>>> {
+        let t = Instant::now();
+        let r = self.session.score(tasks, paths)?;
+        self.compute_ms += t.elapsed().as_secs_f64() * 1e3;
+        Ok(Some(r))
+    }
+
+    fn take_compute_ms(&mut self) -> f64 {
+        std::mem::take(&mut self.compute_ms)
+    }
+}

@@ -1,0 +1,99 @@
+//! What the trial loop asks of the planner, the learner and the user, whether they run as
+//! processes over IPC or in this process.
+//!
+//! Every call returns `anyhow::Result` for faults of the transport or the process (fatal for the
+//! trial), and an inner `Result` for a refusal the trial can go on from.
+
+use anyhow::Result;
+use planner::{PathFeatures, Task, VertexId};
+
+/// A path the planner found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedPath {
+    /// Vertex ids from start to goal.
+    pub vertices: Vec<VertexId>,
+    /// `φ(P)` and `η(P)`.
+    pub features: PathFeatures,
+    /// `C(P, w, u)` under the weights it was planned with.
+    pub cost: f64,
+}
+
+/// The learner's answer to one update.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LearnedWeights {
+    /// New cell weights `w`.
+    pub w: Vec<f64>,
+    /// New motion weights `u`.
+    pub u: Vec<f64>,
+    /// The solver's status, as text.
+    pub status: String,
+    /// Solver iterations.
+    pub iterations: u32,
+    /// Time the solver reported, in milliseconds.
+    pub solve_ms: f64,
+}
+
+/// What a user answered to a presented path.
+#[derive(Debug, Clone, PartialEq)]
+pub enum UserAnswer {
+    /// The path is fine: no correction.
+    Accept,
+    /// A corrected path, as the user sent it (not yet validated).
+    Correction(Vec<VertexId>),
+}
+
+/// The planner: shortest paths and the features of given paths.
+pub trait PlannerPort {
+    /// Plan every task under `w`, `u`.
+    fn plan(&mut self, w: &[f64], u: &[f64], tasks: &[Task]) -> Result<Vec<PlannedPath>>;
+    /// Validate a vertex sequence and give its features and cost under `w`, `u`; `Err(text)` when
+    /// it is not a lattice path.
+    fn features(
+        &mut self,
+        path: &[VertexId],
+        w: &[f64],
+        u: &[f64],
+    ) -> Result<std::result::Result<(PathFeatures, f64), String>>;
+    /// Milliseconds the planner spent computing since the last call of this (for the IPC share).
+    fn take_compute_ms(&mut self) -> f64;
+}
+
+/// The learner: the weight update of eq. (11).
+pub trait LearnerPort {
+    /// Add a correction (presented `P`, corrected `Q`, the cost of `P` under the weights it was
+    /// planned with) and solve; `Err(text)` when the update failed (e.g. infeasible) and the
+    /// learner kept its previous state.
+    fn update(
+        &mut self,
+        presented: &PathFeatures,
+        corrected: &PathFeatures,
+        presented_cost: f64,
+    ) -> Result<std::result::Result<LearnedWeights, String>>;
+    /// Forget every correction and rebuild from these (to resume a run).
+    fn reset(
+        &mut self,
+        pairs: &[(PathFeatures, PathFeatures, f64)],
+    ) -> Result<std::result::Result<LearnedWeights, String>>;
+    /// Milliseconds the learner spent computing since the last call of this.
+    fn take_compute_ms(&mut self) -> f64;
+}
+
+/// The user: corrections, and scores when it has a hidden truth.
+pub trait UserPort {
+    /// Ask for a correction of `presented` for `task`, planned with `w`, `u`, in iteration
+    /// `iteration` (a simulated user derives its random choices from it, so a resumed run gets
+    /// the same answers).
+    fn correct(
+        &mut self,
+        iteration: usize,
+        task: Task,
+        presented: &[VertexId],
+        w: &[f64],
+        u: &[f64],
+    ) -> Result<std::result::Result<UserAnswer, String>>;
+    /// Relative errors `C(P_j, w*, u*) / C(P*_j, w*, u*) − 1` of one path per task, or `None` when
+    /// the user has no hidden truth (a real person).
+    fn score(&mut self, tasks: &[Task], paths: &[Vec<VertexId>]) -> Result<Option<Vec<f64>>>;
+    /// Milliseconds the user spent computing since the last call of this.
+    fn take_compute_ms(&mut self) -> f64;
+}

@@ -1,0 +1,142 @@
+//! Setting up and running one trial: the map, the ports (processes or in-process), the output.
+
+use std::sync::Arc;
+
+use anyhow::{Context, Result};
+use learner::QpShape;
+use planner::{CostMap, Lattice, Planner, PrimitiveSet};
+
+use crate::config::{TrialConfig, UserSpec};
+use crate::exit::input;
+use crate::local::{LocalLearner, LocalPlanner, LocalUser};
+use crate::results::{OutDir, TrialKey};
+use crate::trial::{restore_learner, run_trial, Ports, TrialState};
+
+/// The map and lattice of a configuration, loaded once and shared by trials.
+#[derive(Clone)]
+pub struct World {
+    /// The cost map.
+    pub map: Arc<CostMap>,
+    /// Its lattice under the paper's primitives.
+    pub lattice: Arc<Lattice>,
+}
+
+impl World {
+    /// Load the map of `config`.
+    pub fn load(config: &TrialConfig) -> Result<Self> {
+        let map = CostMap::load(&config.map, config.downsample).map_err(input)?;
+        let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+        Ok(Self {
+            map: Arc::new(map),
+            lattice: Arc::new(lattice),
+        })
+    }
+
+    /// The learner's problem shape.
+    pub fn shape(&self) -> QpShape {
+        QpShape {
+            width: self.map.width(),
+            height: self.map.height(),
+            primitives: self.lattice.primitives().len(),
+        }
+    }
+}
+
+/// Run (or resume) one trial with every part in this process.
+pub fn run_in_process(
+    world: &World,
+    state: &mut TrialState,
+    key: &TrialKey,
+    out: Option<&OutDir>,
+) -> Result<()> {
+    let config = state.config.clone();
+    let mut planner = LocalPlanner::new(Planner::shared(Arc::clone(&world.lattice)));
+    let mut learner =
+        LocalLearner::new(&config.method, world.shape(), config.lambda, config.margin)?;
+    let kind = match &config.user {
+        UserSpec::Simulated(k) => k.parse().map_err(input)?,
+        UserSpec::Command(_) => {
+            return Err(input(
+                "an in-process trial needs a simulated user, not --user-cmd",
+            ))
+        }
+    };
+    let source = match &config.preferences {
+        Some(p) => user_sim::session::Source::GridFile(std::path::Path::new(p)),
+        None => user_sim::session::Source::Library {
+            count: config.constraints,
+        },
+    };
+    let session =
+        user_sim::session::Session::new(&world.map, &world.lattice, kind, source, config.seed)
+            .map_err(input)?;
+    let mut user = LocalUser::new(session);
+    let mut ports = Ports {
+        planner: &mut planner,
+        learner: &mut learner,
+        user: &mut user,
+    };
+    restore_learner(state, &mut ports)?;
+    run_trial(state, &mut ports, |s| save(out, key, s))
+}
+
+/// Run (or resume) one trial over the planner, learner and user processes.
+pub fn run_over_ipc(
+    world: &World,
+    state: &mut TrialState,
+    key: &TrialKey,
+    out: Option<&OutDir>,
+) -> Result<()> {
+    let config = state.config.clone();
+    let mut children =
+        crate::ipc::Children::start(&config, world.map.cells(), world.lattice.primitives().len())?;
+    let result = {
+        let crate::ipc::Children {
+            planner,
+            learner,
+            user,
+            ..
+        } = &mut children;
+        let mut ports = Ports {
+            planner,
+            learner,
+            user,
+        };
+        restore_learner(state, &mut ports)
+            .and_then(|_| run_trial(state, &mut ports, |s| save(out, key, s)))
+    };
+    match result {
+        Ok(()) => children.shutdown(),
+        Err(e) => Err(e),
+    }
+}
+
+/// Save the state, then append the records the CSV does not have yet.
+pub fn save(out: Option<&OutDir>, key: &TrialKey, state: &TrialState) -> Result<()> {
+    let Some(out) = out else { return Ok(()) };
+    out.save_state(key, state)?;
+    let have = out.recorded_iterations(key)?;
+    if have < state.records.len() {
+        out.append_records(key, &state.records[have..])?;
+    }
+    Ok(())
+}
+
+/// A fresh state for `config`, or the saved one when resuming.
+pub fn start_state(
+    world: &World,
+    config: &TrialConfig,
+    key: &TrialKey,
+    out: Option<&OutDir>,
+    resume: bool,
+) -> Result<TrialState> {
+    if resume {
+        if let Some(out) = out {
+            if let Some(s) = out.load_state(key)? {
+                return Ok(s);
+            }
+        }
+    }
+    let mut planner = Planner::shared(Arc::clone(&world.lattice));
+    TrialState::new(config.clone(), &mut planner).context("setting up the trial")
+}

@@ -1,0 +1,430 @@
+//! One trial of the paper's Algorithm 1 (SPEC §8), over any planner, learner and user.
+
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use planner::{draw_tasks, PathFeatures, Planner, Task, VertexId};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::config::{MarginRule, TrialConfig};
+use crate::exit::{InputError, ProcessError};
+use crate::ports::{LearnerPort, PlannerPort, UserAnswer, UserPort};
+
+/// One correction the learner was given: `(P^k, Q^k)` with what the QP needs of them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Pair {
+    /// Iteration `k` that produced it.
+    pub iteration: usize,
+    /// Index of the training task.
+    pub task: usize,
+    /// The presented path `P^k`.
+    pub presented: Vec<VertexId>,
+    /// The correction `Q^k`.
+    pub corrected: Vec<VertexId>,
+    /// `φ(P^k)`, `η(P^k)`.
+    pub presented_features: PathFeatures,
+    /// `φ(Q^k)`, `η(Q^k)`.
+    pub corrected_features: PathFeatures,
+    /// `C(P^k, w^k, u^k)` under the weights `P^k` was planned with.
+    pub presented_cost: f64,
+}
+
+/// What happened in one iteration, and the errors after it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IterationRecord {
+    /// `k`; 0 is the prior.
+    pub iteration: usize,
+    /// The training task presented, if any.
+    pub task: Option<usize>,
+    /// `prior`, `accepted`, `corrected`, `rejected`, `infeasible` or `no-task-left`.
+    pub event: String,
+    /// Why a correction was rejected or an update failed.
+    pub detail: String,
+    /// Mean relative error over all training tasks (None: the user has no hidden truth).
+    pub train_error: Option<f64>,
+    /// Mean relative error over the test tasks.
+    pub test_error: Option<f64>,
+    /// Corrections learned from so far.
+    pub corrections: usize,
+    /// Training tasks dropped (accepted) whose path is no longer optimal.
+    pub dropped_regressed: usize,
+    /// Time the learner's solver took.
+    pub solver_ms: f64,
+    /// Wall time of the planner requests.
+    pub planner_ms: f64,
+    /// Wall time of the user requests.
+    pub user_ms: f64,
+    /// Time spent in transport: wall time of all requests minus what the processes report
+    /// computing.
+    pub ipc_ms: f64,
+    /// Wall time of the whole iteration.
+    pub total_ms: f64,
+}
+
+/// Everything a trial has done so far; saved after every iteration, enough to resume it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialState {
+    /// The configuration.
+    pub config: TrialConfig,
+    /// Training tasks.
+    pub train: Vec<Task>,
+    /// Test tasks.
+    pub test: Vec<Task>,
+    /// Training tasks still in play (not yet accepted).
+    pub in_play: Vec<bool>,
+    /// Current cell weights `w^k`.
+    pub w: Vec<f64>,
+    /// Current motion weights `u^k`.
+    pub u: Vec<f64>,
+    /// Every correction learned from.
+    pub pairs: Vec<Pair>,
+    /// One record per finished iteration, from 0 (the prior).
+    pub records: Vec<IterationRecord>,
+    /// Rejected corrections in a row.
+    pub rejections_in_row: usize,
+}
+
+impl TrialState {
+    /// A fresh trial: draw the tasks from the seed.
+    pub fn new(config: TrialConfig, planner: &mut Planner) -> Result<Self> {
+        config.validate()?;
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        let train = draw_tasks(planner, &mut rng, config.train, &[])
+            .map_err(|e| InputError(format!("--train {}: {e}", config.train)))?;
+        let test = draw_tasks(planner, &mut rng, config.test, &train)
+            .map_err(|e| InputError(format!("--test {}: {e}", config.test)))?;
+        let lat = planner.lattice();
+        Ok(Self {
+            in_play: vec![true; train.len()],
+            w: vec![1.0; lat.cells()],
+            u: vec![1.0; lat.primitives().len()],
+            train,
+            test,
+            pairs: Vec::new(),
+            records: Vec::new(),
+            rejections_in_row: 0,
+            config,
+        })
+    }
+
+    /// The next iteration to run.
+    pub fn next_iteration(&self) -> usize {
+        self.records.len()
+    }
+
+    /// Whether all `K` iterations (and the prior) are recorded.
+    pub fn finished(&self) -> bool {
+        self.records.len() > self.config.iterations
+    }
+
+    /// The final record.
+    pub fn last(&self) -> Option<&IterationRecord> {
+        self.records.last()
+    }
+}
+
+/// The three parts a trial talks to.
+pub struct Ports<'a> {
+    /// Shortest paths and features.
+    pub planner: &'a mut dyn PlannerPort,
+    /// Weight updates.
+    pub learner: &'a mut dyn LearnerPort,
+    /// Corrections and scores.
+    pub user: &'a mut dyn UserPort,
+}
+
+/// Wall and reported compute time of the requests of one iteration.
+#[derive(Default)]
+struct Clock {
+    planner_ms: f64,
+    user_ms: f64,
+    learner_ms: f64,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Bring a resumed learner up to the state's corrections.
+pub fn restore_learner(state: &mut TrialState, ports: &mut Ports<'_>) -> Result<()> {
+    if state.pairs.is_empty() {
+        return Ok(());
+    }
+    let rows: Vec<_> = state
+        .pairs
+        .iter()
+        .map(|p| {
+            (
+                p.presented_features.clone(),
+                p.corrected_features.clone(),
+                p.presented_cost,
+            )
+        })
+        .collect();
+    match ports.learner.reset(&rows)? {
+        Ok(lw) => {
+            let drift =
+                lw.w.iter()
+                    .zip(&state.w)
+                    .chain(lw.u.iter().zip(&state.u))
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+            if drift > 1e-6 {
+                tracing::warn!("resumed learner's weights differ from the saved ones by {drift:.2e}; using the learner's");
+            }
+            state.w = lw.w;
+            state.u = lw.u;
+            Ok(())
+        }
+        Err(e) => bail!(ProcessError(format!(
+            "the learner could not rebuild the saved corrections: {e}"
+        ))),
+    }
+}
+
+/// Evaluate the current weights on all tasks: the record's errors, and the time spent.
+fn evaluate(
+    state: &TrialState,
+    ports: &mut Ports<'_>,
+    clock: &mut Clock,
+) -> Result<(Option<f64>, Option<f64>, usize)> {
+    let tasks: Vec<Task> = state.train.iter().chain(&state.test).copied().collect();
+    let t = Instant::now();
+    let paths = ports.planner.plan(&state.w, &state.u, &tasks)?;
+    clock.planner_ms += ms(t);
+    let vertices: Vec<Vec<VertexId>> = paths.into_iter().map(|p| p.vertices).collect();
+    let t = Instant::now();
+    let scores = ports.user.score(&tasks, &vertices)?;
+    clock.user_ms += ms(t);
+    let Some(errors) = scores else {
+        return Ok((None, None, 0));
+    };
+    if errors.len() != tasks.len() {
+        bail!(ProcessError(format!(
+            "the user scored {} paths, expected {}",
+            errors.len(),
+            tasks.len()
+        )));
+    }
+    let n = state.train.len();
+    let mean = |xs: &[f64]| {
+        if xs.is_empty() {
+            None
+        } else {
+            Some(xs.iter().sum::<f64>() / xs.len() as f64)
+        }
+    };
+    let regressed = (0..n)
+        .filter(|&i| !state.in_play[i] && errors[i] > 1e-9)
+        .count();
+    Ok((mean(&errors[..n]), mean(&errors[n..]), regressed))
+}
+
+/// Run the trial's remaining iterations, calling `saved(state)` after each one (to write it to
+/// disk). Returns when all `K` iterations are done.
+pub fn run_trial(
+    state: &mut TrialState,
+    ports: &mut Ports<'_>,
+    mut saved: impl FnMut(&TrialState) -> Result<()>,
+) -> Result<()> {
+    while !state.finished() {
+        let k = state.next_iteration();
+        let started = Instant::now();
+        let mut clock = Clock::default();
+        let mut record = IterationRecord {
+            iteration: k,
+            task: None,
+            event: "prior".into(),
+            detail: String::new(),
+            train_error: None,
+            test_error: None,
+            corrections: state.pairs.len(),
+            dropped_regressed: 0,
+            solver_ms: 0.0,
+            planner_ms: 0.0,
+            user_ms: 0.0,
+            ipc_ms: 0.0,
+            total_ms: 0.0,
+        };
+        if k > 0 {
+            step(state, ports, k, &mut record, &mut clock)?;
+        }
+        let (train, test, regressed) = evaluate(state, ports, &mut clock)?;
+        record.train_error = train;
+        record.test_error = test;
+        record.dropped_regressed = regressed;
+        record.corrections = state.pairs.len();
+        record.planner_ms = clock.planner_ms;
+        record.user_ms = clock.user_ms;
+        record.total_ms = ms(started);
+        let wall = clock.planner_ms + clock.user_ms + clock.learner_ms;
+        let compute = ports.planner.take_compute_ms()
+            + ports.learner.take_compute_ms()
+            + ports.user.take_compute_ms();
+        record.ipc_ms = (wall - compute).max(0.0);
+        log_record(&record);
+        state.records.push(record);
+        saved(state).context("saving the trial's state")?;
+        if state.rejections_in_row >= state.config.max_rejections {
+            bail!(ProcessError(format!(
+                "the user's last {} corrections were all rejected (--max-rejections {}); last: {}",
+                state.rejections_in_row,
+                state.config.max_rejections,
+                state
+                    .records
+                    .last()
+                    .map(|r| r.detail.as_str())
+                    .unwrap_or("")
+            )));
+        }
+    }
+    Ok(())
+}
+
+fn log_record(r: &IterationRecord) {
+    let err = |e: Option<f64>| e.map(|x| format!("{x:.4}")).unwrap_or_else(|| "-".into());
+    tracing::info!(
+        "iteration {:>2}: {:<11} task {:<4} train {} test {} corrections {} solver {:.2} ms{}",
+        r.iteration,
+        r.event,
+        r.task.map(|t| t.to_string()).unwrap_or_else(|| "-".into()),
+        err(r.train_error),
+        err(r.test_error),
+        r.corrections,
+        r.solver_ms,
+        if r.detail.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", r.detail)
+        }
+    );
+}
+
+/// Lines 3–10 of Algorithm 1 for iteration `k`.
+fn step(
+    state: &mut TrialState,
+    ports: &mut Ports<'_>,
+    k: usize,
+    record: &mut IterationRecord,
+    clock: &mut Clock,
+) -> Result<()> {
+    let open: Vec<usize> = (0..state.train.len())
+        .filter(|&i| state.in_play[i])
+        .collect();
+    if open.is_empty() {
+        record.event = "no-task-left".into();
+        return Ok(());
+    }
+    // The task of iteration k depends only on the seed and k, so a resumed trial picks the same.
+    let mut rng = ChaCha8Rng::seed_from_u64(state.config.seed);
+    rng.set_stream(k as u64);
+    let i = open[rng.random_range(0..open.len())];
+    let task = state.train[i];
+    record.task = Some(i);
+    let t = Instant::now();
+    let presented = ports
+        .planner
+        .plan(&state.w, &state.u, &[task])?
+        .pop()
+        .context("the planner returned no path")?;
+    clock.planner_ms += ms(t);
+    let t = Instant::now();
+    let answer = ports
+        .user
+        .correct(k, task, &presented.vertices, &state.w, &state.u)?;
+    clock.user_ms += ms(t);
+    let q = match answer {
+        Ok(UserAnswer::Accept) => {
+            state.in_play[i] = false;
+            state.rejections_in_row = 0;
+            record.event = "accepted".into();
+            return Ok(());
+        }
+        Ok(UserAnswer::Correction(q)) => q,
+        Err(e) => return reject(state, record, format!("malformed answer: {e}")),
+    };
+    if let Some(why) = endpoints_problem(&q, task) {
+        return reject(state, record, why);
+    }
+    let t = Instant::now();
+    let checked = ports.planner.features(&q, &state.w, &state.u)?;
+    clock.planner_ms += ms(t);
+    let (q_features, _) = match checked {
+        Ok(f) => f,
+        Err(e) => return reject(state, record, format!("not a lattice path: {e}")),
+    };
+    if q == presented.vertices {
+        return reject(
+            state,
+            record,
+            "the correction equals the presented path".into(),
+        );
+    }
+    let t = Instant::now();
+    let learned = ports
+        .learner
+        .update(&presented.features, &q_features, presented.cost)?;
+    clock.learner_ms += ms(t);
+    match learned {
+        Ok(lw) => {
+            record.solver_ms = lw.solve_ms;
+            record.event = "corrected".into();
+            record.detail = format!("{} in {} iterations", lw.status, lw.iterations);
+            state.w = lw.w;
+            state.u = lw.u;
+            state.pairs.push(Pair {
+                iteration: k,
+                task: i,
+                presented: presented.vertices,
+                corrected: q,
+                presented_features: presented.features,
+                corrected_features: q_features,
+                presented_cost: presented.cost,
+            });
+            state.rejections_in_row = 0;
+        }
+        Err(e) => {
+            record.event = "infeasible".into();
+            record.detail = format!("weights kept: {e}");
+            tracing::warn!(
+                "iteration {k}: the learner could not update ({e}); keeping the previous weights"
+            );
+        }
+    }
+    Ok(())
+}
+
+fn endpoints_problem(q: &[VertexId], task: Task) -> Option<String> {
+    match (q.first(), q.last()) {
+        (None, _) | (_, None) => Some(
+            "the correction is empty, expected a path from the task's start to its goal".into(),
+        ),
+        (Some(&s), _) if s != task.start => Some(format!(
+            "the correction starts at vertex {s}, expected the task's start {}",
+            task.start
+        )),
+        (_, Some(&g)) if g != task.goal => Some(format!(
+            "the correction ends at vertex {g}, expected the task's goal {}",
+            task.goal
+        )),
+        _ => None,
+    }
+}
+
+fn reject(state: &mut TrialState, record: &mut IterationRecord, why: String) -> Result<()> {
+    tracing::warn!("iteration {}: correction rejected: {why}", record.iteration);
+    state.rejections_in_row += 1;
+    record.event = "rejected".into();
+    record.detail = why;
+    Ok(())
+}
+
+/// The margin `ε_k` for a presented path of cost `cost`.
+pub fn margin(rule: MarginRule, cost: f64) -> f64 {
+    match rule {
+        MarginRule::Absolute(e) => e,
+        MarginRule::Relative(r) => r * cost,
+    }
+}

@@ -1,0 +1,133 @@
+//! The planner as a service: answers `PLAN` and `FEATURES` requests (see
+//! `lfc_shared::messages`).
+
+use std::time::Instant;
+
+use lfc_shared::messages::{self, WirePath};
+use lfc_shared::protocol::{PayloadReader, PayloadWriter, RequestHeader, RequestKind};
+use lfc_shared::rpc::{Handler, Reply, ServiceError};
+
+use crate::search::{check_weights, Planner};
+use crate::tasks::Task;
+
+/// Serves one planner over IPC.
+pub struct PlannerService {
+    planner: Planner,
+    paths: Vec<WirePath>,
+    /// The kind of the answer `handle` prepared for `write`.
+    prepared: Option<u32>,
+}
+
+impl PlannerService {
+    /// Serve `planner`.
+    pub fn new(planner: Planner) -> Self {
+        Self {
+            planner,
+            paths: Vec::new(),
+            prepared: None,
+        }
+    }
+
+    fn weights<'a>(
+        &self,
+        r: &PayloadReader<'a>,
+        w_slot: usize,
+        u_slot: usize,
+    ) -> Result<(&'a [f64], &'a [f64]), ServiceError> {
+        let lat = self.planner.lattice();
+        let w = r
+            .f64_exact(w_slot, lat.cells())
+            .map_err(|e| ServiceError::malformed(format!("cell weights w: {e}")))?;
+        let u = r
+            .f64_exact(u_slot, lat.primitives().len())
+            .map_err(|e| ServiceError::malformed(format!("motion weights u: {e}")))?;
+        check_weights(lat, w, u).map_err(|e| ServiceError::invalid_value(e.to_string()))?;
+        Ok((w, u))
+    }
+}
+
+impl Handler for PlannerService {
+    fn handle(
+        &mut self,
+        header: &RequestHeader,
+        r: &PayloadReader<'_>,
+    ) -> Result<Reply, ServiceError> {
+        let started = Instant::now();
+        let prims = self.planner.lattice().primitives().len();
+        self.paths.clear();
+        self.prepared = Some(header.kind);
+        match header.kind {
+            RequestKind::PLAN => {
+                let (w, u) = self.weights(r, messages::plan::W, messages::plan::U)?;
+                let raw = r
+                    .u32(messages::plan::TASKS)
+                    .map_err(|e| ServiceError::malformed(format!("tasks: {e}")))?;
+                if raw.len() % 2 != 0 {
+                    return Err(ServiceError::malformed("tasks: expected start, goal pairs"));
+                }
+                let tasks: Vec<Task> = raw
+                    .chunks_exact(2)
+                    .map(|c| Task {
+                        start: c[0],
+                        goal: c[1],
+                    })
+                    .collect();
+                let plans = self
+                    .planner
+                    .plan_many(w, u, &tasks)
+                    .map_err(|e| ServiceError::invalid_value(e.to_string()))?;
+                for (i, p) in plans.into_iter().enumerate() {
+                    let p = p.map_err(|e| ServiceError::out_of_range(format!("task {i}: {e}")))?;
+                    self.paths.push(WirePath {
+                        vertices: p.vertices,
+                        features: p.features,
+                        cost: p.cost,
+                    });
+                }
+                let layout = messages::plan::response_layout(&self.paths, prims);
+                Ok(Reply {
+                    layout,
+                    scalars: [started.elapsed().as_secs_f64() * 1e3, 0.0, 0.0, 0.0],
+                    flags: 0,
+                })
+            }
+            RequestKind::FEATURES => {
+                let (w, u) = self.weights(r, messages::features::W, messages::features::U)?;
+                let path = r
+                    .u32(messages::features::PATH)
+                    .map_err(|e| ServiceError::malformed(format!("path: {e}")))?;
+                let f = self
+                    .planner
+                    .lattice()
+                    .path_features(path)
+                    .map_err(|e| ServiceError::out_of_range(e.to_string()))?;
+                let cost = f.cost(w, u);
+                let layout = messages::features::response_layout(&f);
+                self.paths.push(WirePath {
+                    vertices: Vec::new(),
+                    features: f,
+                    cost,
+                });
+                Ok(Reply {
+                    layout,
+                    scalars: [started.elapsed().as_secs_f64() * 1e3, cost, 0.0, 0.0],
+                    flags: 0,
+                })
+            }
+            other => Err(ServiceError::unknown_kind(other)),
+        }
+    }
+
+    fn write(&mut self, out: &mut PayloadWriter<'_>) {
+        match self.prepared.take() {
+            Some(RequestKind::PLAN) => messages::plan::write_response(out, &self.paths),
+            Some(RequestKind::FEATURES) => {
+                if let Some(p) = self.paths.first() {
+                    use messages::features::*;
+                    write_features(out, &p.features, ENV_CELLS, ENV_LENGTHS, MOTION);
+                }
+            }
+            _ => {}
+        }
+    }
+}

@@ -1,0 +1,456 @@
+//! The messages of each service: which payload slot holds what, and how both sides write and
+//! read them. Slots are fixed per request kind; `docs/USER_PROTOCOL.md` lists them.
+//!
+//! Conventions: a list of paths travels as `offsets` (u32, one more than the number of paths)
+//! into a concatenated `vertices` (u32) section; sparse environment features `φ(P)` as `cells`
+//! (u32) and `lengths` (f64) sections, likewise indexed by offsets.
+
+use crate::features::PathFeatures;
+use crate::protocol::{Layout, PayloadReader, PayloadWriter, ProtocolError};
+
+/// A path as it travels: vertices, features and cost.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WirePath {
+    /// Vertex ids from start to goal.
+    pub vertices: Vec<u32>,
+    /// `φ(P)` and `η(P)`.
+    pub features: PathFeatures,
+    /// `C(P, w, u)`.
+    pub cost: f64,
+}
+
+fn malformed(what: String) -> ProtocolError {
+    ProtocolError::Unexpected { what }
+}
+
+/// Write `0, len_0, len_0 + len_1, …` into `out`.
+fn write_offsets(out: &mut [u32], lens: impl Iterator<Item = usize>) {
+    let mut acc = 0u32;
+    out[0] = 0;
+    for (i, l) in lens.enumerate() {
+        acc += l as u32;
+        out[i + 1] = acc;
+    }
+}
+
+/// Check an offsets section: starts at 0, never decreases, ends at `total`.
+pub fn check_offsets(offsets: &[u32], total: usize, what: &str) -> Result<(), ProtocolError> {
+    if offsets.first() != Some(&0)
+        || offsets.windows(2).any(|w| w[1] < w[0])
+        || offsets.last().map(|&l| l as usize) != Some(total)
+    {
+        return Err(malformed(format!(
+            "{what}: offsets must start at 0, never decrease and end at {total}"
+        )));
+    }
+    Ok(())
+}
+
+/// `PLAN`: weights and tasks in; one path per task out.
+pub mod plan {
+    use super::*;
+
+    /// Request slot: cell weights `w` (f64, one per cell).
+    pub const W: usize = 0;
+    /// Request slot: motion weights `u` (f64, one per primitive).
+    pub const U: usize = 1;
+    /// Request slot: tasks (u32 pairs `start, goal`).
+    pub const TASKS: usize = 2;
+
+    /// Response slot: path offsets into `VERTICES` (u32, tasks + 1).
+    pub const PATH_OFFSETS: usize = 0;
+    /// Response slot: vertices of all paths (u32).
+    pub const VERTICES: usize = 1;
+    /// Response slot: offsets into `ENV_CELLS` / `ENV_LENGTHS` (u32, tasks + 1).
+    pub const ENV_OFFSETS: usize = 2;
+    /// Response slot: cells of `φ(P)` of all paths (u32).
+    pub const ENV_CELLS: usize = 3;
+    /// Response slot: lengths of `φ(P)` of all paths (f64).
+    pub const ENV_LENGTHS: usize = 4;
+    /// Response slot: `η(P)` of all paths (f64, tasks × primitives, path-major).
+    pub const MOTION: usize = 5;
+    /// Response slot: `C(P, w, u)` of each path (f64, tasks).
+    pub const COSTS: usize = 6;
+
+    /// Layout of a request for `tasks` tasks.
+    pub fn request_layout(cells: usize, prims: usize, tasks: usize) -> Layout {
+        Layout::new()
+            .f64(W, cells)
+            .f64(U, prims)
+            .u32(TASKS, 2 * tasks)
+    }
+
+    /// Write a request.
+    pub fn write_request(out: &mut PayloadWriter<'_>, w: &[f64], u: &[f64], tasks: &[(u32, u32)]) {
+        out.f64_mut(W).copy_from_slice(w);
+        out.f64_mut(U).copy_from_slice(u);
+        for (dst, &(s, g)) in out.u32_mut(TASKS).chunks_exact_mut(2).zip(tasks) {
+            dst[0] = s;
+            dst[1] = g;
+        }
+    }
+
+    /// Layout of a response carrying `paths`.
+    pub fn response_layout(paths: &[WirePath], prims: usize) -> Layout {
+        let v: usize = paths.iter().map(|p| p.vertices.len()).sum();
+        let e: usize = paths.iter().map(|p| p.features.env.len()).sum();
+        Layout::new()
+            .u32(PATH_OFFSETS, paths.len() + 1)
+            .u32(VERTICES, v)
+            .u32(ENV_OFFSETS, paths.len() + 1)
+            .u32(ENV_CELLS, e)
+            .f64(ENV_LENGTHS, e)
+            .f64(MOTION, paths.len() * prims)
+            .f64(COSTS, paths.len())
+    }
+
+    /// Write a response.
+    pub fn write_response(out: &mut PayloadWriter<'_>, paths: &[WirePath]) {
+        write_offsets(
+            out.u32_mut(PATH_OFFSETS),
+            paths.iter().map(|p| p.vertices.len()),
+        );
+        write_offsets(
+            out.u32_mut(ENV_OFFSETS),
+            paths.iter().map(|p| p.features.env.len()),
+        );
+        let mut at = 0;
+        let verts = out.u32_mut(VERTICES);
+        for p in paths {
+            verts[at..at + p.vertices.len()].copy_from_slice(&p.vertices);
+            at += p.vertices.len();
+        }
+        let mut at = 0;
+        for p in paths {
+            let cells = out.u32_mut(ENV_CELLS);
+            for (k, &(j, _)) in p.features.env.iter().enumerate() {
+                cells[at + k] = j;
+            }
+            let lens = out.f64_mut(ENV_LENGTHS);
+            for (k, &(_, len)) in p.features.env.iter().enumerate() {
+                lens[at + k] = len;
+            }
+            at += p.features.env.len();
+        }
+        let mut at = 0;
+        let motion = out.f64_mut(MOTION);
+        for p in paths {
+            motion[at..at + p.features.motion.len()].copy_from_slice(&p.features.motion);
+            at += p.features.motion.len();
+        }
+        for (c, p) in out.f64_mut(COSTS).iter_mut().zip(paths) {
+            *c = p.cost;
+        }
+    }
+
+    /// Read a response with `prims` primitives.
+    pub fn read_response(
+        r: &PayloadReader<'_>,
+        prims: usize,
+    ) -> Result<Vec<WirePath>, ProtocolError> {
+        let po = r.u32(PATH_OFFSETS)?;
+        let n = po.len().saturating_sub(1);
+        let verts = r.u32(VERTICES)?;
+        let eo = r.u32_exact(ENV_OFFSETS, n + 1)?;
+        let cells = r.u32(ENV_CELLS)?;
+        let lens = r.f64_exact(ENV_LENGTHS, cells.len())?;
+        let motion = r.f64_exact(MOTION, n * prims)?;
+        let costs = r.f64_exact(COSTS, n)?;
+        check_offsets(po, verts.len(), "plan response paths")?;
+        check_offsets(eo, cells.len(), "plan response features")?;
+        Ok((0..n)
+            .map(|i| WirePath {
+                vertices: verts[po[i] as usize..po[i + 1] as usize].to_vec(),
+                features: PathFeatures {
+                    env: (eo[i] as usize..eo[i + 1] as usize)
+                        .map(|k| (cells[k], lens[k]))
+                        .collect(),
+                    motion: motion[i * prims..(i + 1) * prims].to_vec(),
+                },
+                cost: costs[i],
+            })
+            .collect())
+    }
+}
+
+/// `FEATURES`: a vertex sequence and weights in; its validated features and cost out
+/// (scalar 1 of the response is the cost).
+pub mod features {
+    use super::*;
+
+    /// Request slot: `w` (f64).
+    pub const W: usize = 0;
+    /// Request slot: `u` (f64).
+    pub const U: usize = 1;
+    /// Request slot: the path (u32 vertex ids).
+    pub const PATH: usize = 2;
+
+    /// Response slot: cells of `φ(P)` (u32).
+    pub const ENV_CELLS: usize = 0;
+    /// Response slot: lengths of `φ(P)` (f64).
+    pub const ENV_LENGTHS: usize = 1;
+    /// Response slot: `η(P)` (f64, one per primitive).
+    pub const MOTION: usize = 2;
+
+    /// Layout of a request.
+    pub fn request_layout(cells: usize, prims: usize, path: usize) -> Layout {
+        Layout::new().f64(W, cells).f64(U, prims).u32(PATH, path)
+    }
+
+    /// Layout of a response for `f`.
+    pub fn response_layout(f: &PathFeatures) -> Layout {
+        Layout::new()
+            .u32(ENV_CELLS, f.env.len())
+            .f64(ENV_LENGTHS, f.env.len())
+            .f64(MOTION, f.motion.len())
+    }
+
+    /// Write features into a response.
+    pub fn write_features(
+        out: &mut PayloadWriter<'_>,
+        f: &PathFeatures,
+        cells: usize,
+        lengths: usize,
+        motion: usize,
+    ) {
+        for (d, &(j, _)) in out.u32_mut(cells).iter_mut().zip(&f.env) {
+            *d = j;
+        }
+        for (d, &(_, l)) in out.f64_mut(lengths).iter_mut().zip(&f.env) {
+            *d = l;
+        }
+        out.f64_mut(motion).copy_from_slice(&f.motion);
+    }
+
+    /// Read features from three slots.
+    pub fn read_features(
+        r: &PayloadReader<'_>,
+        cells: usize,
+        lengths: usize,
+        motion: usize,
+        prims: usize,
+    ) -> Result<PathFeatures, ProtocolError> {
+        let c = r.u32(cells)?;
+        let l = r.f64_exact(lengths, c.len())?;
+        let m = r.f64_exact(motion, prims)?;
+        Ok(PathFeatures {
+            env: c.iter().copied().zip(l.iter().copied()).collect(),
+            motion: m.to_vec(),
+        })
+    }
+}
+
+/// `UPDATE`: one correction in (scalar 0: `C(P, w, u)`); new weights out (scalars: solve time
+/// in ms, iterations, active bounds; the message text is the solver status).
+pub mod update {
+    use super::*;
+
+    /// Request slot: cells of `φ(P)` (u32).
+    pub const P_CELLS: usize = 0;
+    /// Request slot: lengths of `φ(P)` (f64).
+    pub const P_LENGTHS: usize = 1;
+    /// Request slot: `η(P)` (f64).
+    pub const P_MOTION: usize = 2;
+    /// Request slot: cells of `φ(Q)` (u32).
+    pub const Q_CELLS: usize = 3;
+    /// Request slot: lengths of `φ(Q)` (f64).
+    pub const Q_LENGTHS: usize = 4;
+    /// Request slot: `η(Q)` (f64).
+    pub const Q_MOTION: usize = 5;
+
+    /// Response slot: `w` (f64).
+    pub const W: usize = 0;
+    /// Response slot: `u` (f64).
+    pub const U: usize = 1;
+
+    /// Layout of a request.
+    pub fn request_layout(p: &PathFeatures, q: &PathFeatures) -> Layout {
+        Layout::new()
+            .u32(P_CELLS, p.env.len())
+            .f64(P_LENGTHS, p.env.len())
+            .f64(P_MOTION, p.motion.len())
+            .u32(Q_CELLS, q.env.len())
+            .f64(Q_LENGTHS, q.env.len())
+            .f64(Q_MOTION, q.motion.len())
+    }
+
+    /// Write a request.
+    pub fn write_request(out: &mut PayloadWriter<'_>, p: &PathFeatures, q: &PathFeatures) {
+        features::write_features(out, p, P_CELLS, P_LENGTHS, P_MOTION);
+        features::write_features(out, q, Q_CELLS, Q_LENGTHS, Q_MOTION);
+    }
+
+    /// Layout of a weights response.
+    pub fn response_layout(cells: usize, prims: usize) -> Layout {
+        Layout::new().f64(W, cells).f64(U, prims)
+    }
+}
+
+/// `RESET`: all corrections in; weights out as for `UPDATE`.
+pub mod reset {
+    use super::*;
+
+    /// Request slot: offsets into the feature sections, two paths (P, Q) per correction (u32,
+    /// 2 × corrections + 1).
+    pub const OFFSETS: usize = 0;
+    /// Request slot: cells of all `φ` (u32).
+    pub const CELLS: usize = 1;
+    /// Request slot: lengths of all `φ` (f64).
+    pub const LENGTHS: usize = 2;
+    /// Request slot: all `η` (f64, 2 × corrections × primitives).
+    pub const MOTION: usize = 3;
+    /// Request slot: `C(P^k, w^k, u^k)` of each correction (f64).
+    pub const COSTS: usize = 4;
+
+    /// Layout of a request.
+    pub fn request_layout(pairs: &[(PathFeatures, PathFeatures, f64)], prims: usize) -> Layout {
+        let e: usize = pairs
+            .iter()
+            .map(|(p, q, _)| p.env.len() + q.env.len())
+            .sum();
+        Layout::new()
+            .u32(OFFSETS, 2 * pairs.len() + 1)
+            .u32(CELLS, e)
+            .f64(LENGTHS, e)
+            .f64(MOTION, 2 * pairs.len() * prims)
+            .f64(COSTS, pairs.len())
+    }
+
+    /// Write a request.
+    pub fn write_request(out: &mut PayloadWriter<'_>, pairs: &[(PathFeatures, PathFeatures, f64)]) {
+        let all: Vec<&PathFeatures> = pairs.iter().flat_map(|(p, q, _)| [p, q]).collect();
+        write_offsets(out.u32_mut(OFFSETS), all.iter().map(|f| f.env.len()));
+        let (mut at, mut mat) = (0, 0);
+        for f in &all {
+            for (k, &(j, l)) in f.env.iter().enumerate() {
+                out.u32_mut(CELLS)[at + k] = j;
+                out.f64_mut(LENGTHS)[at + k] = l;
+            }
+            at += f.env.len();
+            out.f64_mut(MOTION)[mat..mat + f.motion.len()].copy_from_slice(&f.motion);
+            mat += f.motion.len();
+        }
+        for (c, (_, _, cost)) in out.f64_mut(COSTS).iter_mut().zip(pairs) {
+            *c = *cost;
+        }
+    }
+
+    /// Read a request with `prims` primitives.
+    pub fn read_request(
+        r: &PayloadReader<'_>,
+        prims: usize,
+    ) -> Result<Vec<(PathFeatures, PathFeatures, f64)>, ProtocolError> {
+        let off = r.u32(OFFSETS)?;
+        if off.len() % 2 != 1 {
+            return Err(malformed(
+                "reset: offsets must have 2 × corrections + 1 entries".into(),
+            ));
+        }
+        let n = off.len() / 2;
+        let cells = r.u32(CELLS)?;
+        let lens = r.f64_exact(LENGTHS, cells.len())?;
+        let motion = r.f64_exact(MOTION, 2 * n * prims)?;
+        let costs = r.f64_exact(COSTS, n)?;
+        check_offsets(off, cells.len(), "reset features")?;
+        let feat = |i: usize| PathFeatures {
+            env: (off[i] as usize..off[i + 1] as usize)
+                .map(|k| (cells[k], lens[k]))
+                .collect(),
+            motion: motion[i * prims..(i + 1) * prims].to_vec(),
+        };
+        Ok((0..n)
+            .map(|k| (feat(2 * k), feat(2 * k + 1), costs[k]))
+            .collect())
+    }
+}
+
+/// `CORRECT`: a presented path in (scalar 0: the iteration); a correction or "accept" out
+/// (flags 0: accept, no payload; flags 1: the correction in slot 0).
+pub mod correct {
+    use super::*;
+
+    /// Request slot: the task (u32 `start, goal`).
+    pub const TASK: usize = 0;
+    /// Request slot: the presented path (u32).
+    pub const PATH: usize = 1;
+    /// Request slot: `w` the path was planned with (f64).
+    pub const W: usize = 2;
+    /// Request slot: `u` the path was planned with (f64).
+    pub const U: usize = 3;
+
+    /// Response slot: the corrected path (u32).
+    pub const CORRECTION: usize = 0;
+    /// Response flags: the user accepts the path.
+    pub const ACCEPT: u32 = 0;
+    /// Response flags: slot 0 holds a correction.
+    pub const CORRECTED: u32 = 1;
+
+    /// Layout of a request.
+    pub fn request_layout(path: usize, cells: usize, prims: usize) -> Layout {
+        Layout::new()
+            .u32(TASK, 2)
+            .u32(PATH, path)
+            .f64(W, cells)
+            .f64(U, prims)
+    }
+}
+
+/// `SCORE`: one path per task in; relative errors out (slot 0). A user without a hidden truth
+/// answers with error code `UNSUPPORTED`.
+pub mod score {
+    use super::*;
+
+    /// Request slot: tasks (u32 pairs `start, goal`).
+    pub const TASKS: usize = 0;
+    /// Request slot: path offsets (u32, tasks + 1).
+    pub const PATH_OFFSETS: usize = 1;
+    /// Request slot: vertices of all paths (u32).
+    pub const VERTICES: usize = 2;
+
+    /// Response slot: relative error of each path (f64).
+    pub const ERRORS: usize = 0;
+
+    /// Layout of a request.
+    pub fn request_layout(paths: &[Vec<u32>]) -> Layout {
+        let v: usize = paths.iter().map(Vec::len).sum();
+        Layout::new()
+            .u32(TASKS, 2 * paths.len())
+            .u32(PATH_OFFSETS, paths.len() + 1)
+            .u32(VERTICES, v)
+    }
+
+    /// Write a request.
+    pub fn write_request(out: &mut PayloadWriter<'_>, tasks: &[(u32, u32)], paths: &[Vec<u32>]) {
+        for (dst, &(s, g)) in out.u32_mut(TASKS).chunks_exact_mut(2).zip(tasks) {
+            dst[0] = s;
+            dst[1] = g;
+        }
+        write_offsets(out.u32_mut(PATH_OFFSETS), paths.iter().map(Vec::len));
+        let mut at = 0;
+        let verts = out.u32_mut(VERTICES);
+        for p in paths {
+            verts[at..at + p.len()].copy_from_slice(p);
+            at += p.len();
+        }
+    }
+
+    /// Tasks as `(start, goal)` and one path per task.
+    pub type ScoreRequest = (Vec<(u32, u32)>, Vec<Vec<u32>>);
+
+    /// Read a request: tasks and paths.
+    pub fn read_request(r: &PayloadReader<'_>) -> Result<ScoreRequest, ProtocolError> {
+        let t = r.u32(TASKS)?;
+        if t.len() % 2 != 0 {
+            return Err(malformed("score: tasks must be start, goal pairs".into()));
+        }
+        let n = t.len() / 2;
+        let off = r.u32_exact(PATH_OFFSETS, n + 1)?;
+        let verts = r.u32(VERTICES)?;
+        check_offsets(off, verts.len(), "score paths")?;
+        let tasks = t.chunks_exact(2).map(|c| (c[0], c[1])).collect();
+        let paths = (0..n)
+            .map(|i| verts[off[i] as usize..off[i + 1] as usize].to_vec())
+            .collect();
+        Ok((tasks, paths))
+    }
+}

@@ -1,0 +1,244 @@
+//! Byte layouts of the wire types and the safety of the payload accessors.
+
+use std::mem::{align_of, offset_of, size_of};
+
+use lfc_shared::protocol::*;
+
+#[test]
+fn section_layout() {
+    assert_eq!(size_of::<Section>(), 8);
+    assert_eq!(align_of::<Section>(), 4);
+    assert_eq!(offset_of!(Section, offset), 0);
+    assert_eq!(offset_of!(Section, len), 4);
+}
+
+#[test]
+fn request_header_layout() {
+    assert_eq!(size_of::<RequestHeader>(), 112);
+    assert_eq!(align_of::<RequestHeader>(), 8);
+    assert_eq!(offset_of!(RequestHeader, version), 0);
+    assert_eq!(offset_of!(RequestHeader, kind), 4);
+    assert_eq!(offset_of!(RequestHeader, sequence), 8);
+    assert_eq!(offset_of!(RequestHeader, scalars), 16);
+    assert_eq!(offset_of!(RequestHeader, sections), 48);
+    assert_eq!(size_of::<RequestHeader>() % 8, 0);
+}
+
+#[test]
+fn response_header_layout() {
+    assert_eq!(size_of::<ResponseHeader>(), 376);
+    assert_eq!(align_of::<ResponseHeader>(), 8);
+    assert_eq!(offset_of!(ResponseHeader, version), 0);
+    assert_eq!(offset_of!(ResponseHeader, kind), 4);
+    assert_eq!(offset_of!(ResponseHeader, sequence), 8);
+    assert_eq!(offset_of!(ResponseHeader, status), 16);
+    assert_eq!(offset_of!(ResponseHeader, flags), 20);
+    assert_eq!(offset_of!(ResponseHeader, scalars), 24);
+    assert_eq!(offset_of!(ResponseHeader, sections), 56);
+    assert_eq!(offset_of!(ResponseHeader, message_len), 120);
+    assert_eq!(offset_of!(ResponseHeader, message), 124);
+    assert_eq!(size_of::<ResponseHeader>() % 8, 0);
+}
+
+#[test]
+fn type_names_are_stable() {
+    use iceoryx2::prelude::ZeroCopySend;
+    unsafe {
+        assert_eq!(RequestHeader::type_name(), "lfc::RequestHeader");
+        assert_eq!(ResponseHeader::type_name(), "lfc::ResponseHeader");
+        assert_eq!(Section::type_name(), "lfc::Section");
+    }
+}
+
+#[test]
+fn layout_offsets_and_padding() {
+    let layout = Layout::new().u32(2, 3).f64(0, 4).u32(5, 0).f64(7, 1);
+    let s = layout.sections();
+    assert_eq!(s[2], Section { offset: 0, len: 3 });
+    assert_eq!(s[0], Section { offset: 2, len: 4 });
+    assert_eq!(s[5], Section { offset: 6, len: 0 });
+    assert_eq!(s[7], Section { offset: 6, len: 1 });
+    assert_eq!(s[1], Section::default());
+    assert_eq!(layout.total_words(), 7);
+
+    let mut words = vec![u64::MAX; layout.total_words()];
+    {
+        let mut w = PayloadWriter::new(&mut words, &layout).unwrap();
+        w.u32_mut(2).copy_from_slice(&[1, 2, 3]);
+        w.f64_mut(0).copy_from_slice(&[0.5, -1.0, 2.0, 1e300]);
+        w.f64_mut(7)[0] = 7.0;
+        assert!(w.u32_mut(5).is_empty());
+    }
+    // u32 elements packed two per word, native order, the padding zeroed.
+    assert_eq!(bytemuck_u32(&words[0..2]), vec![1, 2, 3, 0]);
+    let r = PayloadReader::new(&words, &layout.sections()).unwrap();
+    assert_eq!(r.u32(2).unwrap(), &[1, 2, 3]);
+    assert_eq!(r.f64(0).unwrap(), &[0.5, -1.0, 2.0, 1e300]);
+    assert_eq!(r.f64(7).unwrap(), &[7.0]);
+    assert_eq!(r.f64_exact(0, 4).unwrap().len(), 4);
+    assert!(matches!(
+        r.f64_exact(0, 5),
+        Err(ProtocolError::LengthMismatch {
+            slot: 0,
+            expected: 5,
+            got: 4
+        })
+    ));
+    assert_eq!(r.u32(1).unwrap(), &[] as &[u32]);
+}
+
+fn bytemuck_u32(words: &[u64]) -> Vec<u32> {
+    words
+        .iter()
+        .flat_map(|w| {
+            let b = w.to_ne_bytes();
+            [
+                u32::from_ne_bytes([b[0], b[1], b[2], b[3]]),
+                u32::from_ne_bytes([b[4], b[5], b[6], b[7]]),
+            ]
+        })
+        .collect()
+}
+
+#[test]
+fn layout_rejects_bad_slots() {
+    assert!(matches!(
+        Layout::new().try_add(8, SectionType::F64, 1),
+        Err(ProtocolError::BadSlot { slot: 8 })
+    ));
+    assert!(matches!(
+        Layout::new().f64(1, 1).try_add(1, SectionType::U32, 1),
+        Err(ProtocolError::DuplicateSlot { slot: 1 })
+    ));
+    assert!(matches!(
+        Layout::new()
+            .f64(0, u32::MAX as usize)
+            .try_add(1, SectionType::F64, 1),
+        Err(ProtocolError::TooLarge { .. })
+    ));
+    assert!(matches!(
+        Layout::new().try_add(0, SectionType::U32, u32::MAX as usize + 1),
+        Err(ProtocolError::TooLarge { .. })
+    ));
+    let l = Layout::from_entries(&[(0, SectionType::F64, 2), (3, SectionType::U32, 2)]).unwrap();
+    assert_eq!(l.total_words(), 3);
+}
+
+#[test]
+fn writer_rejects_wrong_types() {
+    let layout = Layout::new().f64(0, 2).u32(1, 2);
+    let mut words = vec![0u64; layout.total_words()];
+    let mut w = PayloadWriter::new(&mut words, &layout).unwrap();
+    assert!(matches!(
+        w.try_u32_mut(0),
+        Err(ProtocolError::WrongType {
+            slot: 0,
+            expected: SectionType::U32,
+            actual: "f64"
+        })
+    ));
+    assert!(matches!(
+        w.try_f64_mut(1),
+        Err(ProtocolError::WrongType {
+            slot: 1,
+            expected: SectionType::F64,
+            actual: "u32"
+        })
+    ));
+    assert!(matches!(
+        w.try_f64_mut(2),
+        Err(ProtocolError::WrongType {
+            actual: "absent",
+            ..
+        })
+    ));
+    assert!(matches!(
+        w.try_f64_mut(9),
+        Err(ProtocolError::BadSlot { slot: 9 })
+    ));
+    let wrong = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let mut words = vec![0u64; 3];
+        let mut w = PayloadWriter::new(&mut words, &layout).unwrap();
+        w.f64_mut(1).len()
+    }));
+    assert!(wrong.is_err(), "f64_mut on a u32 slot must panic");
+    // A payload shorter than the layout is refused.
+    let mut short = vec![0u64; 2];
+    assert!(PayloadWriter::new(&mut short, &layout).is_err());
+}
+
+#[test]
+fn reader_rejects_out_of_bounds() {
+    let words = vec![0u64; 4];
+    let mut sections = [Section::default(); MAX_SECTIONS];
+    // Exactly fits as f64.
+    sections[0] = Section { offset: 0, len: 4 };
+    assert!(PayloadReader::new(&words, &sections).is_ok());
+    // One element past the end (even as u32: 5 words needed for 9 u32).
+    sections[0] = Section { offset: 0, len: 9 };
+    assert!(matches!(
+        PayloadReader::new(&words, &sections),
+        Err(ProtocolError::OutOfBounds { slot: 0, .. })
+    ));
+    // Fits as u32 (8 u32 = 4 words) but not as f64: the f64 access is refused.
+    sections[0] = Section { offset: 0, len: 8 };
+    let r = PayloadReader::new(&words, &sections).unwrap();
+    assert_eq!(r.u32(0).unwrap().len(), 8);
+    assert!(matches!(
+        r.f64(0),
+        Err(ProtocolError::OutOfBounds { slot: 0, .. })
+    ));
+    // Offset past the end in another slot.
+    sections[0] = Section::default();
+    sections[6] = Section { offset: 5, len: 0 };
+    assert!(matches!(
+        PayloadReader::new(&words, &sections),
+        Err(ProtocolError::OutOfBounds { slot: 6, .. })
+    ));
+}
+
+#[test]
+fn reader_rejects_offset_overflow() {
+    let words = vec![0u64; 4];
+    let mut sections = [Section::default(); MAX_SECTIONS];
+    sections[3] = Section {
+        offset: u32::MAX,
+        len: u32::MAX,
+    };
+    assert!(matches!(
+        PayloadReader::new(&words, &sections),
+        Err(ProtocolError::OutOfBounds { slot: 3, .. })
+    ));
+    sections[3] = Section {
+        offset: u32::MAX - 1,
+        len: 4,
+    };
+    assert!(PayloadReader::new(&words, &sections).is_err());
+    // Empty payload, non-empty section.
+    let mut sections = [Section::default(); MAX_SECTIONS];
+    sections[0] = Section { offset: 0, len: 1 };
+    assert!(PayloadReader::new(&[], &sections).is_err());
+    let r = PayloadReader::new(&words, &[Section::default(); MAX_SECTIONS]).unwrap();
+    assert!(matches!(r.f64(8), Err(ProtocolError::BadSlot { slot: 8 })));
+    assert!(matches!(
+        r.u32(100),
+        Err(ProtocolError::BadSlot { slot: 100 })
+    ));
+}
+
+#[test]
+fn message_text_roundtrip_and_truncation() {
+    let mut h = ResponseHeader::default();
+    h.set_message("héllo");
+    assert_eq!(h.message(), "héllo");
+    let long = "é".repeat(200); // 400 bytes
+    h.set_message(&long);
+    assert!(h.message_len as usize <= MESSAGE_CAPACITY);
+    assert_eq!(h.message(), "é".repeat(126));
+    // A foreign process may send a too-long length or invalid UTF-8: no panic.
+    h.message_len = 10_000;
+    h.message[0] = 0xff;
+    let _ = h.message();
+    assert_eq!(ErrorCode::name(ErrorCode::MALFORMED), "MALFORMED");
+    assert_eq!(RequestKind::name(RequestKind::PLAN), "PLAN");
+}

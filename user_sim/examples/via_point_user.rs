@@ -1,0 +1,337 @@
+//! A *via-point user*: an alternative user process, written only against the public libraries
+//! (`lfc_shared`, `planner`, `user_sim`) and `docs/USER_PROTOCOL.md`, to show how any user
+//! plugs into the orchestrator (`orchestrator run --user-cmd "via_point_user"`).
+//!
+//! ```text
+//! via_point_user --run-id ID --map MAP --downsample N --seed S [--constraints 25]
+//! ```
+//!
+//! Its hidden preferences are built exactly as `user_sim` builds them (the map's constraint
+//! library with `user_sim::session::LIBRARY_SEED`, `--constraints` areas drawn with `--seed`,
+//! the default motion preferences), so the same seed gives the same hidden weights.
+//!
+//! Shown a path `P` for a task `(s, g)` it
+//! 1. accepts when `P` is optimal: `C(P, w*, u*) ≤ C(P*, w*, u*) · (1 + 1e-9)`;
+//! 2. else finds the worst stretch of `P`: the window of up to [`WINDOW`] consecutive edges
+//!    with the highest hidden cost per unit length, and its middle vertex `m`;
+//! 3. picks ONE via-point `v`: the interior vertex of the optimal path `P*` whose cell is
+//!    nearest to the cell of `m` ("go through here instead");
+//! 4. answers `Q` = shortest path `s → v` followed by the shortest path `v → g` under its hidden
+//!    weights, if `Q` satisfies Assumption 1, `C(Q) < C(P) − 1e-9 · C(P*)`; otherwise (or when
+//!    `P*` has no interior vertex) it falls back to `P*` and counts the fallback (logged).
+//!
+//! SCORE is answered with the relative errors under the hidden weights (`user_sim::Scorer`).
+//! HELLO and SHUTDOWN are answered by `lfc_shared::rpc::Server`. Build it with
+//! `cargo build --release -p user_sim --examples`; it lands in `target/release/examples/`.
+
+use std::process::ExitCode;
+
+use anyhow::Context as _;
+use clap::Parser;
+use lfc_shared::messages::{correct, score};
+use lfc_shared::rpc::{Handler, Reply, Server, ServiceError, StopReason};
+use lfc_shared::{
+    parent_watch, ErrorCode, Layout, PayloadReader, PayloadWriter, RequestHeader, RequestKind,
+    RunId, SectionType,
+};
+use planner::{CostMap, Lattice, PathFeatures, Planner, PrimitiveSet, Task, VertexId};
+use user_sim::session::LIBRARY_SEED;
+use user_sim::{
+    ConstraintLibrary, HiddenPreferences, MotionPreferences, Scorer, OPTIMALITY_TOLERANCE,
+};
+
+/// Edges in the window that measures the worst stretch of a presented path.
+const WINDOW: usize = 5;
+
+/// The arguments the orchestrator appends, plus the number of constraint areas.
+#[derive(Debug, Parser)]
+#[command(
+    name = "via_point_user",
+    about = "A user that corrects with one via-point."
+)]
+struct Cli {
+    /// The run id: the user service is `lfc/<run-id>/user`.
+    #[arg(long)]
+    run_id: String,
+    /// Map: `campus`, a Moving AI `.map` or a ROS `.yaml` file.
+    #[arg(long)]
+    map: String,
+    /// Cost cells of N × N map pixels.
+    #[arg(long)]
+    downsample: usize,
+    /// The trial seed (hidden weights).
+    #[arg(long)]
+    seed: u64,
+    /// Areas drawn from the constraint library of 60.
+    #[arg(long, default_value_t = 25)]
+    constraints: usize,
+}
+
+/// The via-point user: hidden preferences, a planner under them, a scorer.
+struct ViaPointUser {
+    hidden: HiddenPreferences,
+    planner: Planner,
+    scorer: Scorer,
+    fallbacks: u64,
+    /// The prepared response payload: a correction (vertex ids) or relative errors.
+    out_path: Vec<VertexId>,
+    out_errors: Vec<f64>,
+}
+
+fn bad(message: String) -> ServiceError {
+    ServiceError::invalid_value(message)
+}
+
+impl ViaPointUser {
+    fn lattice(&self) -> &Lattice {
+        self.planner.lattice()
+    }
+
+    /// `C(P, w*, u*)` of a path from the task's start to its goal, validated.
+    fn cost_of(&self, task: Task, path: &[VertexId]) -> Result<(PathFeatures, f64), ServiceError> {
+        let n = self.lattice().num_vertices();
+        if let Some((i, &v)) = path.iter().enumerate().find(|(_, &v)| v as usize >= n) {
+            return Err(ServiceError::out_of_range(format!(
+                "path vertex {v} at position {i} is out of range: the lattice has {n} vertices"
+            )));
+        }
+        let f = self
+            .lattice()
+            .path_features(path)
+            .map_err(|e| bad(format!("the path is not a lattice path: {e}")))?;
+        if path.first() != Some(&task.start) || path.last() != Some(&task.goal) {
+            return Err(bad(format!(
+                "the path runs from {:?} to {:?}: expected it to start at {} and end at {}",
+                path.first(),
+                path.last(),
+                task.start,
+                task.goal
+            )));
+        }
+        let c = self.hidden.cost(&f);
+        Ok((f, c))
+    }
+
+    /// The shortest path under the hidden weights.
+    fn shortest(&mut self, from: VertexId, to: VertexId) -> Result<Vec<VertexId>, ServiceError> {
+        let (w, u) = (self.hidden.w(), self.hidden.u());
+        self.planner
+            .plan(w, u, from, to)
+            .map(|p| p.vertices)
+            .map_err(|e| ServiceError::infeasible(format!("planning {from} → {to}: {e}")))
+    }
+
+    /// The middle vertex of the window of edges of `path` with the highest hidden cost per
+    /// unit length (the earliest such window on ties).
+    fn worst_vertex(&self, path: &[VertexId]) -> VertexId {
+        let lat = self.lattice();
+        let (w, u) = (self.hidden.w(), self.hidden.u());
+        // Hidden cost and swept length of each edge (the path is already validated).
+        let edges: Vec<(f64, f64)> = path
+            .windows(2)
+            .filter_map(|e| {
+                let l = lat.edge_between(e[0], e[1])?;
+                let len: f64 = lat.edge_cells(e[0], l).map(|(_, len)| len).sum();
+                Some((lat.edge_cost(e[0], l, w, u), len))
+            })
+            .collect();
+        let k = WINDOW.min(edges.len()).max(1);
+        let mut best = (f64::NEG_INFINITY, 0);
+        for start in 0..=edges.len().saturating_sub(k) {
+            let (c, len) = edges[start..(start + k).min(edges.len())]
+                .iter()
+                .fold((0.0, 0.0), |(c, l), &(ec, el)| (c + ec, l + el));
+            let ratio = if len > 0.0 { c / len } else { 0.0 };
+            if ratio > best.0 {
+                best = (ratio, start + k / 2);
+            }
+        }
+        path[best.1.min(path.len() - 1)]
+    }
+
+    fn correct(
+        &mut self,
+        task: Task,
+        presented: &[VertexId],
+    ) -> Result<Vec<VertexId>, ServiceError> {
+        let (_, c_p) = self.cost_of(task, presented)?;
+        let optimal = self.shortest(task.start, task.goal)?;
+        let (_, c_star) = self.cost_of(task, &optimal)?;
+        if c_p <= c_star * (1.0 + OPTIMALITY_TOLERANCE) {
+            return Ok(Vec::new()); // accept
+        }
+        let lat = self.lattice();
+        let m = lat.cell_of(self.worst_vertex(presented));
+        let (mc, mr) = ((m % lat.width()) as f64, (m / lat.width()) as f64);
+        let via = optimal
+            .iter()
+            .skip(1)
+            .take(optimal.len().saturating_sub(2))
+            .min_by(|&&a, &&b| {
+                let d = |v: VertexId| {
+                    let c = lat.cell_of(v);
+                    ((c % lat.width()) as f64 - mc).hypot((c / lat.width()) as f64 - mr)
+                };
+                d(a).total_cmp(&d(b))
+            })
+            .copied();
+        if let Some(v) = via {
+            let mut q = self.shortest(task.start, v)?;
+            let rest = self.shortest(v, task.goal)?;
+            q.extend_from_slice(&rest[1..]);
+            if let Ok((_, c_q)) = self.cost_of(task, &q) {
+                if c_q < c_p - OPTIMALITY_TOLERANCE * c_star {
+                    tracing::debug!(via = v, c_p, c_q, "correction through a via-point");
+                    return Ok(q);
+                }
+            }
+        }
+        self.fallbacks += 1;
+        tracing::warn!(
+            fallbacks = self.fallbacks,
+            "the via-point correction does not satisfy Assumption 1: falling back to the optimal path"
+        );
+        Ok(optimal)
+    }
+}
+
+impl Handler for ViaPointUser {
+    fn handle(
+        &mut self,
+        header: &RequestHeader,
+        payload: &PayloadReader<'_>,
+    ) -> Result<Reply, ServiceError> {
+        self.out_path.clear();
+        self.out_errors.clear();
+        let (cells, prims) = (self.lattice().cells(), self.lattice().primitives().len());
+        match header.kind {
+            RequestKind::CORRECT => {
+                let t = payload.u32_exact(correct::TASK, 2)?;
+                let path = payload.u32(correct::PATH)?;
+                // The planning weights are not used by this user, but their sizes are checked.
+                payload.f64_exact(correct::W, cells)?;
+                payload.f64_exact(correct::U, prims)?;
+                let task = Task {
+                    start: t[0],
+                    goal: t[1],
+                };
+                let q = self
+                    .correct(task, path)
+                    .map_err(|e| ServiceError::new(e.code, format!("CORRECT: {}", e.message)))?;
+                if q.is_empty() {
+                    return Ok(Reply {
+                        flags: correct::ACCEPT,
+                        ..Reply::default()
+                    });
+                }
+                self.out_path = q;
+                let layout = Layout::from_entries(&[(
+                    correct::CORRECTION,
+                    SectionType::U32,
+                    self.out_path.len(),
+                )])?;
+                Ok(Reply {
+                    layout,
+                    flags: correct::CORRECTED,
+                    ..Reply::default()
+                })
+            }
+            RequestKind::SCORE => {
+                let (tasks, paths) = score::read_request(payload)?;
+                let tasks: Vec<Task> = tasks
+                    .into_iter()
+                    .map(|(start, goal)| Task { start, goal })
+                    .collect();
+                for (k, (t, p)) in tasks.iter().zip(&paths).enumerate() {
+                    self.cost_of(*t, p).map_err(|e| {
+                        ServiceError::new(e.code, format!("SCORE: task {k}: {}", e.message))
+                    })?;
+                }
+                self.out_errors = self
+                    .scorer
+                    .relative_errors(&tasks, &paths)
+                    .map_err(|e| ServiceError::failed(format!("SCORE: {e}")))?;
+                let layout = Layout::from_entries(&[(
+                    score::ERRORS,
+                    SectionType::F64,
+                    self.out_errors.len(),
+                )])?;
+                Ok(Reply::with_layout(layout))
+            }
+            other => Err(ServiceError::new(
+                ErrorCode::UNKNOWN_KIND,
+                format!("via_point_user does not answer kind {other}"),
+            )),
+        }
+    }
+
+    fn write(&mut self, out: &mut PayloadWriter<'_>) {
+        if let Ok(dst) = out.try_u32_mut(correct::CORRECTION) {
+            dst.copy_from_slice(&self.out_path);
+        } else if let Ok(dst) = out.try_f64_mut(score::ERRORS) {
+            dst.copy_from_slice(&self.out_errors);
+        }
+    }
+}
+
+fn build(cli: &Cli) -> anyhow::Result<(RunId, ViaPointUser)> {
+    let run = RunId::new(&cli.run_id).context("--run-id")?;
+    let map = CostMap::load(&cli.map, cli.downsample).context("--map / --downsample")?;
+    let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+    let library =
+        ConstraintLibrary::generate(&map, LIBRARY_SEED, 60).context("constraint library")?;
+    let u = MotionPreferences::default().weights(lattice.primitives());
+    let hidden = HiddenPreferences::from_library(&map, &library, cli.constraints, cli.seed, u)
+        .context("--constraints / --seed")?;
+    let scorer = Scorer::new(lattice.clone(), hidden.clone())?;
+    Ok((
+        run,
+        ViaPointUser {
+            hidden,
+            planner: Planner::new(lattice),
+            scorer,
+            fallbacks: 0,
+            out_path: Vec::new(),
+            out_errors: Vec::new(),
+        },
+    ))
+}
+
+fn main() -> ExitCode {
+    let mut parent_gone = parent_watch(); // first: a parent that exits during start-up counts
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_ansi(false)
+        .init();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    let (run, mut user) = match build(&cli) {
+        Ok(v) => v,
+        Err(e) => {
+            eprintln!("via_point_user: {e:#}");
+            return ExitCode::from(2);
+        }
+    };
+    let result = Server::create(&run, lfc_shared::USER).and_then(|mut server| {
+        server.set_info(format!("via_point_user {}", env!("CARGO_PKG_VERSION")));
+        server.serve(&mut user, &mut parent_gone)
+    });
+    match result {
+        Ok(reason) => {
+            if reason != StopReason::Shutdown {
+                tracing::info!(?reason, "stopping");
+            }
+            tracing::info!(fallbacks = user.fallbacks, "done");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("via_point_user: {e}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,127 @@
+//! A simulated user as one trial sees it: its hidden preferences, its kind, its corrections
+//! and its scores. Both the `user_sim` process and the orchestrator's in-process runs use it.
+
+use std::path::Path;
+
+use planner::{CostMap, Lattice, Task, VertexId};
+
+use crate::constraints::ConstraintLibrary;
+use crate::error::UserError;
+use crate::motion::MotionPreferences;
+use crate::preferences::HiddenPreferences;
+use crate::score::Scorer;
+use crate::user::{Answer, OptimalUser, UniformUser, User};
+
+/// The seed of the constraint library: the library is one fixed set of 60 areas per map (the
+/// paper's "subset of 60 constraints"); each trial draws from it with its own seed.
+pub const LIBRARY_SEED: u64 = 0x5EED_0060;
+
+/// Which simulated user.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// Always the optimal correction.
+    Optimal,
+    /// A random correction that still satisfies Assumption 1.
+    Uniform,
+}
+
+impl std::str::FromStr for Kind {
+    type Err = UserError;
+    fn from_str(s: &str) -> Result<Self, UserError> {
+        match s {
+            "optimal" => Ok(Kind::Optimal),
+            "uniform" => Ok(Kind::Uniform),
+            other => Err(UserError::Parameter(format!(
+                "user kind `{other}`: expected optimal or uniform"
+            ))),
+        }
+    }
+}
+
+/// Where the hidden cell weights come from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Source<'a> {
+    /// `count` areas drawn from the map's constraint library with the trial seed.
+    Library {
+        /// Areas to draw (25 in the paper).
+        count: usize,
+    },
+    /// A weight grid file (`crate::grid`).
+    GridFile(&'a Path),
+}
+
+/// A simulated user for one trial.
+pub struct Session {
+    kind: Kind,
+    seed: u64,
+    optimal: OptimalUser,
+    uniform: UniformUser,
+    scorer: Scorer,
+}
+
+impl Session {
+    /// A user of `kind` on `lattice` (built from `map`), hidden weights from `source`, random
+    /// choices from `seed`.
+    pub fn new(
+        map: &CostMap,
+        lattice: &Lattice,
+        kind: Kind,
+        source: Source<'_>,
+        seed: u64,
+    ) -> Result<Self, UserError> {
+        let u = MotionPreferences::default().weights(lattice.primitives());
+        let hidden = match source {
+            Source::Library { count } => {
+                let library = ConstraintLibrary::generate(map, LIBRARY_SEED, 60)?;
+                HiddenPreferences::from_library(map, &library, count, seed, u)?
+            }
+            Source::GridFile(path) => HiddenPreferences::from_grid_file(path, map, u)?,
+        };
+        Ok(Self {
+            kind,
+            seed,
+            optimal: OptimalUser::new(lattice.clone(), hidden.clone())?,
+            uniform: UniformUser::new(lattice.clone(), hidden.clone(), seed)?,
+            scorer: Scorer::new(lattice.clone(), hidden)?,
+        })
+    }
+
+    /// The user's kind.
+    pub fn kind(&self) -> Kind {
+        self.kind
+    }
+
+    /// Answer the presented path of iteration `iteration` (Assumption 1). The uniform user's
+    /// random choices depend only on the seed and the iteration.
+    pub fn correct(
+        &mut self,
+        iteration: u64,
+        task: Task,
+        presented: &[VertexId],
+        w: &[f64],
+        u: &[f64],
+    ) -> Result<Answer, UserError> {
+        match self.kind {
+            Kind::Optimal => self.optimal.correct(task, presented, w, u),
+            Kind::Uniform => {
+                self.uniform
+                    .reseed(self.seed ^ iteration.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+                self.uniform.correct(task, presented, w, u)
+            }
+        }
+    }
+
+    /// Corrections that fell back to the optimal one (uniform user only).
+    pub fn fallbacks(&self) -> u64 {
+        self.uniform.fallbacks()
+    }
+
+    /// Relative errors `C(P_j, w*, u*) / C(P*_j, w*, u*) − 1` (SPEC §8).
+    pub fn score(
+        &mut self,
+        tasks: &[Task],
+        paths: &[Vec<VertexId>],
+    ) -> Result<Vec<f64>, UserError> {
+        self.scorer.relative_errors(tasks, paths)
+    }
+}

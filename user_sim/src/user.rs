@@ -1,0 +1,187 @@
+//! Simulated users (paper §III-A Assumption 1, §IV; SPEC §6).
+//!
+//! Given a presented path `P` for a task `(s, g)`, a user accepts it when it is optimal under
+//! the hidden weights, `C(P, w*, u*) ≤ C(P*, w*, u*) · (1 + 1e-9)`, and otherwise returns a
+//! correction `Q` with `C(Q, w*, u*) < C(P, w*, u*)` (Assumption 1).
+//! - [`OptimalUser`]: `Q = P*`, the shortest path under `(w*, u*)`.
+//! - [`UniformUser`]: `Q` is the shortest path under weights `(w̄, ū)` drawn uniformly from the
+//!   box between the weights `(w, u)` `P` was planned with and `(w*, u*)`, kept when it is not `P`
+//!   and satisfies Assumption 1 (with the margin `C(Q) < C(P) − 1e-9 · C(P*)`, so that a
+//!   difference of rounding never counts as an improvement); up to [`MAX_DRAWS`] draws, then the
+//!   optimal correction (a counted fallback).
+
+use planner::{Lattice, Task, VertexId};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::error::UserError;
+use crate::oracle::{Oracle, OPTIMALITY_TOLERANCE};
+use crate::preferences::HiddenPreferences;
+
+/// Draws of `(w̄, ū)` a uniform user makes before it falls back to the optimal correction.
+pub const MAX_DRAWS: usize = 100;
+
+/// A user's answer to a presented path.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Answer {
+    /// The path is optimal under the hidden weights: no correction.
+    Accept,
+    /// A better path `Q` (vertex ids from start to goal).
+    Correction(Vec<VertexId>),
+}
+
+/// A simulated user with hidden preferences.
+pub trait User {
+    /// Answer path `presented` for `task`; `w`, `u` are the weights it was planned with. Errors
+    /// when the path is not a lattice path from the task's start to its goal, or the weights do
+    /// not fit the lattice.
+    fn correct(
+        &mut self,
+        task: Task,
+        presented: &[VertexId],
+        w: &[f64],
+        u: &[f64],
+    ) -> Result<Answer, UserError>;
+
+    /// A short name (`optimal`, `uniform`).
+    fn name(&self) -> &str;
+}
+
+/// The user that always corrects with the optimal path `P*`.
+#[derive(Debug, Clone)]
+pub struct OptimalUser {
+    oracle: Oracle,
+}
+
+impl OptimalUser {
+    /// An optimal user on `lattice` with `hidden` preferences (which must fit the lattice). It is
+    /// deterministic, so it takes no seed.
+    pub fn new(lattice: Lattice, hidden: HiddenPreferences) -> Result<Self, UserError> {
+        Ok(Self {
+            oracle: Oracle::new(lattice, hidden)?,
+        })
+    }
+}
+
+impl User for OptimalUser {
+    fn correct(
+        &mut self,
+        task: Task,
+        presented: &[VertexId],
+        w: &[f64],
+        u: &[f64],
+    ) -> Result<Answer, UserError> {
+        self.oracle.check_planning_weights(w, u)?;
+        let (_, c_p) = self.oracle.evaluate(task, presented)?;
+        let best = self.oracle.optimum(task)?;
+        if c_p <= best.cost * (1.0 + OPTIMALITY_TOLERANCE) {
+            Ok(Answer::Accept)
+        } else {
+            Ok(Answer::Correction(best.path))
+        }
+    }
+
+    fn name(&self) -> &str {
+        "optimal"
+    }
+}
+
+/// The user that corrects with the shortest path under random weights between the planner's and
+/// its own (paper §IV "uniform users", SPEC §6).
+#[derive(Debug, Clone)]
+pub struct UniformUser {
+    oracle: Oracle,
+    rng: ChaCha8Rng,
+    draws: u64,
+    fallbacks: u64,
+    w_bar: Vec<f64>,
+    u_bar: Vec<f64>,
+}
+
+impl UniformUser {
+    /// A uniform user on `lattice` with `hidden` preferences (which must fit the lattice), drawing
+    /// from a ChaCha8 generator seeded with `seed`.
+    pub fn new(lattice: Lattice, hidden: HiddenPreferences, seed: u64) -> Result<Self, UserError> {
+        Ok(Self {
+            oracle: Oracle::new(lattice, hidden)?,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            draws: 0,
+            fallbacks: 0,
+            w_bar: Vec::new(),
+            u_bar: Vec::new(),
+        })
+    }
+
+    /// Restart the random choices from `seed`: the user process reseeds before every
+    /// correction from the trial seed and the iteration, so a resumed run answers as the
+    /// uninterrupted one would.
+    pub fn reseed(&mut self, seed: u64) {
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+    }
+
+    /// Weight draws `(w̄, ū)` made so far (one shortest-path search each).
+    pub fn draws(&self) -> u64 {
+        self.draws
+    }
+
+    /// Corrections for which no draw in [`MAX_DRAWS`] was acceptable, so that the optimal
+    /// correction was given instead.
+    pub fn fallbacks(&self) -> u64 {
+        self.fallbacks
+    }
+}
+
+/// `x + r (y − x)` per component, `r` uniform in [0, 1): uniform in the box between `x` and `y`.
+fn draw_between<R: Rng>(rng: &mut R, x: &[f64], y: &[f64], out: &mut Vec<f64>) {
+    out.clear();
+    out.extend(
+        x.iter()
+            .zip(y)
+            .map(|(&a, &b)| a + rng.random::<f64>() * (b - a)),
+    );
+}
+
+impl User for UniformUser {
+    fn correct(
+        &mut self,
+        task: Task,
+        presented: &[VertexId],
+        w: &[f64],
+        u: &[f64],
+    ) -> Result<Answer, UserError> {
+        self.oracle.check_planning_weights(w, u)?;
+        let (_, c_p) = self.oracle.evaluate(task, presented)?;
+        let best = self.oracle.optimum(task)?;
+        if c_p <= best.cost * (1.0 + OPTIMALITY_TOLERANCE) {
+            return Ok(Answer::Accept);
+        }
+        // Assumption 1 with a margin against rounding; P* itself satisfies it since
+        // C(P) > C(P*)(1 + tol).
+        let bound = c_p - OPTIMALITY_TOLERANCE * best.cost;
+        for _ in 0..MAX_DRAWS {
+            self.draws += 1;
+            let Self {
+                oracle,
+                rng,
+                w_bar,
+                u_bar,
+                ..
+            } = self;
+            draw_between(rng, w, oracle.hidden.w(), w_bar);
+            draw_between(rng, u, oracle.hidden.u(), u_bar);
+            // Both ends are checked (w, w* ≥ 0; u, u* finite), so the box is too.
+            let q = oracle
+                .planner
+                .plan_checked(w_bar, u_bar, task.start, task.goal, true)?;
+            if q.vertices != presented && oracle.hidden.cost(&q.features) < bound {
+                return Ok(Answer::Correction(q.vertices));
+            }
+        }
+        self.fallbacks += 1;
+        Ok(Answer::Correction(best.path))
+    }
+
+    fn name(&self) -> &str {
+        "uniform"
+    }
+}

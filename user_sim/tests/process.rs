@@ -1,0 +1,863 @@
+//! The `user_sim` process and the via-point example user over the REAL transport (iceoryx2
+//! shared memory between processes): answers against Assumption 1 and against an in-process
+//! [`Session`] with the same arguments, scores, malformed requests, exit paths, clean-up, and
+//! that the hidden weights never travel.
+
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use lfc_shared::messages::{correct, score};
+use lfc_shared::rpc::{Client, RpcError};
+use lfc_shared::supervise::ChildProcess;
+use lfc_shared::{cleanup_run, run_files, wait_ready, ErrorCode, Layout, RequestKind, RunId};
+use planner::{draw_tasks, CostMap, Lattice, Planner, PrimitiveSet, Task, VertexId};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use user_sim::session::{Kind, Session, Source, LIBRARY_SEED};
+use user_sim::{Answer, ConstraintLibrary, HiddenPreferences, MotionPreferences};
+
+const T: Duration = Duration::from_secs(30);
+const BIN: &str = env!("CARGO_BIN_EXE_user_sim");
+const CONSTRAINTS: usize = 25;
+
+/// Removes the run's files when dropped, also when a test panics.
+struct RunGuard(RunId);
+
+impl Drop for RunGuard {
+    fn drop(&mut self) {
+        let _ = cleanup_run(&self.0);
+    }
+}
+
+fn fresh_run() -> (RunId, RunGuard) {
+    let run = RunId::fresh();
+    (run.clone(), RunGuard(run))
+}
+
+fn assert_clean(run: &RunId) {
+    cleanup_run(run).expect("cleanup_run");
+    let left = run_files(run);
+    assert!(left.is_empty(), "files of run {run} left: {left:#?}");
+}
+
+/// The campus map at downsample 1, as the processes load it from `--map campus --downsample 1`.
+fn campus() -> (CostMap, Lattice) {
+    let map = CostMap::load("campus", 1).expect("campus map");
+    let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+    (map, lattice)
+}
+
+/// The hidden preferences a user with `seed` holds (the way `user_sim` and the via-point user
+/// build them), for checking answers in the test.
+fn hidden(map: &CostMap, lattice: &Lattice, seed: u64) -> HiddenPreferences {
+    let library = ConstraintLibrary::generate(map, LIBRARY_SEED, 60).expect("library");
+    let u = MotionPreferences::default().weights(lattice.primitives());
+    HiddenPreferences::from_library(map, &library, CONSTRAINTS, seed, u).expect("hidden")
+}
+
+/// The arguments the orchestrator appends to every user command.
+fn appended(run: &RunId, seed: u64) -> Vec<String> {
+    [
+        "--run-id",
+        run.as_str(),
+        "--map",
+        "campus",
+        "--downsample",
+        "1",
+        "--seed",
+        &seed.to_string(),
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
+}
+
+/// A presented path: the task, the path planned under random weights, and those weights.
+struct Presented {
+    task: Task,
+    path: Vec<VertexId>,
+    w: Vec<f64>,
+    u: Vec<f64>,
+}
+
+/// `n` paths on campus, each planned under its own random weights.
+fn presented_paths(lattice: &Lattice, n: usize, seed: u64) -> Vec<Presented> {
+    let mut planner = Planner::new(lattice.clone());
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let tasks = draw_tasks(&mut planner, &mut rng, n, &[]).expect("tasks");
+    tasks
+        .into_iter()
+        .map(|task| {
+            let w: Vec<f64> = (0..lattice.cells())
+                .map(|_| rng.random_range(0.1..6.0))
+                .collect();
+            let u: Vec<f64> = (0..lattice.primitives().len())
+                .map(|_| rng.random_range(1.0..3.0))
+                .collect();
+            let plan = planner.plan(&w, &u, task.start, task.goal).expect("plan");
+            Presented {
+                task,
+                path: plan.vertices,
+                w,
+                u,
+            }
+        })
+        .collect()
+}
+
+/// What came back over the wire, copied out of shared memory.
+#[derive(Debug)]
+struct Wire {
+    flags: u32,
+    scalars: [f64; 4],
+    sections: [lfc_shared::Section; lfc_shared::MAX_SECTIONS],
+    message_len: u32,
+    words: Vec<u64>,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn call_correct(
+    client: &mut Client,
+    child: &mut ChildProcess,
+    iteration: f64,
+    task: (u32, u32),
+    path: &[u32],
+    w: &[f64],
+    u: &[f64],
+) -> Result<Wire, RpcError> {
+    let layout = correct::request_layout(path.len(), w.len(), u.len());
+    let r = client.call(
+        RequestKind::CORRECT,
+        [iteration, 0.0, 0.0, 0.0],
+        &layout,
+        |out| {
+            out.u32_mut(correct::TASK)
+                .copy_from_slice(&[task.0, task.1]);
+            out.u32_mut(correct::PATH).copy_from_slice(path);
+            out.f64_mut(correct::W).copy_from_slice(w);
+            out.f64_mut(correct::U).copy_from_slice(u);
+        },
+        T,
+        &mut child.liveness(),
+    )?;
+    Ok(Wire {
+        flags: r.flags(),
+        scalars: r.scalars(),
+        sections: r.header().sections,
+        message_len: r.header().message_len,
+        words: r.payload().words().to_vec(),
+    })
+}
+
+fn call_score(
+    client: &mut Client,
+    child: &mut ChildProcess,
+    tasks: &[(u32, u32)],
+    paths: &[Vec<u32>],
+) -> Result<Wire, RpcError> {
+    let layout = score::request_layout(paths);
+    let r = client.call(
+        RequestKind::SCORE,
+        [0.0; 4],
+        &layout,
+        |out| score::write_request(out, tasks, paths),
+        T,
+        &mut child.liveness(),
+    )?;
+    Ok(Wire {
+        flags: r.flags(),
+        scalars: r.scalars(),
+        sections: r.header().sections,
+        message_len: r.header().message_len,
+        words: r.payload().words().to_vec(),
+    })
+}
+
+impl Wire {
+    fn reader(&self) -> lfc_shared::PayloadReader<'_> {
+        lfc_shared::PayloadReader::new(&self.words, &self.sections).expect("valid sections")
+    }
+
+    /// The answer of a CORRECT response.
+    fn answer(&self) -> Answer {
+        match self.flags {
+            correct::ACCEPT => {
+                assert!(self.words.is_empty(), "an accept carries no payload");
+                Answer::Accept
+            }
+            correct::CORRECTED => Answer::Correction(
+                self.reader()
+                    .u32(correct::CORRECTION)
+                    .expect("correction slot")
+                    .to_vec(),
+            ),
+            other => panic!("CORRECT response flags {other}"),
+        }
+    }
+
+    /// The relative errors of a SCORE response.
+    fn errors(&self) -> Vec<f64> {
+        self.reader()
+            .f64(score::ERRORS)
+            .expect("errors slot")
+            .to_vec()
+    }
+}
+
+/// Leak check (d). No response may carry the hidden weights, and by construction none can: the
+/// user's responses hold only (i) the vertex ids of one corrected path (u32, slot 0 of CORRECT),
+/// (ii) one relative error per task (f64, slot 0 of SCORE), (iii) flags and four informational
+/// scalars (time spent, fallbacks). Neither has room for a weight vector of one entry per cell
+/// or per primitive, and no other slot is used. The planning weights the orchestrator sends to
+/// the user go only *to* it. Here every word and scalar received is checked against the
+/// distinctive hidden cell weights (those of the drawn areas, not the default 1.0 and not the
+/// published motion preferences), and the response's shape is checked to be exactly the one
+/// documented.
+fn assert_no_leak(wire: &Wire, secret: &HashSet<u64>, kind: u32, tasks: usize, cells: usize) {
+    for (slot, s) in wire.sections.iter().enumerate() {
+        if slot != 0 {
+            assert_eq!(
+                (s.offset, s.len),
+                (0, 0),
+                "response slot {slot} is used: only slot 0 is documented"
+            );
+        }
+    }
+    assert_eq!(wire.message_len, 0, "a successful answer carries no text");
+    let s0 = wire.sections[0];
+    match kind {
+        RequestKind::CORRECT => {
+            // u32 vertex ids only: exactly ceil(len / 2) words.
+            assert_eq!(wire.words.len(), (s0.len as usize).div_ceil(2));
+            assert!(wire.words.len() < cells, "a correction cannot hold w*");
+        }
+        RequestKind::SCORE => {
+            assert_eq!(s0.len as usize, tasks, "one error per task");
+            assert_eq!(wire.words.len(), tasks);
+        }
+        _ => unreachable!(),
+    }
+    for (i, w) in wire.words.iter().enumerate() {
+        assert!(
+            !secret.contains(w),
+            "payload word {i} equals a hidden weight"
+        );
+    }
+    for (i, s) in wire.scalars.iter().enumerate() {
+        assert!(
+            !secret.contains(&s.to_bits()),
+            "scalar {i} equals a hidden weight"
+        );
+    }
+}
+
+/// The bit patterns of the distinctive hidden cell weights.
+fn secret_bits(hidden: &HiddenPreferences) -> HashSet<u64> {
+    hidden
+        .w()
+        .iter()
+        .filter(|&&x| x != 1.0)
+        .map(|x| x.to_bits())
+        .collect()
+}
+
+fn assumption_1(
+    who: &str,
+    lattice: &Lattice,
+    hidden: &HiddenPreferences,
+    task: Task,
+    presented: &[VertexId],
+    answer: &Answer,
+) -> bool {
+    let mut planner = Planner::new(lattice.clone());
+    let c_p = hidden.cost(&lattice.path_features(presented).expect("presented path"));
+    let best = planner
+        .plan(hidden.w(), hidden.u(), task.start, task.goal)
+        .expect("optimum");
+    let c_star = hidden.cost(&best.features);
+    let optimal = c_p <= c_star * (1.0 + 1e-9);
+    match answer {
+        Answer::Accept => {
+            assert!(
+                optimal,
+                "{who} accepted a path of cost {c_p} > optimum {c_star}"
+            );
+            false
+        }
+        Answer::Correction(q) => {
+            assert!(
+                !optimal,
+                "{who} corrected an optimal path ({c_p} vs {c_star})"
+            );
+            let f = lattice
+                .path_features(q)
+                .unwrap_or_else(|e| panic!("{who}: the correction is not a lattice path: {e}"));
+            assert_eq!(q.first(), Some(&task.start), "{who}: correction start");
+            assert_eq!(q.last(), Some(&task.goal), "{who}: correction goal");
+            let c_q = hidden.cost(&f);
+            assert!(c_q < c_p, "{who}: C(Q) = {c_q} is not below C(P) = {c_p}");
+            assert!(
+                c_q >= c_star * (1.0 - 1e-9),
+                "{who}: C(Q) below the optimum"
+            );
+            true
+        }
+    }
+}
+
+fn spawn(program: &Path, name: &str, args: &[String]) -> ChildProcess {
+    ChildProcess::spawn(name, program, args).unwrap_or_else(|e| panic!("spawn {name}: {e}"))
+}
+
+fn connect(run: &RunId, child: &mut ChildProcess) -> Client {
+    wait_ready(run, lfc_shared::USER, T, &mut child.liveness()).expect("user service ready");
+    Client::connect_with(run, lfc_shared::USER, T, &mut child.liveness()).expect("connect")
+}
+
+/// Runs the common checks against a user process of `kind` with `seed`: 20 corrections checked
+/// against Assumption 1 (and, for `user_sim`, against the in-process session), the SCORE of all
+/// presented paths against the in-process scores, and the leak check.
+fn exercise(
+    client: &mut Client,
+    child: &mut ChildProcess,
+    who: &str,
+    kind: Kind,
+    seed: u64,
+    compare_answers: bool,
+) {
+    let (map, lattice) = campus();
+    let hidden = hidden(&map, &lattice, seed);
+    let secret = secret_bits(&hidden);
+    assert!(
+        secret.len() > 10,
+        "the drawn areas give distinctive weights"
+    );
+    let mut session = Session::new(
+        &map,
+        &lattice,
+        kind,
+        Source::Library { count: CONSTRAINTS },
+        seed,
+    )
+    .expect("session");
+    let presented = presented_paths(&lattice, 20, seed ^ 0xABCD);
+    let mut corrections = 0;
+    for (k, p) in presented.iter().enumerate() {
+        let iteration = (k + 1) as u64;
+        let wire = call_correct(
+            client,
+            child,
+            iteration as f64,
+            (p.task.start, p.task.goal),
+            &p.path,
+            &p.w,
+            &p.u,
+        )
+        .unwrap_or_else(|e| panic!("{who}: CORRECT {k}: {e}"));
+        assert_no_leak(&wire, &secret, RequestKind::CORRECT, 0, lattice.cells());
+        let answer = wire.answer();
+        if assumption_1(who, &lattice, &hidden, p.task, &p.path, &answer) {
+            corrections += 1;
+        }
+        if compare_answers {
+            let local = session
+                .correct(iteration, p.task, &p.path, &p.w, &p.u)
+                .expect("in-process answer");
+            assert_eq!(
+                answer, local,
+                "{who}: answer {k} differs from the in-process one"
+            );
+        }
+    }
+    assert!(
+        corrections >= 10,
+        "{who}: only {corrections} of 20 random-weight paths were corrected"
+    );
+    // SCORE of all presented paths equals the in-process scores, bit for bit.
+    let tasks: Vec<(u32, u32)> = presented
+        .iter()
+        .map(|p| (p.task.start, p.task.goal))
+        .collect();
+    let paths: Vec<Vec<u32>> = presented.iter().map(|p| p.path.clone()).collect();
+    let wire =
+        call_score(client, child, &tasks, &paths).unwrap_or_else(|e| panic!("{who}: SCORE: {e}"));
+    assert_no_leak(
+        &wire,
+        &secret,
+        RequestKind::SCORE,
+        tasks.len(),
+        lattice.cells(),
+    );
+    let local = session
+        .score(
+            &presented.iter().map(|p| p.task).collect::<Vec<_>>(),
+            &paths,
+        )
+        .expect("in-process scores");
+    let remote = wire.errors();
+    assert_eq!(remote.len(), local.len());
+    for (i, (a, b)) in remote.iter().zip(&local).enumerate() {
+        assert_eq!(a.to_bits(), b.to_bits(), "{who}: score {i}: {a} vs {b}");
+    }
+    assert!(remote.iter().all(|&e| e >= 0.0 && e.is_finite()));
+}
+
+fn expect_remote(result: Result<Wire, RpcError>, code: u32, needle: &str, what: &str) {
+    match result {
+        Err(RpcError::Remote {
+            code: got, message, ..
+        }) => {
+            assert_eq!(
+                got,
+                code,
+                "{what}: expected {}, got {} ({message})",
+                ErrorCode::name(code),
+                ErrorCode::name(got)
+            );
+            assert!(
+                message.contains(needle),
+                "{what}: the message {message:?} does not name {needle:?}"
+            );
+        }
+        Err(e) => panic!("{what}: expected an error response, got {e}"),
+        Ok(w) => panic!("{what}: expected an error response, got {w:?}"),
+    }
+}
+
+#[test]
+fn user_sim_answers_over_the_real_transport_and_exits_cleanly() {
+    let (run, _guard) = fresh_run();
+    let seed = 11;
+    let mut child = spawn(Path::new(BIN), "user_sim", &appended(&run, seed));
+    {
+        let mut client = connect(&run, &mut child);
+        let info = client.hello(T).expect("hello");
+        assert!(info.starts_with("user_sim optimal "), "{info}");
+        exercise(
+            &mut client,
+            &mut child,
+            "user_sim",
+            Kind::Optimal,
+            seed,
+            true,
+        );
+        client.shutdown(T, &mut child.liveness()).expect("shutdown");
+    }
+    child
+        .wait_exit(Duration::from_secs(10))
+        .expect("exit code 0 after SHUTDOWN");
+    assert_clean(&run);
+}
+
+#[test]
+fn uniform_user_process_matches_the_in_process_session() {
+    let (run, _guard) = fresh_run();
+    let seed = 5;
+    let mut args = appended(&run, seed);
+    args.extend(["--kind".into(), "uniform".into()]);
+    let mut child = spawn(Path::new(BIN), "user_sim", &args);
+    {
+        let mut client = connect(&run, &mut child);
+        assert!(client
+            .hello(T)
+            .expect("hello")
+            .starts_with("user_sim uniform "));
+        exercise(
+            &mut client,
+            &mut child,
+            "uniform user_sim",
+            Kind::Uniform,
+            seed,
+            true,
+        );
+        client.shutdown(T, &mut child.liveness()).expect("shutdown");
+    }
+    child.wait_exit(Duration::from_secs(10)).expect("exit 0");
+    assert_clean(&run);
+}
+
+#[test]
+fn malformed_requests_get_errors_and_the_server_keeps_serving() {
+    let (run, _guard) = fresh_run();
+    let seed = 3;
+    let (_, lattice) = campus();
+    let n = lattice.num_vertices() as u32;
+    let p = presented_paths(&lattice, 2, 99);
+    let (a, b) = (&p[0], &p[1]);
+    let task = (a.task.start, a.task.goal);
+    let mut child = spawn(Path::new(BIN), "user_sim", &appended(&run, seed));
+    {
+        let mut c = connect(&run, &mut child);
+        let ch = &mut child;
+        let short_w = &a.w[..a.w.len() - 1];
+        expect_remote(
+            call_correct(&mut c, ch, 1.0, task, &a.path, short_w, &a.u),
+            ErrorCode::MALFORMED,
+            "w (slot 2",
+            "w one short",
+        );
+        expect_remote(
+            call_correct(&mut c, ch, 1.0, task, &a.path, &a.w, &a.u[..3]),
+            ErrorCode::MALFORMED,
+            "u (slot 3",
+            "u too short",
+        );
+        let mut bad_path = a.path.clone();
+        bad_path[1] = n + 7;
+        expect_remote(
+            call_correct(&mut c, ch, 1.0, task, &bad_path, &a.w, &a.u),
+            ErrorCode::OUT_OF_RANGE,
+            &format!("vertex {}", n + 7),
+            "path vertex out of range",
+        );
+        expect_remote(
+            call_correct(&mut c, ch, 1.0, (n, task.1), &a.path, &a.w, &a.u),
+            ErrorCode::OUT_OF_RANGE,
+            "task start",
+            "task start out of range",
+        );
+        expect_remote(
+            call_correct(&mut c, ch, 1.0, task, &b.path, &a.w, &a.u),
+            ErrorCode::INVALID_VALUE,
+            "expected it to start at",
+            "path of another task",
+        );
+        expect_remote(
+            call_correct(&mut c, ch, 1.0, task, &[task.0, task.1], &a.w, &a.u),
+            ErrorCode::INVALID_VALUE,
+            "not a lattice path",
+            "not a lattice path",
+        );
+        let mut nan_w = a.w.clone();
+        nan_w[0] = f64::NAN;
+        expect_remote(
+            call_correct(&mut c, ch, 1.0, task, &a.path, &nan_w, &a.u),
+            ErrorCode::INVALID_VALUE,
+            "planned with",
+            "NaN weight",
+        );
+        expect_remote(
+            call_correct(&mut c, ch, -1.5, task, &a.path, &a.w, &a.u),
+            ErrorCode::INVALID_VALUE,
+            "iteration",
+            "bad iteration",
+        );
+        // A task section of the wrong length.
+        let layout = Layout::new().u32(correct::TASK, 3);
+        let r = c.call(
+            RequestKind::CORRECT,
+            [1.0, 0.0, 0.0, 0.0],
+            &layout,
+            |o| o.u32_mut(correct::TASK).fill(0),
+            T,
+            &mut ch.liveness(),
+        );
+        match r {
+            Err(e) => assert_eq!(e.remote_code(), Some(ErrorCode::MALFORMED), "{e}"),
+            Ok(_) => panic!("a 3-element task was accepted"),
+        }
+        // SCORE: offsets that do not end at the vertex count, and a vertex out of range.
+        let layout = Layout::new()
+            .u32(score::TASKS, 2)
+            .u32(score::PATH_OFFSETS, 2)
+            .u32(score::VERTICES, 2);
+        let r = c.call(
+            RequestKind::SCORE,
+            [0.0; 4],
+            &layout,
+            |o| {
+                o.u32_mut(score::TASKS).copy_from_slice(&[task.0, task.1]);
+                o.u32_mut(score::PATH_OFFSETS).copy_from_slice(&[0, 5]);
+                o.u32_mut(score::VERTICES)
+                    .copy_from_slice(&[task.0, task.1]);
+            },
+            T,
+            &mut ch.liveness(),
+        );
+        match r {
+            Err(e) => {
+                assert_eq!(e.remote_code(), Some(ErrorCode::MALFORMED), "{e}");
+                assert!(e.to_string().contains("offsets"), "{e}");
+            }
+            Ok(_) => panic!("bad offsets were accepted"),
+        }
+        let mut bad_path = a.path.clone();
+        bad_path[0] = u32::MAX;
+        expect_remote(
+            call_score(&mut c, ch, &[task], &[bad_path]),
+            ErrorCode::OUT_OF_RANGE,
+            "task 0",
+            "SCORE vertex out of range",
+        );
+        // An unknown kind.
+        let r = c.call(
+            4242,
+            [0.0; 4],
+            &Layout::new(),
+            |_| {},
+            T,
+            &mut ch.liveness(),
+        );
+        match r {
+            Err(e) => assert_eq!(e.remote_code(), Some(ErrorCode::UNKNOWN_KIND), "{e}"),
+            Ok(_) => panic!("kind 4242 was answered"),
+        }
+        // Still serving: a valid CORRECT and SCORE are answered.
+        let wire = call_correct(&mut c, ch, 1.0, task, &a.path, &a.w, &a.u).expect("valid CORRECT");
+        let _ = wire.answer();
+        let wire =
+            call_score(&mut c, ch, &[task], std::slice::from_ref(&a.path)).expect("valid SCORE");
+        assert_eq!(wire.errors().len(), 1);
+        assert!(ch.check_alive().is_ok());
+        c.shutdown(T, &mut ch.liveness()).expect("shutdown");
+    }
+    child.wait_exit(Duration::from_secs(10)).expect("exit 0");
+    assert_clean(&run);
+}
+
+/// Runs `user_sim` with `args` and returns its exit code and stderr.
+fn run_to_end(args: &[&str]) -> (Option<i32>, String) {
+    let out = Command::new(BIN)
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("run user_sim");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn bad_flags_and_unreadable_inputs_exit_2_with_one_line() {
+    let run = RunId::fresh();
+    let id = run.as_str();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--run-id", id], "--map"),
+        (
+            vec![
+                "--run-id",
+                id,
+                "--map",
+                "/nonexistent/x.map",
+                "--downsample",
+                "1",
+                "--seed",
+                "1",
+            ],
+            "/nonexistent/x.map",
+        ),
+        (
+            vec![
+                "--run-id",
+                id,
+                "--map",
+                "campus",
+                "--downsample",
+                "1",
+                "--seed",
+                "1",
+                "--kind",
+                "lazy",
+            ],
+            "lazy",
+        ),
+        (
+            vec![
+                "--run-id",
+                "a.b",
+                "--map",
+                "campus",
+                "--downsample",
+                "1",
+                "--seed",
+                "1",
+            ],
+            "a.b",
+        ),
+        (
+            vec![
+                "--run-id",
+                id,
+                "--map",
+                "campus",
+                "--downsample",
+                "0",
+                "--seed",
+                "1",
+            ],
+            "--downsample",
+        ),
+        (
+            vec![
+                "--run-id",
+                id,
+                "--map",
+                "campus",
+                "--downsample",
+                "1",
+                "--seed",
+                "x",
+            ],
+            "--seed",
+        ),
+        (
+            vec![
+                "--run-id",
+                id,
+                "--map",
+                "campus",
+                "--downsample",
+                "1",
+                "--seed",
+                "1",
+                "--constraints",
+                "61",
+            ],
+            "61",
+        ),
+        (
+            vec![
+                "--run-id",
+                id,
+                "--map",
+                "campus",
+                "--downsample",
+                "1",
+                "--seed",
+                "1",
+                "--preferences",
+                "/nonexistent/w.grid",
+            ],
+            "/nonexistent/w.grid",
+        ),
+        (vec!["--bogus"], "--bogus"),
+    ];
+    for (args, needle) in cases {
+        let (code, stderr) = run_to_end(&args);
+        assert_eq!(code, Some(2), "{args:?}: exit code (stderr: {stderr})");
+        let text = stderr.trim_end();
+        assert_eq!(text.lines().count(), 1, "{args:?}: one line, got {text:?}");
+        assert!(text.starts_with("user_sim: "), "{args:?}: {text}");
+        assert!(
+            text.contains(needle),
+            "{args:?}: {text:?} should name {needle:?}"
+        );
+        assert!(!text.contains("panicked"), "{args:?}: {text}");
+    }
+    assert_clean(&run);
+}
+
+/// True once `pid` no longer runs (gone, or a zombie nobody has reaped yet).
+fn process_gone(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Err(_) => true,
+        Ok(stat) => stat
+            .rsplit_once(')')
+            .map(|(_, rest)| rest.trim_start().starts_with(['Z', 'X']))
+            .unwrap_or(true),
+    }
+}
+
+#[test]
+fn stops_when_the_parent_is_gone() {
+    let (run, _guard) = fresh_run();
+    // A shell starts user_sim in the background, prints its pid and exits a second later:
+    // user_sim's parent is gone and it must notice (LFC_PARENT_PID is not set, so it watches
+    // the pid of its parent at start, the shell).
+    let args = appended(&run, 1).join(" ");
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "'{BIN}' {args} >/dev/null 2>&1 </dev/null & echo $!; sleep 1"
+        ))
+        .env_remove(lfc_shared::supervise::PARENT_PID_ENV)
+        .output()
+        .expect("sh");
+    let pid: u32 = String::from_utf8_lossy(&out.stdout)
+        .trim()
+        .parse()
+        .expect("pid from sh");
+    let start = Instant::now();
+    while !process_gone(pid) {
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "user_sim {pid} still runs after its parent exited"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_clean(&run);
+}
+
+#[test]
+fn sigterm_stops_it_cleanly() {
+    let (run, _guard) = fresh_run();
+    let mut child = spawn(Path::new(BIN), "user_sim", &appended(&run, 2));
+    {
+        let mut client = connect(&run, &mut child);
+        client.hello(T).expect("hello");
+    }
+    child.signal(libc::SIGTERM).expect("SIGTERM");
+    child
+        .wait_exit(Duration::from_secs(10))
+        .expect("exit code 0 after SIGTERM");
+    assert_clean(&run);
+}
+
+/// `target/release/examples/via_point_user` next to this test's executable, or `None` (with a
+/// message) when it was not built; under `CI=true` a missing example fails.
+fn via_point_example() -> Option<PathBuf> {
+    let exe = std::env::current_exe().ok()?;
+    // …/target/release/deps/process-<hash> → …/target/release/examples/via_point_user
+    let path = exe
+        .parent()?
+        .parent()?
+        .join("examples")
+        .join("via_point_user");
+    if path.exists() {
+        return Some(path);
+    }
+    if std::env::var("CI").as_deref() == Ok("true") {
+        panic!(
+            "{} is missing under CI=true: build it with `cargo build --release -p user_sim --examples`",
+            path.display()
+        );
+    }
+    eprintln!(
+        "skipping: {} not built (cargo build --release -p user_sim --examples)",
+        path.display()
+    );
+    None
+}
+
+#[test]
+fn via_point_example_user_answers_over_the_real_transport() {
+    let Some(program) = via_point_example() else {
+        return;
+    };
+    let (run, _guard) = fresh_run();
+    let seed = 21;
+    let mut args = appended(&run, seed);
+    args.extend(["--constraints".into(), CONSTRAINTS.to_string()]);
+    let mut child = spawn(&program, "via_point_user", &args);
+    {
+        let mut client = connect(&run, &mut child);
+        let info = client.hello(T).expect("hello");
+        assert!(info.starts_with("via_point_user"), "{info}");
+        // Its answers differ from user_sim's, but must satisfy Assumption 1, and its scores
+        // equal user_sim's for the same seed (same hidden weights).
+        exercise(
+            &mut client,
+            &mut child,
+            "via_point_user",
+            Kind::Optimal,
+            seed,
+            false,
+        );
+        client.shutdown(T, &mut child.liveness()).expect("shutdown");
+    }
+    child.wait_exit(Duration::from_secs(10)).expect("exit 0");
+    assert_clean(&run);
+}

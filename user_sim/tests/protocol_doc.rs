@@ -1,0 +1,462 @@
+//! `docs/USER_PROTOCOL.md` against the code: every table marked `<!-- check: NAME -->` is parsed
+//! and compared with the Rust types, layouts and constants it documents, so the document cannot
+//! drift from the wire format.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::mem::{align_of, offset_of, size_of, size_of_val};
+
+use lfc_shared::messages::{correct, score};
+use lfc_shared::protocol::{
+    ErrorCode, RequestHeader, RequestKind, ResponseHeader, Section, SectionType, MAX_SECTIONS,
+    MESSAGE_CAPACITY, PROTOCOL_VERSION,
+};
+use lfc_shared::rpc::{EVENT_DATA, EVENT_DEAD, EVENT_DROPPED, EVENT_ID_MAX};
+use lfc_shared::RunId;
+
+const DOC: &str = include_str!("../../docs/USER_PROTOCOL.md");
+
+/// The rows of the table after `<!-- check: name -->` (header and separator rows skipped), each
+/// a list of trimmed cells with backticks removed.
+fn table(name: &str) -> Vec<Vec<String>> {
+    let marker = format!("<!-- check: {name} -->");
+    let mut lines = DOC.lines().skip_while(|l| l.trim() != marker).skip(1);
+    let mut rows = Vec::new();
+    let mut started = false;
+    for line in lines.by_ref() {
+        let t = line.trim();
+        if !t.starts_with('|') {
+            if started {
+                break;
+            }
+            if t.is_empty() {
+                continue;
+            }
+            panic!("table `{name}`: expected a table after its marker, found {t:?}");
+        }
+        started = true;
+        let cells: Vec<String> = t
+            .trim_matches('|')
+            .split('|')
+            .map(|c| c.trim().replace('`', ""))
+            .collect();
+        rows.push(cells);
+    }
+    assert!(
+        rows.len() > 2,
+        "table `{name}` not found or empty in docs/USER_PROTOCOL.md"
+    );
+    // Header and separator.
+    assert!(
+        rows[1].iter().all(|c| c.chars().all(|ch| ch == '-')),
+        "table `{name}`: second row is not a separator"
+    );
+    rows.drain(..2);
+    rows
+}
+
+fn num(cell: &str, what: &str) -> usize {
+    cell.parse()
+        .unwrap_or_else(|_| panic!("{what}: {cell:?} is not a number"))
+}
+
+#[test]
+fn type_sizes_alignments_and_names() {
+    use iceoryx2::prelude::ZeroCopySend;
+    // SAFETY: type_name only returns a static string; the unsafety is about the promise that
+    // equally named types have equal layouts, which is what this test checks.
+    let expected: BTreeMap<&str, (&str, usize, usize)> = unsafe {
+        BTreeMap::from([
+            (
+                "RequestHeader",
+                (
+                    RequestHeader::type_name(),
+                    size_of::<RequestHeader>(),
+                    align_of::<RequestHeader>(),
+                ),
+            ),
+            (
+                "ResponseHeader",
+                (
+                    ResponseHeader::type_name(),
+                    size_of::<ResponseHeader>(),
+                    align_of::<ResponseHeader>(),
+                ),
+            ),
+            (
+                "Section",
+                (
+                    Section::type_name(),
+                    size_of::<Section>(),
+                    align_of::<Section>(),
+                ),
+            ),
+            (
+                "payload element",
+                (
+                    <u64 as ZeroCopySend>::type_name(),
+                    size_of::<u64>(),
+                    align_of::<u64>(),
+                ),
+            ),
+        ])
+    };
+    let rows = table("types");
+    let mut seen = BTreeSet::new();
+    for r in &rows {
+        let name = r[0].as_str();
+        let Some(&(type_name, size, align)) = expected.get(name) else {
+            panic!("types table: unknown type {name:?}");
+        };
+        assert_eq!(r[1], type_name, "iceoryx2 type name of {name}");
+        assert_eq!(num(&r[2], name), size, "size of {name}");
+        assert_eq!(num(&r[3], name), align, "alignment of {name}");
+        seen.insert(name);
+    }
+    assert_eq!(
+        seen,
+        expected.keys().copied().collect(),
+        "types table: every type documented once"
+    );
+    // The sizes the brief and SPEC name.
+    assert_eq!(size_of::<RequestHeader>(), 112);
+    assert_eq!(size_of::<ResponseHeader>(), 376);
+}
+
+/// `(type text, offset, size)` of every header field.
+fn fields() -> BTreeMap<&'static str, (&'static str, usize, usize)> {
+    let rq = RequestHeader::default();
+    let rs = ResponseHeader::default();
+    let s = Section::default();
+    BTreeMap::from([
+        (
+            "Section.offset",
+            ("u32", offset_of!(Section, offset), size_of_val(&s.offset)),
+        ),
+        (
+            "Section.len",
+            ("u32", offset_of!(Section, len), size_of_val(&s.len)),
+        ),
+        (
+            "RequestHeader.version",
+            (
+                "u32",
+                offset_of!(RequestHeader, version),
+                size_of_val(&rq.version),
+            ),
+        ),
+        (
+            "RequestHeader.kind",
+            (
+                "u32",
+                offset_of!(RequestHeader, kind),
+                size_of_val(&rq.kind),
+            ),
+        ),
+        (
+            "RequestHeader.sequence",
+            (
+                "u64",
+                offset_of!(RequestHeader, sequence),
+                size_of_val(&rq.sequence),
+            ),
+        ),
+        (
+            "RequestHeader.scalars",
+            (
+                "[f64; 4]",
+                offset_of!(RequestHeader, scalars),
+                size_of_val(&rq.scalars),
+            ),
+        ),
+        (
+            "RequestHeader.sections",
+            (
+                "[Section; 8]",
+                offset_of!(RequestHeader, sections),
+                size_of_val(&rq.sections),
+            ),
+        ),
+        (
+            "ResponseHeader.version",
+            (
+                "u32",
+                offset_of!(ResponseHeader, version),
+                size_of_val(&rs.version),
+            ),
+        ),
+        (
+            "ResponseHeader.kind",
+            (
+                "u32",
+                offset_of!(ResponseHeader, kind),
+                size_of_val(&rs.kind),
+            ),
+        ),
+        (
+            "ResponseHeader.sequence",
+            (
+                "u64",
+                offset_of!(ResponseHeader, sequence),
+                size_of_val(&rs.sequence),
+            ),
+        ),
+        (
+            "ResponseHeader.status",
+            (
+                "u32",
+                offset_of!(ResponseHeader, status),
+                size_of_val(&rs.status),
+            ),
+        ),
+        (
+            "ResponseHeader.flags",
+            (
+                "u32",
+                offset_of!(ResponseHeader, flags),
+                size_of_val(&rs.flags),
+            ),
+        ),
+        (
+            "ResponseHeader.scalars",
+            (
+                "[f64; 4]",
+                offset_of!(ResponseHeader, scalars),
+                size_of_val(&rs.scalars),
+            ),
+        ),
+        (
+            "ResponseHeader.sections",
+            (
+                "[Section; 8]",
+                offset_of!(ResponseHeader, sections),
+                size_of_val(&rs.sections),
+            ),
+        ),
+        (
+            "ResponseHeader.message_len",
+            (
+                "u32",
+                offset_of!(ResponseHeader, message_len),
+                size_of_val(&rs.message_len),
+            ),
+        ),
+        (
+            "ResponseHeader.message",
+            (
+                "[u8; 252]",
+                offset_of!(ResponseHeader, message),
+                size_of_val(&rs.message),
+            ),
+        ),
+    ])
+}
+
+#[test]
+fn header_fields_offsets_and_sizes() {
+    let expected = fields();
+    let rows = table("fields");
+    let mut documented: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+    for r in &rows {
+        assert_eq!(r.len(), 4, "fields table row {r:?}: expected 4 columns");
+        let name = r[0].as_str();
+        let Some(&(ty, offset, size)) = expected.get(name) else {
+            panic!("fields table: {name:?} is not a field of the wire types");
+        };
+        assert_eq!(r[1], ty, "type of {name}");
+        assert_eq!(num(&r[2], name), offset, "offset of {name}");
+        assert_eq!(num(&r[3], name), size, "size of {name}");
+        assert!(
+            documented
+                .insert(name.to_string(), (offset, size))
+                .is_none(),
+            "{name} documented twice"
+        );
+    }
+    let missing: Vec<_> = expected
+        .keys()
+        .filter(|k| !documented.contains_key(**k))
+        .collect();
+    assert!(missing.is_empty(), "fields not documented: {missing:?}");
+    // The documented fields tile each type without gaps (no hidden padding).
+    for (ty, size) in [
+        ("Section", size_of::<Section>()),
+        ("RequestHeader", size_of::<RequestHeader>()),
+        ("ResponseHeader", size_of::<ResponseHeader>()),
+    ] {
+        let mut spans: Vec<(usize, usize)> = documented
+            .iter()
+            .filter(|(k, _)| k.split('.').next() == Some(ty))
+            .map(|(_, &v)| v)
+            .collect();
+        spans.sort();
+        let mut at = 0;
+        for (offset, len) in spans {
+            assert_eq!(offset, at, "{ty}: gap or overlap at byte {at}");
+            at += len;
+        }
+        assert_eq!(
+            at, size,
+            "{ty}: fields end at {at}, the type has {size} bytes"
+        );
+    }
+}
+
+#[test]
+fn constants_and_flags() {
+    let expected: BTreeMap<&str, usize> = BTreeMap::from([
+        ("PROTOCOL_VERSION", PROTOCOL_VERSION as usize),
+        ("MAX_SECTIONS", MAX_SECTIONS),
+        ("MESSAGE_CAPACITY", MESSAGE_CAPACITY),
+        ("EVENT_DATA", EVENT_DATA),
+        ("EVENT_DROPPED", EVENT_DROPPED),
+        ("EVENT_DEAD", EVENT_DEAD),
+        ("EVENT_ID_MAX", EVENT_ID_MAX),
+        ("correct::ACCEPT", correct::ACCEPT as usize),
+        ("correct::CORRECTED", correct::CORRECTED as usize),
+    ]);
+    let rows = table("constants");
+    let mut seen = BTreeSet::new();
+    for r in &rows {
+        let name = r[0].as_str();
+        let Some(&value) = expected.get(name) else {
+            panic!("constants table: unknown constant {name:?}");
+        };
+        assert_eq!(num(&r[1], name), value, "value of {name}");
+        seen.insert(name);
+    }
+    assert_eq!(seen, expected.keys().copied().collect::<BTreeSet<_>>());
+}
+
+#[test]
+fn every_request_kind_is_documented() {
+    let rows = table("kinds");
+    let mut documented = BTreeSet::new();
+    for r in &rows {
+        let value = num(&r[1], &r[0]) as u32;
+        assert_eq!(RequestKind::name(value), r[0], "kind {value}");
+        documented.insert(value);
+    }
+    let known: BTreeSet<u32> = (0..10_000)
+        .filter(|&k| RequestKind::name(k) != "UNKNOWN")
+        .collect();
+    assert_eq!(documented, known, "the kinds table lists every kind");
+    for k in [
+        RequestKind::HELLO,
+        RequestKind::CORRECT,
+        RequestKind::SCORE,
+        RequestKind::SHUTDOWN,
+    ] {
+        assert!(documented.contains(&k));
+    }
+}
+
+#[test]
+fn every_error_code_is_documented() {
+    let rows = table("codes");
+    let mut documented = BTreeSet::new();
+    for r in &rows {
+        let value = num(&r[1], &r[0]) as u32;
+        assert_eq!(ErrorCode::name(value), r[0], "code {value}");
+        documented.insert(value);
+    }
+    let known: BTreeSet<u32> = (0..10_000)
+        .filter(|&c| ErrorCode::name(c) != "UNKNOWN_CODE")
+        .collect();
+    assert_eq!(documented, known, "the codes table lists every ErrorCode");
+    assert!(documented.contains(&ErrorCode::UNSUPPORTED));
+}
+
+#[test]
+fn message_slots_match_the_messages_module() {
+    // (message, direction, name) → (slot constant, element type on the wire).
+    let expected: BTreeMap<(&str, &str, &str), (usize, SectionType)> = BTreeMap::from([
+        (
+            ("CORRECT", "request", "TASK"),
+            (correct::TASK, SectionType::U32),
+        ),
+        (
+            ("CORRECT", "request", "PATH"),
+            (correct::PATH, SectionType::U32),
+        ),
+        (("CORRECT", "request", "W"), (correct::W, SectionType::F64)),
+        (("CORRECT", "request", "U"), (correct::U, SectionType::F64)),
+        (
+            ("CORRECT", "response", "CORRECTION"),
+            (correct::CORRECTION, SectionType::U32),
+        ),
+        (
+            ("SCORE", "request", "TASKS"),
+            (score::TASKS, SectionType::U32),
+        ),
+        (
+            ("SCORE", "request", "PATH_OFFSETS"),
+            (score::PATH_OFFSETS, SectionType::U32),
+        ),
+        (
+            ("SCORE", "request", "VERTICES"),
+            (score::VERTICES, SectionType::U32),
+        ),
+        (
+            ("SCORE", "response", "ERRORS"),
+            (score::ERRORS, SectionType::F64),
+        ),
+    ]);
+    // The request layouts the Rust clients build agree on the types.
+    let cr = correct::request_layout(5, 7, 3);
+    let sr = score::request_layout(&[vec![1, 2], vec![3]]);
+    let rows = table("slots");
+    let mut seen = BTreeSet::new();
+    for r in &rows {
+        let key = (r[0].as_str(), r[1].as_str(), r[3].as_str());
+        let Some(&(slot, ty)) = expected.get(&key) else {
+            panic!("slots table: unknown slot {key:?}");
+        };
+        assert_eq!(num(&r[2], &r[3]), slot, "slot number of {key:?}");
+        assert_eq!(r[4], ty.to_string(), "element type of {key:?}");
+        match key {
+            ("CORRECT", "request", _) => assert_eq!(cr.slot_type(slot), Some(ty), "{key:?}"),
+            ("SCORE", "request", _) => assert_eq!(sr.slot_type(slot), Some(ty), "{key:?}"),
+            _ => {}
+        }
+        assert!(seen.insert(key), "{key:?} documented twice");
+    }
+    assert_eq!(seen, expected.keys().copied().collect::<BTreeSet<_>>());
+    // Lengths the table states.
+    assert_eq!(cr.len(correct::TASK), 2);
+    assert_eq!(cr.len(correct::W), 7);
+    assert_eq!(sr.len(score::TASKS), 4);
+    assert_eq!(sr.len(score::PATH_OFFSETS), 3);
+}
+
+#[test]
+fn service_names_prefix_and_arguments() {
+    let id = "RUNX";
+    let run = RunId::new(id).expect("valid run id");
+    let generic = |s: String| s.replace(id, "<run-id>");
+    for name in [
+        lfc_shared::service_name(&run, lfc_shared::USER),
+        lfc_shared::naming::request_event_name(&run, lfc_shared::USER),
+        lfc_shared::naming::response_event_name(&run, lfc_shared::USER),
+    ] {
+        let name = generic(name.expect("service name"));
+        assert!(
+            DOC.contains(&format!("`{name}`")),
+            "the doc does not name the service `{name}`"
+        );
+    }
+    let prefix = generic(run.prefix());
+    assert_eq!(prefix, "lfc.<run-id>.");
+    assert!(DOC.contains(&format!("`{prefix}`")), "prefix {prefix}");
+    assert_eq!(
+        run.config().global.prefix.to_string(),
+        run.prefix(),
+        "the config of a run carries its prefix"
+    );
+    assert!(DOC.contains("--run-id ID --map MAP --downsample N --seed S"));
+    assert!(DOC.contains("orchestrator run --user-cmd"));
+    assert!(DOC.contains(&format!("`{}`", lfc_shared::supervise::PARENT_PID_ENV)));
+    // The Rust example the doc points to exists.
+    assert!(std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("examples/via_point_user.rs")
+        .exists());
+}
