@@ -207,9 +207,7 @@ impl ClarabelQp {
         let mut fix_w: Vec<bool> = (0..n).map(|i| z[k + i] > s[k + i]).collect();
         let mut fix_u: Vec<bool> = (0..m).map(|l| z[k + n + l] > s[k + n + l]).collect();
         for _ in 0..POLISH_ROUNDS {
-            let Some(eq) = self.solve_equality(rows, &act, &fix_w, &fix_u)? else {
-                return Ok(None);
-            };
+            let eq = self.solve_equality(rows, &act, &fix_w, &fix_u)?;
             let mscale = eq
                 .mu
                 .iter()
@@ -229,24 +227,8 @@ impl ClarabelQp {
                     changed = true;
                 }
             }
-            for j in 0..n {
-                if !fix_w[j] && eq.dw[j] < -1.0 - POLISH_TOL {
-                    fix_w[j] = true;
-                    changed = true;
-                } else if fix_w[j] && eq.nu_w[j] < -mtol {
-                    fix_w[j] = false;
-                    changed = true;
-                }
-            }
-            for l in 0..m {
-                if !fix_u[l] && eq.du[l] < -POLISH_TOL {
-                    fix_u[l] = true;
-                    changed = true;
-                } else if fix_u[l] && eq.nu_u[l] < -mtol {
-                    fix_u[l] = false;
-                    changed = true;
-                }
-            }
+            changed |= update_fixed(&mut fix_w, &eq.dw, &eq.nu_w, -1.0, mtol);
+            changed |= update_fixed(&mut fix_u, &eq.du, &eq.nu_u, 0.0, mtol);
             if !changed {
                 let fixed = fix_w.iter().chain(&fix_u).filter(|f| **f).count();
                 return Ok(Some((eq, fixed)));
@@ -256,14 +238,14 @@ impl ClarabelQp {
     }
 
     /// Solves `min ½ dᵀHd` s.t. `g_k·d = b_k` (k active), `d_j = −1` (fixed cells), `d_l = 0`
-    /// (fixed primitives) exactly; `None` if the active rows are linearly dependent.
+    /// (fixed primitives) exactly (rows dependent on earlier active rows get multiplier 0).
     fn solve_equality(
         &self,
         rows: &[ConstraintRow],
         act: &[bool],
         fix_w: &[bool],
         fix_u: &[bool],
-    ) -> Result<Option<EqSolution>, LearnError> {
+    ) -> Result<EqSolution, LearnError> {
         let shape = &self.shape;
         let n = shape.cells();
         let m = shape.primitives;
@@ -333,10 +315,14 @@ impl ClarabelQp {
             let g_d0: f64 = gf[a].iter().zip(d0).map(|(x, y)| x * y).sum();
             rhs.push(g_d0 - (rows[ka].rhs - fixed_part));
         }
-        let Some(ch) = Chol::factor(&smat) else {
-            return Ok(None);
-        };
-        let mu_a = ch.solve(&rhs);
+        // rows that depend linearly on earlier active rows are redundant here (multiplier 0);
+        // if one is not, the feasibility check of the polished point catches it
+        let (ch, kept) = Chol::factor_independent(&smat);
+        let sub: Vec<f64> = kept.iter().map(|&i| rhs[i]).collect();
+        let mut mu_a = vec![0.0; na];
+        for (&i, x) in kept.iter().zip(ch.solve(&sub)) {
+            mu_a[i] = x;
+        }
         let mut dw = vec![-1.0; n];
         for j in 0..n {
             if idx[j] != usize::MAX {
@@ -376,14 +362,30 @@ impl ClarabelQp {
         let nu_u = (0..m)
             .map(|l| if fix_u[l] { 2.0 * du[l] + gtu[l] } else { 0.0 })
             .collect();
-        Ok(Some(EqSolution {
+        Ok(EqSolution {
             dw,
             du,
             mu,
             nu_w,
             nu_u,
-        }))
+        })
     }
+}
+
+/// Fixes free variables below their bound `lower` (in d-form) and frees fixed ones with a
+/// negative multiplier; returns whether anything changed.
+fn update_fixed(fixed: &mut [bool], d: &[f64], nu: &[f64], lower: f64, mtol: f64) -> bool {
+    let mut changed = false;
+    for ((f, &d), &nu) in fixed.iter_mut().zip(d).zip(nu) {
+        if !*f && d < lower - POLISH_TOL {
+            *f = true;
+            changed = true;
+        } else if *f && nu < -mtol {
+            *f = false;
+            changed = true;
+        }
+    }
+    changed
 }
 
 fn unzip3(t: Vec<(usize, usize, f64)>) -> (Vec<usize>, Vec<usize>, Vec<f64>) {

@@ -11,20 +11,23 @@ pub(crate) struct Chol {
 }
 
 impl Chol {
-    /// Factors the symmetric matrix given by its lower triangle (`a[i][j]`, `j ≤ i`), or `None`
-    /// if it is not (numerically) positive definite.
-    pub(crate) fn factor(a: &[Vec<f64>]) -> Option<Self> {
+    /// Factors the largest leading-first linearly independent subset of a positive semidefinite
+    /// matrix (lower triangle `a[i][j]`, `j ≤ i`): row/column `i` is skipped when its Schur
+    /// complement is below `1e-12 · a_ii`. Returns the factor of the kept submatrix and the
+    /// kept indices.
+    pub(crate) fn factor_independent(a: &[Vec<f64>]) -> (Self, Vec<usize>) {
         let mut c = Chol::default();
+        let mut kept: Vec<usize> = Vec::new();
         for (i, row) in a.iter().enumerate() {
-            let col: Vec<f64> = row[..i].to_vec();
+            let col: Vec<f64> = kept.iter().map(|&j| row[j]).collect();
             let l = c.forward(&col);
             let d2 = row[i] - l.iter().map(|v| v * v).sum::<f64>();
-            if !(d2 > 1e-14 * row[i].abs()) || !d2.is_finite() {
-                return None;
+            if d2.is_finite() && d2 > 1e-12 * row[i].abs() {
+                c.append(l, d2.sqrt());
+                kept.push(i);
             }
-            c.append(l, d2.sqrt());
         }
-        Some(c)
+        (c, kept)
     }
 
     /// Solves `L x = v`.
@@ -101,7 +104,7 @@ pub(crate) fn lstsq(cols: &[Vec<f64>], rhs: &[f64]) -> Option<Vec<f64>> {
     let mut diag = vec![0.0; p];
     for k in 0..p {
         let norm = a[k][k..].iter().map(|v| v * v).sum::<f64>().sqrt();
-        if !(norm > 1e-13 * scale) {
+        if norm.is_nan() || norm <= 1e-13 * scale {
             return None;
         }
         let alpha = if a[k][k] > 0.0 { -norm } else { norm };
@@ -164,7 +167,8 @@ mod tests {
                     .collect()
             })
             .collect();
-        let mut c = Chol::factor(&full(&a)).unwrap();
+        let (mut c, kept) = Chol::factor_independent(&full(&a));
+        assert_eq!(kept.len(), n);
         c.remove(2);
         let keep: Vec<usize> = vec![0, 1, 3, 4, 5];
         let sub: Vec<Vec<f64>> = keep
@@ -178,6 +182,16 @@ mod tests {
             assert!((s - v[i]).abs() < 1e-12);
         }
         assert_eq!(c.l.len(), 5);
+    }
+
+    #[test]
+    fn independent_subset() {
+        // rows 0 and 2 equal: row 2 is dropped
+        let a = vec![vec![2.0], vec![1.0, 3.0], vec![2.0, 1.0, 2.0]];
+        let (c, kept) = Chol::factor_independent(&a);
+        assert_eq!(kept, vec![0, 1]);
+        let x = c.solve(&[1.0, 1.0]);
+        assert!((2.0 * x[0] + x[1] - 1.0).abs() < 1e-14 && (x[0] + 3.0 * x[1] - 1.0).abs() < 1e-14);
     }
 
     #[test]

@@ -298,7 +298,7 @@ impl State {
             let mut support = self.active.clone();
             support.push(p);
             let (viol, _) = self.slack(p, &support);
-            let dependent = !(delta2 > DEP_TOL * mpp);
+            let dependent = delta2.is_nan() || delta2 <= DEP_TOL * mpp;
             let t2 = if dependent {
                 f64::INFINITY
             } else {
@@ -479,7 +479,7 @@ impl State {
             *g += a;
         }
         let stat = gw.iter().chain(&gu).fold(0.0f64, |a, v| a.max(v.abs()));
-        if !(stat <= KKT_TOL * scale) {
+        if stat.is_nan() || stat > KKT_TOL * scale {
             return Err(fail(format!(
                 "stationarity residual {stat:.3e} (scale {scale:.3e})"
             )));

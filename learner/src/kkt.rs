@@ -208,7 +208,7 @@ fn nnls(cols: &[Vec<f64>], f: &[f64]) -> Vec<f64> {
             .max_by(|&a, &b| g[a].total_cmp(&g[b]));
         let Some(j) = cand else { break };
         let cnorm = cols[j].iter().map(|v| v * v).sum::<f64>().sqrt();
-        if !(g[j] > 1e-13 * scale * cnorm.max(1.0)) {
+        if g[j].is_nan() || g[j] <= 1e-13 * scale * cnorm.max(1.0) {
             break;
         }
         passive[j] = true;

@@ -17,6 +17,8 @@
 //!
 //! [`kkt`] checks any candidate answer independently.
 
+#![warn(missing_docs)]
+
 pub mod clarabel_qp;
 mod dense;
 pub mod dual;

@@ -306,3 +306,29 @@ fn push_reports_its_work() {
     assert!(up.solve_time.as_secs_f64() > 0.0);
     assert_eq!(l.weights().0, &up.w[..]);
 }
+
+#[test]
+fn repeated_and_tightened_rows() {
+    let mut sc = Scenario::new(DEFAULT, 51);
+    let rows = sc.sequence(3, 3.0);
+    let mut tighter = rows[1].clone();
+    tighter.margin = 6.0;
+    let seq = [
+        rows[0].clone(),
+        rows[1].clone(),
+        rows[1].clone(),
+        tighter,
+        rows[2].clone(),
+    ];
+    let mut d = new_update(Method::Dual, DEFAULT, 0.5).unwrap();
+    let mut c = new_update(Method::Clarabel, DEFAULT, 0.5).unwrap();
+    for (k, r) in seq.iter().enumerate() {
+        let a = d.push(r).unwrap();
+        let b = c.push(r).unwrap();
+        assert_eq!(b.status, learner::SolveStatus::Solved, "step {k}");
+        let diff = max_abs_diff(&a.w, &b.w).max(max_abs_diff(&a.u, &b.u));
+        assert!(diff < 1e-9, "step {k}: {diff:e}");
+        let rep = kkt::check(&DEFAULT, 0.5, &seq[..=k], &a.w, &a.u).unwrap();
+        assert!(rep.max_violation() < 1e-7, "step {k}: {rep:?}");
+    }
+}

@@ -329,12 +329,7 @@ fn exercise(
 ) {
     let (map, lattice) = campus();
     let hidden = hidden(&map, &lattice, seed);
-    let secret = secret_bits(&hidden);
-    assert!(
-        secret.len() > 10,
-        "the drawn areas give distinctive weights"
-    );
-    let mut session = Session::new(
+    let session = Session::new(
         &map,
         &lattice,
         kind,
@@ -342,6 +337,22 @@ fn exercise(
         seed,
     )
     .expect("session");
+    exercise_with(client, child, who, session, &hidden, seed, compare_answers);
+}
+
+/// [`exercise`] for given hidden preferences and an in-process session holding the same.
+fn exercise_with(
+    client: &mut Client,
+    child: &mut ChildProcess,
+    who: &str,
+    mut session: Session,
+    hidden: &HiddenPreferences,
+    seed: u64,
+    compare_answers: bool,
+) {
+    let (_, lattice) = campus();
+    let secret = secret_bits(hidden);
+    assert!(secret.len() > 10, "the hidden weights are distinctive");
     let presented = presented_paths(&lattice, 20, seed ^ 0xABCD);
     let mut corrections = 0;
     for (k, p) in presented.iter().enumerate() {
@@ -358,7 +369,7 @@ fn exercise(
         .unwrap_or_else(|e| panic!("{who}: CORRECT {k}: {e}"));
         assert_no_leak(&wire, &secret, RequestKind::CORRECT, 0, lattice.cells());
         let answer = wire.answer();
-        if assumption_1(who, &lattice, &hidden, p.task, &p.path, &answer) {
+        if assumption_1(who, &lattice, hidden, p.task, &p.path, &answer) {
             corrections += 1;
         }
         if compare_answers {
@@ -617,6 +628,43 @@ fn malformed_requests_get_errors_and_the_server_keeps_serving() {
     assert_clean(&run);
 }
 
+#[test]
+fn hidden_weights_from_a_preferences_file() {
+    let (run, _guard) = fresh_run();
+    let (map, lattice) = campus();
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let w: Vec<f64> = (0..map.cells())
+        .map(|_| rng.random_range(0.2..8.0))
+        .collect();
+    let dir = std::env::temp_dir().join(format!("user_sim-process-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let file = dir.join("weights.grid");
+    user_sim::grid::write_grid_file(&file, &w, map.width()).expect("write grid");
+    let u = MotionPreferences::default().weights(lattice.primitives());
+    let hidden = HiddenPreferences::new(w, u).expect("hidden");
+    let session =
+        Session::new(&map, &lattice, Kind::Optimal, Source::GridFile(&file), 4).expect("session");
+    let mut args = appended(&run, 4);
+    args.extend(["--preferences".into(), file.display().to_string()]);
+    let mut child = spawn(Path::new(BIN), "user_sim", &args);
+    {
+        let mut client = connect(&run, &mut child);
+        exercise_with(
+            &mut client,
+            &mut child,
+            "user_sim --preferences",
+            session,
+            &hidden,
+            4,
+            true,
+        );
+        client.shutdown(T, &mut child.liveness()).expect("shutdown");
+    }
+    child.wait_exit(Duration::from_secs(10)).expect("exit 0");
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_clean(&run);
+}
+
 /// Runs `user_sim` with `args` and returns its exit code and stderr.
 fn run_to_end(args: &[&str]) -> (Option<i32>, String) {
     let out = Command::new(BIN)
@@ -764,28 +812,41 @@ fn process_gone(pid: u32) -> bool {
 #[test]
 fn stops_when_the_parent_is_gone() {
     let (run, _guard) = fresh_run();
-    // A shell starts user_sim in the background, prints its pid and exits a second later:
+    // A shell starts user_sim in the background, prints its pid and exits two seconds later:
     // user_sim's parent is gone and it must notice (LFC_PARENT_PID is not set, so it watches
     // the pid of its parent at start, the shell).
+    use std::io::BufRead as _;
     let args = appended(&run, 1).join(" ");
-    let out = Command::new("sh")
+    let mut sh = Command::new("sh")
         .arg("-c")
         .arg(format!(
-            "'{BIN}' {args} >/dev/null 2>&1 </dev/null & echo $!; sleep 1"
+            "'{BIN}' {args} >/dev/null 2>&1 </dev/null & echo $!; sleep 2"
         ))
         .env_remove(lfc_shared::supervise::PARENT_PID_ENV)
-        .output()
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .spawn()
         .expect("sh");
-    let pid: u32 = String::from_utf8_lossy(&out.stdout)
-        .trim()
-        .parse()
+    let mut line = String::new();
+    std::io::BufReader::new(sh.stdout.take().expect("sh stdout"))
+        .read_line(&mut line)
         .expect("pid from sh");
+    let pid: u32 = line.trim().parse().expect("pid from sh");
+    // It serves while the shell lives…
+    wait_ready(&run, lfc_shared::USER, T, &mut || Ok(())).expect("user service ready");
+    assert!(
+        !process_gone(pid),
+        "user_sim stopped while its parent lived"
+    );
+    // …and stops once the shell has exited.
+    sh.wait().expect("sh exits");
     let start = Instant::now();
     while !process_gone(pid) {
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "user_sim {pid} still runs after its parent exited"
-        );
+        if start.elapsed() > Duration::from_secs(20) {
+            // SAFETY: kill(2) of the user_sim this test started (its pid came from the shell).
+            unsafe { libc::kill(pid as libc::pid_t, libc::SIGKILL) };
+            panic!("user_sim {pid} still ran 20 s after its parent exited");
+        }
         std::thread::sleep(Duration::from_millis(20));
     }
     assert_clean(&run);
