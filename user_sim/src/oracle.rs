@@ -60,6 +60,14 @@ impl Oracle {
         Ok(o)
     }
 
+    /// `C(P*, w*, u*)` for `task`, from the same cache as [`Oracle::optimum`].
+    pub fn optimal_cost(&mut self, task: Task) -> Result<f64, UserError> {
+        if let Some(o) = self.optimal.get(&task) {
+            return Ok(o.cost);
+        }
+        Ok(self.optimum(task)?.cost)
+    }
+
     /// Validate `path` as a lattice path from the task's start to its goal; its features and
     /// `C(P, w*, u*)`.
     pub fn evaluate(
@@ -99,6 +107,22 @@ impl Oracle {
     }
 
     /// Check the weights a path was planned with: sizes of the lattice, finite, `w ≥ 0`, `u ≥ 0`.
+    /// Assumption 1's first half: `None` when `presented` is optimal under the hidden weights
+    /// (`C(P) ≤ C(P*)(1 + tol)`: the user accepts), else `C(P)` and the optimum to improve on.
+    /// Checks the planning weights and the path first.
+    pub fn assess(
+        &mut self,
+        task: Task,
+        presented: &[VertexId],
+        w: &[f64],
+        u: &[f64],
+    ) -> Result<Option<(f64, Optimum)>, UserError> {
+        self.check_planning_weights(w, u)?;
+        let (_, c_p) = self.evaluate(task, presented)?;
+        let best = self.optimum(task)?;
+        Ok((c_p > best.cost * (1.0 + OPTIMALITY_TOLERANCE)).then_some((c_p, best)))
+    }
+
     pub fn check_planning_weights(&self, w: &[f64], u: &[f64]) -> Result<(), UserError> {
         check_weights(self.lattice(), w, u).map_err(|e| {
             UserError::Weights(format!(

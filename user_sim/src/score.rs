@@ -1,8 +1,6 @@
 //! The loss of paths under the hidden preferences (SPEC §8, paper eq. 6 as its proof uses it):
 //! the relative error `C(P_j, w*, u*) / C(P*_j, w*, u*) − 1` of a path `P_j` for task `j`.
 
-use std::collections::HashMap;
-
 use planner::{Lattice, Task, VertexId};
 
 use crate::error::UserError;
@@ -17,7 +15,6 @@ use crate::preferences::HiddenPreferences;
 #[derive(Debug, Clone)]
 pub struct Scorer {
     oracle: Oracle,
-    optimal_costs: HashMap<Task, f64>,
 }
 
 impl Scorer {
@@ -25,18 +22,12 @@ impl Scorer {
     pub fn new(lattice: Lattice, hidden: HiddenPreferences) -> Result<Self, UserError> {
         Ok(Self {
             oracle: Oracle::new(lattice, hidden)?,
-            optimal_costs: HashMap::new(),
         })
     }
 
     /// `C(P*_j, w*, u*)` of a task (planned once, then cached).
     pub fn optimal_cost(&mut self, task: Task) -> Result<f64, UserError> {
-        if let Some(&c) = self.optimal_costs.get(&task) {
-            return Ok(c);
-        }
-        let c = self.oracle.optimum(task)?.cost;
-        self.optimal_costs.insert(task, c);
-        Ok(c)
+        self.oracle.optimal_cost(task)
     }
 
     /// `C(P, w*, u*) / C(P*, w*, u*) − 1` of `path` for `task` (0 when within 1e-9). Errors when

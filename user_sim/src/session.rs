@@ -50,12 +50,16 @@ pub enum Source<'a> {
     GridFile(&'a Path),
 }
 
+/// The one simulated user a session answers with.
+enum SimUser {
+    Optimal(Box<OptimalUser>),
+    Uniform(Box<UniformUser>),
+}
+
 /// A simulated user for one trial.
 pub struct Session {
-    kind: Kind,
     seed: u64,
-    optimal: OptimalUser,
-    uniform: UniformUser,
+    user: SimUser,
     scorer: Scorer,
 }
 
@@ -77,18 +81,29 @@ impl Session {
             }
             Source::GridFile(path) => HiddenPreferences::from_grid_file(path, map, u)?,
         };
+        let user = match kind {
+            Kind::Optimal => {
+                SimUser::Optimal(Box::new(OptimalUser::new(lattice.clone(), hidden.clone())?))
+            }
+            Kind::Uniform => SimUser::Uniform(Box::new(UniformUser::new(
+                lattice.clone(),
+                hidden.clone(),
+                seed,
+            )?)),
+        };
         Ok(Self {
-            kind,
             seed,
-            optimal: OptimalUser::new(lattice.clone(), hidden.clone())?,
-            uniform: UniformUser::new(lattice.clone(), hidden.clone(), seed)?,
+            user,
             scorer: Scorer::new(lattice.clone(), hidden)?,
         })
     }
 
     /// The user's kind.
     pub fn kind(&self) -> Kind {
-        self.kind
+        match self.user {
+            SimUser::Optimal(_) => Kind::Optimal,
+            SimUser::Uniform(_) => Kind::Uniform,
+        }
     }
 
     /// Answer the presented path of iteration `iteration` (Assumption 1). The uniform user's
@@ -101,19 +116,21 @@ impl Session {
         w: &[f64],
         u: &[f64],
     ) -> Result<Answer, UserError> {
-        match self.kind {
-            Kind::Optimal => self.optimal.correct(task, presented, w, u),
-            Kind::Uniform => {
-                self.uniform
-                    .reseed(self.seed ^ iteration.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-                self.uniform.correct(task, presented, w, u)
+        match &mut self.user {
+            SimUser::Optimal(user) => user.correct(task, presented, w, u),
+            SimUser::Uniform(user) => {
+                user.reseed(self.seed ^ iteration.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+                user.correct(task, presented, w, u)
             }
         }
     }
 
     /// Corrections that fell back to the optimal one (uniform user only).
     pub fn fallbacks(&self) -> u64 {
-        self.uniform.fallbacks()
+        match &self.user {
+            SimUser::Optimal(_) => 0,
+            SimUser::Uniform(user) => user.fallbacks(),
+        }
     }
 
     /// Relative errors `C(P_j, w*, u*) / C(P*_j, w*, u*) − 1` (SPEC §8).

@@ -71,14 +71,10 @@ impl User for OptimalUser {
         w: &[f64],
         u: &[f64],
     ) -> Result<Answer, UserError> {
-        self.oracle.check_planning_weights(w, u)?;
-        let (_, c_p) = self.oracle.evaluate(task, presented)?;
-        let best = self.oracle.optimum(task)?;
-        if c_p <= best.cost * (1.0 + OPTIMALITY_TOLERANCE) {
-            Ok(Answer::Accept)
-        } else {
-            Ok(Answer::Correction(best.path))
-        }
+        Ok(match self.oracle.assess(task, presented, w, u)? {
+            None => Answer::Accept,
+            Some((_, best)) => Answer::Correction(best.path),
+        })
     }
 
     fn name(&self) -> &str {
@@ -149,12 +145,9 @@ impl User for UniformUser {
         w: &[f64],
         u: &[f64],
     ) -> Result<Answer, UserError> {
-        self.oracle.check_planning_weights(w, u)?;
-        let (_, c_p) = self.oracle.evaluate(task, presented)?;
-        let best = self.oracle.optimum(task)?;
-        if c_p <= best.cost * (1.0 + OPTIMALITY_TOLERANCE) {
+        let Some((c_p, best)) = self.oracle.assess(task, presented, w, u)? else {
             return Ok(Answer::Accept);
-        }
+        };
         // Assumption 1 with a margin against rounding; P* itself satisfies it since
         // C(P) > C(P*)(1 + tol).
         let bound = c_p - OPTIMALITY_TOLERANCE * best.cost;
