@@ -94,6 +94,28 @@ pub enum SolveStatus {
     Heuristic,
 }
 
+impl SolveStatus {
+    /// The status as it travels in the flags of an `UPDATE`/`RESET` response.
+    pub fn code(self) -> u32 {
+        match self {
+            SolveStatus::Solved => 0,
+            SolveStatus::Approximate => 1,
+            SolveStatus::Heuristic => 2,
+        }
+    }
+
+    /// The status a response's flags carry, if they name one.
+    pub fn from_code(code: u32) -> Option<Self> {
+        [
+            SolveStatus::Solved,
+            SolveStatus::Approximate,
+            SolveStatus::Heuristic,
+        ]
+        .into_iter()
+        .find(|s| s.code() == code)
+    }
+}
+
 impl fmt::Display for SolveStatus {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {

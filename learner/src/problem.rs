@@ -118,9 +118,14 @@ pub enum Margin {
 impl Margin {
     /// The margin `ε_k` for presented path `presented`, planned with the current weights `w`, `u`.
     pub fn resolve(&self, presented: &PathFeatures, w: &[f64], u: &[f64]) -> f64 {
+        self.for_cost(presented.cost(w, u))
+    }
+
+    /// The margin `ε_k` for a presented path whose cost `C(P^k, w^k, u^k)` is already known.
+    pub fn for_cost(&self, presented_cost: f64) -> f64 {
         match *self {
             Margin::Absolute(e) => e,
-            Margin::RelativeToPresented(f) => f * presented.cost(w, u),
+            Margin::RelativeToPresented(f) => f * presented_cost,
         }
     }
 }

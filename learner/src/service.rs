@@ -34,16 +34,10 @@ impl LearnerService {
         }
     }
 
-    fn margin(&self, presented_cost: f64) -> f64 {
-        match self.margin {
-            Margin::Absolute(e) => e,
-            Margin::RelativeToPresented(r) => r * presented_cost,
-        }
-    }
-
     fn reply(&mut self, r: Result<Update, LearnError>) -> Result<Reply, ServiceError> {
         match r {
             Ok(up) => {
+                let flags = up.status.code();
                 let scalars = [
                     up.solve_time.as_secs_f64() * 1e3,
                     up.iterations as f64,
@@ -54,7 +48,7 @@ impl LearnerService {
                 Ok(Reply {
                     layout: messages::update::response_layout(self.cells, self.primitives),
                     scalars,
-                    flags: 0,
+                    flags,
                 })
             }
             Err(LearnError::Infeasible { .. }) => Err(ServiceError::new(
@@ -79,7 +73,7 @@ impl Handler for LearnerService {
                 use messages::update::*;
                 let p = read_features(r, P_CELLS, P_LENGTHS, P_MOTION, m).map_err(bad)?;
                 let q = read_features(r, Q_CELLS, Q_LENGTHS, Q_MOTION, m).map_err(bad)?;
-                let c = Correction::new(p, q, self.margin(header.scalars[0]));
+                let c = Correction::new(p, q, self.margin.for_cost(header.scalars[0]));
                 let result = self.update.push(&c);
                 self.reply(result)
             }
@@ -87,10 +81,7 @@ impl Handler for LearnerService {
                 let pairs = messages::reset::read_request(r, m).map_err(bad)?;
                 let rows: Vec<Correction> = pairs
                     .into_iter()
-                    .map(|(p, q, cost)| {
-                        let e = self.margin(cost);
-                        Correction::new(p, q, e)
-                    })
+                    .map(|(p, q, cost)| Correction::new(p, q, self.margin.for_cost(cost)))
                     .collect();
                 let result = self.update.reset(&rows);
                 self.reply(result)

@@ -14,6 +14,15 @@ pub enum MarginRule {
     Relative(f64),
 }
 
+impl From<MarginRule> for learner::Margin {
+    fn from(rule: MarginRule) -> Self {
+        match rule {
+            MarginRule::Absolute(e) => learner::Margin::Absolute(e),
+            MarginRule::Relative(r) => learner::Margin::RelativeToPresented(r),
+        }
+    }
+}
+
 /// Which user answers the corrections.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum UserSpec {

@@ -252,7 +252,9 @@ fn read_weights(
     Ok(LearnedWeights {
         w: w.to_vec(),
         u: u.to_vec(),
-        status: "solved".into(),
+        status: learner::SolveStatus::from_code(resp.flags())
+            .map(|st| st.to_string())
+            .ok_or_else(|| format!("unknown solver status code {}", resp.flags()))?,
         iterations: s[1] as u32,
         solve_ms: s[0],
     })

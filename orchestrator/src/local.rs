@@ -4,12 +4,11 @@
 use std::time::Instant;
 
 use anyhow::Result;
-use learner::{Correction, QpShape, WeightUpdate};
+use learner::{Correction, Margin, QpShape, WeightUpdate};
 use planner::{PathFeatures, Planner, Task, VertexId};
 
 use crate::config::MarginRule;
 use crate::ports::{LearnedWeights, LearnerPort, PlannedPath, PlannerPort};
-use crate::trial::margin;
 
 /// The planner library as a port.
 pub struct LocalPlanner {
@@ -74,7 +73,7 @@ impl PlannerPort for LocalPlanner {
 /// The learner library as a port.
 pub struct LocalLearner {
     update: Box<dyn WeightUpdate>,
-    margin: MarginRule,
+    margin: Margin,
     compute_ms: f64,
 }
 
@@ -85,7 +84,7 @@ impl LocalLearner {
         let update = learner::new_update(method, shape, lambda).map_err(crate::exit::input)?;
         Ok(Self {
             update,
-            margin,
+            margin: margin.into(),
             compute_ms: 0.0,
         })
     }
@@ -118,7 +117,7 @@ impl LearnerPort for LocalLearner {
         let c = Correction::new(
             presented.clone(),
             corrected.clone(),
-            margin(self.margin, presented_cost),
+            self.margin.for_cost(presented_cost),
         );
         let r = self.update.push(&c);
         Ok(self.answer(r))
@@ -130,7 +129,7 @@ impl LearnerPort for LocalLearner {
     ) -> Result<std::result::Result<LearnedWeights, String>> {
         let rows: Vec<Correction> = pairs
             .iter()
-            .map(|(p, q, cost)| Correction::new(p.clone(), q.clone(), margin(self.margin, *cost)))
+            .map(|(p, q, cost)| Correction::new(p.clone(), q.clone(), self.margin.for_cost(*cost)))
             .collect();
         let r = self.update.reset(&rows);
         Ok(self.answer(r))

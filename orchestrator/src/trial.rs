@@ -8,7 +8,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::config::{MarginRule, TrialConfig};
+use crate::config::TrialConfig;
 use crate::exit::{InputError, ProcessError};
 use crate::ports::{LearnerPort, PlannerPort, UserAnswer, UserPort};
 
@@ -419,12 +419,4 @@ fn reject(state: &mut TrialState, record: &mut IterationRecord, why: String) -> 
     record.event = "rejected".into();
     record.detail = why;
     Ok(())
-}
-
-/// The margin `ε_k` for a presented path of cost `cost`.
-pub fn margin(rule: MarginRule, cost: f64) -> f64 {
-    match rule {
-        MarginRule::Absolute(e) => e,
-        MarginRule::Relative(r) => r * cost,
-    }
 }

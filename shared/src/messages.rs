@@ -241,7 +241,7 @@ pub mod features {
 }
 
 /// `UPDATE`: one correction in (scalar 0: `C(P, w, u)`); new weights out (scalars: solve time
-/// in ms, iterations, active bounds; the message text is the solver status).
+/// in ms, iterations, active bounds; flags: the solver status, 0 solved, 1 approximate, 2 heuristic).
 pub mod update {
     use super::*;
 

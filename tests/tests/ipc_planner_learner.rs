@@ -94,10 +94,7 @@ fn plan_and_update_over_ipc_equal_in_process() {
             .update(&p.features, &q.features, p.cost)
             .unwrap()
             .unwrap();
-        let eps = match config.margin {
-            orchestrator::config::MarginRule::Absolute(e) => Margin::Absolute(e),
-            orchestrator::config::MarginRule::Relative(r) => Margin::RelativeToPresented(r),
-        };
+        let eps: Margin = config.margin.into();
         let ours = lib
             .push(&Correction::new(
                 p.features.clone(),
