@@ -76,8 +76,19 @@ pub fn run_in_process(
         learner: &mut learner,
         user: &mut user,
     };
-    restore_learner(state, &mut ports)?;
-    run_trial(state, &mut ports, |s| save(out, key, s))
+    drive(state, &mut ports, key, out)
+}
+
+/// Bring the learner up to the saved corrections, then run the remaining iterations, saving
+/// after each.
+fn drive(
+    state: &mut TrialState,
+    ports: &mut Ports<'_>,
+    key: &TrialKey,
+    out: Option<&OutDir>,
+) -> Result<()> {
+    restore_learner(state, ports)?;
+    run_trial(state, ports, |s| save(out, key, s))
 }
 
 /// Run (or resume) one trial over the planner, learner and user processes.
@@ -102,8 +113,7 @@ pub fn run_over_ipc(
             learner,
             user,
         };
-        restore_learner(state, &mut ports)
-            .and_then(|_| run_trial(state, &mut ports, |s| save(out, key, s)))
+        drive(state, &mut ports, key, out)
     };
     match result {
         Ok(()) => children.shutdown(),

@@ -28,6 +28,8 @@ impl PlannerService {
         }
     }
 
+    /// The weight sections, checked for length only (their values are checked where they are
+    /// used: by `plan_many`, or by `check_weights` for `FEATURES`).
     fn weights<'a>(
         &self,
         r: &PayloadReader<'a>,
@@ -41,7 +43,6 @@ impl PlannerService {
         let u = r
             .f64_exact(u_slot, lat.primitives().len())
             .map_err(|e| ServiceError::malformed(format!("motion weights u: {e}")))?;
-        check_weights(lat, w, u).map_err(|e| ServiceError::invalid_value(e.to_string()))?;
         Ok((w, u))
     }
 }
@@ -93,6 +94,8 @@ impl Handler for PlannerService {
             }
             RequestKind::FEATURES => {
                 let (w, u) = self.weights(r, messages::features::W, messages::features::U)?;
+                check_weights(self.planner.lattice(), w, u)
+                    .map_err(|e| ServiceError::invalid_value(e.to_string()))?;
                 let path = r
                     .u32(messages::features::PATH)
                     .map_err(|e| ServiceError::malformed(format!("path: {e}")))?;

@@ -100,3 +100,23 @@ impl Handler for EchoHandler {
         }
     }
 }
+
+/// A real map in `../shared/maps/` beside the checkout (data from other projects, never copied
+/// into the repository), or `None` with a message when that folder is absent. Under `CI=true`
+/// a missing map panics, so CI cannot pass by skipping.
+pub fn shared_map(name: &str) -> Option<std::path::PathBuf> {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/maps")
+        .join(name);
+    if p.exists() {
+        return Some(p);
+    }
+    if std::env::var("CI").as_deref() == Ok("true") {
+        panic!("map {} is missing under CI=true", p.display());
+    }
+    eprintln!(
+        "skipping: {} not found (no ../shared beside the checkout)",
+        p.display()
+    );
+    None
+}
