@@ -10,6 +10,7 @@ pub mod features;
 pub mod lattice;
 pub mod map;
 pub mod movingai;
+mod open_list;
 pub mod pgm;
 pub mod primitive;
 pub mod ros;

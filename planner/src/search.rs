@@ -5,14 +5,14 @@
 //! weight 0 and some primitive weight 1). It is admissible and consistent: every edge costs at
 //! least `(min w + min u)` times its swept length, and a swept length is at least the distance
 //! between its end cells' centres. Ties are broken deterministically: lower `f`, then higher `g`,
-//! then lower vertex id; a predecessor is replaced only by a strictly cheaper one.
+//! then lower vertex id; a predecessor is replaced only by a strictly cheaper one. The open list
+//! ([`crate::open_list`]) holds each vertex once and lowers its key in place.
 
-use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 use std::sync::Arc;
 
 use crate::features::PathFeatures;
 use crate::lattice::{Lattice, VertexId, HEADINGS};
+use crate::open_list::{Key, OpenList};
 
 /// A planned path.
 #[derive(Debug, Clone, PartialEq)]
@@ -93,35 +93,6 @@ pub fn check_weights(lattice: &Lattice, w: &[f64], u: &[f64]) -> Result<(), Plan
     Ok(())
 }
 
-#[derive(Debug, Clone, Copy)]
-struct Open {
-    f: f64,
-    g: f64,
-    v: VertexId,
-}
-
-impl PartialEq for Open {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
-}
-impl Eq for Open {}
-impl PartialOrd for Open {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for Open {
-    // BinaryHeap is a max-heap: the "greatest" entry is the one to expand next.
-    fn cmp(&self, other: &Self) -> Ordering {
-        other
-            .f
-            .total_cmp(&self.f)
-            .then_with(|| self.g.total_cmp(&other.g))
-            .then_with(|| other.v.cmp(&self.v))
-    }
-}
-
 /// The heuristic's factor: every edge costs at least `(min w + min u)` per unit of length.
 fn heuristic_scale(w: &[f64], u: &[f64]) -> f64 {
     let min_w = w.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
@@ -129,15 +100,23 @@ fn heuristic_scale(w: &[f64], u: &[f64]) -> f64 {
     min_w + min_u
 }
 
+/// Search state of one vertex.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    g: f64,
+    parent: VertexId,
+    stamp: u32,
+}
+
 /// A shortest-path planner over one lattice; it keeps its search buffers between queries.
 #[derive(Debug, Clone)]
 pub struct Planner {
     lattice: Arc<Lattice>,
-    g: Vec<f64>,
-    parent: Vec<VertexId>,
-    stamp: Vec<u32>,
+    /// Per vertex: the best cost found, its predecessor and the search that set them, kept
+    /// together so a relaxation touches one cache line.
+    nodes: Vec<Node>,
     generation: u32,
-    heap: BinaryHeap<Open>,
+    open: OpenList,
     edge_costs: Vec<f64>,
 }
 
@@ -152,11 +131,16 @@ impl Planner {
         let n = lattice.num_vertices();
         Self {
             lattice,
-            g: vec![f64::INFINITY; n],
-            parent: vec![0; n],
-            stamp: vec![0; n],
+            nodes: vec![
+                Node {
+                    g: f64::INFINITY,
+                    parent: 0,
+                    stamp: 0,
+                };
+                n
+            ],
             generation: 0,
-            heap: BinaryHeap::new(),
+            open: OpenList::new(n),
             edge_costs: Vec::new(),
         }
     }
@@ -273,23 +257,23 @@ impl Planner {
         let (gx, gy) = ((goal_cell % width) as f64, (goal_cell / width) as f64);
         let h = |v: VertexId| {
             let c = v as usize / HEADINGS;
-            scale * ((c % width) as f64 - gx).hypot((c / width) as f64 - gy)
+            let (dx, dy) = ((c % width) as f64 - gx, (c / width) as f64 - gy);
+            scale * (dx * dx + dy * dy).sqrt()
         };
         let gen = self.next_generation();
-        self.heap.clear();
-        self.stamp[start as usize] = gen;
-        self.g[start as usize] = 0.0;
-        self.heap.push(Open {
-            f: h(start),
+        self.open.clear();
+        self.nodes[start as usize] = Node {
             g: 0.0,
-            v: start,
-        });
+            parent: start,
+            stamp: gen,
+        };
+        self.open
+            .push_or_decrease(Key::new(h(start), 0.0, start), true);
         let mut expanded = 0;
         let mut found = false;
-        while let Some(Open { g, v, .. }) = self.heap.pop() {
-            if g > self.g[v as usize] {
-                continue; // stale entry
-            }
+        while let Some(key) = self.open.pop() {
+            let v = key.vertex();
+            let g = self.nodes[v as usize].g;
             if v == goal {
                 found = true;
                 break;
@@ -298,26 +282,27 @@ impl Planner {
             for (e, t, l) in lat.out_edges(v) {
                 let ng = g + cost(e, v, l);
                 let ti = t as usize;
-                if self.stamp[ti] != gen || ng < self.g[ti] {
-                    self.stamp[ti] = gen;
-                    self.g[ti] = ng;
-                    self.parent[ti] = v;
-                    self.heap.push(Open {
-                        f: ng + h(t),
+                let node = &mut self.nodes[ti];
+                let fresh = node.stamp != gen;
+                if fresh || ng < node.g {
+                    *node = Node {
                         g: ng,
-                        v: t,
-                    });
+                        parent: v,
+                        stamp: gen,
+                    };
+                    self.open
+                        .push_or_decrease(Key::new(ng + h(t), ng, t), fresh);
                 }
             }
         }
         if !found {
             return Err(PlanError::Unreachable { start, goal });
         }
-        let cost = self.g[goal as usize];
+        let cost = self.nodes[goal as usize].g;
         let mut vertices = vec![goal];
         let mut v = goal;
         while v != start {
-            v = self.parent[v as usize];
+            v = self.nodes[v as usize].parent;
             vertices.push(v);
         }
         vertices.reverse();
@@ -335,7 +320,7 @@ impl Planner {
     fn next_generation(&mut self) -> u32 {
         self.generation = self.generation.wrapping_add(1);
         if self.generation == 0 {
-            self.stamp.fill(0);
+            self.nodes.iter_mut().for_each(|n| n.stamp = 0);
             self.generation = 1;
         }
         self.generation
@@ -350,15 +335,15 @@ impl Planner {
         }
         let gen = self.next_generation();
         let mut queue = std::collections::VecDeque::new();
-        self.stamp[start as usize] = gen;
+        self.nodes[start as usize].stamp = gen;
         queue.push_back(start);
         while let Some(v) = queue.pop_front() {
             if v == goal {
                 return true;
             }
             for (_, t, _) in lat.out_edges(v) {
-                if self.stamp[t as usize] != gen {
-                    self.stamp[t as usize] = gen;
+                if self.nodes[t as usize].stamp != gen {
+                    self.nodes[t as usize].stamp = gen;
                     queue.push_back(t);
                 }
             }

@@ -147,12 +147,36 @@ pub fn planner_rows(quick: bool) -> Result<Vec<Row>> {
         let paper = if n == 5 { 11_000.0 } else { 20_000.0 };
         rows.push(
             Row::timing(
-                format!("query: {n} tasks under new weights, campus"),
+                format!("query: {n} tasks under random weights (stress), campus"),
                 &samples,
             )
             .against("paper's implementation", paper),
         );
     }
+    // The real workload: the training tasks of a default trial under the weights its learner
+    // produced (after K = 20 corrections), as Algorithm 1 plans them for the next query.
+    let config = crate::config::TrialConfig::default();
+    let world = crate::runner::World::load(&config)?;
+    let key = crate::results::TrialKey {
+        experiment: "bench".into(),
+        arm: "learned".into(),
+        trial: 0,
+    };
+    let mut state = crate::runner::start_state(&world, &config, &key, None, false)?;
+    crate::runner::run_in_process(&world, &mut state, &key, None)?;
+    let mut learned = Planner::shared(std::sync::Arc::clone(&world.lattice));
+    let samples = repeat(reps, || learned.plan_many(&state.w, &state.u, &state.train));
+    rows.push(
+        Row::timing(
+            format!(
+                "query: {} training tasks under learned weights (after K = {}), campus",
+                state.train.len(),
+                config.iterations
+            ),
+            &samples,
+        )
+        .against("paper's implementation", 20_000.0),
+    );
     let side = if quick { 512 } else { 1000 };
     let big = CostMap::open(side, side)?;
     let before = resident_bytes().unwrap_or(0);
