@@ -64,10 +64,7 @@ fn run(args: Args) -> Result<()> {
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(tracing_subscriber::EnvFilter::from_env("LFC_LOG"))
-        .init();
+    lfc_shared::process::init_logging("warn");
     let args = Args::parse();
     match run(args) {
         Ok(()) => ExitCode::SUCCESS,

@@ -4,6 +4,7 @@
 pub mod commands;
 pub mod config;
 pub mod exit;
+pub mod experiment;
 pub mod ipc;
 pub mod local;
 pub mod ports;

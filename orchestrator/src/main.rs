@@ -35,6 +35,8 @@ enum Command {
     Plan(commands::plan::PlanArgs),
     /// Run one trial of Algorithm 1 over the planner, learner and user processes.
     Run(Box<commands::run::RunArgs>),
+    /// Run the paper's experiments (SPEC §9): their arms, many trials in parallel, a table each.
+    Experiment(Box<commands::experiment::ExperimentArgs>),
     /// Run the benchmarks and print figures and ratios measured in the same run.
     Bench(commands::bench::BenchArgs),
 }
@@ -47,14 +49,12 @@ fn main() -> ExitCode {
         (false, 1) => "debug",
         _ => "trace",
     };
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_target(false)
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_env("LFC_LOG")
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level)),
-        )
-        .init();
+    if cli.verbose > 0 && std::env::var_os(lfc_shared::process::LOG_ENV).is_none() {
+        // Children inherit the environment: with -v they log at the same level. Nothing else
+        // runs yet, so setting it here races with no other thread.
+        std::env::set_var(lfc_shared::process::LOG_ENV, level);
+    }
+    lfc_shared::process::init_logging(level);
     // With no subcommand: a full default trial on the embedded campus map.
     let command = cli
         .command
@@ -63,6 +63,7 @@ fn main() -> ExitCode {
         Command::Map(a) => commands::map::run(a),
         Command::Plan(a) => commands::plan::run(a),
         Command::Run(a) => commands::run::run(a),
+        Command::Experiment(a) => commands::experiment::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };
     match result {

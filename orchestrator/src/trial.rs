@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::TrialConfig;
 use crate::exit::{InputError, ProcessError};
-use crate::ports::{LearnerPort, PlannerPort, UserAnswer, UserPort};
+use crate::ports::{LearnerPort, PlannedPath, PlannerPort, UserAnswer, UserPort};
 
 /// One correction the learner was given: `(P^k, Q^k)` with what the QP needs of them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -184,22 +184,34 @@ pub fn restore_learner(state: &mut TrialState, ports: &mut Ports<'_>) -> Result<
     }
 }
 
+/// The errors of the current weights, and the training paths they give.
+struct Evaluation {
+    train: Option<f64>,
+    test: Option<f64>,
+    regressed: usize,
+    train_paths: Vec<PlannedPath>,
+}
+
 /// Evaluate the current weights on all tasks: the record's errors, and the time spent.
-fn evaluate(
-    state: &TrialState,
-    ports: &mut Ports<'_>,
-    clock: &mut Clock,
-) -> Result<(Option<f64>, Option<f64>, usize)> {
+/// Also returns the training tasks' paths under the current weights: the next iteration presents
+/// one of them, planned under the same weights, so it need not ask the planner again.
+fn evaluate(state: &TrialState, ports: &mut Ports<'_>, clock: &mut Clock) -> Result<Evaluation> {
     let tasks: Vec<Task> = state.train.iter().chain(&state.test).copied().collect();
     let t = Instant::now();
-    let paths = ports.planner.plan(&state.w, &state.u, &tasks)?;
+    let mut paths = ports.planner.plan(&state.w, &state.u, &tasks)?;
     clock.planner_ms += ms(t);
-    let vertices: Vec<Vec<VertexId>> = paths.into_iter().map(|p| p.vertices).collect();
+    let vertices: Vec<Vec<VertexId>> = paths.iter().map(|p| p.vertices.clone()).collect();
+    paths.truncate(state.train.len());
     let t = Instant::now();
     let scores = ports.user.score(&tasks, &vertices)?;
     clock.user_ms += ms(t);
     let Some(errors) = scores else {
-        return Ok((None, None, 0));
+        return Ok(Evaluation {
+            train: None,
+            test: None,
+            regressed: 0,
+            train_paths: paths,
+        });
     };
     if errors.len() != tasks.len() {
         bail!(ProcessError(format!(
@@ -219,7 +231,12 @@ fn evaluate(
     let regressed = (0..n)
         .filter(|&i| !state.in_play[i] && errors[i] > 1e-9)
         .count();
-    Ok((mean(&errors[..n]), mean(&errors[n..]), regressed))
+    Ok(Evaluation {
+        train: mean(&errors[..n]),
+        test: mean(&errors[n..]),
+        regressed,
+        train_paths: paths,
+    })
 }
 
 /// Run the trial's remaining iterations, calling `saved(state)` after each one (to write it to
@@ -229,6 +246,9 @@ pub fn run_trial(
     ports: &mut Ports<'_>,
     mut saved: impl FnMut(&TrialState) -> Result<()>,
 ) -> Result<()> {
+    // The training paths under the current weights, from the last evaluation (none yet after a
+    // resume: then the presented path is planned afresh, which gives the same path).
+    let mut planned: Option<Vec<PlannedPath>> = None;
     while !state.finished() {
         let k = state.next_iteration();
         let started = Instant::now();
@@ -249,12 +269,13 @@ pub fn run_trial(
             total_ms: 0.0,
         };
         if k > 0 {
-            step(state, ports, k, &mut record, &mut clock)?;
+            step(state, ports, k, &mut record, &mut clock, planned.take())?;
         }
-        let (train, test, regressed) = evaluate(state, ports, &mut clock)?;
-        record.train_error = train;
-        record.test_error = test;
-        record.dropped_regressed = regressed;
+        let eval = evaluate(state, ports, &mut clock)?;
+        record.train_error = eval.train;
+        record.test_error = eval.test;
+        record.dropped_regressed = eval.regressed;
+        planned = Some(eval.train_paths);
         record.corrections = state.pairs.len();
         record.planner_ms = clock.planner_ms;
         record.user_ms = clock.user_ms;
@@ -309,6 +330,7 @@ fn step(
     k: usize,
     record: &mut IterationRecord,
     clock: &mut Clock,
+    planned: Option<Vec<PlannedPath>>,
 ) -> Result<()> {
     let open: Vec<usize> = (0..state.train.len())
         .filter(|&i| state.in_play[i])
@@ -323,13 +345,19 @@ fn step(
     let i = open[rng.random_range(0..open.len())];
     let task = state.train[i];
     record.task = Some(i);
-    let t = Instant::now();
-    let presented = ports
-        .planner
-        .plan(&state.w, &state.u, &[task])?
-        .pop()
-        .context("the planner returned no path")?;
-    clock.planner_ms += ms(t);
+    let presented = match planned.and_then(|mut p| (i < p.len()).then(|| p.swap_remove(i))) {
+        Some(p) => p,
+        None => {
+            let t = Instant::now();
+            let p = ports
+                .planner
+                .plan(&state.w, &state.u, &[task])?
+                .pop()
+                .context("the planner returned no path")?;
+            clock.planner_ms += ms(t);
+            p
+        }
+    };
     let t = Instant::now();
     let answer = ports
         .user

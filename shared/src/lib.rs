@@ -10,6 +10,7 @@
 pub mod features;
 pub mod messages;
 pub mod naming;
+pub mod process;
 pub mod protocol;
 pub mod rpc;
 pub mod supervise;

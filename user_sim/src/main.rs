@@ -453,14 +453,7 @@ fn clap_one_line(text: &str) -> String {
 fn main() -> ExitCode {
     // Watch the parent from the very start: one that exits while the map loads is noticed too.
     let parent_gone = parent_watch();
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .with_target(false)
-        .init();
+    lfc_shared::process::init_logging("warn");
 
     let cli = match Cli::try_parse() {
         Ok(c) => c,

@@ -1,0 +1,131 @@
+//! `orchestrator experiment`: the paper's experiments with their arms and many trials.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Result;
+use serde_json::json;
+
+use crate::commands::run::RunArgs;
+use crate::experiment::{preset, run_experiment, summarise, ArmSummary, RunOptions};
+use crate::results::OutDir;
+use crate::runner::World;
+
+/// Options of `orchestrator experiment`.
+#[derive(Debug, clap::Args)]
+pub struct ExperimentArgs {
+    /// `exp1` (λ), `exp2` (naive vs QP), `exp3` (user types) or `all`.
+    #[arg(long, default_value = "all")]
+    pub preset: String,
+    /// Trials per arm.
+    #[arg(long, default_value_t = 24)]
+    pub trials: usize,
+    /// Trials run at the same time (each with its own processes and run id).
+    #[arg(long, default_value_t = 2)]
+    pub jobs: usize,
+    /// Continue the saved trials in `--out` instead of starting over.
+    #[arg(long)]
+    pub resume: bool,
+    /// Shared settings (map, iterations, test tasks, constraints, ε, seed of trial 0, timeout,
+    /// `--in-process`, `--out`); each arm sets its own λ, method, user and training tasks.
+    #[command(flatten)]
+    pub base: RunArgs,
+}
+
+/// Run the experiments and print their tables.
+pub fn run(args: &ExperimentArgs) -> Result<()> {
+    if args.trials == 0 {
+        return Err(crate::exit::InputError("--trials 0: expected at least 1 trial".into()).into());
+    }
+    if args.jobs == 0 {
+        return Err(crate::exit::InputError("--jobs 0: expected at least 1".into()).into());
+    }
+    let base = args.base.config();
+    base.validate()?;
+    let out_root: PathBuf = if args.base.out == std::path::Path::new("out/run") {
+        PathBuf::from("out/experiment")
+    } else {
+        args.base.out.clone()
+    };
+    let out = OutDir::create(&out_root)?;
+    let experiments = preset(&args.preset, &base)?;
+    let world = World::load(&base)?;
+    out.write_json(
+        "config.json",
+        &json!({
+            "preset": args.preset,
+            "trials": args.trials,
+            "jobs": args.jobs,
+            "seed_of_trial_0": base.seed,
+            "base": base,
+            "arms": experiments.iter().map(|e| json!({
+                "experiment": e.name,
+                "title": e.title,
+                "arms": e.arms.iter().map(|a| json!({"arm": a.name, "config": a.config})).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
+            "orchestrator_version": env!("CARGO_PKG_VERSION"),
+            "transport": if args.base.in_process { "in-process" } else { "iceoryx2" },
+        }),
+    )?;
+    let opts = RunOptions {
+        trials: args.trials,
+        jobs: args.jobs,
+        seed: base.seed,
+        in_process: args.base.in_process,
+        resume: args.resume,
+        progress: true,
+    };
+    let mut all: Vec<ArmSummary> = Vec::new();
+    let mut walls = Vec::new();
+    let started = Instant::now();
+    for exp in &experiments {
+        let t = Instant::now();
+        let states = run_experiment(exp, &world, &out, &opts)?;
+        let wall = t.elapsed().as_secs_f64();
+        let summaries: Vec<ArmSummary> = exp
+            .arms
+            .iter()
+            .zip(&states)
+            .map(|(arm, s)| summarise(&exp.name, arm, s))
+            .collect();
+        print_table(&exp.title, &exp.name, &summaries, wall);
+        walls.push(json!({"experiment": exp.name, "wall_s": wall}));
+        all.extend(summaries);
+        out.write_json(
+            "summary.json",
+            &json!({ "arms": all, "wall": walls, "total_wall_s": started.elapsed().as_secs_f64() }),
+        )?;
+    }
+    println!(
+        "all done in {:.1} s; results in {}",
+        started.elapsed().as_secs_f64(),
+        out.root().display()
+    );
+    Ok(())
+}
+
+/// Print one experiment's table.
+pub fn print_table(title: &str, name: &str, arms: &[ArmSummary], wall_s: f64) {
+    println!("\n{name}: {title}  ({:.1} s)", wall_s);
+    println!(
+        "{:<12} {:>6} {:>15} {:>22} {:>22} {:>8}   paper (train / test)",
+        "arm", "trials", "k=0 train/test", "final train [q1, q3]", "final test [q1, q3]", "train=0"
+    );
+    for a in arms {
+        println!(
+            "{:<12} {:>6} {:>7.3}/{:<7.3} {:>7.3} [{:.3}, {:.3}] {:>7.3} [{:.3}, {:.3}] {:>7.0} %   {}",
+            a.arm,
+            a.trials,
+            a.initial_train_median,
+            a.initial_test_median,
+            a.final_train_median,
+            a.final_train_quartiles[0],
+            a.final_train_quartiles[1],
+            a.final_test_median,
+            a.final_test_quartiles[0],
+            a.final_test_quartiles[1],
+            100.0 * a.share_train_zero,
+            a.paper
+        );
+    }
+}

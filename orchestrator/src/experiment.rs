@@ -1,0 +1,364 @@
+//! The paper's three experiments (SPEC §9): their arms, many trials in parallel, and the
+//! table of final errors beside the paper's numbers.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use serde::Serialize;
+
+use crate::commands::bench::median_iqr;
+use crate::config::{TrialConfig, UserSpec};
+use crate::results::{OutDir, TrialKey};
+use crate::runner::{run_in_process, run_over_ipc, start_state, World};
+use crate::trial::TrialState;
+
+/// One arm of an experiment: a name and how it changes the base configuration.
+#[derive(Debug, Clone)]
+pub struct Arm {
+    /// Short name (a CSV column value).
+    pub name: String,
+    /// The configuration of its trials, but for the seed.
+    pub config: TrialConfig,
+    /// What the paper reports for this arm, as text.
+    pub paper: String,
+    /// The paper's final medians (train, test), where it gives them.
+    pub paper_medians: (Option<f64>, Option<f64>),
+}
+
+/// An experiment: its arms, all run on the same trial seeds (paired comparison).
+#[derive(Debug, Clone)]
+pub struct Experiment {
+    /// `exp1`, `exp2` or `exp3`.
+    pub name: String,
+    /// What it compares.
+    pub title: String,
+    /// The arms.
+    pub arms: Vec<Arm>,
+}
+
+fn arm(
+    name: &str,
+    base: &TrialConfig,
+    f: impl FnOnce(&mut TrialConfig),
+    paper: &str,
+    medians: (Option<f64>, Option<f64>),
+) -> Arm {
+    let mut config = base.clone();
+    f(&mut config);
+    Arm {
+        name: name.into(),
+        config,
+        paper: paper.into(),
+        paper_medians: medians,
+    }
+}
+
+/// The experiments of a preset (`exp1`, `exp2`, `exp3` or `all`) on top of `base` (map,
+/// iterations, test tasks, constraints, ε and timeouts come from it).
+pub fn preset(name: &str, base: &TrialConfig) -> Result<Vec<Experiment>> {
+    let optimal = UserSpec::Simulated("optimal".into());
+    let exp1 = Experiment {
+        name: "exp1".into(),
+        title: "generalisation: λ = 0, 0.5, 0.99 (optimal user, 5 training tasks)".into(),
+        arms: [
+            (0.0, "lambda0", "train 0.09", (Some(0.09), None)),
+            (0.5, "lambda0.5", "train 0.01", (Some(0.01), None)),
+            (
+                0.99,
+                "lambda0.99",
+                "worse than λ = 0.5 on both",
+                (None, None),
+            ),
+        ]
+        .into_iter()
+        .map(|(l, n, p, m)| {
+            arm(
+                n,
+                base,
+                |c| {
+                    c.lambda = l;
+                    c.train = 5;
+                    c.method = "dual".into();
+                    c.user = optimal.clone();
+                },
+                p,
+                m,
+            )
+        })
+        .collect(),
+    };
+    let exp2 = Experiment {
+        name: "exp2".into(),
+        title: "naive baseline vs the QP (λ = 0.5, optimal user, 10 training tasks)".into(),
+        arms: vec![
+            arm(
+                "naive",
+                base,
+                |c| {
+                    c.method = "naive".into();
+                    c.train = 10;
+                    c.user = optimal.clone();
+                },
+                "0.19 / 0.41",
+                (Some(0.19), Some(0.41)),
+            ),
+            arm(
+                "qp",
+                base,
+                |c| {
+                    c.method = "dual".into();
+                    c.lambda = 0.5;
+                    c.train = 10;
+                    c.user = optimal.clone();
+                },
+                "0.06 / 0.07",
+                (Some(0.06), Some(0.07)),
+            ),
+        ],
+    };
+    let exp3 = Experiment {
+        name: "exp3".into(),
+        title: "user types: optimal vs uniform (λ = 0.5, 10 training tasks)".into(),
+        arms: vec![
+            arm(
+                "optimal",
+                base,
+                |c| {
+                    c.method = "dual".into();
+                    c.lambda = 0.5;
+                    c.train = 10;
+                    c.user = UserSpec::Simulated("optimal".into());
+                },
+                "0.01 / 0.02, 42 % at train 0",
+                (Some(0.01), Some(0.02)),
+            ),
+            arm(
+                "uniform",
+                base,
+                |c| {
+                    c.method = "dual".into();
+                    c.lambda = 0.5;
+                    c.train = 10;
+                    c.user = UserSpec::Simulated("uniform".into());
+                },
+                "0.02 / 0.03, 31 % at train 0",
+                (Some(0.02), Some(0.03)),
+            ),
+        ],
+    };
+    Ok(match name {
+        "exp1" => vec![exp1],
+        "exp2" => vec![exp2],
+        "exp3" => vec![exp3],
+        "all" => vec![exp1, exp2, exp3],
+        other => {
+            return Err(crate::exit::InputError(format!(
+                "--preset {other}: expected exp1, exp2, exp3 or all"
+            ))
+            .into())
+        }
+    })
+}
+
+/// The summary of one arm over its trials.
+#[derive(Debug, Clone, Serialize)]
+pub struct ArmSummary {
+    /// Experiment name.
+    pub experiment: String,
+    /// Arm name.
+    pub arm: String,
+    /// Trials that finished.
+    pub trials: usize,
+    /// Median training error at iteration 0 (the prior).
+    pub initial_train_median: f64,
+    /// Median test error at iteration 0.
+    pub initial_test_median: f64,
+    /// Median training error after K iterations.
+    pub final_train_median: f64,
+    /// Its quartiles.
+    pub final_train_quartiles: [f64; 2],
+    /// Median test error after K iterations.
+    pub final_test_median: f64,
+    /// Its quartiles.
+    pub final_test_quartiles: [f64; 2],
+    /// Share of trials whose final training error is 0.
+    pub share_train_zero: f64,
+    /// What the paper reports.
+    pub paper: String,
+    /// The paper's final training median, if given.
+    pub paper_train_median: Option<f64>,
+    /// The paper's final test median, if given.
+    pub paper_test_median: Option<f64>,
+    /// Median (over trials) of the training error per iteration 0..K.
+    pub train_curve_median: Vec<f64>,
+    /// First and third quartile of the training error per iteration.
+    pub train_curve_quartiles: Vec<[f64; 2]>,
+    /// Median of the test error per iteration.
+    pub test_curve_median: Vec<f64>,
+    /// Quartiles of the test error per iteration.
+    pub test_curve_quartiles: Vec<[f64; 2]>,
+}
+
+/// Median and quartiles of `xs`.
+fn quartiles(xs: &[f64]) -> (f64, [f64; 2]) {
+    let (m, _) = median_iqr(xs);
+    let mut v = xs.to_vec();
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| {
+        if v.is_empty() {
+            return f64::NAN;
+        }
+        let x = p * (v.len() - 1) as f64;
+        let (lo, hi) = (x.floor() as usize, x.ceil() as usize);
+        v[lo] + (v[hi] - v[lo]) * (x - lo as f64)
+    };
+    (m, [q(0.25), q(0.75)])
+}
+
+/// Summarise the finished trials of one arm.
+pub fn summarise(experiment: &str, arm: &Arm, states: &[TrialState]) -> ArmSummary {
+    let k = arm.config.iterations;
+    let at = |i: usize, train: bool| -> Vec<f64> {
+        states
+            .iter()
+            .filter_map(|s| s.records.get(i))
+            .filter_map(|r| if train { r.train_error } else { r.test_error })
+            .collect()
+    };
+    let curve = |train: bool| -> (Vec<f64>, Vec<[f64; 2]>) {
+        (0..=k).map(|i| quartiles(&at(i, train))).unzip()
+    };
+    let (train_m, train_q) = curve(true);
+    let (test_m, test_q) = curve(false);
+    let finals = at(k, true);
+    let zero = finals.iter().filter(|&&e| e == 0.0).count();
+    ArmSummary {
+        experiment: experiment.into(),
+        arm: arm.name.clone(),
+        trials: states.len(),
+        initial_train_median: train_m.first().copied().unwrap_or(f64::NAN),
+        initial_test_median: test_m.first().copied().unwrap_or(f64::NAN),
+        final_train_median: train_m.last().copied().unwrap_or(f64::NAN),
+        final_train_quartiles: train_q.last().copied().unwrap_or([f64::NAN; 2]),
+        final_test_median: test_m.last().copied().unwrap_or(f64::NAN),
+        final_test_quartiles: test_q.last().copied().unwrap_or([f64::NAN; 2]),
+        share_train_zero: if finals.is_empty() {
+            f64::NAN
+        } else {
+            zero as f64 / finals.len() as f64
+        },
+        paper: arm.paper.clone(),
+        paper_train_median: arm.paper_medians.0,
+        paper_test_median: arm.paper_medians.1,
+        train_curve_median: train_m,
+        train_curve_quartiles: train_q,
+        test_curve_median: test_m,
+        test_curve_quartiles: test_q,
+    }
+}
+
+/// How the trials of an experiment run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Trials per arm.
+    pub trials: usize,
+    /// Trials run at the same time.
+    pub jobs: usize,
+    /// Seed of trial 0; trial t uses `seed + t` (the same in every arm).
+    pub seed: u64,
+    /// Call the parts in this process instead of as processes.
+    pub in_process: bool,
+    /// Continue saved trials instead of starting over.
+    pub resume: bool,
+    /// Print a progress line per finished trial.
+    pub progress: bool,
+}
+
+/// Run every arm's trials of `exp` (in parallel), saving as they go; the finished states per
+/// arm, in trial order.
+pub fn run_experiment(
+    exp: &Experiment,
+    world: &World,
+    out: &OutDir,
+    opts: &RunOptions,
+) -> Result<Vec<Vec<TrialState>>> {
+    let jobs: Vec<(usize, usize)> = (0..exp.arms.len())
+        .flat_map(|a| (0..opts.trials).map(move |t| (a, t)))
+        .collect();
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<TrialState>>> = Mutex::new(vec![None; jobs.len()]);
+    let first_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    let started = Instant::now();
+    std::thread::scope(|scope| {
+        for _ in 0..opts.jobs.max(1) {
+            scope.spawn(|| loop {
+                if first_error.lock().map(|e| e.is_some()).unwrap_or(true) {
+                    return;
+                }
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                let Some(&(a, t)) = jobs.get(i) else { return };
+                let arm = &exp.arms[a];
+                let key = TrialKey {
+                    experiment: exp.name.clone(),
+                    arm: arm.name.clone(),
+                    trial: t,
+                };
+                let mut config = arm.config.clone();
+                config.seed = opts.seed + t as u64;
+                let outcome = (|| -> Result<TrialState> {
+                    let mut state = start_state(world, &config, &key, Some(out), opts.resume)?;
+                    if !state.finished() {
+                        if opts.in_process {
+                            run_in_process(world, &mut state, &key, Some(out))?;
+                        } else {
+                            run_over_ipc(world, &mut state, &key, Some(out))?;
+                        }
+                    }
+                    Ok(state)
+                })();
+                match outcome {
+                    Ok(state) => {
+                        let n = done.fetch_add(1, Ordering::SeqCst) + 1;
+                        if opts.progress {
+                            let f =
+                                |e: Option<f64>| e.map(|x| format!("{x:.3}")).unwrap_or("-".into());
+                            let last = state.last();
+                            eprintln!(
+                                "[{}] {n}/{} {} trial {t}: train {} test {} ({:.0} s)",
+                                exp.name,
+                                jobs.len(),
+                                arm.name,
+                                f(last.and_then(|r| r.train_error)),
+                                f(last.and_then(|r| r.test_error)),
+                                started.elapsed().as_secs_f64()
+                            );
+                        }
+                        if let Ok(mut r) = results.lock() {
+                            r[i] = Some(state);
+                        }
+                    }
+                    Err(e) => {
+                        if let Ok(mut slot) = first_error.lock() {
+                            slot.get_or_insert(e.context(format!("{} trial {t}", key.stem())));
+                        }
+                        return;
+                    }
+                }
+            });
+        }
+    });
+    if let Some(e) = first_error.into_inner().ok().flatten() {
+        return Err(e);
+    }
+    let flat = results
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a trial thread panicked"))?;
+    let mut per_arm: Vec<Vec<TrialState>> = vec![Vec::new(); exp.arms.len()];
+    for ((a, _), s) in jobs.iter().zip(flat) {
+        per_arm[*a].push(s.context("a trial finished without a result")?);
+    }
+    Ok(per_arm)
+}
