@@ -163,7 +163,7 @@ pub fn preset(name: &str, base: &TrialConfig) -> Result<Vec<Experiment>> {
 }
 
 /// The summary of one arm over its trials.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct ArmSummary {
     /// Experiment name.
     pub experiment: String,
@@ -292,6 +292,18 @@ pub fn run_experiment(
     let results: Mutex<Vec<Option<TrialState>>> = Mutex::new(vec![None; jobs.len()]);
     let first_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
     let started = Instant::now();
+    let bar = if opts.progress {
+        let bar = indicatif::ProgressBar::new(jobs.len() as u64);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{prefix} [{bar:40}] {pos}/{len} trials, {elapsed} (eta {eta})",
+        ) {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        bar.set_prefix(exp.name.clone());
+        bar
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
     std::thread::scope(|scope| {
         for _ in 0..opts.jobs.max(1) {
             scope.spawn(|| loop {
@@ -350,6 +362,7 @@ pub fn run_experiment(
             });
         }
     });
+    bar.finish();
     if let Some(e) = first_error.into_inner().ok().flatten() {
         return Err(e);
     }

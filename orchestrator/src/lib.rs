@@ -5,6 +5,7 @@ pub mod commands;
 pub mod config;
 pub mod exit;
 pub mod experiment;
+pub mod figures;
 pub mod ipc;
 pub mod local;
 pub mod ports;

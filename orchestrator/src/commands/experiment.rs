@@ -96,6 +96,9 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
             &json!({ "arms": all, "wall": walls, "total_wall_s": started.elapsed().as_secs_f64() }),
         )?;
     }
+    for f in crate::commands::plot::draw_all(out.root())? {
+        println!("wrote {}", f.display());
+    }
     println!(
         "all done in {:.1} s; results in {}",
         started.elapsed().as_secs_f64(),

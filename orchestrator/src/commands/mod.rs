@@ -4,4 +4,5 @@ pub mod bench;
 pub mod experiment;
 pub mod map;
 pub mod plan;
+pub mod plot;
 pub mod run;

@@ -1,0 +1,160 @@
+//! `orchestrator plot DIR`: draw (or redraw) the figures of saved results.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use planner::{Planner, PrimitiveSet, Task};
+
+use crate::config::UserSpec;
+use crate::exit::InputError;
+use crate::experiment::{summarise, Arm, ArmSummary};
+use crate::figures::{learning_curves, map_figure, MapFigure};
+use crate::results::load_state_file;
+use crate::runner::World;
+use crate::trial::TrialState;
+
+/// Options of `orchestrator plot`.
+#[derive(Debug, clap::Args)]
+pub struct PlotArgs {
+    /// A results folder written by `run` or `experiment`.
+    pub dir: PathBuf,
+}
+
+/// Redraw the figures of `args.dir` and list them.
+pub fn run(args: &PlotArgs) -> Result<()> {
+    for f in draw_all(&args.dir)? {
+        println!("wrote {}", f.display());
+    }
+    Ok(())
+}
+
+/// Draw every figure the results in `dir` allow: one learning-curve figure per experiment (from
+/// `summary.json`, or from the single trial of a `run`), and the map figure of one trial.
+pub fn draw_all(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    let summary_path = dir.join("summary.json");
+    let text = std::fs::read_to_string(&summary_path).map_err(|e| {
+        InputError(format!(
+            "{}: cannot read ({e}); expected a folder written by `orchestrator run` or `experiment`",
+            summary_path.display()
+        ))
+    })?;
+    let value: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| InputError(format!("{}: not JSON: {e}", summary_path.display())))?;
+    let mut states: Vec<(PathBuf, TrialState)> = Vec::new();
+    let state_dir = dir.join("state");
+    if let Ok(entries) = std::fs::read_dir(&state_dir) {
+        let mut paths: Vec<PathBuf> = entries
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "bin"))
+            .collect();
+        paths.sort();
+        for p in paths {
+            states.push((p.clone(), load_state_file(&p)?));
+        }
+    }
+    if let Some(arms) = value.get("arms") {
+        let arms: Vec<ArmSummary> = serde_json::from_value(arms.clone())
+            .with_context(|| format!("{}: arms", summary_path.display()))?;
+        let mut names: Vec<&str> = arms.iter().map(|a| a.experiment.as_str()).collect();
+        names.dedup();
+        for name in names {
+            let group: Vec<&ArmSummary> = arms.iter().filter(|a| a.experiment == name).collect();
+            files.extend(learning_curves(
+                dir,
+                &format!("curves_{name}"),
+                name,
+                &group,
+            )?);
+        }
+    } else if let Some((_, state)) = states.first() {
+        let arm = Arm {
+            name: "trial".into(),
+            config: state.config.clone(),
+            paper: String::new(),
+            paper_medians: (None, None),
+        };
+        let s = summarise("run", &arm, std::slice::from_ref(state));
+        files.extend(learning_curves(dir, "curves_run", "run", &[&s])?);
+    }
+    // The map figure of the first trial learned with the QP at λ = 0.5 (else the first trial).
+    let pick = states
+        .iter()
+        .find(|(_, s)| s.config.method != "naive" && s.config.lambda == 0.5)
+        .or(states.first());
+    if let Some((path, state)) = pick {
+        match map_of(state)? {
+            Some(f) => files.extend(f(dir)?),
+            None => tracing::info!(
+                "{}: no map figure: the user is not a simulated one, so its hidden weights are unknown here",
+                path.display()
+            ),
+        }
+    }
+    Ok(files)
+}
+
+type Drawer = Box<dyn Fn(&Path) -> Result<Vec<PathBuf>>>;
+
+/// The map figure of a trial: hidden weights rebuilt from the trial's seed (a simulated user's
+/// are a function of the map, the seed and the configuration), learned ones from its state.
+fn map_of(state: &TrialState) -> Result<Option<Drawer>> {
+    let UserSpec::Simulated(_) = &state.config.user else {
+        return Ok(None);
+    };
+    let world = World::load(&state.config)?;
+    let set = PrimitiveSet::paper();
+    let u_star = user_sim::MotionPreferences::default().weights(&set);
+    let hidden = match &state.config.preferences {
+        Some(p) => user_sim::HiddenPreferences::from_grid_file(Path::new(p), &world.map, u_star)?,
+        None => {
+            let library = user_sim::ConstraintLibrary::generate(
+                &world.map,
+                user_sim::session::LIBRARY_SEED,
+                60,
+            )?;
+            user_sim::HiddenPreferences::from_library(
+                &world.map,
+                &library,
+                state.config.constraints,
+                state.config.seed,
+                u_star,
+            )?
+        }
+    };
+    let mut planner = Planner::shared(std::sync::Arc::clone(&world.lattice));
+    let task: Task = state.train[0];
+    let lat = std::sync::Arc::clone(&world.lattice);
+    let centres = |path: &[u32]| -> Vec<(f64, f64)> {
+        path.iter()
+            .filter_map(|&v| lat.pose(v))
+            .map(|p| (p.col as f64 + 0.5, p.row as f64 + 0.5))
+            .collect()
+    };
+    let learned = planner.plan(&state.w, &state.u, task.start, task.goal)?;
+    let optimal = planner.plan(hidden.w(), hidden.u(), task.start, task.goal)?;
+    let learned_path = centres(&learned.vertices);
+    let optimal_path = centres(&optimal.vertices);
+    let names: Vec<String> = set.iter().map(|p| p.name.clone()).collect();
+    let (hw, hu) = (hidden.w().to_vec(), hidden.u().to_vec());
+    let (lw, lu) = (state.w.clone(), state.u.clone());
+    let map = world.map.clone();
+    Ok(Some(Box::new(move |dir: &Path| {
+        map_figure(
+            dir,
+            "map_weights",
+            &MapFigure {
+                width: map.width(),
+                height: map.height(),
+                obstacles: map.obstacles(),
+                hidden_w: &hw,
+                learned_w: &lw,
+                hidden_u: &hu,
+                learned_u: &lu,
+                primitive_names: &names,
+                learned_path: &learned_path,
+                optimal_path: &optimal_path,
+            },
+        )
+    })))
+}

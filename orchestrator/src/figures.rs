@@ -1,0 +1,332 @@
+//! Figures like the paper's: learning curves (Fig. 3–5) and the map with hidden and learned
+//! weights (Fig. 2), as PNG and SVG.
+//!
+//! Text is drawn with a TrueType font read at run time: `LFC_FONT`, else DejaVu Sans from
+//! Debian's `fonts-dejavu-core` (`/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf`).
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use anyhow::{anyhow, Context, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::experiment::ArmSummary;
+
+/// Where the font is looked for when `LFC_FONT` is not set.
+pub const DEFAULT_FONT: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+
+static FONT: OnceLock<std::result::Result<(), String>> = OnceLock::new();
+
+/// Register the font plotters draws text with (once per process).
+fn ensure_font() -> Result<()> {
+    FONT.get_or_init(|| {
+        let path = std::env::var("LFC_FONT").unwrap_or_else(|_| DEFAULT_FONT.into());
+        let bytes = std::fs::read(&path).map_err(|e| {
+            format!("figures need a TrueType font: cannot read {path} ({e}); install Debian's fonts-dejavu-core or set LFC_FONT to a .ttf file")
+        })?;
+        let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+            .map_err(|_| format!("{path} is not a usable TrueType font"))
+    })
+    .clone()
+    .map_err(|e| anyhow!(e))
+}
+
+const PALETTE: [RGBColor; 4] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+];
+
+fn draw_curves<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    arms: &[&ArmSummary],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    area.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let panels = area.split_evenly((1, 2));
+    for (p, (panel, train)) in panels.iter().zip([true, false]).enumerate() {
+        let k = arms
+            .iter()
+            .map(|a| a.train_curve_median.len())
+            .max()
+            .unwrap_or(1)
+            .saturating_sub(1)
+            .max(1);
+        let ymax = arms
+            .iter()
+            .flat_map(|a| {
+                if train {
+                    a.train_curve_quartiles.iter()
+                } else {
+                    a.test_curve_quartiles.iter()
+                }
+            })
+            .map(|q| q[1])
+            .filter(|x| x.is_finite())
+            .fold(0.0f64, f64::max)
+            .max(0.05)
+            * 1.1;
+        let mut chart = ChartBuilder::on(panel)
+            .caption(
+                format!("{title}: {}", if train { "training" } else { "test" }),
+                ("sans-serif", 18),
+            )
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(52)
+            .build_cartesian_2d(0f64..k as f64, 0f64..ymax)
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .configure_mesh()
+            .x_desc("iteration")
+            .y_desc("relative error")
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        for (i, arm) in arms.iter().enumerate() {
+            let color = PALETTE[i % PALETTE.len()];
+            let (median, quart) = if train {
+                (&arm.train_curve_median, &arm.train_curve_quartiles)
+            } else {
+                (&arm.test_curve_median, &arm.test_curve_quartiles)
+            };
+            let band: Vec<(f64, f64)> = quart
+                .iter()
+                .enumerate()
+                .map(|(x, q)| (x as f64, q[1]))
+                .chain(
+                    quart
+                        .iter()
+                        .enumerate()
+                        .rev()
+                        .map(|(x, q)| (x as f64, q[0])),
+                )
+                .filter(|p| p.1.is_finite())
+                .collect();
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    band,
+                    color.mix(0.18).filled(),
+                )))
+                .map_err(|e| anyhow!("{e}"))?;
+            let series = chart
+                .draw_series(LineSeries::new(
+                    median
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, y)| y.is_finite())
+                        .map(|(x, &y)| (x as f64, y)),
+                    color.stroke_width(2),
+                ))
+                .map_err(|e| anyhow!("{e}"))?;
+            if p == 0 {
+                series.label(arm.arm.clone()).legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 18, y)], color.stroke_width(2))
+                });
+            }
+        }
+        if p == 0 {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 13))
+                .draw()
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+    }
+    area.present().map_err(|e| anyhow!("{e}"))?;
+    Ok(())
+}
+
+/// The learning curves of one experiment (median and interquartile band per arm over
+/// iterations 0..K, training and test) as `<dir>/<name>.png` and `.svg`; returns the files.
+pub fn learning_curves(
+    dir: &Path,
+    name: &str,
+    title: &str,
+    arms: &[&ArmSummary],
+) -> Result<Vec<PathBuf>> {
+    ensure_font()?;
+    let png = dir.join(format!("{name}.png"));
+    let svg = dir.join(format!("{name}.svg"));
+    {
+        let root = BitMapBackend::new(&png, (1200, 460)).into_drawing_area();
+        draw_curves(&root, title, arms).with_context(|| format!("drawing {}", png.display()))?;
+    }
+    {
+        let root = SVGBackend::new(&svg, (1200, 460)).into_drawing_area();
+        draw_curves(&root, title, arms).with_context(|| format!("drawing {}", svg.display()))?;
+    }
+    Ok(vec![png, svg])
+}
+
+/// What the map figure shows.
+pub struct MapFigure<'a> {
+    /// Map columns.
+    pub width: usize,
+    /// Map rows.
+    pub height: usize,
+    /// Obstacle mask.
+    pub obstacles: &'a [bool],
+    /// Hidden cell weights `w*`.
+    pub hidden_w: &'a [f64],
+    /// Learned cell weights `w^K`.
+    pub learned_w: &'a [f64],
+    /// Hidden motion weights `u*`, with the primitives' names.
+    pub hidden_u: &'a [f64],
+    /// Learned motion weights `u^K`.
+    pub learned_u: &'a [f64],
+    /// Names of the primitives.
+    pub primitive_names: &'a [String],
+    /// The example task's path under the learned weights, as cell centres `(col, row)`.
+    pub learned_path: &'a [(f64, f64)],
+    /// Its path under the hidden weights.
+    pub optimal_path: &'a [(f64, f64)],
+}
+
+fn weight_color(w: f64) -> RGBColor {
+    // grey at 1, toward red for penalties (up to 10), toward green for rewards (down to 0)
+    if (w - 1.0).abs() < 1e-6 {
+        RGBColor(200, 200, 200)
+    } else if w > 1.0 {
+        let t = ((w - 1.0) / 9.0).clamp(0.0, 1.0).sqrt();
+        RGBColor(
+            230,
+            (200.0 * (1.0 - t) + 40.0 * t) as u8,
+            (200.0 * (1.0 - t) + 40.0 * t) as u8,
+        )
+    } else {
+        let t = (1.0 - w).clamp(0.0, 1.0).sqrt();
+        RGBColor(
+            (200.0 * (1.0 - t) + 40.0 * t) as u8,
+            (200.0 * (1.0 - t) + 170.0 * t) as u8,
+            (200.0 * (1.0 - t) + 40.0 * t) as u8,
+        )
+    }
+}
+
+fn draw_map<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &MapFigure<'_>) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e}");
+    area.fill(&WHITE).map_err(e)?;
+    let (top, bottom) = area.split_vertically(area.dim_in_pixel().1 * 2 / 3);
+    let maps = top.split_evenly((1, 2));
+    for (panel, (w, title)) in maps.iter().zip([
+        (
+            fig.hidden_w,
+            "hidden weights w* (blue: learned path, purple: optimal)",
+        ),
+        (fig.learned_w, "learned weights w^K"),
+    ]) {
+        let mut chart = ChartBuilder::on(panel)
+            .caption(title, ("sans-serif", 16))
+            .margin(8)
+            .build_cartesian_2d(0f64..fig.width as f64, fig.height as f64..0f64)
+            .map_err(e)?;
+        chart
+            .draw_series((0..fig.height).flat_map(|r| {
+                (0..fig.width).map(move |c| {
+                    let j = r * fig.width + c;
+                    let color = if fig.obstacles[j] {
+                        RGBColor(20, 20, 20)
+                    } else {
+                        weight_color(w[j])
+                    };
+                    Rectangle::new(
+                        [(c as f64, r as f64), (c as f64 + 1.0, r as f64 + 1.0)],
+                        color.filled(),
+                    )
+                })
+            }))
+            .map_err(e)?;
+        for (path, color) in [
+            (fig.optimal_path, RGBColor(128, 0, 160)),
+            (fig.learned_path, BLUE),
+        ] {
+            chart
+                .draw_series(LineSeries::new(path.iter().copied(), color.stroke_width(3)))
+                .map_err(e)?;
+        }
+    }
+    let bars = bottom.split_evenly((1, 2));
+    let umax = fig
+        .hidden_u
+        .iter()
+        .chain(fig.learned_u)
+        .copied()
+        .fold(1.0f64, f64::max)
+        * 1.15;
+    for (panel, (u, title)) in bars.iter().zip([
+        (fig.hidden_u, "hidden motion weights u*"),
+        (fig.learned_u, "learned motion weights u^K"),
+    ]) {
+        let n = u.len();
+        let mut chart = ChartBuilder::on(panel)
+            .caption(title, ("sans-serif", 16))
+            .margin(8)
+            .x_label_area_size(28)
+            .y_label_area_size(40)
+            .build_cartesian_2d(0f64..n as f64, 0f64..umax)
+            .map_err(e)?;
+        let names = fig.primitive_names.to_vec();
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(n * 2 + 1)
+            .x_label_formatter(&|x| {
+                let i = (*x - 0.5).round();
+                if (*x - 0.5 - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < names.len() {
+                    names[i as usize].clone()
+                } else {
+                    String::new()
+                }
+            })
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(e)?;
+        chart
+            .draw_series(u.iter().enumerate().map(|(i, &v)| {
+                let color = if v > 1.0 + 1e-6 {
+                    RGBColor(220, 60, 60)
+                } else {
+                    RGBColor(170, 170, 170)
+                };
+                Rectangle::new(
+                    [(i as f64 + 0.15, 0.0), (i as f64 + 0.85, v)],
+                    color.filled(),
+                )
+            }))
+            .map_err(e)?;
+    }
+    area.present().map_err(e)?;
+    Ok(())
+}
+
+/// The map figure as `<dir>/<name>.png` and `.svg`; returns the files.
+pub fn map_figure(dir: &Path, name: &str, fig: &MapFigure<'_>) -> Result<Vec<PathBuf>> {
+    ensure_font()?;
+    let png = dir.join(format!("{name}.png"));
+    let svg = dir.join(format!("{name}.svg"));
+    let size = (
+        1400,
+        (700.0 * fig.height as f64 / fig.width as f64 * 1.5 + 150.0) as u32,
+    );
+    {
+        let root = BitMapBackend::new(&png, size).into_drawing_area();
+        draw_map(&root, fig).with_context(|| format!("drawing {}", png.display()))?;
+    }
+    {
+        let root = SVGBackend::new(&svg, size).into_drawing_area();
+        draw_map(&root, fig).with_context(|| format!("drawing {}", svg.display()))?;
+    }
+    Ok(vec![png, svg])
+}

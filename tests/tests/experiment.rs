@@ -1,0 +1,169 @@
+//! Experiments are reproducible (the same numbers with one or two trials at a time), figures are
+//! drawn from saved results, and a user process given by command line runs a whole trial.
+
+use orchestrator::config::{TrialConfig, UserSpec};
+use orchestrator::experiment::{preset, run_experiment, summarise, RunOptions};
+use orchestrator::results::OutDir;
+use orchestrator::runner::{run_over_ipc, start_state, World};
+
+fn base() -> TrialConfig {
+    TrialConfig {
+        iterations: 4,
+        test: 4,
+        seed: 21,
+        ..TrialConfig::default()
+    }
+}
+
+fn temp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("lfc-exp-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn one_or_two_jobs_give_the_same_numbers() {
+    let base = base();
+    let world = World::load(&base).unwrap();
+    let mut exp = preset("exp2", &base).unwrap().remove(0);
+    for arm in &mut exp.arms {
+        arm.config.train = 3;
+    }
+    let mut curves = Vec::new();
+    for jobs in [1, 2] {
+        let dir = temp(&format!("jobs{jobs}"));
+        let out = OutDir::create(&dir).unwrap();
+        let opts = RunOptions {
+            trials: 3,
+            jobs,
+            seed: base.seed,
+            in_process: false,
+            resume: false,
+            progress: false,
+        };
+        let states = run_experiment(&exp, &world, &out, &opts).unwrap();
+        let s: Vec<_> = exp
+            .arms
+            .iter()
+            .zip(&states)
+            .map(|(a, s)| summarise("exp2", a, s))
+            .collect();
+        curves.push(
+            s.iter()
+                .map(|a| {
+                    (
+                        a.train_curve_median.clone(),
+                        a.test_curve_median.clone(),
+                        a.share_train_zero,
+                    )
+                })
+                .collect::<Vec<_>>(),
+        );
+        let csv = std::fs::read_to_string(dir.join("iterations.csv")).unwrap();
+        assert_eq!(
+            csv.lines().count(),
+            1 + 2 * 3 * 5,
+            "header + 2 arms × 3 trials × (K + 1) rows"
+        );
+    }
+    assert_eq!(curves[0], curves[1]);
+    // the arms differ (the naive update is not the QP), so the comparison has teeth
+    assert_ne!(curves[0][0], curves[0][1]);
+}
+
+#[test]
+fn figures_are_drawn_from_saved_results() {
+    if !std::path::Path::new(orchestrator::figures::DEFAULT_FONT).exists()
+        && std::env::var_os("LFC_FONT").is_none()
+    {
+        assert_ne!(
+            std::env::var("CI").as_deref(),
+            Ok("true"),
+            "CI needs fonts-dejavu-core for figures"
+        );
+        eprintln!("skipping: no font for figures");
+        return;
+    }
+    let base = base();
+    let world = World::load(&base).unwrap();
+    let exp = preset("exp3", &base).unwrap().remove(0);
+    let dir = temp("figures");
+    let out = OutDir::create(&dir).unwrap();
+    let opts = RunOptions {
+        trials: 2,
+        jobs: 2,
+        seed: base.seed,
+        in_process: true,
+        resume: false,
+        progress: false,
+    };
+    let states = run_experiment(&exp, &world, &out, &opts).unwrap();
+    let arms: Vec<_> = exp
+        .arms
+        .iter()
+        .zip(&states)
+        .map(|(a, s)| summarise("exp3", a, s))
+        .collect();
+    out.write_json("summary.json", &serde_json::json!({ "arms": arms }))
+        .unwrap();
+    let files = orchestrator::commands::plot::draw_all(&dir).unwrap();
+    for name in [
+        "curves_exp3.png",
+        "curves_exp3.svg",
+        "map_weights.png",
+        "map_weights.svg",
+    ] {
+        let f = dir.join(name);
+        assert!(files.contains(&f), "{name} not drawn: {files:?}");
+        let len = std::fs::metadata(&f).unwrap().len();
+        assert!(len > 10_000, "{name} is only {len} bytes");
+    }
+    let png = std::fs::read(dir.join("map_weights.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+}
+
+#[test]
+fn the_via_point_example_user_runs_a_whole_trial_by_command_line() {
+    let exe = std::env::current_exe().unwrap();
+    let user = exe
+        .parent()
+        .and_then(|d| d.parent())
+        .unwrap()
+        .join("examples/via_point_user");
+    if !user.exists() {
+        assert_ne!(
+            std::env::var("CI").as_deref(),
+            Ok("true"),
+            "{} missing under CI",
+            user.display()
+        );
+        eprintln!("skipping: {} not built", user.display());
+        return;
+    }
+    let config = TrialConfig {
+        iterations: 6,
+        train: 4,
+        test: 4,
+        user: UserSpec::Command(user.display().to_string()),
+        ..TrialConfig::default()
+    };
+    let world = World::load(&config).unwrap();
+    let key = orchestrator::results::TrialKey {
+        experiment: "t".into(),
+        arm: "via".into(),
+        trial: 0,
+    };
+    let mut state = start_state(&world, &config, &key, None, false).unwrap();
+    run_over_ipc(&world, &mut state, &key, None).unwrap();
+    assert_eq!(state.records.len(), 7);
+    assert!(
+        state.records.iter().all(|r| r.event != "rejected"),
+        "{:?}",
+        state.records
+    );
+    assert!(!state.pairs.is_empty());
+    assert!(
+        state.last().unwrap().train_error.is_some(),
+        "the via-point user scores paths"
+    );
+}
