@@ -59,6 +59,28 @@ pub const INITIAL_SLICE_WORDS: usize = 1024;
 pub const SERVE_TICK: Duration = Duration::from_millis(200);
 /// Longest single wait of [`Client::call`] between liveness checks.
 pub const CALL_SLICE: Duration = Duration::from_millis(50);
+/// Environment variable: milliseconds a client polls for its response, and a server for its
+/// next request, before blocking (default [`DEFAULT_POLL_MS`]; `0` blocks at once).
+pub const POLL_ENV: &str = "LFC_POLL_MS";
+/// Default of [`POLL_ENV`]. Waking a blocked process took 50–150 µs on the 2-core virtual
+/// machines this was measured on, more than most requests take. Polling (yielding the processor
+/// between polls, so runnable processes are not kept off it) for this long answers the requests
+/// of an iteration without those wake-ups: a plan request's transport overhead fell from
+/// about 300 µs to about 40 µs, and a trial's IPC share from 8–9 % to 3–5 %. Peers idle for
+/// longer block on their listener or WaitSet as before.
+pub const DEFAULT_POLL_MS: u64 = 10;
+
+/// The polling window of this process (read once).
+pub fn poll_window() -> Duration {
+    static WINDOW: std::sync::OnceLock<Duration> = std::sync::OnceLock::new();
+    *WINDOW.get_or_init(|| {
+        let ms = std::env::var(POLL_ENV)
+            .ok()
+            .and_then(|v| v.trim().parse::<u64>().ok())
+            .unwrap_or(DEFAULT_POLL_MS);
+        Duration::from_millis(ms)
+    })
+}
 
 /// How long a server waits after answering SHUTDOWN for the client to take the answer.
 pub const SHUTDOWN_LINGER: Duration = Duration::from_secs(1);
@@ -556,6 +578,18 @@ impl Server {
             if should_stop() {
                 return Ok(StopReason::StopRequested);
             }
+            let polled = Instant::now();
+            let mut pending = false;
+            while polled.elapsed() < poll_window() {
+                if self.server.has_requests().unwrap_or(false) {
+                    pending = true;
+                    break;
+                }
+                std::thread::yield_now();
+            }
+            if pending {
+                continue;
+            }
             let mut dead = false;
             let mut tick = false;
             let listener = &self.listener;
@@ -902,6 +936,15 @@ impl Client {
             .map_err(iox(&self.name, "notify server"))?;
 
         let start = Instant::now();
+        while start.elapsed() < poll_window().min(timeout) {
+            if let Some(response) = pending
+                .receive()
+                .map_err(iox(&self.name, "receive response"))?
+            {
+                return self.accept(response, pending, kind, sequence);
+            }
+            std::thread::yield_now();
+        }
         let mut slices = 0u32;
         loop {
             if let Some(response) = pending
