@@ -44,7 +44,9 @@ pub fn find_binary(name: &str) -> Result<PathBuf> {
 
 /// One child process and the client of its service.
 pub struct Peer {
-    client: Client,
+    /// `None` once shut down: the client's iceoryx2 node must be gone before the run's files
+    /// are removed.
+    client: Option<Client>,
     process: ChildProcess,
     timeout: Duration,
     compute_ms: f64,
@@ -96,7 +98,7 @@ impl Peer {
         };
         tracing::info!("started {name} (pid {})", process.pid());
         Ok(Self {
-            client,
+            client: Some(client),
             process,
             timeout,
             compute_ms: 0.0,
@@ -110,9 +112,9 @@ impl Peer {
 
     /// Ask the child to exit and wait for it.
     pub fn shutdown(&mut self) -> Result<()> {
-        {
+        if let Some(mut client) = self.client.take() {
             let mut alive = self.process.liveness();
-            let _ = self.client.shutdown(Duration::from_secs(2), &mut alive);
+            let _ = client.shutdown(Duration::from_secs(2), &mut alive);
         }
         self.process
             .wait_exit(Duration::from_secs(3))
@@ -136,6 +138,9 @@ fn call<T>(
         timeout,
         compute_ms,
     } = peer;
+    let Some(client) = client.as_mut() else {
+        return Err(ProcessError(format!("{} was already shut down", process.name())).into());
+    };
     let result = {
         let mut alive = process.liveness();
         match client.call(kind, scalars, layout, fill, *timeout, &mut alive) {
