@@ -96,9 +96,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
             &json!({ "arms": all, "wall": walls, "total_wall_s": started.elapsed().as_secs_f64() }),
         )?;
     }
-    for f in crate::commands::plot::draw_all(out.root())? {
-        println!("wrote {}", f.display());
-    }
+    crate::commands::plot::draw_or_warn(out.root());
     println!(
         "all done in {:.1} s; results in {}",
         started.elapsed().as_secs_f64(),

@@ -28,6 +28,19 @@ pub fn run(args: &PlotArgs) -> Result<()> {
     Ok(())
 }
 
+/// Draw the figures after a run; a failure (no font, say) is a warning, not a lost run: the
+/// results are saved already and `orchestrator plot DIR` can draw them later.
+pub fn draw_or_warn(dir: &Path) {
+    match draw_all(dir) {
+        Ok(files) => {
+            for f in files {
+                println!("wrote {}", f.display());
+            }
+        }
+        Err(e) => tracing::warn!("figures not drawn: {e:#} (the results are saved; `orchestrator plot {}` draws them later)", dir.display()),
+    }
+}
+
 /// Draw every figure the results in `dir` allow: one learning-curve figure per experiment (from
 /// `summary.json`, or from the single trial of a `run`), and the map figure of one trial.
 pub fn draw_all(dir: &Path) -> Result<Vec<PathBuf>> {

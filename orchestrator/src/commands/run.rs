@@ -153,9 +153,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     }
     print_curve(&state);
     out.write_json("summary.json", &trial_summary(&state))?;
-    for f in crate::commands::plot::draw_all(out.root())? {
-        println!("wrote {}", f.display());
-    }
+    crate::commands::plot::draw_or_warn(out.root());
     println!("results in {}", out.root().display());
     Ok(())
 }
