@@ -330,3 +330,58 @@ pub fn map_figure(dir: &Path, name: &str, fig: &MapFigure<'_>) -> Result<Vec<Pat
     }
     Ok(vec![png, svg])
 }
+
+/// The scaling benchmark's log-log plot: milliseconds over cells, one line per series.
+pub fn scaling_plot(path: &Path, series: &[(&str, Vec<(f64, f64)>)]) -> Result<()> {
+    ensure_font()?;
+    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| anyhow!("{x}"))?;
+    let pts = series.iter().flat_map(|s| s.1.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, 0.0f64, f64::MAX, 0.0f64);
+    for &(x, y) in pts {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if x1 <= 0.0 {
+        return Ok(());
+    }
+    let mut chart = ChartBuilder::on(&root)
+        .caption("scaling with the map size", ("sans-serif", 20))
+        .margin(14)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(
+            (x0 * 0.8..x1 * 1.25).log_scale(),
+            (y0.max(1e-3) * 0.5..y1 * 2.0).log_scale(),
+        )
+        .map_err(|x| anyhow!("{x}"))?;
+    chart
+        .configure_mesh()
+        .x_desc("cells")
+        .y_desc("milliseconds")
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(|x| anyhow!("{x}"))?;
+    for (i, (name, pts)) in series.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
+            .map_err(|x| anyhow!("{x}"))?
+            .label(*name)
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], color.stroke_width(2)));
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
+            .map_err(|x| anyhow!("{x}"))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .draw()
+        .map_err(|x| anyhow!("{x}"))?;
+    root.present().map_err(|x| anyhow!("{x}"))?;
+    Ok(())
+}

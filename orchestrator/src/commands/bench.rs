@@ -18,6 +18,14 @@ pub struct BenchArgs {
     /// Folder for `bench.json`.
     #[arg(long, default_value = "out/bench")]
     pub out: PathBuf,
+    /// Python with numpy, scipy, networkx and cvxpy for the peer comparison
+    /// (`../shared/peer/peer.py`); without it the peer rows are skipped with a message.
+    #[arg(long, default_value = ".venv-peer/bin/python")]
+    pub peer_python: PathBuf,
+    /// Internal: measure one size of the scaling benchmark in this process and print it as JSON
+    /// (the parent runs each size in its own process, so each peak memory is its own).
+    #[arg(long, hide = true)]
+    pub scaling_case: Option<usize>,
 }
 
 /// One row of the table.
@@ -336,6 +344,360 @@ pub fn ipc_rows(quick: bool) -> Result<Vec<Row>> {
     Ok(rows)
 }
 
+/// The QP rows: the corrections of a real default trial, learned by `dual` and by `clarabel`
+/// (the whole sequence, factorisation included), against the paper's 9 s per solve.
+pub fn qp_rows(quick: bool) -> Result<Vec<Row>> {
+    let config = crate::config::TrialConfig::default();
+    let world = crate::runner::World::load(&config)?;
+    let key = crate::results::TrialKey {
+        experiment: "bench".into(),
+        arm: "qp".into(),
+        trial: 0,
+    };
+    let mut state = crate::runner::start_state(&world, &config, &key, None, false)?;
+    crate::runner::run_in_process(&world, &mut state, &key, None)?;
+    let rows: Vec<learner::Correction> = state
+        .pairs
+        .iter()
+        .map(|p| {
+            learner::Correction::new(
+                p.presented_features.clone(),
+                p.corrected_features.clone(),
+                learner::Margin::from(config.margin).for_cost(p.presented_cost),
+            )
+        })
+        .collect();
+    let n = rows.len();
+    let sequence = |method: learner::Method| -> Result<Duration> {
+        let t = Instant::now();
+        let mut up = learner::new_update(method, world.shape(), config.lambda)?;
+        for r in &rows {
+            up.push(r)?;
+        }
+        Ok(t.elapsed())
+    };
+    let reps = if quick { 3 } else { 11 };
+    let dual: Vec<Duration> = (0..reps)
+        .map(|_| sequence(learner::Method::Dual))
+        .collect::<Result<_>>()?;
+    let clar: Vec<Duration> = (0..reps.min(5))
+        .map(|_| sequence(learner::Method::Clarabel))
+        .collect::<Result<_>>()?;
+    let clar_row = Row::timing(
+        format!("QP: {n}-correction sequence of a real trial, clarabel"),
+        &clar,
+    );
+    let dual_row = Row::timing(
+        format!("QP: {n}-correction sequence of a real trial, dual"),
+        &dual,
+    )
+    .against("clarabel, same sequence", clar_row.value);
+    let per_solve = Row::quantity(
+        "QP: one solve with dual (sequence / corrections)",
+        dual_row.value / n.max(1) as f64,
+        "ms",
+    )
+    .against("paper's implementation, 9 s per solve", 9_000.0);
+    Ok(vec![dual_row, clar_row, per_solve])
+}
+
+/// Synthetic correction rows for a `w × h` map: presented paths along one row, corrections
+/// along a row two cells away and back (the shape of real corrections, without planning them).
+/// Presented paths lie on rows `4k`, corrections on rows `4k + 1` and `4k + 2`, so a hidden
+/// weight vector that penalises the former satisfies every row: the sequence is feasible.
+fn synthetic_rows(w: usize, h: usize, n: usize, rng: &mut ChaCha8Rng) -> Vec<learner::Correction> {
+    let len = (w / 3).max(2);
+    (0..n)
+        .map(|_| {
+            let y = 4 * rng.random_range(0..(h.saturating_sub(3) / 4).max(1));
+            let x0 = rng.random_range(0..w.saturating_sub(len).max(1));
+            let cells = |row: usize| -> Vec<(u32, f64)> {
+                (x0..(x0 + len).min(w))
+                    .map(|x| ((row * w + x) as u32, 1.0))
+                    .collect()
+            };
+            let mut q = cells((y + 2).min(h - 1));
+            q.push((((y + 1).min(h - 1) * w + x0) as u32, 1.0));
+            let q = planner::lattice::merge_cells(q);
+            let mut motion_p = vec![0.0; 7];
+            motion_p[0] = len as f64;
+            let mut motion_q = motion_p.clone();
+            motion_q[1] = 1.57;
+            motion_q[4] = 1.57;
+            learner::Correction::new(
+                planner::PathFeatures {
+                    env: cells(y),
+                    motion: motion_p,
+                },
+                planner::PathFeatures {
+                    env: q,
+                    motion: motion_q,
+                },
+                3.0,
+            )
+        })
+        .collect()
+}
+
+/// Scaling rows: lattice build, one long A* query and a 20-step `dual` sequence on square maps
+/// of growing size, with resident memory; the fitted growth exponent of each; and the log-log
+/// plot `bench_scaling.png`.
+pub fn scaling_rows(quick: bool, out: &std::path::Path) -> Result<Vec<Row>> {
+    let sides: &[usize] = if quick {
+        &[64, 128, 256]
+    } else {
+        &[64, 128, 256, 512, 1000]
+    };
+    let mut rows = Vec::new();
+    let mut series: Vec<(&str, Vec<(f64, f64)>)> = vec![
+        ("lattice build", vec![]),
+        ("one A* query", vec![]),
+        ("20-step dual QP", vec![]),
+    ];
+    let exe = std::env::current_exe().context("locating this executable")?;
+    for &side in sides {
+        let output = std::process::Command::new(&exe)
+            .args(["--quiet", "bench", "--scaling-case", &side.to_string()])
+            .output()
+            .context("running a scaling case")?;
+        if !output.status.success() {
+            anyhow::bail!(
+                "scaling case {side} failed ({}): {}",
+                output.status,
+                String::from_utf8_lossy(&output.stderr)
+            );
+        }
+        let v: serde_json::Value = serde_json::from_slice(&output.stdout)
+            .with_context(|| format!("scaling case {side}: not JSON"))?;
+        let num = |k: &str| v.get(k).and_then(|x| x.as_f64()).unwrap_or(f64::NAN);
+        let tag = format!(
+            "{}×{} ({}, {} cells)",
+            num("width"),
+            num("height"),
+            v.get("source").and_then(|x| x.as_str()).unwrap_or("?"),
+            num("cells")
+        );
+        let ms = |k: &str| Duration::from_secs_f64(num(k) / 1e3);
+        rows.push(Row::timing(
+            format!("scaling: lattice build, {tag}"),
+            &[ms("build_ms")],
+        ));
+        rows.push(Row::timing(
+            format!("scaling: one A* query, {tag}"),
+            &[ms("query_ms")],
+        ));
+        rows.push(Row::timing(
+            format!("scaling: 20-step dual QP, synthetic rows, {tag}"),
+            &[ms("qp_ms")],
+        ));
+        rows.push(Row::quantity(
+            format!("scaling: peak resident memory of the case, {tag}"),
+            num("peak_mib"),
+            "MiB",
+        ));
+        for (k, key) in ["build_ms", "query_ms", "qp_ms"].into_iter().enumerate() {
+            series[k].1.push((num("cells"), num(key)));
+        }
+    }
+    for (name, pts) in &series {
+        rows.push(Row::quantity(
+            format!("scaling: fitted growth exponent of {name} (time ∝ cells^k)"),
+            fit_exponent(pts),
+            "",
+        ));
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    if let Err(e) = crate::figures::scaling_plot(&out.join("bench_scaling.png"), &series) {
+        tracing::warn!("bench_scaling.png not drawn: {e:#}");
+    }
+    Ok(rows)
+}
+
+/// One size of the scaling benchmark, measured in this process: build, one A* query, a 20-step
+/// `dual` sequence, and the process's peak resident memory, as JSON on stdout.
+pub fn scaling_case(side: usize) -> Result<()> {
+    let set = PrimitiveSet::paper();
+    let mut rng = ChaCha8Rng::seed_from_u64(9 + side as u64);
+    // The real Berlin street map, downsampled or upsampled to the side; else an open map.
+    let (map, source) = match lfc_shared::testkit::shared_map("Berlin_1_256.map") {
+        Some(p) => {
+            let path = p.display().to_string();
+            let m = match side {
+                64 => CostMap::load(&path, 4)?,
+                128 => CostMap::load(&path, 2)?,
+                256 => CostMap::load(&path, 1)?,
+                s => CostMap::load(&path, 1)?.upsample(s.div_ceil(256))?,
+            };
+            (m, "Berlin_1_256")
+        }
+        None => (CostMap::open(side, side)?, "open"),
+    };
+    let cells = map.cells();
+    let t = Instant::now();
+    let lattice = Lattice::build(&map, &set);
+    let build = t.elapsed();
+    let mut planner = Planner::new(lattice);
+    let tasks = draw_tasks(&mut planner, &mut rng, 1, &[]).context("drawing a task")?;
+    let (w, u) = random_weights(&mut rng, cells, set.len());
+    let t = Instant::now();
+    planner.plan(&w, &u, tasks[0].start, tasks[0].goal)?;
+    let query = t.elapsed();
+    let shape = learner::QpShape {
+        width: map.width(),
+        height: map.height(),
+        primitives: set.len(),
+    };
+    let qp_rows = synthetic_rows(map.width(), map.height(), 20, &mut rng);
+    let t = Instant::now();
+    let mut up = learner::new_update(learner::Method::Dual, shape, 0.5)?;
+    for r in &qp_rows {
+        up.push(r)?;
+    }
+    let qp = t.elapsed();
+    let peak = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
+                l.split_whitespace()
+                    .nth(1)
+                    .and_then(|k| k.parse::<f64>().ok())
+            })
+        })
+        .map(|kb| kb / 1024.0)
+        .unwrap_or(f64::NAN);
+    println!(
+        "{}",
+        serde_json::json!({
+            "width": map.width(), "height": map.height(), "cells": cells, "source": source,
+            "build_ms": build.as_secs_f64() * 1e3, "query_ms": query.as_secs_f64() * 1e3,
+            "qp_ms": qp.as_secs_f64() * 1e3, "peak_mib": peak,
+        })
+    );
+    Ok(())
+}
+
+/// The peer rows: `../shared/peer/peer.py` (networkx A*, cvxpy) run in the same run on the same
+/// lattice size, beside our figures for the same work.
+pub fn peer_rows(args: &BenchArgs) -> Result<Vec<Row>> {
+    let Some(peer_dir) = lfc_shared::testkit::shared_map("SOURCES.md")
+        .and_then(|p| p.parent().and_then(|d| d.parent()).map(|d| d.join("peer")))
+    else {
+        return Ok(Vec::new());
+    };
+    let script = peer_dir.join("peer.py");
+    let python = &args.peer_python;
+    let ok = std::process::Command::new(python)
+        .args(["-c", "import numpy, scipy, networkx, cvxpy"])
+        .stderr(std::process::Stdio::null())
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    if !ok || !script.exists() {
+        println!(
+            "peer rows skipped: {} cannot import numpy, scipy, networkx and cvxpy (set up with `python3 -m venv .venv-peer && .venv-peer/bin/pip install numpy scipy networkx cvxpy`, or pass --peer-python)",
+            python.display()
+        );
+        return Ok(Vec::new());
+    }
+    let reps = if args.quick { "1" } else { "3" };
+    let mut cmd = std::process::Command::new(python);
+    cmd.arg(&script)
+        .args(["--reps", reps, "--solvers", "CLARABEL,OSQP"]);
+    if args.quick {
+        cmd.arg("--no-seq");
+    }
+    let out = cmd.output().context("running peer.py")?;
+    if !out.status.success() {
+        anyhow::bail!(
+            "peer.py failed ({}): {}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let json = text
+        .lines()
+        .find_map(|l| l.strip_prefix("JSON "))
+        .context("peer.py printed no JSON line")?;
+    let v: serde_json::Value = serde_json::from_str(json).context("peer.py's JSON")?;
+    let get = |path: &[&str]| -> Option<f64> {
+        let mut x = &v;
+        for k in path {
+            x = x.get(k)?;
+        }
+        x.as_f64()
+    };
+    // Ours on the same instance shape: an open 64 × 43 map, peer.py's weight ranges.
+    let set = PrimitiveSet::paper();
+    let open = CostMap::open(64, 43)?;
+    let mut rows = Vec::new();
+    let builds = repeat(20, || Lattice::build(&open, &set));
+    if let Some(p) = get(&["lattice", "total_s"]) {
+        rows.push(
+            Row::timing("peer: lattice build, open 64×43", &builds)
+                .against("peer.py (numpy/scipy/networkx)", p * 1e3),
+        );
+    }
+    let mut planner = Planner::new(Lattice::build(&open, &set));
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let tasks = draw_tasks(&mut planner, &mut rng, 10, &[])?;
+    let mut samples = Vec::new();
+    for _ in 0..20 {
+        let w: Vec<f64> = (0..open.cells())
+            .map(|_| rng.random_range(0.5..1.5))
+            .collect();
+        let u: Vec<f64> = (0..set.len()).map(|_| rng.random_range(1.0..2.0)).collect();
+        let t = Instant::now();
+        for p in planner.plan_many(&w, &u, &tasks)? {
+            p?;
+        }
+        samples.push(t.elapsed());
+    }
+    if let Some(p) = get(&["query", "query_astar_s"]) {
+        rows.push(
+            Row::timing(
+                "peer: query, edge costs + 10 A* searches, open 64×43",
+                &samples,
+            )
+            .against("peer.py (networkx A*)", p * 1e3),
+        );
+    }
+    if let Some(p) = get(&["qp_seq", "total_s"]) {
+        let ours = qp_rows(true)?.into_iter().next();
+        if let Some(ours) = ours {
+            rows.push(
+                Row {
+                    name: "peer: QP 20-step sequence (ours: a real trial's corrections, dual)"
+                        .into(),
+                    ..ours
+                }
+                .against("peer.py (cvxpy, default solver)", p * 1e3),
+            );
+        }
+    }
+    Ok(rows)
+}
+
+/// Least-squares slope of log(y) over log(x).
+pub fn fit_exponent(pts: &[(f64, f64)]) -> f64 {
+    let l: Vec<(f64, f64)> = pts
+        .iter()
+        .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+        .map(|p| (p.0.ln(), p.1.ln()))
+        .collect();
+    let n = l.len() as f64;
+    if n < 2.0 {
+        return f64::NAN;
+    }
+    let (mx, my) = (
+        l.iter().map(|p| p.0).sum::<f64>() / n,
+        l.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let sxy: f64 = l.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = l.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    sxy / sxx
+}
+
 /// Print the table.
 pub fn print_table(rows: &[Row]) {
     println!(
@@ -360,8 +722,43 @@ pub fn print_table(rows: &[Row]) {
 
 /// Run every benchmark, print the table and write `bench.json`.
 pub fn run(args: &BenchArgs) -> Result<()> {
+    if let Some(side) = args.scaling_case {
+        return scaling_case(side);
+    }
     let mut rows = planner_rows(args.quick)?;
+    rows.extend(qp_rows(args.quick)?);
     rows.extend(ipc_rows(args.quick)?);
+    rows.extend(scaling_rows(args.quick, &args.out)?);
+    rows.extend(peer_rows(args)?);
+    if !args.quick {
+        // the whole paper reproduction, as users run it
+        let started = Instant::now();
+        let exe = std::env::current_exe().context("locating this executable")?;
+        let dir = args.out.join("reproduction");
+        let status = std::process::Command::new(exe)
+            .args([
+                "--quiet",
+                "experiment",
+                "--preset",
+                "all",
+                "--trials",
+                "24",
+                "--jobs",
+                "2",
+                "--out",
+            ])
+            .arg(&dir)
+            .stdout(std::process::Stdio::null())
+            .status()
+            .context("running the paper reproduction")?;
+        if !status.success() {
+            anyhow::bail!("the paper reproduction failed: {status}");
+        }
+        rows.push(Row::timing(
+            "paper reproduction: 3 experiments, 168 trials, --jobs 2",
+            &[started.elapsed()],
+        ));
+    }
     print_table(&rows);
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
