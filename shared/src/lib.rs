@@ -15,6 +15,7 @@ pub mod protocol;
 pub mod rpc;
 pub mod supervise;
 pub mod testkit;
+pub mod transport_bench;
 
 pub use naming::{
     cleanup_run, run_config, run_files, service_name, NamingError, RunId, LEARNER, PLANNER, USER,

@@ -26,6 +26,12 @@ pub struct BenchArgs {
     /// (the parent runs each size in its own process, so each peak memory is its own).
     #[arg(long, hide = true)]
     pub scaling_case: Option<usize>,
+    /// Internal: serve the iceoryx2 side of the transport benchmark for this run id.
+    #[arg(long, hide = true)]
+    pub iox_server: Option<String>,
+    /// Internal: serve the Unix-socket side of the transport benchmark at this path.
+    #[arg(long, hide = true)]
+    pub uds_server: Option<PathBuf>,
 }
 
 /// One row of the table.
@@ -678,6 +684,33 @@ pub fn peer_rows(args: &BenchArgs) -> Result<Vec<Row>> {
     Ok(rows)
 }
 
+/// The transport rows: round trips of 10³ … 10⁶ f64 over iceoryx2 and, with the same messages
+/// serialised by bincode, over a Unix domain socket (this executable serves both sides).
+pub fn transport_rows(quick: bool) -> Result<Vec<Row>> {
+    use lfc_shared::transport_bench::{bench_iox, bench_uds, SIZES};
+    let exe = std::env::current_exe().context("locating this executable")?;
+    let prefix = vec!["--quiet".to_string(), "bench".to_string()];
+    let calls = if quick { 50 } else { 300 };
+    let iox = bench_iox(&exe, &prefix, calls)
+        .map_err(|e| anyhow::anyhow!("iceoryx2 transport benchmark: {e}"))?;
+    let uds = bench_uds(&exe, &prefix, calls)
+        .map_err(|e| anyhow::anyhow!("socket transport benchmark: {e}"))?;
+    let mut rows = Vec::new();
+    for ((n, a), b) in SIZES.iter().zip(&iox).zip(&uds) {
+        let us = |d: Duration| d.as_secs_f64() * 1e6;
+        rows.push(Row {
+            name: format!("round trip, {n} f64 request: iceoryx2 (± is p10–p90)"),
+            value: us(a.median),
+            unit: "µs".into(),
+            spread: us(a.p90) - us(a.p10),
+            baseline: Some("bincode over a Unix domain socket".into()),
+            baseline_value: Some(us(b.median)),
+            ratio: Some(a.median.as_secs_f64() / b.median.as_secs_f64()),
+        });
+    }
+    Ok(rows)
+}
+
 /// Least-squares slope of log(y) over log(x).
 pub fn fit_exponent(pts: &[(f64, f64)]) -> f64 {
     let l: Vec<(f64, f64)> = pts
@@ -725,9 +758,17 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if let Some(side) = args.scaling_case {
         return scaling_case(side);
     }
+    if let Some(run) = &args.iox_server {
+        let run = lfc_shared::RunId::new(run).map_err(crate::exit::input)?;
+        return lfc_shared::transport_bench::iox_server(&run).map_err(|e| anyhow::anyhow!("{e}"));
+    }
+    if let Some(path) = &args.uds_server {
+        return lfc_shared::transport_bench::uds_server(path).map_err(|e| anyhow::anyhow!("{e}"));
+    }
     let mut rows = planner_rows(args.quick)?;
     rows.extend(qp_rows(args.quick)?);
     rows.extend(ipc_rows(args.quick)?);
+    rows.extend(transport_rows(args.quick)?);
     rows.extend(scaling_rows(args.quick, &args.out)?);
     rows.extend(peer_rows(args)?);
     if !args.quick {
