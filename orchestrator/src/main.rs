@@ -61,6 +61,15 @@ fn main() -> ExitCode {
     let command = cli
         .command
         .unwrap_or_else(|| Command::Run(Box::new(Defaults::parse_from(["orchestrator"]).run)));
+    if matches!(
+        command,
+        Command::Run(_) | Command::Experiment(_) | Command::Bench(_)
+    ) {
+        // An orchestrator that was killed leaves its run's files behind: remove them now.
+        for run in lfc_shared::cleanup_stale_runs() {
+            tracing::info!("removed the leftover iceoryx2 files of the dead run {run}");
+        }
+    }
     let result = match &command {
         Command::Map(a) => commands::map::run(a),
         Command::Plan(a) => commands::plan::run(a),

@@ -18,7 +18,8 @@ pub mod testkit;
 pub mod transport_bench;
 
 pub use naming::{
-    cleanup_run, run_config, run_files, service_name, NamingError, RunId, LEARNER, PLANNER, USER,
+    cleanup_run, cleanup_stale_runs, run_config, run_files, service_name, NamingError, RunId,
+    LEARNER, PLANNER, USER,
 };
 pub use protocol::{
     ErrorCode, Layout, PayloadReader, PayloadWriter, ProtocolError, RequestHeader, RequestKind,

@@ -231,3 +231,43 @@ pub fn cleanup_run(run: &RunId) -> std::io::Result<usize> {
         None => Ok(removed),
     }
 }
+
+/// The pid of the process that made a run id with [`RunId::fresh`], if it is one.
+pub fn owner_pid(run: &RunId) -> Option<u32> {
+    let head = run.as_str().split('-').next()?;
+    u32::from_str_radix(head, 16).ok()
+}
+
+/// Remove the leftover files of runs whose owner process is gone (an orchestrator that was
+/// killed leaves its run's files behind; nothing else removes them). Runs whose id was not made
+/// by [`RunId::fresh`] are left alone. Returns the runs cleaned.
+pub fn cleanup_stale_runs() -> Vec<RunId> {
+    let mut runs: Vec<RunId> = Vec::new();
+    let Ok(entries) = std::fs::read_dir(SHM_DIR) else {
+        return runs;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(rest) = name.strip_prefix("lfc.") else {
+            continue;
+        };
+        let Some(id) = rest.split('.').next() else {
+            continue;
+        };
+        let Ok(run) = RunId::new(id) else { continue };
+        if runs.contains(&run) {
+            continue;
+        }
+        let Some(pid) = owner_pid(&run) else { continue };
+        // SAFETY: kill with signal 0 only asks whether the process exists.
+        let alive = unsafe { libc::kill(pid as libc::pid_t, 0) } == 0
+            || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM);
+        if !alive {
+            runs.push(run);
+        }
+    }
+    for run in &runs {
+        let _ = cleanup_run(run);
+    }
+    runs
+}
