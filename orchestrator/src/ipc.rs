@@ -149,6 +149,12 @@ fn call<T>(
                 Ok(Ok(read(&resp).map_err(|e| (ErrorCode::MALFORMED, e))))
             }
             Err(RpcError::Remote { code, message, .. }) => Ok(Err((code, message))),
+            // A message that breaks the wire format (a bad version, sections out of bounds) is
+            // the peer's fault in that one answer: the caller decides whether it is fatal.
+            Err(RpcError::Protocol { error, .. }) => Ok(Err((
+                ErrorCode::MALFORMED,
+                format!("malformed message: {error}"),
+            ))),
             Err(e) => Err(e),
         }
     };

@@ -390,6 +390,25 @@ fn step(
             "the correction equals the presented path".into(),
         );
     }
+    // Assumption 1 under the user's own score, where it has one: C(Q, w*, u*) < C(P, w*, u*).
+    // Both are scored for the same task, so their relative errors compare like their costs.
+    let t = Instant::now();
+    let scored = ports
+        .user
+        .score(&[task, task], &[presented.vertices.clone(), q.clone()])?;
+    clock.user_ms += ms(t);
+    if let Some(e) = scored {
+        if e.len() == 2 && e[1] >= e[0] {
+            return reject(
+                state,
+                record,
+                format!(
+                    "the correction is not better than the presented path under the user's own score (relative errors {:.6} vs {:.6})",
+                    e[1], e[0]
+                ),
+            );
+        }
+    }
     let t = Instant::now();
     let learned = ports
         .learner

@@ -276,3 +276,160 @@ fn a_killed_orchestrator_takes_its_children_and_the_next_run_cleans_up() {
     assert_eq!(code, 0, "{err}");
     assert_eq!(leftovers(&prefix), 0, "files of the killed run remain");
 }
+
+fn bad_user(mode: &str, pid_file: Option<&Path>) -> String {
+    let exe = env!("CARGO_BIN_EXE_misbehaving_user");
+    match pid_file {
+        Some(f) => format!("{exe} --mode {mode} --pid-file {}", f.display()),
+        None => format!("{exe} --mode {mode}"),
+    }
+}
+
+fn events(dir: &Path) -> Vec<(String, String)> {
+    let csv = std::fs::read_to_string(dir.join("iterations.csv")).unwrap_or_default();
+    csv.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.splitn(16, ',').collect();
+            (f[5].to_string(), f.get(15).unwrap_or(&"").to_string())
+        })
+        .collect()
+}
+
+#[test]
+fn a_hung_user_times_out_with_exit_3_and_is_killed() {
+    let dir = temp("hang");
+    let pid_file = dir.join("user.pid");
+    let t = Instant::now();
+    let (code, err) = run(&[
+        "run",
+        "--out",
+        dir.to_str().unwrap(),
+        "--iterations",
+        "3",
+        "--train",
+        "2",
+        "--test",
+        "2",
+        "--timeout",
+        "1",
+        "--user-cmd",
+        &bad_user("hang", Some(&pid_file)),
+    ]);
+    assert_eq!(code, 3, "{err}");
+    assert!(
+        t.elapsed() < Duration::from_secs(15),
+        "took {:?}",
+        t.elapsed()
+    );
+    assert!(err.contains("did not answer in time"), "{err}");
+    let pid: u32 = std::fs::read_to_string(&pid_file)
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    assert!(!alive(pid), "the hung user {pid} is still running");
+    // the prior's evaluation is saved: nothing done before the hang is lost
+    assert!(dir.join("state/run-run-0.bin").exists());
+}
+
+#[test]
+fn misbehaving_corrections_are_rejected_recorded_and_the_run_goes_on() {
+    let cases = [
+        ("out-of-range", "out of range"),
+        ("no-edge", "no lattice edge joins"),
+        ("wrong-start", "starts at vertex"),
+        ("empty", "correction is empty"),
+        ("no-section", "correction is empty"),
+        ("costlier", "not better than the presented path"),
+    ];
+    for (mode, needle) in cases {
+        let dir = temp(&format!("bad-{mode}"));
+        let (code, err) = run(&[
+            "run",
+            "--out",
+            dir.to_str().unwrap(),
+            "--iterations",
+            "3",
+            "--train",
+            "3",
+            "--test",
+            "2",
+            "--max-rejections",
+            "10",
+            "--user-cmd",
+            &bad_user(mode, None),
+        ]);
+        assert_eq!(code, 0, "{mode}: {err}");
+        let ev = events(&dir);
+        assert_eq!(ev.len(), 4, "{mode}: {ev:?}");
+        let rejected: Vec<_> = ev.iter().filter(|(e, _)| e == "rejected").collect();
+        assert!(!rejected.is_empty(), "{mode}: nothing rejected: {ev:?}");
+        assert!(
+            rejected.iter().all(|(_, d)| d.contains(needle)),
+            "{mode}: {rejected:?} should say {needle:?}"
+        );
+    }
+    // too many in a row: a clear stop
+    let dir = temp("bad-stop");
+    let (code, err) = run(&[
+        "run",
+        "--out",
+        dir.to_str().unwrap(),
+        "--iterations",
+        "6",
+        "--train",
+        "3",
+        "--test",
+        "2",
+        "--max-rejections",
+        "2",
+        "--user-cmd",
+        &bad_user("no-edge", None),
+    ]);
+    assert_eq!(code, 3, "{err}");
+    assert!(
+        err.contains("--max-rejections 2") && err.contains("no lattice edge"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_correction_no_weights_can_explain_keeps_the_weights_and_the_run_goes_on() {
+    let dir = temp("inconsistent");
+    let (code, err) = run(&[
+        "run",
+        "--out",
+        dir.to_str().unwrap(),
+        "--iterations",
+        "4",
+        "--train",
+        "2",
+        "--test",
+        "1",
+        "--max-rejections",
+        "10",
+        "--user-cmd",
+        &bad_user("inconsistent", None),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let ev = events(&dir);
+    let infeasible: Vec<_> = ev.iter().filter(|(e, _)| e == "infeasible").collect();
+    assert!(!infeasible.is_empty(), "no infeasible update: {ev:?}");
+    assert!(
+        infeasible
+            .iter()
+            .all(|(_, d)| d.contains("weights kept") && d.contains("INFEASIBLE")),
+        "{infeasible:?}"
+    );
+    // the weights never moved: every update was infeasible, so the state holds the prior
+    let state = orchestrator::results::load_state_file(&dir.join("state/run-run-0.bin")).unwrap();
+    assert!(state.pairs.is_empty());
+    assert!(state.w.iter().all(|&x| x == 1.0) && state.u.iter().all(|&x| x == 1.0));
+    // no hidden truth: no errors are reported
+    let csv = std::fs::read_to_string(dir.join("iterations.csv")).unwrap();
+    assert!(
+        csv.lines().skip(1).all(|l| l.split(',').nth(6) == Some("")),
+        "{csv}"
+    );
+}

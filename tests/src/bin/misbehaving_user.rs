@@ -1,0 +1,249 @@
+//! A user process that misbehaves on purpose, for the fault tests: it speaks the user protocol
+//! (`docs/USER_PROTOCOL.md`) but answers CORRECT in one wrong way chosen by `--mode`.
+//!
+//! ```text
+//! misbehaving_user --mode MODE [--pid-file FILE] --run-id ID --map MAP --downsample N --seed S
+//! ```
+//!
+//! Modes: `hang` (never answers), `out-of-range` (a vertex id off the lattice), `no-edge` (two
+//! vertices no edge joins), `wrong-start` (a path that starts elsewhere), `empty` (a correction
+//! with no vertices), `no-section` (says "corrected" but sends no path), `costlier` (a real
+//! lattice path that costs more than the presented one under its hidden weights), `inconsistent`
+//! (no hidden truth; answers with the presented path plus a full circle of four left turns, a
+//! "correction" that is worse under every admissible weight, so the QP becomes infeasible).
+
+use std::process::ExitCode;
+
+use lfc_shared::messages::{correct, score};
+use lfc_shared::protocol::{
+    ErrorCode, Layout, PayloadReader, PayloadWriter, RequestHeader, RequestKind,
+};
+use lfc_shared::rpc::{Handler, Reply, ServiceError};
+use lfc_shared::{parent_watch, RunId, Server, USER};
+use planner::{CostMap, Lattice, Planner, PrimitiveSet};
+
+struct Bad {
+    mode: String,
+    planner: Planner,
+    hidden_w: Vec<f64>,
+    hidden_u: Vec<f64>,
+    answer: Option<Vec<u32>>,
+    errors: Option<Vec<f64>>,
+}
+
+impl Bad {
+    /// A real path for the task that avoids the presented one's cells (priced very high).
+    fn detour(&mut self, task: (u32, u32), presented: &[u32]) -> Result<Vec<u32>, ServiceError> {
+        let mut w = vec![1.0; self.planner.lattice().cells()];
+        let f = self
+            .planner
+            .lattice()
+            .path_features(presented)
+            .map_err(|e| ServiceError::invalid_value(e.to_string()))?;
+        for (j, _) in f.env {
+            w[j as usize] = 50.0;
+        }
+        let u = vec![1.0; self.planner.lattice().primitives().len()];
+        self.planner
+            .plan(&w, &u, task.0, task.1)
+            .map(|p| p.vertices)
+            .map_err(|e| ServiceError::failed(e.to_string()))
+    }
+
+    /// The presented path with a full circle (four `L(1,1)`, back to the same pose) inserted at
+    /// the first vertex where it fits.
+    fn with_loop(&self, p: &[u32]) -> Option<Vec<u32>> {
+        let lat = self.planner.lattice();
+        let left = |v: u32| {
+            lat.out_edges(v)
+                .find(|&(_, _, l)| l == 1)
+                .map(|(_, t, _)| t)
+        };
+        for i in 0..p.len() {
+            let v1 = left(p[i]);
+            let v2 = v1.and_then(left);
+            let v3 = v2.and_then(left);
+            if let (Some(a), Some(b), Some(c)) = (v1, v2, v3) {
+                if left(c) == Some(p[i]) {
+                    let mut q = p[..=i].to_vec();
+                    q.extend([a, b, c]);
+                    q.extend_from_slice(&p[i..]);
+                    return Some(q);
+                }
+            }
+        }
+        None
+    }
+
+    fn correct(&mut self, r: &PayloadReader<'_>) -> Result<Reply, ServiceError> {
+        let bad = |e: lfc_shared::ProtocolError| ServiceError::malformed(e.to_string());
+        let t = r.u32_exact(correct::TASK, 2).map_err(bad)?;
+        let task = (t[0], t[1]);
+        let presented = r.u32(correct::PATH).map_err(bad)?.to_vec();
+        let answer: Vec<u32> = match self.mode.as_str() {
+            "hang" => loop {
+                std::thread::sleep(std::time::Duration::from_secs(3600));
+            },
+            "out-of-range" => vec![task.0, 99_999_999, task.1],
+            "no-edge" => vec![task.0, task.1],
+            "wrong-start" => presented[1..].to_vec(),
+            "empty" => Vec::new(),
+            "no-section" => {
+                return Ok(Reply {
+                    layout: Layout::new(),
+                    scalars: [0.0; 4],
+                    flags: correct::CORRECTED,
+                })
+            }
+            "costlier" => {
+                let q = self.detour(task, &presented)?;
+                let cost = |p: &[u32], me: &Self| {
+                    me.planner
+                        .lattice()
+                        .path_features(p)
+                        .map(|f| f.cost(&me.hidden_w, &me.hidden_u))
+                        .unwrap_or(f64::NAN)
+                };
+                if cost(&q, self) > cost(&presented, self) {
+                    q
+                } else {
+                    // the detour happens to be better: nothing costlier at hand, so accept
+                    return Ok(Reply {
+                        layout: Layout::new(),
+                        scalars: [0.0; 4],
+                        flags: correct::ACCEPT,
+                    });
+                }
+            }
+            "inconsistent" => self
+                .with_loop(&presented)
+                .unwrap_or_else(|| presented.clone()),
+            other => return Err(ServiceError::failed(format!("unknown --mode {other}"))),
+        };
+        let layout = Layout::new().u32(correct::CORRECTION, answer.len());
+        self.answer = Some(answer);
+        Ok(Reply {
+            layout,
+            scalars: [0.0; 4],
+            flags: correct::CORRECTED,
+        })
+    }
+
+    fn score(&mut self, r: &PayloadReader<'_>) -> Result<Reply, ServiceError> {
+        if self.mode == "inconsistent" {
+            return Err(ServiceError::new(
+                ErrorCode::UNSUPPORTED,
+                "this user has no hidden truth",
+            ));
+        }
+        let (tasks, paths) =
+            score::read_request(r).map_err(|e| ServiceError::malformed(e.to_string()))?;
+        let lat = self.planner.lattice().clone();
+        let mut errors = Vec::with_capacity(tasks.len());
+        for ((s, g), p) in tasks.iter().zip(&paths) {
+            let c = lat
+                .path_features(p)
+                .map(|f| f.cost(&self.hidden_w, &self.hidden_u))
+                .map_err(|e| ServiceError::invalid_value(e.to_string()))?;
+            let best = self
+                .planner
+                .plan(&self.hidden_w, &self.hidden_u, *s, *g)
+                .map_err(|e| ServiceError::failed(e.to_string()))?
+                .cost;
+            errors.push(c / best - 1.0);
+        }
+        let layout = Layout::new().f64(score::ERRORS, errors.len());
+        self.errors = Some(errors);
+        Ok(Reply {
+            layout,
+            scalars: [0.0; 4],
+            flags: 0,
+        })
+    }
+}
+
+impl Handler for Bad {
+    fn handle(
+        &mut self,
+        header: &RequestHeader,
+        r: &PayloadReader<'_>,
+    ) -> Result<Reply, ServiceError> {
+        match header.kind {
+            RequestKind::CORRECT => self.correct(r),
+            RequestKind::SCORE => self.score(r),
+            other => Err(ServiceError::unknown_kind(other)),
+        }
+    }
+
+    fn write(&mut self, out: &mut PayloadWriter<'_>) {
+        if let (Some(a), Ok(dst)) = (self.answer.take(), out.try_u32_mut(correct::CORRECTION)) {
+            dst.copy_from_slice(&a);
+        }
+        if let (Some(e), Ok(dst)) = (self.errors.take(), out.try_f64_mut(score::ERRORS)) {
+            dst.copy_from_slice(&e);
+        }
+    }
+}
+
+fn arg(args: &[String], name: &str) -> Option<String> {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1).cloned())
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().collect();
+    let (Some(mode), Some(run), Some(map)) = (
+        arg(&args, "--mode"),
+        arg(&args, "--run-id"),
+        arg(&args, "--map"),
+    ) else {
+        eprintln!("misbehaving_user: --mode, --run-id and --map are required");
+        return ExitCode::from(2);
+    };
+    if let Some(f) = arg(&args, "--pid-file") {
+        let _ = std::fs::write(f, std::process::id().to_string());
+    }
+    let factor = arg(&args, "--downsample")
+        .and_then(|d| d.parse().ok())
+        .unwrap_or(1);
+    let (Ok(run), Ok(map)) = (RunId::new(&run), CostMap::load(&map, factor)) else {
+        eprintln!("misbehaving_user: bad --run-id or --map");
+        return ExitCode::from(2);
+    };
+    let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+    // its hidden truth: a penalty on the left half of the map, the paper's motion preferences
+    let hidden_w = (0..map.cells())
+        .map(|j| {
+            if j % map.width() < map.width() / 2 {
+                3.0
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let hidden_u = vec![1.0, 4.0, 4.0, 4.0, 1.5, 1.5, 1.5];
+    let mut handler = Bad {
+        mode,
+        planner: Planner::new(lattice),
+        hidden_w,
+        hidden_u,
+        answer: None,
+        errors: None,
+    };
+    let mut server = match Server::create(&run, USER) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("misbehaving_user: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let mut gone = parent_watch();
+    match server.serve(&mut handler, &mut gone) {
+        Ok(_) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("misbehaving_user: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
