@@ -113,7 +113,7 @@ impl OutDir {
 
     /// Save a trial's state (atomically).
     pub fn save_state(&self, key: &TrialKey, state: &TrialState) -> Result<()> {
-        let bytes = bincode::serde::encode_to_vec(state, bincode::config::standard())
+        let bytes = bincode::serde::encode_to_vec(state, state_config())
             .context("encoding the trial state")?;
         atomic_write(&self.state_path(key), &bytes)
     }
@@ -142,6 +142,13 @@ impl OutDir {
     }
 }
 
+/// The bincode configuration of state files. The limit bounds what a corrupt length prefix can
+/// make the decoder allocate (found by `tests/tests/fuzz_parsers.rs`: without it a damaged file
+/// asked for 2.4 EB and aborted the process).
+fn state_config() -> impl bincode::config::Config {
+    bincode::config::standard().with_limit::<{ 1 << 28 }>()
+}
+
 /// Read a saved trial state; errors name the file and say what was expected.
 pub fn load_state_file(path: &Path) -> Result<TrialState> {
     let bytes = std::fs::read(path).map_err(|e| {
@@ -151,7 +158,7 @@ pub fn load_state_file(path: &Path) -> Result<TrialState> {
         ))
     })?;
     let (state, used): (TrialState, usize) =
-        bincode::serde::decode_from_slice(&bytes, bincode::config::standard()).map_err(|e| {
+        bincode::serde::decode_from_slice(&bytes, state_config()).map_err(|e| {
             InputError(format!(
                 "{}: not a trial state written by this version of the orchestrator ({e})",
                 path.display()

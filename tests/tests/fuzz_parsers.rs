@@ -1,0 +1,125 @@
+//! Property tests (fuzzing) of every parser that reads input from outside: Moving AI maps, PGM
+//! images, ROS map_server YAML, the resume file, and incoming protocol messages. Each must return
+//! a value or an error for any input, never panic. Run more cases with
+//! `PROPTEST_CASES=100000 cargo test --release -p lfc-tests --test fuzz_parsers`.
+
+use std::path::Path;
+
+use lfc_shared::messages;
+use lfc_shared::protocol::{PayloadReader, Section, MAX_SECTIONS};
+use proptest::prelude::*;
+
+fn config() -> ProptestConfig {
+    // 2,000 cases per target by default (PROPTEST_CASES overrides)
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(2000);
+    ProptestConfig {
+        cases,
+        ..ProptestConfig::default()
+    }
+}
+
+/// Map text: a mostly well-formed header and rows with random damage.
+fn map_text() -> impl Strategy<Value = String> {
+    (
+        0usize..12,
+        0usize..12,
+        proptest::collection::vec("[.@TGSOW x\\n#-]{0,14}", 0..14),
+        any::<bool>(),
+    )
+        .prop_map(|(h, w, rows, typed)| {
+            let mut s = String::new();
+            if typed {
+                s.push_str("type octile\n");
+            }
+            s.push_str(&format!("height {h}\nwidth {w}\nmap\n"));
+            for r in rows {
+                s.push_str(&r);
+                s.push('\n');
+            }
+            s
+        })
+}
+
+fn dir() -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("lfc-fuzz-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    #[test]
+    fn movingai_never_panics(text in map_text()) {
+        let _ = planner::movingai::parse(&text, Path::new("fuzz.map"));
+    }
+
+    #[test]
+    fn movingai_random_text_never_panics(text in "\\PC{0,200}") {
+        let _ = planner::movingai::parse(&text, Path::new("fuzz.map"));
+    }
+
+    #[test]
+    fn pgm_never_panics(
+        magic in prop_oneof![Just(b"P5".to_vec()), Just(b"P2".to_vec()), proptest::collection::vec(any::<u8>(), 0..3)],
+        header in "[ #0-9a\\n]{0,30}",
+        body in proptest::collection::vec(any::<u8>(), 0..200),
+    ) {
+        let mut bytes = magic;
+        bytes.extend_from_slice(header.as_bytes());
+        bytes.extend_from_slice(&body);
+        let _ = planner::pgm::parse(&bytes, Path::new("fuzz.pgm"));
+    }
+
+    #[test]
+    fn ros_yaml_never_panics(
+        yaml in "(image: [a-z.]{0,8}\\n|resolution: -?[0-9.]{0,5}\\n|origin: \\[[0-9, .-]{0,12}\\]\\n|negate: [0-9a-z]{0,5}\\n|occupied_thresh: [0-9.-]{0,5}\\n|free_thresh: [0-9.-]{0,5}\\n|mode: [a-z]{0,8}\\n|[a-z:\\[\\] {}-]{0,10}\\n){0,9}",
+        pgm in proptest::collection::vec(any::<u8>(), 0..64),
+    ) {
+        let d = dir();
+        let path = d.join(format!("f{}.yaml", rand_name()));
+        std::fs::write(&path, yaml).unwrap();
+        std::fs::write(d.join("a.pgm"), pgm).unwrap();
+        let _ = planner::ros::load(&path);
+        let _ = std::fs::remove_file(&path);
+    }
+
+    #[test]
+    fn resume_file_never_panics(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
+        let path = dir().join(format!("state{}.bin", rand_name()));
+        std::fs::write(&path, bytes).unwrap();
+        let r = orchestrator::results::load_state_file(&path);
+        prop_assert!(r.is_err() || r.is_ok());
+        let _ = std::fs::remove_file(&path);
+    }
+
+    #[test]
+    fn incoming_messages_never_panic(
+        words in proptest::collection::vec(any::<u64>(), 0..64),
+        raw in proptest::collection::vec((0u32..80, 0u32..200), MAX_SECTIONS),
+    ) {
+        let mut sections = [Section { offset: 0, len: 0 }; MAX_SECTIONS];
+        for (s, (o, l)) in sections.iter_mut().zip(raw) {
+            *s = Section { offset: o, len: l };
+        }
+        if let Ok(reader) = PayloadReader::new(&words, &sections) {
+            let _ = messages::plan::read_response(&reader, 7);
+            let _ = messages::reset::read_request(&reader, 7);
+            let _ = messages::score::read_request(&reader);
+            let _ = messages::features::read_features(&reader, 0, 1, 2, 7);
+            for slot in 0..MAX_SECTIONS {
+                let _ = reader.u32(slot);
+                let _ = reader.f64(slot);
+            }
+        }
+    }
+}
+
+fn rand_name() -> u64 {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static N: AtomicU64 = AtomicU64::new(0);
+    N.fetch_add(1, Ordering::Relaxed)
+}
