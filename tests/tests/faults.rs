@@ -342,6 +342,7 @@ fn misbehaving_corrections_are_rejected_recorded_and_the_run_goes_on() {
         ("empty", "correction is empty"),
         ("no-section", "correction is empty"),
         ("costlier", "not better than the presented path"),
+        ("bad-version", "protocol version 99"),
     ];
     for (mode, needle) in cases {
         let dir = temp(&format!("bad-{mode}"));

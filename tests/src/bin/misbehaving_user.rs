@@ -10,7 +10,9 @@
 //! with no vertices), `no-section` (says "corrected" but sends no path), `costlier` (a real
 //! lattice path that costs more than the presented one under its hidden weights), `inconsistent`
 //! (no hidden truth; answers with the presented path plus a full circle of four left turns, a
-//! "correction" that is worse under every admissible weight, so the QP becomes infeasible).
+//! "correction" that is worse under every admissible weight, so the QP becomes infeasible),
+//! `bad-version` (a raw iceoryx2 server, as a foreign peer would write one, whose CORRECT
+//! answers carry protocol version 99).
 
 use std::process::ExitCode;
 
@@ -231,7 +233,7 @@ fn main() -> ExitCode {
         answer: None,
         errors: None,
     };
-    let mut server = match Server::create(&run, USER) {
+    let server = match Server::create(&run, USER) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("misbehaving_user: {e}");
@@ -239,11 +241,94 @@ fn main() -> ExitCode {
         }
     };
     let mut gone = parent_watch();
+    if handler.mode == "bad-version" {
+        drop(server);
+        return match raw_bad_version(&run, &mut gone) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("misbehaving_user: {e}");
+                ExitCode::from(1)
+            }
+        };
+    }
+    let mut server = server;
     match server.serve(&mut handler, &mut gone) {
         Ok(_) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("misbehaving_user: {e}");
             ExitCode::from(1)
         }
+    }
+}
+
+/// A server written against iceoryx2 directly (the services are created by
+/// `lfc_shared::prepare_service` with the documented settings), answering CORRECT with a response
+/// header whose version is 99 and SCORE with UNSUPPORTED; SHUTDOWN ends it.
+fn raw_bad_version(
+    run: &RunId,
+    gone: &mut dyn FnMut() -> bool,
+) -> Result<(), Box<dyn std::error::Error>> {
+    use iceoryx2::prelude::*;
+    use lfc_shared::protocol::ResponseHeader;
+    let _prepared = lfc_shared::prepare_service(run, USER)?;
+    let node = NodeBuilder::new()
+        .config(&run.config())
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()?;
+    let name = lfc_shared::service_name(run, USER)?;
+    let rr = node
+        .service_builder(&name.as_str().try_into()?)
+        .request_response::<[u64], [u64]>()
+        .request_user_header::<RequestHeader>()
+        .response_user_header::<ResponseHeader>()
+        .open()?;
+    let req_name = lfc_shared::naming::request_event_name(run, USER)?;
+    let resp_name = lfc_shared::naming::response_event_name(run, USER)?;
+    let req = node
+        .service_builder(&req_name.as_str().try_into()?)
+        .event()
+        .open()?;
+    let resp = node
+        .service_builder(&resp_name.as_str().try_into()?)
+        .event()
+        .open()?;
+    let _listener = req.listener_builder().create()?;
+    let notifier = resp.notifier_builder().create()?;
+    let server = rr
+        .server_builder()
+        .initial_max_slice_len(16)
+        .allocation_strategy(AllocationStrategy::PowerOfTwo)
+        .create()?;
+    loop {
+        if gone() {
+            return Ok(());
+        }
+        while let Some(active) = server.receive()? {
+            let kind = active.user_header().kind;
+            let mut header = ResponseHeader {
+                version: 99,
+                kind,
+                sequence: active.user_header().sequence,
+                ..ResponseHeader::default()
+            };
+            if kind != RequestKind::CORRECT {
+                // only the corrections are malformed; it has no hidden truth to score with
+                header.version = lfc_shared::PROTOCOL_VERSION;
+                header.status = if kind == RequestKind::SHUTDOWN {
+                    ErrorCode::OK
+                } else {
+                    ErrorCode::UNSUPPORTED
+                };
+            }
+            let mut loan = active.loan_slice_uninit(0)?;
+            *loan.user_header_mut() = header;
+            let response = loan.write_from_fn(|_| 0u64);
+            response.send()?;
+            notifier.notify()?;
+            if kind == RequestKind::SHUTDOWN {
+                return Ok(());
+            }
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
     }
 }
