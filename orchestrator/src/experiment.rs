@@ -121,32 +121,34 @@ pub fn preset(name: &str, base: &TrialConfig) -> Result<Vec<Experiment>> {
     let exp3 = Experiment {
         name: "exp3".into(),
         title: "user types: optimal vs uniform (λ = 0.5, 10 training tasks)".into(),
-        arms: vec![
-            arm(
+        arms: [
+            (
                 "optimal",
-                base,
-                |c| {
-                    c.method = "dual".into();
-                    c.lambda = 0.5;
-                    c.train = 10;
-                    c.user = UserSpec::Simulated("optimal".into());
-                },
                 "0.01 / 0.02, 42 % at train 0",
                 (Some(0.01), Some(0.02)),
             ),
-            arm(
+            (
                 "uniform",
+                "0.02 / 0.03, 31 % at train 0",
+                (Some(0.02), Some(0.03)),
+            ),
+        ]
+        .into_iter()
+        .map(|(kind, paper, medians)| {
+            arm(
+                kind,
                 base,
                 |c| {
                     c.method = "dual".into();
                     c.lambda = 0.5;
                     c.train = 10;
-                    c.user = UserSpec::Simulated("uniform".into());
+                    c.user = UserSpec::Simulated(kind.into());
                 },
-                "0.02 / 0.03, 31 % at train 0",
-                (Some(0.02), Some(0.03)),
-            ),
-        ],
+                paper,
+                medians,
+            )
+        })
+        .collect(),
     };
     Ok(match name {
         "exp1" => vec![exp1],

@@ -120,12 +120,43 @@ pub fn repeat<T>(reps: usize, mut f: impl FnMut() -> T) -> Vec<Duration> {
         .collect()
 }
 
-/// Resident memory of this process in bytes (VmRSS), if the system reports it.
-pub fn resident_bytes() -> Option<u64> {
+/// A `kB` field of `/proc/self/status` (`VmRSS`, `VmHWM`, …) in bytes, if the system reports it.
+pub fn proc_status_bytes(field: &str) -> Option<u64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
+    let line = status
+        .lines()
+        .find(|l| l.strip_prefix(field).is_some_and(|r| r.starts_with(':')))?;
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb * 1024)
+}
+
+/// Resident memory of this process in bytes (VmRSS), if the system reports it.
+pub fn resident_bytes() -> Option<u64> {
+    proc_status_bytes("VmRSS")
+}
+
+/// A default trial run in-process: the real workload the query and QP rows are measured on.
+pub struct LearnedTrial {
+    /// Its map and lattice.
+    pub world: crate::runner::World,
+    /// Its final state: tasks, corrections and learned weights.
+    pub state: crate::trial::TrialState,
+}
+
+impl LearnedTrial {
+    /// Run the default trial (K = 20, 10 training and 20 test tasks, optimal user).
+    pub fn run() -> Result<Self> {
+        let config = crate::config::TrialConfig::default();
+        let world = crate::runner::World::load(&config)?;
+        let key = crate::results::TrialKey {
+            experiment: "bench".into(),
+            arm: "learned".into(),
+            trial: 0,
+        };
+        let mut state = crate::runner::start_state(&world, &config, &key, None, false)?;
+        crate::runner::run_in_process(&world, &mut state, &key, None)?;
+        Ok(Self { world, state })
+    }
 }
 
 /// Random weights around the prior, as after a few learning steps.
@@ -136,7 +167,7 @@ pub fn random_weights(rng: &mut ChaCha8Rng, cells: usize, prims: usize) -> (Vec<
 }
 
 /// The planner rows: lattice construction and queries at the default size, and at scale.
-pub fn planner_rows(quick: bool) -> Result<Vec<Row>> {
+pub fn planner_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
     let mut rows = Vec::new();
     let set = PrimitiveSet::paper();
     let campus = CostMap::campus();
@@ -169,15 +200,7 @@ pub fn planner_rows(quick: bool) -> Result<Vec<Row>> {
     }
     // The real workload: the training tasks of a default trial under the weights its learner
     // produced (after K = 20 corrections), as Algorithm 1 plans them for the next query.
-    let config = crate::config::TrialConfig::default();
-    let world = crate::runner::World::load(&config)?;
-    let key = crate::results::TrialKey {
-        experiment: "bench".into(),
-        arm: "learned".into(),
-        trial: 0,
-    };
-    let mut state = crate::runner::start_state(&world, &config, &key, None, false)?;
-    crate::runner::run_in_process(&world, &mut state, &key, None)?;
+    let (world, state, config) = (&trial.world, &trial.state, &trial.state.config);
     let mut learned = Planner::shared(std::sync::Arc::clone(&world.lattice));
     let samples = repeat(reps, || learned.plan_many(&state.w, &state.u, &state.train));
     rows.push(
@@ -352,16 +375,8 @@ pub fn ipc_rows(quick: bool) -> Result<Vec<Row>> {
 
 /// The QP rows: the corrections of a real default trial, learned by `dual` and by `clarabel`
 /// (the whole sequence, factorisation included), against the paper's 9 s per solve.
-pub fn qp_rows(quick: bool) -> Result<Vec<Row>> {
-    let config = crate::config::TrialConfig::default();
-    let world = crate::runner::World::load(&config)?;
-    let key = crate::results::TrialKey {
-        experiment: "bench".into(),
-        arm: "qp".into(),
-        trial: 0,
-    };
-    let mut state = crate::runner::start_state(&world, &config, &key, None, false)?;
-    crate::runner::run_in_process(&world, &mut state, &key, None)?;
+pub fn qp_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
+    let (world, state, config) = (&trial.world, &trial.state, &trial.state.config);
     let rows: Vec<learner::Correction> = state
         .pairs
         .iter()
@@ -560,17 +575,7 @@ pub fn scaling_case(side: usize) -> Result<()> {
         up.push(r)?;
     }
     let qp = t.elapsed();
-    let peak = std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
-                l.split_whitespace()
-                    .nth(1)
-                    .and_then(|k| k.parse::<f64>().ok())
-            })
-        })
-        .map(|kb| kb / 1024.0)
-        .unwrap_or(f64::NAN);
+    let peak = proc_status_bytes("VmHWM").map_or(f64::NAN, |b| b as f64 / (1u64 << 20) as f64);
     println!(
         "{}",
         serde_json::json!({
@@ -584,7 +589,7 @@ pub fn scaling_case(side: usize) -> Result<()> {
 
 /// The peer rows: `../shared/peer/peer.py` (networkx A*, cvxpy) run in the same run on the same
 /// lattice size, beside our figures for the same work.
-pub fn peer_rows(args: &BenchArgs) -> Result<Vec<Row>> {
+pub fn peer_rows(args: &BenchArgs, trial: &LearnedTrial) -> Result<Vec<Row>> {
     let Some(peer_dir) = lfc_shared::testkit::shared_map("SOURCES.md")
         .and_then(|p| p.parent().and_then(|d| d.parent()).map(|d| d.join("peer")))
     else {
@@ -669,7 +674,7 @@ pub fn peer_rows(args: &BenchArgs) -> Result<Vec<Row>> {
         );
     }
     if let Some(p) = get(&["qp_seq", "total_s"]) {
-        let ours = qp_rows(true)?.into_iter().next();
+        let ours = qp_rows(true, trial)?.into_iter().next();
         if let Some(ours) = ours {
             rows.push(
                 Row {
@@ -765,12 +770,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if let Some(path) = &args.uds_server {
         return lfc_shared::transport_bench::uds_server(path).map_err(|e| anyhow::anyhow!("{e}"));
     }
-    let mut rows = planner_rows(args.quick)?;
-    rows.extend(qp_rows(args.quick)?);
+    let trial = LearnedTrial::run().context("running the default trial the rows measure on")?;
+    let mut rows = planner_rows(args.quick, &trial)?;
+    rows.extend(qp_rows(args.quick, &trial)?);
     rows.extend(ipc_rows(args.quick)?);
     rows.extend(transport_rows(args.quick)?);
     rows.extend(scaling_rows(args.quick, &args.out)?);
-    rows.extend(peer_rows(args)?);
+    rows.extend(peer_rows(args, &trial)?);
     if !args.quick {
         // the whole paper reproduction, as users run it
         let started = Instant::now();
