@@ -6,7 +6,7 @@ use anyhow::{bail, Context, Result};
 use clap::Parser;
 use learner::service::LearnerService;
 use learner::{Margin, Method, QpShape};
-use lfc_shared::{parent_watch, RunId, Server, LEARNER};
+use lfc_shared::{RunId, LEARNER};
 use planner::{CostMap, PrimitiveSet};
 
 /// Serve weight updates to the orchestrator of run `--run-id`.
@@ -54,23 +54,19 @@ fn run(args: Args) -> Result<()> {
         primitives: PrimitiveSet::paper().len(),
     };
     let update = learner::new_update(method, shape, args.lambda).context("--lambda / --method")?;
-    let mut server = Server::create(&run, LEARNER).context("creating the learner service")?;
-    server.set_info(format!("learner {method} {}", env!("CARGO_PKG_VERSION")));
     let mut handler = LearnerService::new(update, margin, shape.cells(), shape.primitives);
-    let mut gone = parent_watch();
-    let reason = server.serve(&mut handler, &mut gone).context("serving")?;
-    tracing::debug!("learner stops: {reason:?}");
+    lfc_shared::process::serve_until_done(
+        &run,
+        LEARNER,
+        format!("learner {method} {}", env!("CARGO_PKG_VERSION")),
+        &mut handler,
+    )
+    .context("serving")?;
     Ok(())
 }
 
 fn main() -> ExitCode {
     lfc_shared::process::init_logging("warn");
     let args = Args::parse();
-    match run(args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("learner: error: {e:#}");
-            ExitCode::from(2)
-        }
-    }
+    lfc_shared::process::exit_code("learner", run(args))
 }

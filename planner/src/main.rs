@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use lfc_shared::{parent_watch, RunId, Server, PLANNER};
+use lfc_shared::{RunId, PLANNER};
 use planner::service::PlannerService;
 use planner::{CostMap, Lattice, Planner, PrimitiveSet};
 
@@ -28,23 +28,19 @@ fn run(args: Args) -> Result<()> {
     let map =
         CostMap::load(&args.map, args.downsample).with_context(|| format!("--map {}", args.map))?;
     let lattice = Lattice::build(&map, &PrimitiveSet::paper());
-    let mut server = Server::create(&run, PLANNER).context("creating the planner service")?;
-    server.set_info(format!("planner {}", env!("CARGO_PKG_VERSION")));
     let mut handler = PlannerService::new(Planner::new(lattice));
-    let mut gone = parent_watch();
-    let reason = server.serve(&mut handler, &mut gone).context("serving")?;
-    tracing::debug!("planner stops: {reason:?}");
+    lfc_shared::process::serve_until_done(
+        &run,
+        PLANNER,
+        format!("planner {}", env!("CARGO_PKG_VERSION")),
+        &mut handler,
+    )
+    .context("serving")?;
     Ok(())
 }
 
 fn main() -> ExitCode {
     lfc_shared::process::init_logging("warn");
     let args = Args::parse();
-    match run(args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("planner: error: {e:#}");
-            ExitCode::from(2)
-        }
-    }
+    lfc_shared::process::exit_code("planner", run(args))
 }

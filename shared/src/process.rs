@@ -16,3 +16,34 @@ pub fn init_logging(default: &str) {
         .with_target(false)
         .try_init();
 }
+
+/// Create `service` of `run`, announce `info` in HELLO answers, and serve `handler` until the
+/// orchestrator sends SHUTDOWN or goes away: the life of every child process.
+pub fn serve_until_done(
+    run: &crate::RunId,
+    service: &str,
+    info: String,
+    handler: &mut dyn crate::Handler,
+) -> Result<crate::StopReason, crate::RpcError> {
+    let mut server = crate::Server::create(run, service)?;
+    server.set_info(info);
+    let mut gone = crate::parent_watch();
+    let reason = server.serve(handler, &mut gone)?;
+    tracing::debug!("{service} stops: {reason:?}");
+    Ok(reason)
+}
+
+/// The exit of a child process: success, or the error on one line (with its causes, `{:#}`) and
+/// exit code 2.
+pub fn exit_code<E: std::fmt::Display>(
+    name: &str,
+    result: Result<(), E>,
+) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{name}: error: {e:#}");
+            std::process::ExitCode::from(2)
+        }
+    }
+}
