@@ -399,6 +399,9 @@ pub struct Children {
     pub learner: IpcLearner,
     /// The user process.
     pub user: IpcUser,
+    /// The user's services, created before the user was started (a peer in another language
+    /// opens them rather than creating them; see docs/USER_PROTOCOL.md).
+    user_services: Option<lfc_shared::rpc::PreparedService>,
 }
 
 fn base_args(run: &RunId, config: &TrialConfig) -> Vec<String> {
@@ -455,7 +458,22 @@ impl Children {
     }
 
     /// As [`Children::start`], in the given run.
+    /// If a child does not come up, the ones started are killed and the run's files removed.
     pub fn start_in(
+        run: RunId,
+        config: &TrialConfig,
+        cells: usize,
+        primitives: usize,
+    ) -> Result<Self> {
+        let started = Self::spawn_all(run.clone(), config, cells, primitives);
+        if started.is_err() {
+            // The peers started so far were killed and reaped when they were dropped.
+            let _ = cleanup_run(&run);
+        }
+        started
+    }
+
+    fn spawn_all(
         run: RunId,
         config: &TrialConfig,
         cells: usize,
@@ -506,6 +524,8 @@ impl Children {
                 (format!("user process `{}`", words[0]), cmd)
             }
         };
+        let user_services = lfc_shared::rpc::prepare_service(&run, USER)
+            .with_context(|| format!("creating the user services of run {run}"))?;
         let user = Peer::start(&name, cmd, &run, USER, timeout)?;
         Ok(Self {
             run,
@@ -519,6 +539,7 @@ impl Children {
                 primitives,
             },
             user: IpcUser { peer: user },
+            user_services: Some(user_services),
         })
     }
 
@@ -539,6 +560,7 @@ impl Children {
             self.learner.peer.shutdown(),
             self.user.peer.shutdown(),
         ];
+        self.user_services = None;
         let cleaned = cleanup_run(&run);
         for r in results {
             r?;
@@ -561,6 +583,7 @@ impl Drop for Children {
                 let _ = peer.process.kill();
             }
         }
+        self.user_services = None;
         let _ = cleanup_run(&self.run);
     }
 }
