@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 
 use crate::exit::InputError;
-use crate::trial::{IterationRecord, TrialState};
+use crate::trial::{IterationRecord, RecordedAnswer, TrialState};
 
 /// The columns of `iterations.csv`.
 pub const CSV_HEADER: &str = "experiment,arm,trial,iteration,task,event,train_error,test_error,corrections,dropped_regressed,solver_ms,planner_ms,user_ms,ipc_ms,total_ms,detail";
@@ -109,6 +109,28 @@ impl OutDir {
     /// The file a trial's state is saved in.
     pub fn state_path(&self, key: &TrialKey) -> PathBuf {
         self.root.join("state").join(format!("{}.bin", key.stem()))
+    }
+
+    /// The file the user's answers of a trial are written to, one JSON object a line
+    /// ([`crate::trial::RecordedAnswer`]).
+    pub fn answers_path(&self, key: &TrialKey) -> PathBuf {
+        self.root
+            .join("answers")
+            .join(format!("{}.jsonl", key.stem()))
+    }
+
+    /// Write every answer of a trial so far (atomically; the file always matches the state).
+    pub fn save_answers(&self, key: &TrialKey, answers: &[RecordedAnswer]) -> Result<()> {
+        let path = self.answers_path(key);
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        let mut text = String::new();
+        for a in answers {
+            text.push_str(&serde_json::to_string(a)?);
+            text.push('\n');
+        }
+        atomic_write(&path, text.as_bytes())
     }
 
     /// Save a trial's state (atomically).

@@ -125,6 +125,7 @@ pub fn run_over_ipc(
 pub fn save(out: Option<&OutDir>, key: &TrialKey, state: &TrialState) -> Result<()> {
     let Some(out) = out else { return Ok(()) };
     out.save_state(key, state)?;
+    out.save_answers(key, &state.answers)?;
     let have = out.recorded_iterations(key)?;
     if have < state.records.len() {
         out.append_records(key, &state.records[have..])?;

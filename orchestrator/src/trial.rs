@@ -63,6 +63,25 @@ pub struct IterationRecord {
     pub total_ms: f64,
 }
 
+/// One answer of the user to `CORRECT`, exactly as it arrived: what `answers/<trial>.jsonl`
+/// holds, one JSON object a line, so that a session (with a real person, say) can be replayed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RecordedAnswer {
+    /// Iteration `k` of the request.
+    pub iteration: usize,
+    /// The task's `[start, goal]` vertex ids.
+    pub task: [VertexId; 2],
+    /// The presented path `P^k`.
+    pub presented: Vec<VertexId>,
+    /// `accept`, `correct` or `malformed` (an answer that could not be read).
+    pub answer: String,
+    /// The corrected path as the user sent it (empty unless `answer` is `correct`).
+    pub path: Vec<VertexId>,
+    /// What the orchestrator made of it: `learned`, `infeasible`, `rejected: <why>`, or empty
+    /// for an accept.
+    pub outcome: String,
+}
+
 /// Everything a trial has done so far; saved after every iteration, enough to resume it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialState {
@@ -84,6 +103,8 @@ pub struct TrialState {
     pub records: Vec<IterationRecord>,
     /// Rejected corrections in a row.
     pub rejections_in_row: usize,
+    /// Every answer the user gave to `CORRECT`, in order.
+    pub answers: Vec<RecordedAnswer>,
 }
 
 impl TrialState {
@@ -105,6 +126,7 @@ impl TrialState {
             pairs: Vec::new(),
             records: Vec::new(),
             rejections_in_row: 0,
+            answers: Vec::new(),
             config,
         })
     }
@@ -363,16 +385,61 @@ fn step(
         .user
         .correct(k, task, &presented.vertices, &state.w, &state.u)?;
     clock.user_ms += ms(t);
+    let mut recorded = RecordedAnswer {
+        iteration: k,
+        task: [task.start, task.goal],
+        presented: presented.vertices.clone(),
+        answer: "accept".into(),
+        path: Vec::new(),
+        outcome: String::new(),
+    };
     let q = match answer {
         Ok(UserAnswer::Accept) => {
+            state.answers.push(recorded);
             state.in_play[i] = false;
             state.rejections_in_row = 0;
             record.event = "accepted".into();
             return Ok(());
         }
-        Ok(UserAnswer::Correction(q)) => q,
-        Err(e) => return reject(state, record, format!("malformed answer: {e}")),
+        Ok(UserAnswer::Correction(q)) => {
+            recorded.answer = "correct".into();
+            recorded.path = q.clone();
+            q
+        }
+        Err(e) => {
+            let why = format!("malformed answer: {e}");
+            recorded.answer = "malformed".into();
+            recorded.outcome = format!("rejected: {why}");
+            state.answers.push(recorded);
+            return reject(state, record, why);
+        }
     };
+    state.answers.push(recorded);
+    let outcome = judge(state, ports, record, clock, k, i, task, presented, q);
+    if let Some(last) = state.answers.last_mut() {
+        last.outcome = match record.event.as_str() {
+            "corrected" => "learned".into(),
+            "rejected" => format!("rejected: {}", record.detail),
+            other => other.to_string(),
+        };
+    }
+    outcome
+}
+
+/// Lines 6–10 of Algorithm 1 for a correction `q` of the path presented for training task `i`:
+/// check it, learn from it, or reject it.
+#[allow(clippy::too_many_arguments)]
+fn judge(
+    state: &mut TrialState,
+    ports: &mut Ports<'_>,
+    record: &mut IterationRecord,
+    clock: &mut Clock,
+    k: usize,
+    i: usize,
+    task: Task,
+    presented: PlannedPath,
+    q: Vec<VertexId>,
+) -> Result<()> {
     if let Some(why) = endpoints_problem(&q, task) {
         return reject(state, record, why);
     }
