@@ -37,6 +37,8 @@ enum Command {
     Run(Box<commands::run::RunArgs>),
     /// Run the paper's experiments (SPEC §9): their arms, many trials in parallel, a table each.
     Experiment(Box<commands::experiment::ExperimentArgs>),
+    /// Write a simulated user's hidden cell weights as a weight grid file.
+    Preferences(commands::preferences::PreferencesArgs),
     /// Draw (or redraw) the figures of a results folder.
     Plot(commands::plot::PlotArgs),
     /// Run the benchmarks and print figures and ratios measured in the same run.
@@ -76,6 +78,7 @@ fn main() -> ExitCode {
         Command::Run(a) => commands::run::run(a),
         Command::Experiment(a) => commands::experiment::run(a),
         Command::Plot(a) => commands::plot::run(a),
+        Command::Preferences(a) => commands::preferences::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };
     match result {

@@ -5,4 +5,5 @@ pub mod experiment;
 pub mod map;
 pub mod plan;
 pub mod plot;
+pub mod preferences;
 pub mod run;

@@ -1,0 +1,56 @@
+//! `orchestrator preferences`: a simulated user's hidden cell weights as a weight grid file.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use planner::PrimitiveSet;
+use user_sim::constraints::ConstraintLibrary;
+use user_sim::motion::MotionPreferences;
+use user_sim::preferences::HiddenPreferences;
+use user_sim::session::LIBRARY_SEED;
+
+use crate::exit::input;
+
+/// Options of `orchestrator preferences`.
+#[derive(Debug, clap::Args)]
+pub struct PreferencesArgs {
+    /// `campus` (the embedded map), a Moving AI `.map` file or a ROS map_server `.yaml` file.
+    #[arg(long, default_value = "campus")]
+    pub map: String,
+    /// Cost cells of N × N map pixels.
+    #[arg(long, default_value_t = 1)]
+    pub downsample: usize,
+    /// The trial seed the simulated user's areas are drawn with.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Areas drawn from the map's constraint library of 60.
+    #[arg(long, default_value_t = 25)]
+    pub constraints: usize,
+    /// The weight grid file to write (format in `user_sim::grid`, `docs/USER_PROTOCOL.md`).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+}
+
+/// Write the hidden cell weights `w*` that `user_sim` draws for this map, seed and number of
+/// areas, so that a user of one's own (or `run --preferences`) can start from them.
+pub fn run(args: &PreferencesArgs) -> Result<()> {
+    let map = super::map::load_map(&args.map, args.downsample)?;
+    let library = ConstraintLibrary::generate(&map, LIBRARY_SEED, 60).map_err(input)?;
+    let u = MotionPreferences::default().weights(&PrimitiveSet::paper());
+    let hidden = HiddenPreferences::from_library(&map, &library, args.constraints, args.seed, u)
+        .map_err(|e| input(format!("--constraints {}: {e}", args.constraints)))?;
+    user_sim::grid::write_grid_file(&args.out, hidden.w(), map.width())
+        .map_err(|e| input(format!("--out: {e}")))?;
+    println!(
+        "wrote {} ({} × {} cell weights of seed {} with {} areas; motion weights straight / right / left {} / {} / {})",
+        args.out.display(),
+        map.width(),
+        map.height(),
+        args.seed,
+        args.constraints,
+        MotionPreferences::default().straight,
+        MotionPreferences::default().right,
+        MotionPreferences::default().left,
+    );
+    Ok(())
+}
