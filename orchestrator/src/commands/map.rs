@@ -14,6 +14,10 @@ pub struct MapArgs {
     /// Cost cells of N × N map pixels.
     #[arg(long, default_value_t = 1)]
     pub downsample: usize,
+    /// Also write the cost map (after downsampling) as a Moving AI `.map` file: `.` free,
+    /// `@` obstacle (for tools that read only that format, such as the Python user package).
+    #[arg(long, value_name = "FILE")]
+    pub export: Option<std::path::PathBuf>,
 }
 
 /// Load the map named by the flags, as bad input on failure.
@@ -42,9 +46,34 @@ pub fn run(args: &MapArgs) -> Result<()> {
     println!("vertices   {}", lattice.num_vertices());
     println!("edges      {}", lattice.num_edges());
     println!("lattice    built in {:.1} ms", build.as_secs_f64() * 1e3);
+    if let Some(path) = &args.export {
+        std::fs::write(path, movingai_text(&map))
+            .map_err(|e| input(format!("--export {}: cannot write: {e}", path.display())))?;
+        println!("exported   {}", path.display());
+    }
     println!();
     print!("{}", draw(&map, 120));
     Ok(())
+}
+
+/// The cost map as a Moving AI map (`type octile`, `height`, `width`, `map`, rows of `.` / `@`).
+pub fn movingai_text(map: &CostMap) -> String {
+    let mut s = format!(
+        "type octile\nheight {}\nwidth {}\nmap\n",
+        map.height(),
+        map.width()
+    );
+    for row in 0..map.height() {
+        for col in 0..map.width() {
+            s.push(if map.is_obstacle(map.index(col, row)) {
+                '@'
+            } else {
+                '.'
+            });
+        }
+        s.push('\n');
+    }
+    s
 }
 
 /// The map as text (`#` obstacle, `.` free), scaled down to at most `max_cols` columns.
