@@ -22,6 +22,10 @@ pub struct BenchArgs {
     /// (`../shared/peer/peer.py`); without it the peer rows are skipped with a message.
     #[arg(long, default_value = ".venv-peer/bin/python")]
     pub peer_python: PathBuf,
+    /// Python with the `lfc_user` package (`python/`) for the Python-user rows; without it they
+    /// are skipped with a message.
+    #[arg(long, default_value = "python/.venv/bin/python")]
+    pub user_python: PathBuf,
     /// Internal: measure one size of the scaling benchmark in this process and print it as JSON
     /// (the parent runs each size in its own process, so each peak memory is its own).
     #[arg(long, hide = true)]
@@ -371,6 +375,125 @@ pub fn ipc_rows(quick: bool) -> Result<Vec<Row>> {
         ratio: None,
     });
     Ok(rows)
+}
+
+/// The Python user rows: the requests of one iteration (CORRECT of a presented path, SCORE of
+/// it and the correction, SCORE of all 30 paths of the default trial) answered by the example
+/// `python/examples/lazy_user.py` on `lfc_user`, against `user_sim` with the same hidden
+/// weights; wall time, and wall time minus what the user reports computing (the cost of the
+/// transport and of the user package's reading and writing).
+pub fn python_user_rows(args: &BenchArgs) -> Result<Vec<Row>> {
+    use crate::config::UserSpec;
+    use crate::ports::{PlannerPort, UserAnswer, UserPort};
+    let python = &args.user_python;
+    let lazy = PathBuf::from("python/examples/lazy_user.py");
+    if !python.exists() || !lazy.exists() {
+        println!(
+            "skipping the Python user rows: {} or {} is missing (run from the checkout; the README's test command makes the venv)",
+            python.display(),
+            lazy.display()
+        );
+        return Ok(Vec::new());
+    }
+    let config = crate::config::TrialConfig::default();
+    let world = crate::runner::World::load(&config)?;
+    let (cells, prims) = (world.map.cells(), world.lattice.primitives().len());
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let weights = args.out.join("python_user_weights.csv");
+    let w_star =
+        super::preferences::hidden_cell_weights(&world.map, config.seed, config.constraints)?;
+    user_sim::grid::write_grid_file(&weights, &w_star, world.map.width())
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut planner =
+        crate::local::LocalPlanner::new(Planner::shared(std::sync::Arc::clone(&world.lattice)));
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let mut scratch = Planner::shared(std::sync::Arc::clone(&world.lattice));
+    let tasks = draw_tasks(&mut scratch, &mut rng, config.train + config.test, &[])
+        .context("drawing tasks")?;
+    let (w, u) = (vec![1.0; cells], vec![1.0; prims]);
+    let paths: Vec<Vec<u32>> = planner
+        .plan(&w, &u, &tasks)?
+        .into_iter()
+        .map(|p| p.vertices)
+        .collect();
+    let reps = if args.quick { 30 } else { 200 };
+    let mut measured = Vec::new();
+    for (label, spec, preferences) in [
+        (
+            "Python lfc_user (lazy_user.py)",
+            UserSpec::Command(format!(
+                "{} {} --weights {}",
+                python.display(),
+                lazy.display(),
+                weights.display()
+            )),
+            None,
+        ),
+        (
+            "Rust user_sim",
+            UserSpec::Simulated("optimal".into()),
+            Some(weights.display().to_string()),
+        ),
+    ] {
+        let mut c = config.clone();
+        c.user = spec;
+        c.preferences = preferences;
+        let mut children = crate::ipc::Children::start(&c, cells, prims)?;
+        let mut walls = Vec::with_capacity(reps);
+        let mut overheads = Vec::with_capacity(reps);
+        for r in 0..reps + 5 {
+            let k = r % 20 + 1;
+            let task = tasks[k % config.train];
+            let presented = &paths[k % config.train];
+            let t = Instant::now();
+            let answer = children.user.correct(k, task, presented, &w, &u)?;
+            let q = match answer {
+                Ok(UserAnswer::Correction(q)) => q,
+                _ => presented.clone(),
+            };
+            children
+                .user
+                .score(&[task, task], &[presented.clone(), q])?;
+            children.user.score(&tasks, &paths)?;
+            let wall = t.elapsed();
+            let compute_ms = children.user.take_compute_ms();
+            if r >= 5 {
+                // the first iterations warm up (page faults, slice growth, caches)
+                walls.push(wall.as_secs_f64() * 1e6);
+                overheads.push(wall.as_secs_f64() * 1e6 - compute_ms * 1e3);
+            }
+        }
+        children.shutdown()?;
+        measured.push((label, median_iqr(&walls), median_iqr(&overheads)));
+    }
+    let (py, rust) = (&measured[0], &measured[1]);
+    Ok(vec![
+        Row {
+            name: format!(
+                "user requests of one iteration (CORRECT + 2 SCORE of 30 paths), {}",
+                py.0
+            ),
+            value: py.1 .0,
+            unit: "µs".into(),
+            spread: py.1 .1,
+            baseline: Some(rust.0.into()),
+            baseline_value: Some(rust.1 .0),
+            ratio: Some(py.1 .0 / rust.1 .0),
+        },
+        Row {
+            name: format!(
+                "  of which transport and protocol (wall minus the user's reported compute), {}",
+                py.0
+            ),
+            value: py.2 .0,
+            unit: "µs".into(),
+            spread: py.2 .1,
+            baseline: Some(rust.0.into()),
+            baseline_value: Some(rust.2 .0),
+            ratio: Some(py.2 .0 / rust.2 .0),
+        },
+    ])
 }
 
 /// The QP rows: the corrections of a real default trial, learned by `dual` and by `clarabel`
@@ -777,6 +900,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     rows.extend(transport_rows(args.quick)?);
     rows.extend(scaling_rows(args.quick, &args.out)?);
     rows.extend(peer_rows(args, &trial)?);
+    rows.extend(python_user_rows(args)?);
     if !args.quick {
         // the whole paper reproduction, as users run it
         let started = Instant::now();

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use planner::PrimitiveSet;
+use planner::{CostMap, PrimitiveSet};
 use user_sim::constraints::ConstraintLibrary;
 use user_sim::motion::MotionPreferences;
 use user_sim::preferences::HiddenPreferences;
@@ -31,16 +31,24 @@ pub struct PreferencesArgs {
     pub out: PathBuf,
 }
 
+/// The hidden cell weights `w*` that `user_sim` draws for `map` with `seed` and `constraints`
+/// areas of the map's constraint library.
+pub fn hidden_cell_weights(map: &CostMap, seed: u64, constraints: usize) -> Result<Vec<f64>> {
+    let library = ConstraintLibrary::generate(map, LIBRARY_SEED, 60).map_err(input)?;
+    let u = MotionPreferences::default().weights(&PrimitiveSet::paper());
+    let hidden = HiddenPreferences::from_library(map, &library, constraints, seed, u)
+        .map_err(|e| input(format!("--constraints {constraints}: {e}")))?;
+    Ok(hidden.w().to_vec())
+}
+
 /// Write the hidden cell weights `w*` that `user_sim` draws for this map, seed and number of
 /// areas, so that a user of one's own (or `run --preferences`) can start from them.
 pub fn run(args: &PreferencesArgs) -> Result<()> {
     let map = super::map::load_map(&args.map, args.downsample)?;
-    let library = ConstraintLibrary::generate(&map, LIBRARY_SEED, 60).map_err(input)?;
-    let u = MotionPreferences::default().weights(&PrimitiveSet::paper());
-    let hidden = HiddenPreferences::from_library(&map, &library, args.constraints, args.seed, u)
-        .map_err(|e| input(format!("--constraints {}: {e}", args.constraints)))?;
-    user_sim::grid::write_grid_file(&args.out, hidden.w(), map.width())
+    let w = hidden_cell_weights(&map, args.seed, args.constraints)?;
+    user_sim::grid::write_grid_file(&args.out, &w, map.width())
         .map_err(|e| input(format!("--out: {e}")))?;
+    let m = MotionPreferences::default();
     println!(
         "wrote {} ({} × {} cell weights of seed {} with {} areas; motion weights straight / right / left {} / {} / {})",
         args.out.display(),
@@ -48,9 +56,9 @@ pub fn run(args: &PreferencesArgs) -> Result<()> {
         map.height(),
         args.seed,
         args.constraints,
-        MotionPreferences::default().straight,
-        MotionPreferences::default().right,
-        MotionPreferences::default().left,
+        m.straight,
+        m.right,
+        m.left,
     );
     Ok(())
 }
