@@ -238,16 +238,17 @@ class Responder:
 
 
 def error_response(request: p.RequestHeader, status: int, message: str) -> p.ResponseHeader:
-    """The error response to ``request`` (also logged on stderr): its kind and sequence,
+    """The error response to ``request`` (logged on stderr, but for UNSUPPORTED): its kind and sequence,
     ``status`` and the message, nothing else."""
     header = p.ResponseHeader(
         version=p.PROTOCOL_VERSION, kind=request.kind, sequence=request.sequence, status=status
     )
     header.set_message(message)
-    print(
-        f"lfc_user: request {request.sequence} (kind {request.kind}): {Status.name(status)}: {message}",
-        file=sys.stderr,
-    )
+    if status != Status.UNSUPPORTED:  # expected of a user without a hidden truth: not news
+        print(
+            f"lfc_user: request {request.sequence} (kind {request.kind}): {Status.name(status)}: {message}",
+            file=sys.stderr,
+        )
     return header
 
 

@@ -426,3 +426,36 @@ fn python_user_stops_cleanly_on_sigterm() {
     drop(prepared);
     assert_released(&run);
 }
+
+#[test]
+fn the_documented_minimal_user_runs_a_trial_and_holds_assumption_1() {
+    let Some(py) = python() else { return };
+    let dir = temp("minimal");
+    let cmd = format!(
+        "{} {}",
+        py.display(),
+        root().join("python/examples/minimal_user.py").display()
+    );
+    let (state, pid) = run_with_user(&dir, 2, 6, &cmd);
+    assert!(state.finished());
+    assert!(state.records.iter().all(|r| r.train_error.is_none()));
+    // Its own weights, as the example states them: w = 1, u = S 1, left 4, right 1.5.
+    let lattice = Lattice::build(&CostMap::campus(), &PrimitiveSet::paper());
+    let u = [1.0, 4.0, 4.0, 4.0, 1.5, 1.5, 1.5];
+    let cost = |p: &[VertexId]| {
+        lattice
+            .path_features(p)
+            .expect("a lattice path")
+            .cost(&vec![1.0; lattice.cells()], &u)
+    };
+    let corrections: Vec<_> = state
+        .answers
+        .iter()
+        .filter(|a| a.answer == "correct")
+        .collect();
+    assert!(!corrections.is_empty());
+    for a in corrections {
+        assert!(cost(&a.path) < cost(&a.presented), "{a:?}");
+    }
+    assert!(files_of_runs_of(pid).is_empty());
+}
