@@ -93,14 +93,18 @@ def main() -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     user = LazyUser(lattice, w, motion, args.threshold)
-    reason = lfc_user.serve(
-        args.run_id,
-        user.correct,
-        user.score,
-        info=f"lazy_user (python) threshold {args.threshold}",
-        cells=lattice.cells,
-        vertices=lattice.num_vertices,
-    )
+    try:
+        reason = lfc_user.serve(
+            args.run_id,
+            user.correct,
+            user.score,
+            info=f"lazy_user (python) threshold {args.threshold}",
+            cells=lattice.cells,
+            vertices=lattice.num_vertices,
+        )
+    except (ValueError, lfc_user.ServeError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2 if isinstance(e, ValueError) else 1
     print(f"lazy_user: stopped ({reason})", file=sys.stderr)
     return 0
 

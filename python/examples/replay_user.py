@@ -79,7 +79,11 @@ def main() -> int:
             raise RequestError(Status.FAILED, f"iteration {task.iteration}: the recorded answer was malformed")
         return rec["path"]
 
-    reason = lfc_user.serve(args.run_id, correct, None, info=f"replay_user (python) {len(answers)} answers")
+    try:
+        reason = lfc_user.serve(args.run_id, correct, None, info=f"replay_user (python) {len(answers)} answers")
+    except (ValueError, lfc_user.ServeError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2 if isinstance(e, ValueError) else 1
     print(f"replay_user: stopped ({reason})", file=sys.stderr)
     return 0
 

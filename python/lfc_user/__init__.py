@@ -27,6 +27,7 @@ from typing import List, Optional
 from .protocol import RequestError, Status, unsupported
 from .server import (
     Responder,
+    ServeError,
     CorrectFn,
     ScoreFn,
     Task,
@@ -44,6 +45,7 @@ __all__ = [
     "CorrectFn",
     "RequestError",
     "Responder",
+    "ServeError",
     "ScoreFn",
     "Status",
     "Task",
@@ -75,7 +77,10 @@ def main(
     args = parser.parse_args(argv)
     try:
         serve(args.run_id, correct, score, info=info)
-    except ValueError as e:
+    except ValueError as e:  # a bad --run-id
         print(f"error: {e}", file=sys.stderr)
         sys.exit(2)
+    except ServeError as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(1)
     sys.exit(0)

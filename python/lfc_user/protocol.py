@@ -11,7 +11,7 @@ from __future__ import annotations
 import ctypes
 from array import array
 from dataclasses import dataclass, field
-from typing import List, Sequence, Tuple
+from typing import Any, List, Sequence, Tuple
 
 PROTOCOL_VERSION = 1
 """The ``version`` field of every header."""
@@ -207,7 +207,7 @@ class PayloadReader:
             )
         return offset, length
 
-    def u32(self, slot: int) -> array:
+    def u32(self, slot: int) -> "array[int]":
         """Section ``slot`` as unsigned 32-bit integers."""
         offset, length = self._section(slot, 4)
         out = array("I")
@@ -215,7 +215,7 @@ class PayloadReader:
             out.frombytes(ctypes.string_at(self._address + 8 * offset, 4 * length))
         return out
 
-    def f64(self, slot: int) -> array:
+    def f64(self, slot: int) -> "array[float]":
         """Section ``slot`` as doubles."""
         offset, length = self._section(slot, 8)
         out = array("d")
@@ -223,7 +223,7 @@ class PayloadReader:
             out.frombytes(ctypes.string_at(self._address + 8 * offset, 8 * length))
         return out
 
-    def u32_exact(self, slot: int, n: int, name: str) -> array:
+    def u32_exact(self, slot: int, n: int, name: str) -> "array[int]":
         """Section ``slot`` as exactly ``n`` unsigned 32-bit integers (``MALFORMED`` otherwise)."""
         values = self.u32(slot)
         if len(values) != n:
@@ -233,7 +233,7 @@ class PayloadReader:
             )
         return values
 
-    def f64_exact(self, slot: int, n: int, name: str) -> array:
+    def f64_exact(self, slot: int, n: int, name: str) -> "array[float]":
         """Section ``slot`` as exactly ``n`` doubles (``MALFORMED`` otherwise)."""
         values = self.f64(slot)
         if len(values) != n:
@@ -252,7 +252,7 @@ class Layout:
     the Rust writer does.
     """
 
-    parts: List[Tuple[int, str, array]] = field(default_factory=list)
+    parts: "List[Tuple[int, str, array[Any]]]" = field(default_factory=list)
 
     def u32(self, slot: int, values: Sequence[int]) -> "Layout":
         """Add a u32 section (values are checked to fit in 32 bits)."""

@@ -18,7 +18,7 @@ import time
 import traceback
 from array import array
 from dataclasses import dataclass
-from typing import Callable, List, Optional, Sequence, Tuple
+from typing import Any, Callable, List, Optional, Sequence, Tuple
 
 from . import protocol as p
 from .protocol import Correct, Kind, Layout, PayloadReader, RequestError, Score, Status
@@ -46,13 +46,13 @@ class Weights:
     """The weights a presented path was planned with: ``w`` one per cell (``row * W + col``),
     ``u`` one per motion primitive (7). Copies, safe to keep."""
 
-    w: array
-    u: array
+    w: "array[float]"
+    u: "array[float]"
 
 
-CorrectFn = Callable[[Task, array, Weights], Optional[Sequence[int]]]
+CorrectFn = Callable[[Task, "array[int]", Weights], Optional[Sequence[int]]]
 """``correct(task, presented, weights) -> corrected path or None (accept)``."""
-ScoreFn = Callable[[List[Task], List[array]], Sequence[float]]
+ScoreFn = Callable[[List[Task], List["array[int]"]], Sequence[float]]
 """``score(tasks, paths) -> relative errors C(P) / C(P*) - 1, one per task``."""
 
 
@@ -79,7 +79,7 @@ def user_args(ns: argparse.Namespace) -> UserArgs:
     return UserArgs(ns.run_id, ns.map, ns.downsample, ns.seed)
 
 
-def _iox():
+def _iox() -> Any:
     try:
         import iceoryx2  # noqa: PLC0415 (imported late so the protocol module needs no iceoryx2)
     except ImportError as e:  # pragma: no cover - depends on the environment
@@ -90,10 +90,14 @@ def _iox():
     return iceoryx2
 
 
-def _attr(obj, name):
+def _attr(obj: Any, name: str) -> Any:
     """A property of the bindings that may also be a method."""
     value = getattr(obj, name)
     return value() if callable(value) else value
+
+
+class ServeError(RuntimeError):
+    """The user service could not be opened: the message names the service and the step."""
 
 
 def check_run_id(run_id: str) -> None:
@@ -165,7 +169,7 @@ class Responder:
             return error_response(header, Status.FAILED, f"{type(e).__name__}: {e}"), Layout()
         return response, layout
 
-    def _check_vertices(self, values: array, slot: str) -> None:
+    def _check_vertices(self, values: "array[int]", slot: str) -> None:
         if self.vertices is None:
             return
         for i, v in enumerate(values):
@@ -276,8 +280,21 @@ class UserServer:
         self.responder = Responder(correct, score, info=info, cells=cells, vertices=vertices)
         self.requests = 0
         self._stop = False
-        iox2 = _iox()
-        self._iox2 = iox2
+        self._iox2 = _iox()
+        # iceoryx2's ports, services and node (the bindings are untyped).
+        self._server: Any = None
+        self._notifier: Any = None
+        self._listener: Any = None
+        self._step = "create the node"
+        try:
+            self._open()
+        except Exception as e:  # iceoryx2's errors: name the service and the step
+            self.close()
+            raise ServeError(f"lfc/{run_id}/user: cannot {self._step}: {type(e).__name__}: {e}") from None
+
+    def _open(self) -> None:
+        iox2, run_id = self._iox2, self.run_id
+        self._step = "create the node"
         cfg = iox2.config.default()
         cfg.global_cfg.prefix = iox2.FileName.new(f"lfc.{run_id}.")
         rr_defaults = cfg.defaults.request_response
@@ -292,6 +309,7 @@ class UserServer:
         )
         base = f"lfc/{run_id}/user"
         u64 = iox2.Slice[ctypes.c_uint64]
+        self._step = "open the request-response service (are the types those of docs/USER_PROTOCOL.md?)"
         self._rr = (
             self._node.service_builder(iox2.ServiceName.new(base))
             .request_response(u64, u64)
@@ -307,9 +325,11 @@ class UserServer:
             .enable_fire_and_forget_requests(False)
             .open_or_create()
         )
+        self._step = "open the event services"
         self._req = self._event(f"{base}/req")
         self._resp = self._event(f"{base}/resp")
         # In this order: a visible server implies its listener (the orchestrator waits for both).
+        self._step = "create the listener, notifier and server port (is another user serving this run?)"
         self._listener = self._req.listener_builder().create()
         self._notifier = (
             self._resp.notifier_builder().default_event_id(iox2.EventId.new(p.EVENT_DATA)).create()
@@ -322,7 +342,7 @@ class UserServer:
             .create()
         )
 
-    def _event(self, name: str):
+    def _event(self, name: str) -> Any:
         iox2 = self._iox2
         return (
             self._node.service_builder(iox2.ServiceName.new(name))
@@ -339,7 +359,7 @@ class UserServer:
     def __enter__(self) -> "UserServer":
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     def stop(self) -> None:
@@ -421,12 +441,12 @@ class UserServer:
             if shutdown:
                 return True
 
-    def _answer(self, active, header: p.RequestHeader) -> None:
+    def _answer(self, active: Any, header: p.RequestHeader) -> None:
         words = int(_attr(active, "header").number_of_elements)
         response, layout = self.responder.respond(header, int(_attr(active, "payload_ptr")), words)
         self._send(active, response, layout)
 
-    def _send(self, active, header: p.ResponseHeader, layout: Layout) -> None:
+    def _send(self, active: Any, header: p.ResponseHeader, layout: Layout) -> None:
         loan = active.loan_slice_uninit(layout.words())
         layout.write(int(_attr(loan, "payload_ptr")), header)
         ctypes.memmove(int(_attr(loan, "user_header_ptr")), ctypes.addressof(header), ctypes.sizeof(header))

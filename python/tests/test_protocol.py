@@ -180,3 +180,31 @@ class Answers(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class RandomRequests(unittest.TestCase):
+    """Damaged and random requests: every one gets a response, none raises."""
+
+    def test_random_headers_and_payloads_never_raise(self):
+        import random
+
+        rng = random.Random(11)
+        responder = Responder(lambda t, path, w: list(path), lambda tasks, paths: [0.0] * len(tasks), cells=6, vertices=24)
+        kinds = [p.Kind.HELLO, p.Kind.CORRECT, p.Kind.SCORE, p.Kind.SHUTDOWN, p.Kind.PLAN, 12345]
+        statuses = set()
+        for _ in range(3000):
+            words = rng.choice([0, 1, 3, 8, 40])
+            buf = (ctypes.c_uint64 * max(words, 1))(*[rng.getrandbits(64) for _ in range(max(words, 1))])
+            header = p.RequestHeader(version=rng.choice([1, 1, 1, 0, 2**32 - 1]), kind=rng.choice(kinds), sequence=rng.getrandbits(64))
+            for i in range(4):
+                header.scalars[i] = rng.choice([0.0, 1.0, 3.0, -1.0, 0.5, float("nan"), 1e300])
+            for slot in range(p.MAX_SECTIONS):
+                header.sections[slot].offset = rng.choice([0, 1, 2, rng.getrandbits(32)])
+                header.sections[slot].len = rng.choice([0, 1, 2, 6, 7, rng.getrandbits(32)])
+            response, layout = responder.respond(header, ctypes.addressof(buf), words)
+            self.assertEqual((response.kind, response.sequence), (header.kind, header.sequence))
+            if response.status != p.Status.OK:
+                self.assertEqual(layout.words(), 0)
+                self.assertGreater(response.message_len, 0)
+            statuses.add(response.status)
+        self.assertTrue({p.Status.OK, p.Status.MALFORMED, p.Status.BAD_VERSION, p.Status.UNKNOWN_KIND} <= statuses, statuses)
