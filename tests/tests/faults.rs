@@ -77,6 +77,16 @@ fn bad_input_is_one_line_and_exit_code_2() {
     assert_input_error(&["map", "--map", yaml.to_str().unwrap()], "bad.pgm");
     assert_input_error(&["map", "--map", noimage.to_str().unwrap()], "gone.pgm");
     assert_input_error(&["plan", "--from", "0,0,0", "--to", "30,20,0"], "--from");
+    let nowhere = dir.join("no/such/dir/x");
+    assert_input_error(
+        &["preferences", "--out", nowhere.to_str().unwrap()],
+        "--out",
+    );
+    assert_input_error(
+        &["preferences", "--constraints", "61", "--out", o],
+        "--constraints",
+    );
+    assert_input_error(&["map", "--export", nowhere.to_str().unwrap()], "--export");
     assert_input_error(&["run", "--method", "magic", "--out", o], "--method");
     // a corrupt resume file
     let resume = dir.join("resume");
@@ -207,6 +217,13 @@ fn a_killed_child_stops_the_run_with_exit_3_and_resume_finishes_it_exactly() {
             csv.lines().count(),
             1 + 13,
             "one row per iteration, none twice:\n{csv}"
+        );
+        let answers =
+            |d: &Path| std::fs::read_to_string(d.join("answers/run-run-0.jsonl")).unwrap();
+        assert_eq!(
+            answers(&dir),
+            answers(&reference),
+            "resumed after killing {victim}: the same answers, each once"
         );
         exercised += 1;
     }
