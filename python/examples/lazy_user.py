@@ -67,7 +67,13 @@ class LazyUser:
         errors = []
         for i, (task, path) in enumerate(zip(tasks, paths)):
             best_cost, _ = self.optimum(task.start, task.goal)
-            errors.append(self.cost_of(task, path, f"path {i}") / best_cost - 1.0)
+            cost = self.cost_of(task, path, f"path {i}")
+            if best_cost <= 0.0:  # only the empty path (start = goal) costs 0
+                if cost > 0.0:
+                    raise RequestError(Status.INVALID_VALUE, f"path {i}: task {task.start} -> {task.goal} costs 0 at best")
+                errors.append(0.0)
+            else:
+                errors.append(cost / best_cost - 1.0)
         return errors
 
 
@@ -80,10 +86,10 @@ def main() -> int:
     args = parser.parse_args()
     try:
         motion = tuple(float(x) for x in args.motion.split(","))
-        if len(motion) != 3 or any(not (x >= 0.0) for x in motion):
+        if len(motion) != 3 or any(not (0.0 < x < float("inf")) for x in motion):
             raise ValueError
     except ValueError:
-        parser.error(f"--motion {args.motion!r}: expected three numbers >= 0, straight,right,left")
+        parser.error(f"--motion {args.motion!r}: expected three numbers > 0, straight,right,left")
     if not args.threshold >= 0.0:
         parser.error(f"--threshold {args.threshold}: expected a number >= 0")
     try:

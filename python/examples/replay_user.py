@@ -6,7 +6,8 @@ JSON object a line: ``iteration``, ``task``, ``presented``, ``answer`` = accept 
 malformed, ``path``). Given such a file (``--answers``), this user gives the same answers
 again, so a session with a real person can be replayed exactly: run the orchestrator with the
 same configuration and seed, and the trial learns the same weights. It has no hidden truth:
-SCORE gets UNSUPPORTED. A presented path that differs from the recorded one means the replay
+SCORE gets UNSUPPORTED; a correction the orchestrator rejected then is answered with an error
+now, which the trial takes as the same rejection. A presented path that differs from the recorded one means the replay
 has diverged: it is reported on stderr, and with ``--strict`` answered with an error.
 
     orchestrator run --seed 7 --user-cmd "python python/examples/replay_user.py --answers out/answers/run-run-0.jsonl"
@@ -17,33 +18,52 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Dict
+from typing import Any, Dict, List
 
 import lfc_user
 from lfc_user.protocol import RequestError, Status
 
 
-def load_answers(path: str) -> Dict[int, dict]:
+def _ids(value: Any, what: str) -> List[int]:
+    if not isinstance(value, list) or any(isinstance(v, bool) or not isinstance(v, int) or v < 0 for v in value):
+        raise ValueError(f"{what}: expected a list of vertex ids")
+    return value
+
+
+def load_answers(path: str) -> Dict[int, Dict[str, Any]]:
     """The recorded answers by iteration; ValueError naming the file and line."""
-    answers: Dict[int, dict] = {}
+    answers: Dict[int, Dict[str, Any]] = {}
     with open(path, encoding="utf-8") as f:
         for line_no, line in enumerate(f, start=1):
             if not line.strip():
                 continue
             try:
                 rec = json.loads(line)
-                k = int(rec["iteration"])
-                task = [int(v) for v in rec["task"]]
-                presented = [int(v) for v in rec["presented"]]
-                answer = str(rec["answer"])
-                path_ = [int(v) for v in rec.get("path", [])]
+                if not isinstance(rec, dict):
+                    raise ValueError("not a JSON object")
+                k = rec["iteration"]
+                if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+                    raise ValueError(f"iteration {k!r}: expected a whole number >= 1")
+                task = _ids(rec["task"], "task")
+                if len(task) != 2:
+                    raise ValueError(f"task {task}: expected [start, goal]")
+                answer = rec["answer"]
+                if answer not in ("accept", "correct", "malformed"):
+                    raise ValueError(f"answer {answer!r}: expected accept, correct or malformed")
+                entry = {
+                    "task": task,
+                    "presented": _ids(rec["presented"], "presented"),
+                    "answer": answer,
+                    "path": _ids(rec.get("path", []), "path"),
+                    "outcome": str(rec.get("outcome", "")),
+                }
             except (ValueError, KeyError, TypeError) as e:
                 raise ValueError(
                     f"{path}:{line_no}: expected a JSON object with iteration, task, presented, answer and path ({e})"
                 ) from None
-            if answer not in ("accept", "correct", "malformed") or len(task) != 2:
-                raise ValueError(f"{path}:{line_no}: answer {answer!r} with task {task}: expected accept, correct or malformed and [start, goal]")
-            answers[k] = {"task": task, "presented": presented, "answer": answer, "path": path_}
+            if k in answers:
+                raise ValueError(f"{path}:{line_no}: iteration {k} is recorded twice")
+            answers[k] = entry
     return answers
 
 
@@ -77,6 +97,10 @@ def main() -> int:
             return None
         if rec["answer"] == "malformed":
             raise RequestError(Status.FAILED, f"iteration {task.iteration}: the recorded answer was malformed")
+        if rec["outcome"].startswith("rejected"):
+            # Rejected then, perhaps by a check this replay cannot repeat (the recorded user's
+            # own score): an error has the same effect on the trial, a rejection.
+            raise RequestError(Status.INVALID_VALUE, f"iteration {task.iteration}: recorded as {rec['outcome']}")
         return rec["path"]
 
     try:

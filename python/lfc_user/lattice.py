@@ -67,6 +67,8 @@ class CostMap:
             width, height, pixels = parse_movingai(text, "<embedded campus>")
         else:
             path = Path(source)
+            if path.suffix.lower() not in (".map", ".yaml", ".yml"):
+                raise MapError(f"map `{source}`: expected `campus` or a Moving AI `.map` file")
             if path.suffix.lower() in (".yaml", ".yml"):
                 raise MapError(
                     f"{source}: lfc_user reads `campus` and Moving AI .map files; write this ROS map "
@@ -83,7 +85,10 @@ class CostMap:
 
 def parse_movingai(text: str, name: str) -> Tuple[int, int, List[bool]]:
     """Width, height and the not-free mask of a Moving AI map."""
-    lines = text.splitlines()
+    # Lines as Rust's str::lines gives them: split at \n, a trailing \r dropped.
+    lines = [line[:-1] if line.endswith("\r") else line for line in text.split("\n")]
+    if lines and lines[-1] == "":
+        lines.pop()
     width = height = None
     i = 0
     while i < len(lines):
@@ -95,12 +100,10 @@ def parse_movingai(text: str, name: str) -> Tuple[int, int, List[bool]]:
         if words[0] == "type" and len(words) >= 2:
             continue
         if words[0] in ("height", "width") and len(words) >= 2:
-            try:
-                value = int(words[1])
-            except ValueError:
-                raise MapError(f"{name}:{i}: `{line}`: expected a whole number") from None
-            if value <= 0:
-                raise MapError(f"{name}:{i}: `{line}`: expected a positive size")
+            digits = words[1][1:] if words[1].startswith("+") else words[1]
+            value = int(digits) if digits.isascii() and digits.isdigit() else 0
+            if not 0 < value <= 1 << 16:
+                raise MapError(f"{name}:{i}: `{line}`: expected a whole number from 1 to 65536")
             if words[0] == "height":
                 height = value
             else:
@@ -168,7 +171,10 @@ class Primitive:
     def length(self) -> float:
         """Length of the swept polyline, in cells (= travel time ``t_l`` at 1 cell/s)."""
         pts = self.polyline
-        return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:]))
+        total = 0.0
+        for a, b in zip(pts, pts[1:]):  # left to right, as Rust sums (Python >= 3.12's sum()
+            total += math.hypot(b[0] - a[0], b[1] - a[1])  # compensates, which differs)
+        return total
 
 
 def paper_primitives() -> List[Primitive]:
@@ -362,7 +368,10 @@ class Lattice:
 
     def path_cost(self, path: Sequence[int], w: Sequence[float], u: Sequence[float]) -> float:
         """``C(P, w, u)``: the sum of the edge costs (paper eq. 2)."""
-        return sum(self.edge_cost(v, l, w, u) for v, l in zip(path, self.primitives_of(path)))
+        total = 0.0
+        for v, l in zip(path, self.primitives_of(path)):
+            total += self.edge_cost(v, l, w, u)
+        return total
 
     def costs(self, w: Sequence[float], u: Sequence[float]) -> "EdgeCosts":
         """Every edge's cost under ``w``, ``u``, computed once, for many searches."""

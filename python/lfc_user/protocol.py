@@ -9,6 +9,7 @@ they can be tested (and fuzzed) without shared memory.
 from __future__ import annotations
 
 import ctypes
+import operator
 from array import array
 from dataclasses import dataclass, field
 from typing import Any, List, Sequence, Tuple
@@ -163,7 +164,7 @@ class RequestError(Exception):
     def __init__(self, status: int, message: str) -> None:
         super().__init__(message)
         self.status = status
-        self.message = message
+        self.message = str(message)
 
 
 def unsupported(message: str) -> RequestError:
@@ -187,9 +188,8 @@ class PayloadReader:
         for slot, s in enumerate(sections):
             offset, length = int(s.offset), int(s.len)
             self._sections.append((offset, length))
-            if length == 0:
-                continue
-            # Even as u32 (ceil(len / 2) words, the smaller reading) it must fit.
+            # Every slot, empty ones too, must fit even as u32 (ceil(len / 2) words, the
+            # smaller reading), as the Rust reader requires.
             if offset + (length + 1) // 2 > words:
                 raise RequestError(
                     Status.MALFORMED,
@@ -198,8 +198,6 @@ class PayloadReader:
 
     def _section(self, slot: int, bytes_per_element: int) -> Tuple[int, int]:
         offset, length = self._sections[slot]
-        if length == 0:
-            return offset, 0
         if offset * 8 + length * bytes_per_element > self._words * 8:
             raise RequestError(
                 Status.MALFORMED,
@@ -255,9 +253,9 @@ class Layout:
     parts: "List[Tuple[int, str, array[Any]]]" = field(default_factory=list)
 
     def u32(self, slot: int, values: Sequence[int]) -> "Layout":
-        """Add a u32 section (values are checked to fit in 32 bits)."""
+        """Add a u32 section: whole numbers (``int``, numpy integers) that fit in 32 bits."""
         try:
-            data = array("I", values)
+            data = array("I", (_whole(v) for v in values))
         except (OverflowError, TypeError) as e:
             raise RequestError(
                 Status.INVALID_VALUE,
@@ -293,6 +291,12 @@ class Layout:
             pad = 8 * _words_of(kind, length) - len(data)
             if pad:
                 ctypes.memset(address + 8 * offset + len(data), 0, pad)
+
+
+def _whole(v: Any) -> int:
+    if isinstance(v, bool):
+        raise TypeError(f"{v!r} is a bool, not a vertex id")
+    return operator.index(v)  # ints and numpy integers; floats and strings raise TypeError
 
 
 def _words_of(kind: str, n: int) -> int:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import math
 import os
 import signal
 import sys
@@ -18,7 +19,7 @@ import time
 import traceback
 from array import array
 from dataclasses import dataclass
-from typing import Any, Callable, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 from . import protocol as p
 from .protocol import Correct, Kind, Layout, PayloadReader, RequestError, Score, Status
@@ -182,9 +183,9 @@ class Responder:
 
     def _correct(self, header: p.RequestHeader, reader: PayloadReader, layout: Layout) -> int:
         k = header.scalars[0]
-        if not (k >= 0 and float(k).is_integer()):
+        if not (0 <= k <= 2.0**53 and float(k).is_integer()):
             raise RequestError(
-                Status.INVALID_VALUE, f"scalars[0] = {k}: the iteration must be a whole number >= 0"
+                Status.INVALID_VALUE, f"scalars[0] = {k}: the iteration must be a whole number from 0 to 2^53"
             )
         task = reader.u32_exact(Correct.TASK, 2, "TASK")
         presented = reader.u32(Correct.PATH)
@@ -207,11 +208,9 @@ class Responder:
         answer = self.correct_fn(Task(task[0], task[1], int(k)), presented, Weights(w, u))
         if answer is None:
             return Correct.ACCEPT
-        try:
-            path = [int(v) for v in answer]
-        except (TypeError, ValueError) as e:
-            raise TypeError(f"correct() returned {type(answer).__name__}: expected vertex ids or None ({e})") from None
-        layout.u32(Correct.CORRECTION, path)
+        if isinstance(answer, (str, bytes)):
+            raise TypeError(f"correct() returned {type(answer).__name__}: expected vertex ids or None")
+        layout.u32(Correct.CORRECTION, list(answer))
         return Correct.CORRECTED
 
     def _score(self, reader: PayloadReader, layout: Layout) -> None:
@@ -237,6 +236,9 @@ class Responder:
         errors = [float(e) for e in self.score_fn(task_list, paths)]
         if len(errors) != n:
             raise ValueError(f"score() returned {len(errors)} errors for {n} tasks")
+        bad = next((i for i, e in enumerate(errors) if not math.isfinite(e)), None)
+        if bad is not None:
+            raise ValueError(f"score() returned {errors[bad]} for task {bad}: expected a finite relative error")
         layout.f64(Score.ERRORS, [0.0 if e <= 1e-9 else e for e in errors])
 
 
@@ -244,10 +246,15 @@ class Responder:
 def error_response(request: p.RequestHeader, status: int, message: str) -> p.ResponseHeader:
     """The error response to ``request`` (logged on stderr, but for UNSUPPORTED): its kind and sequence,
     ``status`` and the message, nothing else."""
+    if not (isinstance(status, int) and 0 < status < 2**32):
+        # OK would read as an accept, and a status must be a u32: a misused RequestError
+        # (or a bug) is answered FAILED, as the Rust server does.
+        message = f"{message} (status {status!r} is not an error code)"
+        status = Status.FAILED
     header = p.ResponseHeader(
         version=p.PROTOCOL_VERSION, kind=request.kind, sequence=request.sequence, status=status
     )
-    header.set_message(message)
+    header.set_message(str(message))
     if status != Status.UNSUPPORTED:  # expected of a user without a hidden truth: not news
         print(
             f"lfc_user: request {request.sequence} (kind {request.kind}): {Status.name(status)}: {message}",
@@ -367,11 +374,14 @@ class UserServer:
         self._stop = True
 
     def serve(self, parent_pid: Optional[int] = None) -> str:
-        """Serve until SHUTDOWN, :meth:`stop`, the client's death or the parent's (when its pid
-        is no longer ``parent_pid``, by default ``$LFC_PARENT_PID``). Returns why it stopped:
+        """Serve until SHUTDOWN, :meth:`stop`, the client's death or the parent's: when the
+        process's own parent changes (it died) or the process ``parent_pid`` (by default
+        ``$LFC_PARENT_PID``, the orchestrator) no longer exists, so that a user started through
+        a wrapper (a shell script, ``conda run``) still serves. Returns why it stopped:
         ``shutdown``, ``stopped``, ``client-died`` or ``parent-gone``."""
         if parent_pid is None and os.environ.get("LFC_PARENT_PID", "").isdigit():
             parent_pid = int(os.environ["LFC_PARENT_PID"])
+        own_parent = os.getppid()
         poll_s = _poll_window()
         tick = self._iox2.Duration.from_millis(int(SERVE_TICK_S * 1000))
         while True:
@@ -379,7 +389,7 @@ class UserServer:
                 return "shutdown"
             if self._stop:
                 return "stopped"
-            if parent_pid is not None and os.getppid() != parent_pid:
+            if os.getppid() != own_parent or (parent_pid is not None and not _alive(parent_pid)):
                 return "parent-gone"
             polled = time.monotonic()
             pending = False
@@ -454,6 +464,16 @@ class UserServer:
 
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # it exists, owned by someone else
+        return True
+    return True
+
+
 def _poll_window() -> float:
     raw = os.environ.get("LFC_POLL_MS", "").strip()
     return (int(raw) if raw.isdigit() else 10) / 1000.0
@@ -470,15 +490,16 @@ def serve(
 ) -> str:
     """Serve the user service of ``run_id`` until SHUTDOWN (or SIGTERM / SIGINT, the client's
     death, the parent's death), then release everything. Returns why it stopped."""
-    with UserServer(run_id, correct, score, info=info, cells=cells, vertices=vertices) as server:
-        previous = {}
+    server = UserServer(run_id, correct, score, info=info, cells=cells, vertices=vertices)
+    previous: Dict[signal.Signals, Any] = {}
+    try:
         for sig in (signal.SIGTERM, signal.SIGINT):
             try:
                 previous[sig] = signal.signal(sig, lambda *_: server.stop())
             except ValueError:  # not the main thread: the caller handles signals
                 pass
-        try:
-            return server.serve()
-        finally:
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
+        return server.serve()
+    finally:
+        server.close()  # before the old handlers return: a signal now only sets the flag
+        for old_sig, handler in previous.items():
+            signal.signal(old_sig, handler)

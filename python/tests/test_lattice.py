@@ -14,7 +14,7 @@ import tempfile
 import unittest
 from pathlib import Path
 
-from lfc_user.lattice import HEADINGS, CostMap, Lattice, PathError, paper_primitives, footprint
+from lfc_user.lattice import HEADINGS, CostMap, Lattice, MapError, PathError, footprint, paper_primitives
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -52,6 +52,32 @@ class Geometry(unittest.TestCase):
             lat.path_cost([start, start], ec.w, ec.u)
         with self.assertRaises(PathError):
             lat.path_cost([lat.num_vertices], ec.w, ec.u)
+
+
+class Maps(unittest.TestCase):
+    def test_moving_ai_files_are_read_as_the_rust_planner_reads_them(self):
+        with tempfile.TemporaryDirectory() as d:
+            def load(name, text):
+                path = os.path.join(d, name)
+                with open(path, "w", newline="") as f:
+                    f.write(text)
+                return CostMap.load(path)
+
+            crlf = load("crlf.map", "type octile\r\nheight 2\r\nwidth 3\r\nmap\r\n..@\r\n@..\r\n")
+            self.assertEqual((crlf.width, crlf.height), (3, 2))
+            self.assertEqual(crlf.obstacle, (False, False, True, True, False, False))
+            for name, text, needle in [
+                ("under.map", "height 1_0\nwidth 3\nmap\n", "1 to 65536"),
+                ("huge.map", "height 70000\nwidth 3\nmap\n", "1 to 65536"),
+                ("short.map", "height 2\nwidth 3\nmap\n...\n", "rows"),
+                ("wide.map", "height 1\nwidth 3\nmap\n....\n", "width 3"),
+                ("char.map", "height 1\nwidth 3\nmap\n.x.\n", "terrain"),
+                ("grid.txt", "height 1\nwidth 3\nmap\n...\n", "Moving AI"),
+            ]:
+                with self.assertRaises(MapError) as e:
+                    load(name, text)
+                self.assertIn(needle, str(e.exception), name)
+                self.assertIn(name, str(e.exception))
 
 
 class AgainstRust(unittest.TestCase):

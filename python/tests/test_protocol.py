@@ -155,6 +155,27 @@ class Answers(unittest.TestCase):
         h, _ = answer(Responder(lambda t, path, w: [1, -1]), *correct_request())
         self.assertEqual(h.status, p.Status.INVALID_VALUE)
 
+    def test_misused_errors_and_bad_return_values_are_answered_not_raised(self):
+        cases = [
+            (lambda t, path, w: (_ for _ in ()).throw(p.RequestError(p.Status.OK, "fine?")), p.Status.FAILED),
+            (lambda t, path, w: (_ for _ in ()).throw(p.RequestError("INVALID", ValueError("x"))), p.Status.FAILED),
+            (lambda t, path, w: (_ for _ in ()).throw(p.RequestError(-1, "x")), p.Status.FAILED),
+            (lambda t, path, w: [8, 1.7], p.Status.INVALID_VALUE),
+            (lambda t, path, w: [8, True], p.Status.INVALID_VALUE),
+            (lambda t, path, w: "812", p.Status.FAILED),
+        ]
+        for fn, status in cases:
+            h, layout = answer(Responder(fn), *correct_request())
+            self.assertEqual((h.status, h.flags, layout.words()), (status, 0, 0), h.text())
+        h, _ = answer(self.responder, *correct_request(iteration=2.0**60))
+        self.assertEqual(h.status, p.Status.INVALID_VALUE)
+
+    def test_an_empty_section_outside_the_payload_is_malformed_too(self):
+        header, buf, words = request(p.Kind.HELLO)
+        header.sections[3].offset = 100
+        h, _ = answer(self.responder, header, buf, words)
+        self.assertEqual(h.status, p.Status.MALFORMED)
+
     def test_score_reads_tasks_and_paths_and_zeroes_tiny_errors(self):
         got = []
 
@@ -172,6 +193,10 @@ class Answers(unittest.TestCase):
         bad = p.Layout().u32(p.Score.TASKS, [1, 2]).u32(p.Score.PATH_OFFSETS, [0, 5]).u32(p.Score.VERTICES, [1, 2])
         h, _ = answer(r, *request(p.Kind.SCORE, bad))
         self.assertEqual(h.status, p.Status.MALFORMED)
+        nan = Responder(lambda *a: None, lambda tasks, paths: [float("nan")] * len(tasks))
+        h, _ = answer(nan, *request(p.Kind.SCORE, layout))
+        self.assertEqual(h.status, p.Status.FAILED)
+        self.assertIn("finite", h.text())
         odd = p.Layout().u32(p.Score.TASKS, [1, 2, 3]).u32(p.Score.PATH_OFFSETS, [0, 1]).u32(p.Score.VERTICES, [1])
         h, _ = answer(r, *request(p.Kind.SCORE, odd))
         self.assertEqual(h.status, p.Status.MALFORMED)

@@ -459,3 +459,20 @@ fn the_documented_minimal_user_runs_a_trial_and_holds_assumption_1() {
     }
     assert!(files_of_runs_of(pid).is_empty());
 }
+
+#[test]
+fn a_python_user_behind_a_wrapper_that_forks_still_serves() {
+    // `sh -c '…; exit $?'` forks the interpreter: its parent is the shell, not the
+    // orchestrator, as with launchers such as `conda run`.
+    let Some(py) = python() else { return };
+    let dir = temp("wrapped");
+    let cmd = format!(
+        "sh -c '{} {} \"$@\"; exit $?' sh",
+        py.display(),
+        root().join("python/examples/minimal_user.py").display()
+    );
+    let (state, pid) = run_with_user(&dir, 4, 3, &cmd);
+    assert!(state.finished());
+    assert_eq!(state.answers.len(), 3);
+    assert!(files_of_runs_of(pid).is_empty());
+}
