@@ -25,25 +25,28 @@ CTYPE_OF = {
 }
 
 
-def table(name):
-    """The body rows of the table after ``<!-- check: name -->``, cells trimmed, backticks removed."""
+def rows_after(line_text):
+    """The body rows (header and separator dropped) of the first table after the line
+    ``line_text``, cells trimmed, backticks removed."""
     lines = DOC.read_text(encoding="utf-8").splitlines()
-    marker = f"<!-- check: {name} -->"
-    if marker not in [line.strip() for line in lines]:
-        raise AssertionError(f"{DOC}: no table marked {marker}")
-    i = [line.strip() for line in lines].index(marker) + 1
+    stripped = [line.strip() for line in lines]
+    if line_text not in stripped:
+        raise AssertionError(f"{DOC}: no line {line_text!r}")
     rows = []
-    while i < len(lines):
-        t = lines[i].strip()
-        i += 1
+    for t in stripped[stripped.index(line_text) + 1 :]:
         if not t.startswith("|"):
             if rows:
                 break
             continue
         rows.append([c.strip().replace("`", "") for c in t.strip("|").split("|")])
-    assert len(rows) > 2, f"table {name} is empty"
-    assert set("".join(rows[1])) <= {"-"}, f"table {name}: second row is not a separator"
+    assert len(rows) > 2, f"the table after {line_text!r} is empty"
+    assert set("".join(rows[1])) <= {"-"}, f"the table after {line_text!r}: second row is not a separator"
     return rows[2:]
+
+
+def table(name):
+    """The body rows of the table marked ``<!-- check: name -->``."""
+    return rows_after(f"<!-- check: {name} -->")
 
 
 class Layout(unittest.TestCase):
@@ -118,29 +121,13 @@ class Layout(unittest.TestCase):
             self.assertIn(type_, ("u32", "f64"))
 
     def test_qos_values_match_the_document(self):
-        rows = {r[0]: r[1] for r in table_plain("### QoS")}
+        rows = {r[0]: r[1] for r in rows_after("### QoS")}
         self.assertEqual(int(rows["request-response max_nodes"]), p.MAX_NODES)
         self.assertEqual(int(rows["event max_listeners / max_notifiers"].split("/")[0]), 2)
         self.assertEqual(int(rows["event event_id_max_value"]), p.EVENT_ID_MAX)
         self.assertEqual(int(rows["event notifier_dead_event"]), p.EVENT_DEAD)
         self.assertEqual(int(rows["event notifier_dropped_event"]), p.EVENT_DROPPED)
         self.assertTrue(rows["server/client initial_max_slice_len"].startswith(str(p.INITIAL_SLICE_WORDS)))
-
-
-def table_plain(heading):
-    """The body rows of the first table after the line ``heading``."""
-    lines = DOC.read_text(encoding="utf-8").splitlines()
-    i = [line.strip() for line in lines].index(heading) + 1
-    rows = []
-    while i < len(lines):
-        t = lines[i].strip()
-        i += 1
-        if not t.startswith("|"):
-            if rows:
-                break
-            continue
-        rows.append([c.strip().replace("`", "") for c in t.strip("|").split("|")])
-    return rows[2:]
 
 
 if __name__ == "__main__":

@@ -468,31 +468,24 @@ pub fn python_user_rows(args: &BenchArgs) -> Result<Vec<Row>> {
         measured.push((label, median_iqr(&walls), median_iqr(&overheads)));
     }
     let (py, rust) = (&measured[0], &measured[1]);
+    let row = |what: &str, (value, spread): (f64, f64), baseline: f64| {
+        Row {
+            spread,
+            ..Row::quantity(format!("{what}, {}", py.0), value, "µs")
+        }
+        .against(rust.0, baseline)
+    };
     Ok(vec![
-        Row {
-            name: format!(
-                "user requests of one iteration (CORRECT + 2 SCORE of 30 paths), {}",
-                py.0
-            ),
-            value: py.1 .0,
-            unit: "µs".into(),
-            spread: py.1 .1,
-            baseline: Some(rust.0.into()),
-            baseline_value: Some(rust.1 .0),
-            ratio: Some(py.1 .0 / rust.1 .0),
-        },
-        Row {
-            name: format!(
-                "  of which transport and protocol (wall minus the user's reported compute), {}",
-                py.0
-            ),
-            value: py.2 .0,
-            unit: "µs".into(),
-            spread: py.2 .1,
-            baseline: Some(rust.0.into()),
-            baseline_value: Some(rust.2 .0),
-            ratio: Some(py.2 .0 / rust.2 .0),
-        },
+        row(
+            "user requests of one iteration (CORRECT + 2 SCORE of 30 paths)",
+            py.1,
+            rust.1 .0,
+        ),
+        row(
+            "  of which transport and protocol (wall minus the user's reported compute)",
+            py.2,
+            rust.2 .0,
+        ),
     ])
 }
 
