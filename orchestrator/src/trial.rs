@@ -416,7 +416,8 @@ fn step(
     };
     state.answers.push(recorded);
     let outcome = judge(state, ports, record, clock, k, i, task, presented, q);
-    if let Some(last) = state.answers.last_mut() {
+    // (On an error the iteration is not saved, and neither is this answer.)
+    if let (Ok(()), Some(last)) = (&outcome, state.answers.last_mut()) {
         last.outcome = match record.event.as_str() {
             "corrected" => "learned".into(),
             "rejected" => format!("rejected: {}", record.detail),
