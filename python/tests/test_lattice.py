@@ -73,6 +73,7 @@ class Maps(unittest.TestCase):
                 ("wide.map", "height 1\nwidth 3\nmap\n....\n", "width 3"),
                 ("char.map", "height 1\nwidth 3\nmap\n.x.\n", "terrain"),
                 ("grid.txt", "height 1\nwidth 3\nmap\n...\n", "Moving AI"),
+                ("ros.yaml", "image: ros.pgm\n", "--export"),
             ]:
                 with self.assertRaises(MapError) as e:
                     load(name, text)
