@@ -316,6 +316,33 @@ fn connect(run: &RunId, child: &mut ChildProcess) -> Client {
     Client::connect_with(run, lfc_shared::USER, T, &mut child.liveness()).expect("connect")
 }
 
+/// Starts `program` as `name` with `args` in `run`, checks that its HELLO text starts with
+/// `hello` (when given), runs `check` with a connected client, sends SHUTDOWN, and asserts
+/// exit code 0 and that no file of the run is left.
+fn serve_checked(
+    program: &Path,
+    name: &str,
+    args: &[String],
+    run: &RunId,
+    hello: Option<&str>,
+    check: impl FnOnce(&mut Client, &mut ChildProcess),
+) {
+    let mut child = spawn(program, name, args);
+    {
+        let mut client = connect(run, &mut child);
+        if let Some(prefix) = hello {
+            let info = client.hello(T).expect("hello");
+            assert!(info.starts_with(prefix), "{info}");
+        }
+        check(&mut client, &mut child);
+        client.shutdown(T, &mut child.liveness()).expect("shutdown");
+    }
+    child
+        .wait_exit(Duration::from_secs(10))
+        .expect("exit code 0 after SHUTDOWN");
+    assert_clean(run);
+}
+
 /// Runs the common checks against a user process of `kind` with `seed`: 20 corrections checked
 /// against Assumption 1 (and, for `user_sim`, against the in-process session), the SCORE of all
 /// presented paths against the in-process scores, and the leak check.
@@ -441,25 +468,14 @@ fn expect_remote(result: Result<Wire, RpcError>, code: u32, needle: &str, what: 
 fn user_sim_answers_over_the_real_transport_and_exits_cleanly() {
     let (run, _guard) = fresh_run();
     let seed = 11;
-    let mut child = spawn(Path::new(BIN), "user_sim", &appended(&run, seed));
-    {
-        let mut client = connect(&run, &mut child);
-        let info = client.hello(T).expect("hello");
-        assert!(info.starts_with("user_sim optimal "), "{info}");
-        exercise(
-            &mut client,
-            &mut child,
-            "user_sim",
-            Kind::Optimal,
-            seed,
-            true,
-        );
-        client.shutdown(T, &mut child.liveness()).expect("shutdown");
-    }
-    child
-        .wait_exit(Duration::from_secs(10))
-        .expect("exit code 0 after SHUTDOWN");
-    assert_clean(&run);
+    serve_checked(
+        Path::new(BIN),
+        "user_sim",
+        &appended(&run, seed),
+        &run,
+        Some("user_sim optimal "),
+        |client, child| exercise(client, child, "user_sim", Kind::Optimal, seed, true),
+    );
 }
 
 #[test]
@@ -468,25 +484,14 @@ fn uniform_user_process_matches_the_in_process_session() {
     let seed = 5;
     let mut args = appended(&run, seed);
     args.extend(["--kind".into(), "uniform".into()]);
-    let mut child = spawn(Path::new(BIN), "user_sim", &args);
-    {
-        let mut client = connect(&run, &mut child);
-        assert!(client
-            .hello(T)
-            .expect("hello")
-            .starts_with("user_sim uniform "));
-        exercise(
-            &mut client,
-            &mut child,
-            "uniform user_sim",
-            Kind::Uniform,
-            seed,
-            true,
-        );
-        client.shutdown(T, &mut child.liveness()).expect("shutdown");
-    }
-    child.wait_exit(Duration::from_secs(10)).expect("exit 0");
-    assert_clean(&run);
+    serve_checked(
+        Path::new(BIN),
+        "user_sim",
+        &args,
+        &run,
+        Some("user_sim uniform "),
+        |client, child| exercise(client, child, "uniform user_sim", Kind::Uniform, seed, true),
+    );
 }
 
 #[test]
@@ -498,19 +503,17 @@ fn malformed_requests_get_errors_and_the_server_keeps_serving() {
     let p = presented_paths(&lattice, 2, 99);
     let (a, b) = (&p[0], &p[1]);
     let task = (a.task.start, a.task.goal);
-    let mut child = spawn(Path::new(BIN), "user_sim", &appended(&run, seed));
-    {
-        let mut c = connect(&run, &mut child);
-        let ch = &mut child;
+    let args = appended(&run, seed);
+    serve_checked(Path::new(BIN), "user_sim", &args, &run, None, |c, ch| {
         let short_w = &a.w[..a.w.len() - 1];
         expect_remote(
-            call_correct(&mut c, ch, 1.0, task, &a.path, short_w, &a.u),
+            call_correct(c, ch, 1.0, task, &a.path, short_w, &a.u),
             ErrorCode::MALFORMED,
             "w (slot 2",
             "w one short",
         );
         expect_remote(
-            call_correct(&mut c, ch, 1.0, task, &a.path, &a.w, &a.u[..3]),
+            call_correct(c, ch, 1.0, task, &a.path, &a.w, &a.u[..3]),
             ErrorCode::MALFORMED,
             "u (slot 3",
             "u too short",
@@ -518,25 +521,25 @@ fn malformed_requests_get_errors_and_the_server_keeps_serving() {
         let mut bad_path = a.path.clone();
         bad_path[1] = n + 7;
         expect_remote(
-            call_correct(&mut c, ch, 1.0, task, &bad_path, &a.w, &a.u),
+            call_correct(c, ch, 1.0, task, &bad_path, &a.w, &a.u),
             ErrorCode::OUT_OF_RANGE,
             &format!("vertex {}", n + 7),
             "path vertex out of range",
         );
         expect_remote(
-            call_correct(&mut c, ch, 1.0, (n, task.1), &a.path, &a.w, &a.u),
+            call_correct(c, ch, 1.0, (n, task.1), &a.path, &a.w, &a.u),
             ErrorCode::OUT_OF_RANGE,
             "task start",
             "task start out of range",
         );
         expect_remote(
-            call_correct(&mut c, ch, 1.0, task, &b.path, &a.w, &a.u),
+            call_correct(c, ch, 1.0, task, &b.path, &a.w, &a.u),
             ErrorCode::INVALID_VALUE,
             "expected it to start at",
             "path of another task",
         );
         expect_remote(
-            call_correct(&mut c, ch, 1.0, task, &[task.0, task.1], &a.w, &a.u),
+            call_correct(c, ch, 1.0, task, &[task.0, task.1], &a.w, &a.u),
             ErrorCode::INVALID_VALUE,
             "not a lattice path",
             "not a lattice path",
@@ -544,13 +547,13 @@ fn malformed_requests_get_errors_and_the_server_keeps_serving() {
         let mut nan_w = a.w.clone();
         nan_w[0] = f64::NAN;
         expect_remote(
-            call_correct(&mut c, ch, 1.0, task, &a.path, &nan_w, &a.u),
+            call_correct(c, ch, 1.0, task, &a.path, &nan_w, &a.u),
             ErrorCode::INVALID_VALUE,
             "planned with",
             "NaN weight",
         );
         expect_remote(
-            call_correct(&mut c, ch, -1.5, task, &a.path, &a.w, &a.u),
+            call_correct(c, ch, -1.5, task, &a.path, &a.w, &a.u),
             ErrorCode::INVALID_VALUE,
             "iteration",
             "bad iteration",
@@ -597,7 +600,7 @@ fn malformed_requests_get_errors_and_the_server_keeps_serving() {
         let mut bad_path = a.path.clone();
         bad_path[0] = u32::MAX;
         expect_remote(
-            call_score(&mut c, ch, &[task], &[bad_path]),
+            call_score(c, ch, &[task], &[bad_path]),
             ErrorCode::OUT_OF_RANGE,
             "task 0",
             "SCORE vertex out of range",
@@ -616,16 +619,12 @@ fn malformed_requests_get_errors_and_the_server_keeps_serving() {
             Ok(_) => panic!("kind 4242 was answered"),
         }
         // Still serving: a valid CORRECT and SCORE are answered.
-        let wire = call_correct(&mut c, ch, 1.0, task, &a.path, &a.w, &a.u).expect("valid CORRECT");
+        let wire = call_correct(c, ch, 1.0, task, &a.path, &a.w, &a.u).expect("valid CORRECT");
         let _ = wire.answer();
-        let wire =
-            call_score(&mut c, ch, &[task], std::slice::from_ref(&a.path)).expect("valid SCORE");
+        let wire = call_score(c, ch, &[task], std::slice::from_ref(&a.path)).expect("valid SCORE");
         assert_eq!(wire.errors().len(), 1);
         assert!(ch.check_alive().is_ok());
-        c.shutdown(T, &mut ch.liveness()).expect("shutdown");
-    }
-    child.wait_exit(Duration::from_secs(10)).expect("exit 0");
-    assert_clean(&run);
+    });
 }
 
 #[test]
@@ -646,23 +645,25 @@ fn hidden_weights_from_a_preferences_file() {
         Session::new(&map, &lattice, Kind::Optimal, Source::GridFile(&file), 4).expect("session");
     let mut args = appended(&run, 4);
     args.extend(["--preferences".into(), file.display().to_string()]);
-    let mut child = spawn(Path::new(BIN), "user_sim", &args);
-    {
-        let mut client = connect(&run, &mut child);
-        exercise_with(
-            &mut client,
-            &mut child,
-            "user_sim --preferences",
-            session,
-            &hidden,
-            4,
-            true,
-        );
-        client.shutdown(T, &mut child.liveness()).expect("shutdown");
-    }
-    child.wait_exit(Duration::from_secs(10)).expect("exit 0");
+    serve_checked(
+        Path::new(BIN),
+        "user_sim",
+        &args,
+        &run,
+        None,
+        |client, child| {
+            exercise_with(
+                client,
+                child,
+                "user_sim --preferences",
+                session,
+                &hidden,
+                4,
+                true,
+            )
+        },
+    );
     let _ = std::fs::remove_dir_all(&dir);
-    assert_clean(&run);
 }
 
 /// Runs `user_sim` with `args` and returns its exit code and stderr.
@@ -902,23 +903,14 @@ fn via_point_example_user_answers_over_the_real_transport() {
     let seed = 21;
     let mut args = appended(&run, seed);
     args.extend(["--constraints".into(), CONSTRAINTS.to_string()]);
-    let mut child = spawn(&program, "via_point_user", &args);
-    {
-        let mut client = connect(&run, &mut child);
-        let info = client.hello(T).expect("hello");
-        assert!(info.starts_with("via_point_user"), "{info}");
-        // Its answers differ from user_sim's, but must satisfy Assumption 1, and its scores
-        // equal user_sim's for the same seed (same hidden weights).
-        exercise(
-            &mut client,
-            &mut child,
-            "via_point_user",
-            Kind::Optimal,
-            seed,
-            false,
-        );
-        client.shutdown(T, &mut child.liveness()).expect("shutdown");
-    }
-    child.wait_exit(Duration::from_secs(10)).expect("exit 0");
-    assert_clean(&run);
+    // Its answers differ from user_sim's, but must satisfy Assumption 1, and its scores equal
+    // user_sim's for the same seed (same hidden weights).
+    serve_checked(
+        &program,
+        "via_point_user",
+        &args,
+        &run,
+        Some("via_point_user"),
+        |client, child| exercise(client, child, "via_point_user", Kind::Optimal, seed, false),
+    );
 }
