@@ -357,6 +357,26 @@ fn open_or_create_services(
     Ok(Services { rr, req, resp })
 }
 
+/// A listener on `listen` and a notifier on `notify` (default event id [`EVENT_DATA`]), in this
+/// order: a server listens on the request event and notifies the response event, a client the
+/// other way round.
+fn event_ports(
+    listen: &EventFactory<ipc::Service>,
+    notify: &EventFactory<ipc::Service>,
+    name: &str,
+) -> Result<(Listener<ipc::Service>, Notifier<ipc::Service>), RpcError> {
+    let listener = listen
+        .listener_builder()
+        .create()
+        .map_err(iox(name, "create listener"))?;
+    let notifier = notify
+        .notifier_builder()
+        .default_event_id(EventId::new(EVENT_DATA))
+        .create()
+        .map_err(iox(name, "create notifier"))?;
+    Ok((listener, notifier))
+}
+
 enum OpenOutcome {
     Open(Box<Services>),
     Missing,
@@ -501,17 +521,7 @@ impl Server {
         let name = naming::service_name(run, service)?;
         let node = node_for(&run.config(), &name, &format!("{service}-server"))?;
         let services = open_or_create_services(&node, run, service)?;
-        let listener = services
-            .req
-            .listener_builder()
-            .create()
-            .map_err(iox(&name, "create listener"))?;
-        let notifier = services
-            .resp
-            .notifier_builder()
-            .default_event_id(EventId::new(EVENT_DATA))
-            .create()
-            .map_err(iox(&name, "create notifier"))?;
+        let (listener, notifier) = event_ports(&services.req, &services.resp, &name)?;
         let server = services
             .rr
             .server_builder()
@@ -849,17 +859,7 @@ impl Client {
             }
             std::thread::sleep(Duration::from_millis(5));
         };
-        let listener = services
-            .resp
-            .listener_builder()
-            .create()
-            .map_err(iox(&name, "create listener"))?;
-        let notifier = services
-            .req
-            .notifier_builder()
-            .default_event_id(EventId::new(EVENT_DATA))
-            .create()
-            .map_err(iox(&name, "create notifier"))?;
+        let (listener, notifier) = event_ports(&services.resp, &services.req, &name)?;
         let client = services
             .rr
             .client_builder()
