@@ -132,13 +132,7 @@ where
             }
         }
         if p == 0 {
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 13))
-                .draw()
-                .map_err(|e| anyhow!("{e}"))?;
+            draw_legend(&mut chart)?;
         }
     }
     area.present().map_err(|e| anyhow!("{e}"))?;
@@ -375,13 +369,20 @@ pub fn scaling_plot(path: &Path, series: &[(&str, Vec<(f64, f64)>)]) -> Result<(
             .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
             .map_err(|x| anyhow!("{x}"))?;
     }
+    draw_legend(&mut chart)?;
+    root.present().map_err(|x| anyhow!("{x}"))?;
+    Ok(())
+}
+
+/// The legend of the labelled series, in the style of every figure here.
+fn draw_legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> Result<()> {
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 13))
         .draw()
-        .map_err(|x| anyhow!("{x}"))?;
-    root.present().map_err(|x| anyhow!("{x}"))?;
-    Ok(())
+        .map_err(|e| anyhow!("{e}"))
 }
