@@ -101,6 +101,18 @@ impl Handler for EchoHandler {
     }
 }
 
+/// True once `pid` no longer runs: gone, or a zombie (`Z`) or dead (`X`) nobody has reaped yet
+/// (Linux `/proc`).
+pub fn process_gone(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Err(_) => true,
+        Ok(stat) => stat
+            .rsplit_once(')')
+            .map(|(_, rest)| rest.trim_start().starts_with(['Z', 'X']))
+            .unwrap_or(true),
+    }
+}
+
 /// A real map in `../shared/maps/` beside the checkout (data from other projects, never copied
 /// into the repository), or `None` with a message when that folder is absent. Under `CI=true`
 /// a missing map panics, so CI cannot pass by skipping.

@@ -23,21 +23,10 @@ fn spawn_echo(run: &RunId, extra: &[&str]) -> ChildProcess {
     ChildProcess::spawn("echo", Path::new(BIN), &args).expect("spawn")
 }
 
-/// True once `pid` no longer runs (gone, or a zombie nobody reaps yet).
-fn process_gone(pid: u32) -> bool {
-    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-        Err(_) => true,
-        Ok(stat) => stat
-            .rsplit_once(')')
-            .map(|(_, rest)| rest.trim_start().starts_with(['Z', 'X']))
-            .unwrap_or(true),
-    }
-}
-
 fn wait_gone(pid: u32, within: Duration) -> Option<Duration> {
     let start = Instant::now();
     while start.elapsed() < within {
-        if process_gone(pid) {
+        if lfc_shared::testkit::process_gone(pid) {
             return Some(start.elapsed());
         }
         std::thread::sleep(Duration::from_millis(5));
@@ -164,7 +153,7 @@ fn orphaned_server_exits(pdeathsig: bool) {
         hello_pid(&mut client)
     };
     assert_ne!(server_pid, intermediate.pid());
-    assert!(!process_gone(server_pid));
+    assert!(!lfc_shared::testkit::process_gone(server_pid));
     intermediate.kill().unwrap();
     let gone = wait_gone(server_pid, Duration::from_secs(2));
     assert!(

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use lfc_shared::testkit::process_gone;
 use orchestrator::ipc::find_binary;
 
 fn orchestrator() -> Command {
@@ -117,13 +118,6 @@ fn children_of(pid: u32) -> Vec<(u32, String)> {
             )
         })
         .collect()
-}
-
-fn alive(pid: u32) -> bool {
-    // a zombie is gone for our purposes
-    std::fs::read_to_string(format!("/proc/{pid}/stat"))
-        .map(|s| !s.contains(") Z "))
-        .unwrap_or(false)
 }
 
 fn wait_for_state(dir: &Path, iterations: usize, child: &mut std::process::Child) {
@@ -260,7 +254,7 @@ fn a_killed_orchestrator_takes_its_children_and_the_next_run_cleans_up() {
     child.kill().unwrap();
     child.wait().unwrap();
     let t = Instant::now();
-    while kids.iter().any(|(p, _)| alive(*p)) {
+    while kids.iter().any(|(p, _)| !process_gone(*p)) {
         assert!(
             t.elapsed() < Duration::from_secs(2),
             "children still alive: {kids:?}"
@@ -345,7 +339,7 @@ fn a_hung_user_times_out_with_exit_3_and_is_killed() {
         .trim()
         .parse()
         .unwrap();
-    assert!(!alive(pid), "the hung user {pid} is still running");
+    assert!(process_gone(pid), "the hung user {pid} is still running");
     // the prior's evaluation is saved: nothing done before the hang is lost
     assert!(dir.join("state/run-run-0.bin").exists());
 }

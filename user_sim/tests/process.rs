@@ -799,17 +799,6 @@ fn bad_flags_and_unreadable_inputs_exit_2_with_one_line() {
     assert_clean(&run);
 }
 
-/// True once `pid` no longer runs (gone, or a zombie nobody has reaped yet).
-fn process_gone(pid: u32) -> bool {
-    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-        Err(_) => true,
-        Ok(stat) => stat
-            .rsplit_once(')')
-            .map(|(_, rest)| rest.trim_start().starts_with(['Z', 'X']))
-            .unwrap_or(true),
-    }
-}
-
 #[test]
 fn stops_when_the_parent_is_gone() {
     let (run, _guard) = fresh_run();
@@ -836,13 +825,13 @@ fn stops_when_the_parent_is_gone() {
     // It serves while the shell lives…
     wait_ready(&run, lfc_shared::USER, T, &mut || Ok(())).expect("user service ready");
     assert!(
-        !process_gone(pid),
+        !lfc_shared::testkit::process_gone(pid),
         "user_sim stopped while its parent lived"
     );
     // …and stops once the shell has exited.
     sh.wait().expect("sh exits");
     let start = Instant::now();
-    while !process_gone(pid) {
+    while !lfc_shared::testkit::process_gone(pid) {
         if start.elapsed() > Duration::from_secs(20) {
             // SAFETY: kill(2) of the user_sim this test started (its pid came from the shell).
             unsafe { libc::kill(pid as libc::pid_t, libc::SIGKILL) };
