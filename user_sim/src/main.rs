@@ -173,6 +173,20 @@ impl UserHandler {
         Ok(())
     }
 
+    fn check_path(&self, context: &str, path: &[VertexId]) -> Result<(), ServiceError> {
+        if let Some((i, &v)) = path
+            .iter()
+            .enumerate()
+            .find(|(_, &v)| v as usize >= self.vertices)
+        {
+            return Err(ServiceError::out_of_range(format!(
+                "{context}: path vertex {v} at position {i} is out of range: the lattice has {} vertices",
+                self.vertices
+            )));
+        }
+        Ok(())
+    }
+
     fn handle_correct(
         &mut self,
         header: &RequestHeader,
@@ -214,16 +228,7 @@ impl UserHandler {
         };
         self.check_vertex(CX, "task start", task.start)?;
         self.check_vertex(CX, "task goal", task.goal)?;
-        if let Some((i, &v)) = path
-            .iter()
-            .enumerate()
-            .find(|(_, &v)| v as usize >= self.vertices)
-        {
-            return Err(ServiceError::out_of_range(format!(
-                "{CX}: path vertex {v} at position {i} is out of range: the lattice has {} vertices",
-                self.vertices
-            )));
-        }
+        self.check_path(CX, path)?;
         let answer = self
             .session
             .correct(iteration, task, path, w, u)
@@ -279,16 +284,7 @@ impl UserHandler {
             let cx = format!("{CX}: task {k}");
             self.check_vertex(&cx, "start", t.start)?;
             self.check_vertex(&cx, "goal", t.goal)?;
-            if let Some((i, &v)) = p
-                .iter()
-                .enumerate()
-                .find(|(_, &v)| v as usize >= self.vertices)
-            {
-                return Err(ServiceError::out_of_range(format!(
-                    "{cx}: path vertex {v} at position {i} is out of range: the lattice has {} vertices",
-                    self.vertices
-                )));
-            }
+            self.check_path(&cx, p)?;
         }
         let mut errors = Vec::with_capacity(tasks.len());
         for k in 0..tasks.len() {
