@@ -3,7 +3,8 @@
 
 use std::path::PathBuf;
 
-use planner::{CostMap, Lattice, PrimitiveSet};
+use planner::{CostMap, Lattice, PrimitiveSet, Task};
+use user_sim::{Answer, HiddenPreferences};
 
 pub use lfc_shared::testkit::shared_map;
 
@@ -20,4 +21,47 @@ pub fn temp_dir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("create temp dir");
     dir
+}
+
+/// Check one answer to a path presented for `task` against Assumption 1, given the presented
+/// path's cost `c_p` and the optimum `c_star` under `hidden`: an accept only of an optimal path
+/// (within 1e-9), a correction only of a non-optimal one, and then a lattice path from the
+/// task's start to its goal with `c_star ≤ C(Q) < C(P)`. Returns whether it corrected.
+pub fn check_assumption_1(
+    who: &str,
+    lattice: &Lattice,
+    hidden: &HiddenPreferences,
+    task: Task,
+    c_p: f64,
+    c_star: f64,
+    answer: &Answer,
+) -> bool {
+    let optimal = c_p <= c_star * (1.0 + 1e-9);
+    match answer {
+        Answer::Accept => {
+            assert!(
+                optimal,
+                "{who} accepted a path of cost {c_p} > optimum {c_star}"
+            );
+            false
+        }
+        Answer::Correction(q) => {
+            assert!(
+                !optimal,
+                "{who} corrected an optimal path ({c_p} vs {c_star})"
+            );
+            let f = lattice
+                .path_features(q)
+                .unwrap_or_else(|e| panic!("{who}: the correction is not a lattice path: {e}"));
+            assert_eq!(q.first(), Some(&task.start), "{who}: correction start");
+            assert_eq!(q.last(), Some(&task.goal), "{who}: correction goal");
+            let c_q = hidden.cost(&f);
+            assert!(c_q < c_p, "{who}: C(Q) = {c_q} is not below C(P) = {c_p}");
+            assert!(
+                c_q >= c_star * (1.0 - 1e-9),
+                "{who}: C(Q) = {c_q} below the optimum {c_star}"
+            );
+            true
+        }
+    }
 }

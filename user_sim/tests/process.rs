@@ -3,6 +3,8 @@
 //! [`Session`] with the same arguments, scores, malformed requests, exit paths, clean-up, and
 //! that the hidden weights never travel.
 
+mod common;
+
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -277,34 +279,7 @@ fn assumption_1(
         .plan(hidden.w(), hidden.u(), task.start, task.goal)
         .expect("optimum");
     let c_star = hidden.cost(&best.features);
-    let optimal = c_p <= c_star * (1.0 + 1e-9);
-    match answer {
-        Answer::Accept => {
-            assert!(
-                optimal,
-                "{who} accepted a path of cost {c_p} > optimum {c_star}"
-            );
-            false
-        }
-        Answer::Correction(q) => {
-            assert!(
-                !optimal,
-                "{who} corrected an optimal path ({c_p} vs {c_star})"
-            );
-            let f = lattice
-                .path_features(q)
-                .unwrap_or_else(|e| panic!("{who}: the correction is not a lattice path: {e}"));
-            assert_eq!(q.first(), Some(&task.start), "{who}: correction start");
-            assert_eq!(q.last(), Some(&task.goal), "{who}: correction goal");
-            let c_q = hidden.cost(&f);
-            assert!(c_q < c_p, "{who}: C(Q) = {c_q} is not below C(P) = {c_p}");
-            assert!(
-                c_q >= c_star * (1.0 - 1e-9),
-                "{who}: C(Q) below the optimum"
-            );
-            true
-        }
-    }
+    common::check_assumption_1(who, lattice, hidden, task, c_p, c_star, answer)
 }
 
 fn spawn(program: &Path, name: &str, args: &[String]) -> ChildProcess {

@@ -26,33 +26,10 @@ fn check_answer(
     c_star: f64,
     answer: Answer,
 ) -> Option<Vec<u32>> {
-    let optimal = c_p <= c_star * (1.0 + 1e-9);
+    common::check_assumption_1(who, lattice, hidden, task, c_p, c_star, &answer);
     match answer {
-        Answer::Accept => {
-            assert!(
-                optimal,
-                "{who} accepted a path of cost {c_p} > optimum {c_star}"
-            );
-            None
-        }
-        Answer::Correction(q) => {
-            assert!(
-                !optimal,
-                "{who} corrected an optimal path ({c_p} vs {c_star})"
-            );
-            let f = lattice
-                .path_features(&q)
-                .expect("correction is a lattice path");
-            assert_eq!(q.first(), Some(&task.start));
-            assert_eq!(q.last(), Some(&task.goal));
-            let c_q = hidden.cost(&f);
-            assert!(c_q < c_p, "{who}: C(Q) = {c_q} is not below C(P) = {c_p}");
-            assert!(
-                c_q >= c_star * (1.0 - 1e-9),
-                "{who}: C(Q) = {c_q} below the optimum {c_star}"
-            );
-            Some(q)
-        }
+        Answer::Accept => None,
+        Answer::Correction(q) => Some(q),
     }
 }
 
