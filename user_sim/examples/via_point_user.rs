@@ -6,9 +6,10 @@
 //! via_point_user --run-id ID --map MAP --downsample N --seed S [--constraints 25]
 //! ```
 //!
-//! Its hidden preferences are built exactly as `user_sim` builds them (the map's constraint
-//! library with `user_sim::session::LIBRARY_SEED`, `--constraints` areas drawn with `--seed`,
-//! the default motion preferences), so the same seed gives the same hidden weights.
+//! Its hidden preferences are built by `user_sim::session::hidden_preferences`, as `user_sim`
+//! builds them (the map's constraint library with `user_sim::session::LIBRARY_SEED`,
+//! `--constraints` areas drawn with `--seed`, the default motion preferences), so the same seed
+//! gives the same hidden weights.
 //!
 //! Shown a path `P` for a task `(s, g)` it
 //! 1. accepts when `P` is optimal: `C(P, w*, u*) ≤ C(P*, w*, u*) · (1 + 1e-9)`;
@@ -35,10 +36,8 @@ use lfc_shared::{
     RunId, SectionType,
 };
 use planner::{CostMap, Lattice, PathFeatures, Planner, PrimitiveSet, Task, VertexId};
-use user_sim::session::LIBRARY_SEED;
-use user_sim::{
-    ConstraintLibrary, HiddenPreferences, MotionPreferences, Scorer, OPTIMALITY_TOLERANCE,
-};
+use user_sim::session::{hidden_preferences, Source};
+use user_sim::{HiddenPreferences, Scorer, OPTIMALITY_TOLERANCE};
 
 /// Edges in the window that measures the worst stretch of a presented path.
 const WINDOW: usize = 5;
@@ -278,10 +277,10 @@ fn build(cli: &Cli) -> anyhow::Result<(RunId, ViaPointUser)> {
     let run = RunId::new(&cli.run_id).context("--run-id")?;
     let map = CostMap::load(&cli.map, cli.downsample).context("--map / --downsample")?;
     let lattice = Lattice::build(&map, &PrimitiveSet::paper());
-    let library =
-        ConstraintLibrary::generate(&map, LIBRARY_SEED, 60).context("constraint library")?;
-    let u = MotionPreferences::default().weights(lattice.primitives());
-    let hidden = HiddenPreferences::from_library(&map, &library, cli.constraints, cli.seed, u)
+    let source = Source::Library {
+        count: cli.constraints,
+    };
+    let hidden = hidden_preferences(&map, lattice.primitives(), source, cli.seed)
         .context("--constraints / --seed")?;
     let scorer = Scorer::new(lattice.clone(), hidden.clone())?;
     Ok((

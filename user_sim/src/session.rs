@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use planner::{CostMap, Lattice, Task, VertexId};
+use planner::{CostMap, Lattice, PrimitiveSet, Task, VertexId};
 
 use crate::constraints::ConstraintLibrary;
 use crate::error::UserError;
@@ -50,6 +50,25 @@ pub enum Source<'a> {
     GridFile(&'a Path),
 }
 
+/// A trial's hidden preferences `(w*, u*)`: the paper's motion preferences by turn direction
+/// and cell weights from `source` (areas of the map's constraint library drawn with `seed`, or
+/// a weight grid file). Every simulated user of the project holds these.
+pub fn hidden_preferences(
+    map: &CostMap,
+    primitives: &PrimitiveSet,
+    source: Source<'_>,
+    seed: u64,
+) -> Result<HiddenPreferences, UserError> {
+    let u = MotionPreferences::default().weights(primitives);
+    match source {
+        Source::Library { count } => {
+            let library = ConstraintLibrary::generate(map, LIBRARY_SEED, 60)?;
+            HiddenPreferences::from_library(map, &library, count, seed, u)
+        }
+        Source::GridFile(path) => HiddenPreferences::from_grid_file(path, map, u),
+    }
+}
+
 /// The one simulated user a session answers with.
 enum SimUser {
     Optimal(Box<OptimalUser>),
@@ -73,14 +92,7 @@ impl Session {
         source: Source<'_>,
         seed: u64,
     ) -> Result<Self, UserError> {
-        let u = MotionPreferences::default().weights(lattice.primitives());
-        let hidden = match source {
-            Source::Library { count } => {
-                let library = ConstraintLibrary::generate(map, LIBRARY_SEED, 60)?;
-                HiddenPreferences::from_library(map, &library, count, seed, u)?
-            }
-            Source::GridFile(path) => HiddenPreferences::from_grid_file(path, map, u)?,
-        };
+        let hidden = hidden_preferences(map, lattice.primitives(), source, seed)?;
         let user = match kind {
             Kind::Optimal => {
                 SimUser::Optimal(Box::new(OptimalUser::new(lattice.clone(), hidden.clone())?))

@@ -4,10 +4,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use planner::{CostMap, PrimitiveSet};
-use user_sim::constraints::ConstraintLibrary;
 use user_sim::motion::MotionPreferences;
-use user_sim::preferences::HiddenPreferences;
-use user_sim::session::LIBRARY_SEED;
+use user_sim::session::{hidden_preferences, Source};
 
 use crate::exit::input;
 
@@ -34,9 +32,8 @@ pub struct PreferencesArgs {
 /// The hidden cell weights `w*` that `user_sim` draws for `map` with `seed` and `constraints`
 /// areas of the map's constraint library.
 pub fn hidden_cell_weights(map: &CostMap, seed: u64, constraints: usize) -> Result<Vec<f64>> {
-    let library = ConstraintLibrary::generate(map, LIBRARY_SEED, 60).map_err(input)?;
-    let u = MotionPreferences::default().weights(&PrimitiveSet::paper());
-    let hidden = HiddenPreferences::from_library(map, &library, constraints, seed, u)
+    let source = Source::Library { count: constraints };
+    let hidden = hidden_preferences(map, &PrimitiveSet::paper(), source, seed)
         .map_err(|e| input(format!("--constraints {constraints}: {e}")))?;
     Ok(hidden.w().to_vec())
 }
