@@ -292,6 +292,14 @@ pub fn run_trial(
         };
         if k > 0 {
             step(state, ports, k, &mut record, &mut clock, planned.take())?;
+            if let Some(answer) = state.answers.last_mut().filter(|a| a.iteration == k) {
+                answer.outcome = match record.event.as_str() {
+                    "accepted" => String::new(),
+                    "corrected" => "learned".into(),
+                    "rejected" => format!("rejected: {}", record.detail),
+                    other => other.to_string(),
+                };
+            }
         }
         let eval = evaluate(state, ports, &mut clock)?;
         record.train_error = eval.train;
@@ -407,40 +415,12 @@ fn step(
             q
         }
         Err(e) => {
-            let why = format!("malformed answer: {e}");
             recorded.answer = "malformed".into();
-            recorded.outcome = format!("rejected: {why}");
             state.answers.push(recorded);
-            return reject(state, record, why);
+            return reject(state, record, format!("malformed answer: {e}"));
         }
     };
     state.answers.push(recorded);
-    let outcome = judge(state, ports, record, clock, k, i, task, presented, q);
-    // (On an error the iteration is not saved, and neither is this answer.)
-    if let (Ok(()), Some(last)) = (&outcome, state.answers.last_mut()) {
-        last.outcome = match record.event.as_str() {
-            "corrected" => "learned".into(),
-            "rejected" => format!("rejected: {}", record.detail),
-            other => other.to_string(),
-        };
-    }
-    outcome
-}
-
-/// Lines 6–10 of Algorithm 1 for a correction `q` of the path presented for training task `i`:
-/// check it, learn from it, or reject it.
-#[allow(clippy::too_many_arguments)]
-fn judge(
-    state: &mut TrialState,
-    ports: &mut Ports<'_>,
-    record: &mut IterationRecord,
-    clock: &mut Clock,
-    k: usize,
-    i: usize,
-    task: Task,
-    presented: PlannedPath,
-    q: Vec<VertexId>,
-) -> Result<()> {
     if let Some(why) = endpoints_problem(&q, task) {
         return reject(state, record, why);
     }
