@@ -11,10 +11,7 @@ use orchestrator::trial::TrialState;
 use planner::CostMap;
 
 fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lfc-commands-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
+    lfc_tests::fresh_dir("commands", name)
 }
 
 fn orchestrator(args: &[&str]) {

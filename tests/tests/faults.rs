@@ -13,10 +13,7 @@ fn orchestrator() -> Command {
 }
 
 fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lfc-faults-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    lfc_tests::fresh_dir("faults", name)
 }
 
 /// Run to completion; (exit code, stderr).

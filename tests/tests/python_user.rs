@@ -47,10 +47,7 @@ fn python() -> Option<PathBuf> {
 }
 
 fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lfc-python-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
+    lfc_tests::fresh_dir("python", name)
 }
 
 fn orchestrator() -> Command {
