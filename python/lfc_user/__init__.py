@@ -31,12 +31,10 @@ from .server import (
     CorrectFn,
     ScoreFn,
     Task,
-    UserArgs,
     UserServer,
     Weights,
     add_user_arguments,
     serve,
-    user_args,
 )
 
 __version__ = "0.1.0"
@@ -49,14 +47,12 @@ __all__ = [
     "ScoreFn",
     "Status",
     "Task",
-    "UserArgs",
     "UserServer",
     "Weights",
     "add_user_arguments",
     "main",
     "serve",
     "unsupported",
-    "user_args",
 ]
 
 

@@ -57,27 +57,12 @@ ScoreFn = Callable[[List[Task], List["array[int]"]], Sequence[float]]
 """``score(tasks, paths) -> relative errors C(P) / C(P*) - 1, one per task``."""
 
 
-@dataclass(frozen=True)
-class UserArgs:
-    """The arguments the orchestrator appends to every user command."""
-
-    run_id: str
-    map: str
-    downsample: int
-    seed: int
-
-
 def add_user_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ``--run-id --map --downsample --seed`` (appended by the orchestrator) to ``parser``."""
     parser.add_argument("--run-id", required=True, help="the run id (names the services)")
     parser.add_argument("--map", required=True, help="campus, or a Moving AI .map file")
     parser.add_argument("--downsample", type=int, required=True, help="cost cells of N x N pixels")
     parser.add_argument("--seed", type=int, required=True, help="the trial's seed")
-
-
-def user_args(ns: argparse.Namespace) -> UserArgs:
-    """The appended arguments out of a parsed namespace."""
-    return UserArgs(ns.run_id, ns.map, ns.downsample, ns.seed)
 
 
 def _iox() -> Any:
@@ -285,7 +270,6 @@ class UserServer:
         check_run_id(run_id)
         self.run_id = run_id
         self.responder = Responder(correct, score, info=info, cells=cells, vertices=vertices)
-        self.requests = 0
         self._stop = False
         self._iox2 = _iox()
         # iceoryx2's ports, services and node (the bindings are untyped).
@@ -447,7 +431,6 @@ class UserServer:
                         time.sleep(0.001)
             finally:
                 active.delete()
-            self.requests += 1
             if shutdown:
                 return True
 
