@@ -66,6 +66,8 @@ impl Handler for LearnerService {
         header: &RequestHeader,
         r: &PayloadReader<'_>,
     ) -> Result<Reply, ServiceError> {
+        // Nothing an earlier request computed may be written for this one.
+        self.last = None;
         let m = self.primitives;
         let bad = |e: lfc_shared::ProtocolError| ServiceError::malformed(e.to_string());
         match header.kind {

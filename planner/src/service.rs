@@ -56,8 +56,8 @@ impl Handler for PlannerService {
         let started = Instant::now();
         let prims = self.planner.lattice().primitives().len();
         self.paths.clear();
-        self.prepared = Some(header.kind);
-        match header.kind {
+        self.prepared = None;
+        let reply = match header.kind {
             RequestKind::PLAN => {
                 let (w, u) = self.weights(r, messages::plan::W, messages::plan::U)?;
                 let raw = r
@@ -118,7 +118,10 @@ impl Handler for PlannerService {
                 })
             }
             other => Err(ServiceError::unknown_kind(other)),
-        }
+        }?;
+        // Only a request that succeeded leaves an answer for `write`.
+        self.prepared = Some(header.kind);
+        Ok(reply)
     }
 
     fn write(&mut self, out: &mut PayloadWriter<'_>) {

@@ -275,6 +275,8 @@ pub trait Handler {
     ) -> Result<Reply, ServiceError>;
 
     /// Writes the prepared answer into the loaned payload (laid out as the [`Reply`] said).
+    /// Called only right after `handle` returned `Ok` for the same request, never for the
+    /// server's own replies (HELLO, SHUTDOWN) nor after an error.
     fn write(&mut self, out: &mut PayloadWriter<'_>);
 
     /// Called when a SHUTDOWN request arrives, before the server answers it and stops.
@@ -671,6 +673,10 @@ impl Server {
         header: &RequestHeader,
         handler: &mut dyn Handler,
     ) -> Result<(), RpcError> {
+        // Who writes the payload: the handler only for a reply its own `handle` just made. A
+        // reply of the server itself (HELLO, SHUTDOWN) never reaches `Handler::write`, so what a
+        // failed or earlier request left in the handler cannot be written into it.
+        let mut from_handler = false;
         let result = if header.version != PROTOCOL_VERSION {
             Err(ServiceError::from(ProtocolError::BadVersion {
                 got: header.version,
@@ -688,7 +694,10 @@ impl Server {
                         handler.on_shutdown();
                         Ok(Reply::default())
                     }
-                    _ => handler.handle(header, &reader),
+                    _ => {
+                        from_handler = true;
+                        handler.handle(header, &reader)
+                    }
                 },
             }
         };
@@ -715,7 +724,8 @@ impl Server {
                         // patterns are valid u64.
                         let mut response = unsafe { loan.assume_init() };
                         match PayloadWriter::new(response.payload_mut(), &reply.layout) {
-                            Ok(mut writer) => handler.write(&mut writer),
+                            Ok(mut writer) if from_handler => handler.write(&mut writer),
+                            Ok(_) => {}
                             Err(e) => {
                                 drop(response);
                                 return self.send_error(active, header, &ServiceError::from(e));

@@ -180,6 +180,12 @@ fn malformed_planner_requests_get_error_responses() {
     assert!(e.1.contains("999999"), "{e:?}");
     // and it still serves
     assert_eq!(call(vec![1.0; n], vec![1.0; m], vec![good]).unwrap(), 1);
+    // HELLO right after a malformed PLAN: the failed request leaves nothing for the server's
+    // own reply to write (it made the planner panic: "section slot 0 is absent, not u32").
+    let e = call(vec![1.0; n - 1], vec![1.0; m], vec![good]).unwrap_err();
+    assert_eq!(e.0, ErrorCode::MALFORMED, "{e:?}");
+    let hello = client.hello(t).expect("HELLO after a malformed PLAN");
+    assert!(hello.contains("planner"), "{hello}");
     let _ = client.shutdown(Duration::from_secs(2), &mut || Ok(()));
     child.wait_exit(Duration::from_secs(3)).unwrap();
     drop(client);
