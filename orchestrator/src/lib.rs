@@ -8,6 +8,7 @@ pub mod experiment;
 pub mod figures;
 pub mod ipc;
 pub mod local;
+pub mod output;
 pub mod ports;
 pub mod results;
 pub mod runner;

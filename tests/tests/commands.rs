@@ -129,3 +129,92 @@ fn the_answers_file_holds_every_answer_as_the_user_gave_it() {
     let pairs: Vec<_> = state.pairs.iter().map(|p| p.corrected.clone()).collect();
     assert_eq!(learned, pairs);
 }
+
+/// Runs the orchestrator with a stdout whose reader is already gone (as `| head -1` is once
+/// it has its line): (exit code, stderr).
+fn with_closed_stdout(args: &[&str]) -> (Option<i32>, String) {
+    use std::os::fd::FromRawFd;
+    let mut fds = [0i32; 2];
+    // SAFETY: pipe(2) fills the two descriptors; each is owned by exactly one File below.
+    assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0);
+    let (reader, writer) = unsafe {
+        (
+            std::fs::File::from_raw_fd(fds[0]),
+            std::fs::File::from_raw_fd(fds[1]),
+        )
+    };
+    drop(reader);
+    let out = Command::new(find_binary("orchestrator").expect("orchestrator binary"))
+        .args(args)
+        .stdout(writer)
+        .output()
+        .expect("run orchestrator");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn every_command_ends_quietly_when_its_reader_goes_away() {
+    let dir = temp("pipe");
+    let run_dir = dir.join("run");
+    let exp_dir = dir.join("exp");
+    let grid = dir.join("w.csv");
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["map", "--map", "campus"],
+        vec![
+            "plan", "--map", "campus", "--from", "10,30,0", "--to", "30,30,0",
+        ],
+        vec![
+            "plan", "--map", "campus", "--from", "10,30,0", "--to", "30,30,0", "--json",
+        ],
+        vec![
+            "preferences",
+            "--seed",
+            "2",
+            "--out",
+            grid.to_str().unwrap(),
+        ],
+        vec![
+            "--quiet",
+            "run",
+            "--iterations",
+            "2",
+            "--train",
+            "2",
+            "--test",
+            "2",
+            "--out",
+            run_dir.to_str().unwrap(),
+        ],
+        vec![
+            "--quiet",
+            "experiment",
+            "--preset",
+            "exp3",
+            "--trials",
+            "1",
+            "--iterations",
+            "2",
+            "--test",
+            "2",
+            "--out",
+            exp_dir.to_str().unwrap(),
+        ],
+        vec!["plot", run_dir.to_str().unwrap()],
+    ];
+    for args in &cases {
+        let (code, err) = with_closed_stdout(args);
+        assert_eq!(code, Some(0), "{args:?}: {err}");
+        assert!(
+            !err.contains("panicked") && !err.contains("Broken pipe") && !err.contains("error"),
+            "{args:?} did not end quietly:\n{err}"
+        );
+    }
+    // Nothing is lost: the results were saved before anything was printed.
+    for d in [&run_dir, &exp_dir] {
+        assert!(d.join("summary.json").exists(), "{}", d.display());
+    }
+    assert!(grid.exists());
+}

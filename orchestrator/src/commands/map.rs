@@ -31,28 +31,28 @@ pub fn run(args: &MapArgs) -> Result<()> {
     let t = std::time::Instant::now();
     let lattice = Lattice::build(&map, &PrimitiveSet::paper());
     let build = t.elapsed();
-    println!("map        {} (downsample {})", args.map, args.downsample);
-    println!(
+    crate::outln!("map        {} (downsample {})", args.map, args.downsample)?;
+    crate::outln!(
         "size       {} × {} = {} cells",
         map.width(),
         map.height(),
         map.cells()
-    );
-    println!(
+    )?;
+    crate::outln!(
         "free       {} cells ({:.1} %)",
         map.free_cells(),
         100.0 * map.free_cells() as f64 / map.cells() as f64
-    );
-    println!("vertices   {}", lattice.num_vertices());
-    println!("edges      {}", lattice.num_edges());
-    println!("lattice    built in {:.1} ms", build.as_secs_f64() * 1e3);
+    )?;
+    crate::outln!("vertices   {}", lattice.num_vertices())?;
+    crate::outln!("edges      {}", lattice.num_edges())?;
+    crate::outln!("lattice    built in {:.1} ms", build.as_secs_f64() * 1e3)?;
     if let Some(path) = &args.export {
         std::fs::write(path, movingai_text(&map))
             .map_err(|e| input(format!("--export {}: cannot write: {e}", path.display())))?;
-        println!("exported   {}", path.display());
+        crate::outln!("exported   {}", path.display())?;
     }
-    println!();
-    print!("{}", draw(&map, 120));
+    crate::outln!()?;
+    crate::out!("{}", draw(&map, 120))?;
     Ok(())
 }
 

@@ -89,23 +89,23 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             "primitives": names,
             "expanded": plan.expanded,
         });
-        println!("{out}");
+        crate::outln!("{out}")?;
     } else {
-        println!("cost      {:.6}", plan.cost);
-        println!("length    {:.6} cells", plan.features.length());
-        println!("vertices  {}", plan.vertices.len());
+        crate::outln!("cost      {:.6}", plan.cost)?;
+        crate::outln!("length    {:.6} cells", plan.features.length())?;
+        crate::outln!("vertices  {}", plan.vertices.len())?;
         let motion: Vec<String> = names
             .iter()
             .zip(&plan.features.motion)
             .filter(|(_, &t)| t > 0.0)
             .map(|(n, t)| format!("{n} {t:.3}s"))
             .collect();
-        println!("motion    {}", motion.join(", "));
+        crate::outln!("motion    {}", motion.join(", "))?;
         let path: Vec<String> = poses
             .iter()
             .map(|p| format!("({},{},{})", p[0], p[1], p[2]))
             .collect();
-        println!("path      {}", path.join(" "));
+        crate::outln!("path      {}", path.join(" "))?;
     }
     Ok(())
 }

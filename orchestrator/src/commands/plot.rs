@@ -22,23 +22,26 @@ pub struct PlotArgs {
 
 /// Redraw the figures of `args.dir` and list them.
 pub fn run(args: &PlotArgs) -> Result<()> {
-    for f in draw_all(&args.dir)? {
-        println!("wrote {}", f.display());
-    }
+    print_drawn(&draw_all(&args.dir)?)?;
     Ok(())
 }
 
-/// Draw the figures after a run; a failure (no font, say) is a warning, not a lost run: the
-/// results are saved already and `orchestrator plot DIR` can draw them later.
-pub fn draw_or_warn(dir: &Path) {
-    match draw_all(dir) {
-        Ok(files) => {
-            for f in files {
-                println!("wrote {}", f.display());
-            }
-        }
-        Err(e) => tracing::warn!("figures not drawn: {e:#} (the results are saved; `orchestrator plot {}` draws them later)", dir.display()),
+/// Draw the figures after a run and return the files drawn; a failure (no font, say) is a
+/// warning, not a lost run: the results are saved already and `orchestrator plot DIR` can draw
+/// them later.
+pub fn draw_or_warn(dir: &Path) -> Vec<PathBuf> {
+    draw_all(dir).unwrap_or_else(|e| {
+        tracing::warn!("figures not drawn: {e:#} (the results are saved; `orchestrator plot {}` draws them later)", dir.display());
+        Vec::new()
+    })
+}
+
+/// Print the files drawn, one `wrote FILE` line each.
+pub fn print_drawn(files: &[PathBuf]) -> std::io::Result<()> {
+    for f in files {
+        crate::outln!("wrote {}", f.display())?;
     }
+    Ok(())
 }
 
 /// Draw every figure the results in `dir` allow: one learning-curve figure per experiment (from

@@ -46,7 +46,7 @@ pub fn run(args: &PreferencesArgs) -> Result<()> {
     user_sim::grid::write_grid_file(&args.out, &w, map.width())
         .map_err(|e| input(format!("--out: {e}")))?;
     let m = MotionPreferences::default();
-    println!(
+    crate::outln!(
         "wrote {} ({} × {} cell weights of seed {} with {} areas; motion weights straight / right / left {} / {} / {})",
         args.out.display(),
         map.width(),
@@ -56,6 +56,6 @@ pub fn run(args: &PreferencesArgs) -> Result<()> {
         m.straight,
         m.right,
         m.left,
-    );
+    )?;
     Ok(())
 }
