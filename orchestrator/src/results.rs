@@ -4,6 +4,8 @@
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::SystemTime;
 
 use anyhow::{Context, Result};
 
@@ -56,20 +58,100 @@ pub fn csv_line(key: &TrialKey, r: &IterationRecord) -> String {
     )
 }
 
-/// An output folder.
+/// A results folder, held by this process for as long as the value (or a clone) lives: a
+/// lock file (`.lock`, naming the holder's pid and command line) locked with `flock`, so that
+/// two runs never write into one folder. The kernel releases the lock when the process ends,
+/// however it ends.
 #[derive(Debug, Clone)]
 pub struct OutDir {
     root: PathBuf,
+    _lock: Arc<File>,
 }
 
+/// Where the default results folders are made (relative to the working directory).
+pub const DEFAULT_OUT_PARENT: &str = "out";
+
+/// The name of the lock file in a results folder.
+pub const LOCK_FILE: &str = ".lock";
+
+/// What a run writes at the top of its folder; a folder with any of them holds results.
+pub const RESULT_FILES: &[&str] = &["config.json", "iterations.csv", "summary.json"];
+
+/// The folders of results a run writes.
+pub const RESULT_DIRS: &[&str] = &["state", "answers"];
+
+/// Name stems of the figures a run draws (`.png` and `.svg`); `curves_*` per experiment.
+const FIGURE_STEMS: &[&str] = &["curves_", "map_weights"];
+
 impl OutDir {
-    /// Create (or reuse) the folder.
+    /// Create (or reuse) the folder and lock it; a folder another run holds is bad input naming
+    /// the holder. Results already in it are kept (to resume or extend them).
     pub fn create(root: &Path) -> Result<Self> {
         std::fs::create_dir_all(root.join("state"))
             .with_context(|| format!("creating {}", root.join("state").display()))?;
+        let lock = lock_folder(root)?;
         Ok(Self {
             root: root.to_path_buf(),
+            _lock: Arc::new(lock),
         })
+    }
+
+    /// Create and lock the folder for a new run. A folder that holds results already is bad
+    /// input unless `overwrite` is set; then those results are removed first (only the files
+    /// and folders a run writes: anything else in the folder stays).
+    pub fn create_new(root: &Path, overwrite: bool) -> Result<Self> {
+        let out = Self::create(root)?;
+        let found = out.results_present();
+        if !found.is_empty() {
+            if !overwrite {
+                return Err(InputError(format!(
+                    "{} holds the results of an earlier run ({}): give another --out, `--resume {}` to continue it, or --overwrite to replace it",
+                    root.display(),
+                    found.join(", "),
+                    root.display()
+                ))
+                .into());
+            }
+            for name in &found {
+                let path = root.join(name);
+                let removed = if path.is_dir() {
+                    std::fs::remove_dir_all(&path)
+                } else {
+                    std::fs::remove_file(&path)
+                };
+                removed.with_context(|| format!("--overwrite: removing {}", path.display()))?;
+            }
+            std::fs::create_dir_all(root.join("state"))
+                .with_context(|| format!("creating {}", root.join("state").display()))?;
+        }
+        Ok(out)
+    }
+
+    /// The results in the folder: the names of the files and non-empty folders a run writes.
+    pub fn results_present(&self) -> Vec<String> {
+        let mut found = Vec::new();
+        let Ok(entries) = std::fs::read_dir(&self.root) else {
+            return found;
+        };
+        let mut names: Vec<String> = entries
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        for name in names {
+            let path = self.root.join(&name);
+            let is_result = if RESULT_DIRS.contains(&name.as_str()) {
+                std::fs::read_dir(&path).is_ok_and(|mut d| d.next().is_some())
+            } else {
+                RESULT_FILES.contains(&name.as_str())
+                    || (FIGURE_STEMS.iter().any(|s| name.starts_with(s))
+                        && (name.ends_with(".png") || name.ends_with(".svg")))
+            };
+            if is_result {
+                found.push(name);
+            }
+        }
+        found
     }
 
     /// The folder.
@@ -213,4 +295,144 @@ fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
     }
     std::fs::rename(&tmp, path)
         .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
+}
+
+/// Lock `root/.lock` with `flock` (exclusive, not waiting) and write this process's pid and
+/// command line into it. Held by another process: bad input naming that process.
+fn lock_folder(root: &Path) -> Result<File> {
+    use std::os::fd::AsRawFd;
+    let path = root.join(LOCK_FILE);
+    let mut f = OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+        .with_context(|| format!("opening the lock file {}", path.display()))?;
+    // SAFETY: flock on a file descriptor this function owns; no memory is passed.
+    let rc = unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
+    if rc != 0 {
+        let err = std::io::Error::last_os_error();
+        if err.raw_os_error() == Some(libc::EWOULDBLOCK) {
+            let holder = std::fs::read_to_string(&path).unwrap_or_default();
+            let holder = holder.trim();
+            let holder = if holder.is_empty() {
+                "another process".to_string()
+            } else {
+                holder.replacen('\n', " (", 1) + ")"
+            };
+            return Err(InputError(format!(
+                "{} is in use by another run: pid {holder}; wait for it to end or give another --out",
+                root.display()
+            ))
+            .into());
+        }
+        return Err(err).with_context(|| format!("locking {}", path.display()));
+    }
+    let command: Vec<String> = std::env::args().collect();
+    f.set_len(0)
+        .and_then(|_| {
+            use std::io::Seek;
+            f.seek(std::io::SeekFrom::Start(0))?;
+            writeln!(f, "{}\n{}", std::process::id(), command.join(" "))
+        })
+        .with_context(|| format!("writing the lock file {}", path.display()))?;
+    Ok(f)
+}
+
+/// A fresh folder `<parent>/<stem>-<UTC date>-<time>` (with `-2`, `-3`, … when two runs start
+/// in the same second), and `<parent>/latest` pointing at it: the default `--out`, so that the
+/// same command run twice never meets its earlier results.
+pub fn fresh_out_dir(parent: &Path, stem: &str) -> Result<PathBuf> {
+    std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    let base = format!("{stem}-{}", utc_stamp(SystemTime::now()));
+    let mut n = 1;
+    let name = loop {
+        let name = if n == 1 {
+            base.clone()
+        } else {
+            format!("{base}-{n}")
+        };
+        match std::fs::create_dir(parent.join(&name)) {
+            Ok(()) => break name,
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => n += 1,
+            Err(e) => {
+                return Err(e).with_context(|| format!("creating {}", parent.join(&name).display()))
+            }
+        }
+    };
+    // Replace `latest` atomically: a new link under a temporary name, renamed over the old one.
+    let tmp = parent.join(format!(".latest-{}", std::process::id()));
+    let _ = std::fs::remove_file(&tmp);
+    let linked = std::os::unix::fs::symlink(&name, &tmp)
+        .and_then(|_| std::fs::rename(&tmp, parent.join("latest")));
+    if let Err(e) = linked {
+        tracing::warn!("could not point {}/latest at {name}: {e}", parent.display());
+    }
+    Ok(parent.join(name))
+}
+
+/// `YYYYMMDD-HHMMSS` in UTC.
+fn utc_stamp(t: SystemTime) -> String {
+    let secs = t
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
+    // Civil date from days since 1970-01-01 (the proleptic Gregorian calendar).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1_460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}{month:02}{day:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn utc_stamps_are_civil_dates() {
+        let at = |s: u64| utc_stamp(SystemTime::UNIX_EPOCH + Duration::from_secs(s));
+        assert_eq!(at(0), "19700101-000000");
+        assert_eq!(at(951_782_400), "20000229-000000");
+        assert_eq!(at(1_798_000_000), "20261223-042640");
+        assert_eq!(at(4_102_444_799), "20991231-235959");
+    }
+
+    #[test]
+    fn a_held_folder_is_refused_naming_the_holder_and_results_are_kept() {
+        let dir = std::env::temp_dir().join(format!("lfc-results-lock-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let first = OutDir::create_new(&dir, false).expect("first");
+        let e = OutDir::create(&dir).expect_err("held");
+        let text = format!("{e:#}");
+        assert!(e.is::<InputError>(), "{text}");
+        assert!(text.contains(&std::process::id().to_string()), "{text}");
+        assert!(text.contains("in use by another run"), "{text}");
+        first.write_json("config.json", &1).expect("write");
+        drop(first);
+        let e = OutDir::create_new(&dir, false).expect_err("holds results");
+        assert!(format!("{e:#}").contains("--overwrite"), "{e:#}");
+        std::fs::write(dir.join("notes.txt"), "mine").expect("write");
+        let again = OutDir::create_new(&dir, true).expect("overwrite");
+        assert!(again.results_present().is_empty());
+        assert!(
+            dir.join("notes.txt").exists(),
+            "--overwrite removes only results"
+        );
+        drop(again);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

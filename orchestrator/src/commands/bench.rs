@@ -388,11 +388,11 @@ pub fn python_user_rows(args: &BenchArgs) -> Result<Vec<Row>> {
     let python = &args.user_python;
     let lazy = PathBuf::from("python/examples/lazy_user.py");
     if !python.exists() || !lazy.exists() {
-        println!(
+        crate::outln!(
             "skipping the Python user rows: {} or {} is missing (run from the checkout; the README's test command makes the venv)",
             python.display(),
             lazy.display()
-        );
+        )?;
         return Ok(Vec::new());
     }
     let config = crate::config::TrialConfig::default();
@@ -692,14 +692,14 @@ pub fn scaling_case(side: usize) -> Result<()> {
     }
     let qp = t.elapsed();
     let peak = proc_status_bytes("VmHWM").map_or(f64::NAN, |b| b as f64 / (1u64 << 20) as f64);
-    println!(
+    crate::outln!(
         "{}",
         serde_json::json!({
             "width": map.width(), "height": map.height(), "cells": cells, "source": source,
             "build_ms": build.as_secs_f64() * 1e3, "query_ms": query.as_secs_f64() * 1e3,
             "qp_ms": qp.as_secs_f64() * 1e3, "peak_mib": peak,
         })
-    );
+    )?;
     Ok(())
 }
 
@@ -720,10 +720,10 @@ pub fn peer_rows(args: &BenchArgs, trial: &LearnedTrial) -> Result<Vec<Row>> {
         .map(|s| s.success())
         .unwrap_or(false);
     if !ok || !script.exists() {
-        println!(
+        crate::outln!(
             "peer rows skipped: {} cannot import numpy, scipy, networkx and cvxpy (set up with `python3 -m venv .venv-peer && .venv-peer/bin/pip install numpy scipy networkx cvxpy`, or pass --peer-python)",
             python.display()
-        );
+        )?;
         return Ok(Vec::new());
     }
     let reps = if args.quick { "1" } else { "3" };
@@ -853,25 +853,36 @@ pub fn fit_exponent(pts: &[(f64, f64)]) -> f64 {
 }
 
 /// Print the table.
-pub fn print_table(rows: &[Row]) {
-    println!(
+pub fn print_table(rows: &[Row]) -> std::io::Result<()> {
+    crate::outln!(
         "{:<62} {:>12} {:>10} {:>6}  {:>12} {:>9}",
-        "benchmark", "value", "± IQR", "unit", "baseline", "ratio"
-    );
+        "benchmark",
+        "value",
+        "± IQR",
+        "unit",
+        "baseline",
+        "ratio"
+    )?;
     for r in rows {
         let base = r
             .baseline_value
             .map(|b| format!("{b:.3}"))
             .unwrap_or_default();
         let ratio = r.ratio.map(|x| format!("{x:.2e}")).unwrap_or_default();
-        println!(
+        crate::outln!(
             "{:<62} {:>12.3} {:>10.3} {:>6}  {:>12} {:>9}",
-            r.name, r.value, r.spread, r.unit, base, ratio
-        );
+            r.name,
+            r.value,
+            r.spread,
+            r.unit,
+            base,
+            ratio
+        )?;
         if let Some(b) = &r.baseline {
-            println!("{:<62}   (baseline: {b})", "");
+            crate::outln!("{:<62}   (baseline: {b})", "")?;
         }
     }
+    Ok(())
 }
 
 /// Run every benchmark, print the table and write `bench.json`.
@@ -909,6 +920,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 "24",
                 "--jobs",
                 "2",
+                "--overwrite",
                 "--out",
             ])
             .arg(&dir)
@@ -923,12 +935,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             &[started.elapsed()],
         ));
     }
-    print_table(&rows);
+    print_table(&rows)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let path = args.out.join("bench.json");
     std::fs::write(&path, serde_json::to_string_pretty(&rows)?)
         .with_context(|| format!("writing {}", path.display()))?;
-    println!("\nwrote {}", path.display());
+    crate::outln!("\nwrote {}", path.display())?;
     Ok(())
 }

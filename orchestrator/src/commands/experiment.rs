@@ -1,6 +1,6 @@
 //! `orchestrator experiment`: the paper's experiments with their arms and many trials.
 
-use std::path::PathBuf;
+use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Result;
@@ -8,7 +8,7 @@ use serde_json::json;
 
 use crate::commands::run::RunArgs;
 use crate::experiment::{preset, run_experiment, summarise, ArmSummary, RunOptions};
-use crate::results::OutDir;
+use crate::results::{fresh_out_dir, OutDir, DEFAULT_OUT_PARENT};
 use crate::runner::World;
 
 /// Options of `orchestrator experiment`.
@@ -42,13 +42,21 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
     }
     let base = args.base.config();
     base.validate()?;
-    let out_root: PathBuf = if args.base.out == std::path::Path::new("out/run") {
-        PathBuf::from("out/experiment")
-    } else {
-        args.base.out.clone()
-    };
-    let out = OutDir::create(&out_root)?;
     let experiments = preset(&args.preset, &base)?;
+    let out = match (&args.base.out, args.resume) {
+        (Some(dir), true) => OutDir::create(dir)?,
+        (Some(dir), false) => OutDir::create_new(dir, args.base.overwrite)?,
+        (None, true) => {
+            return Err(crate::exit::InputError(
+                "--resume: give the folder of the experiment to continue with --out DIR".into(),
+            )
+            .into())
+        }
+        (None, false) => OutDir::create_new(
+            &fresh_out_dir(Path::new(DEFAULT_OUT_PARENT), "experiment")?,
+            false,
+        )?,
+    };
     let world = World::load(&base)?;
     out.write_json(
         "config.json",
@@ -88,32 +96,44 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
             .zip(&states)
             .map(|(arm, s)| summarise(&exp.name, arm, s))
             .collect();
-        print_table(&exp.title, &exp.name, &summaries, wall);
         walls.push(json!({"experiment": exp.name, "wall_s": wall}));
-        all.extend(summaries);
+        all.extend(summaries.iter().cloned());
+        // Saved before it is printed: a reader that goes away ends the printing, not the results.
         out.write_json(
             "summary.json",
             &json!({ "arms": all, "wall": walls, "total_wall_s": started.elapsed().as_secs_f64() }),
         )?;
+        print_table(&exp.title, &exp.name, &summaries, wall)?;
     }
-    crate::commands::plot::draw_or_warn(out.root());
-    println!(
+    let figures = crate::commands::plot::draw_or_warn(out.root());
+    crate::commands::plot::print_drawn(&figures)?;
+    crate::outln!(
         "all done in {:.1} s; results in {}",
         started.elapsed().as_secs_f64(),
         out.root().display()
-    );
+    )?;
     Ok(())
 }
 
 /// Print one experiment's table.
-pub fn print_table(title: &str, name: &str, arms: &[ArmSummary], wall_s: f64) {
-    println!("\n{name}: {title}  ({:.1} s)", wall_s);
-    println!(
+pub fn print_table(
+    title: &str,
+    name: &str,
+    arms: &[ArmSummary],
+    wall_s: f64,
+) -> std::io::Result<()> {
+    crate::outln!("\n{name}: {title}  ({:.1} s)", wall_s)?;
+    crate::outln!(
         "{:<12} {:>6} {:>15} {:>22} {:>22} {:>8}   paper (train / test)",
-        "arm", "trials", "k=0 train/test", "final train [q1, q3]", "final test [q1, q3]", "train=0"
-    );
+        "arm",
+        "trials",
+        "k=0 train/test",
+        "final train [q1, q3]",
+        "final test [q1, q3]",
+        "train=0"
+    )?;
     for a in arms {
-        println!(
+        crate::outln!(
             "{:<12} {:>6} {:>7.3}/{:<7.3} {:>7.3} [{:.3}, {:.3}] {:>7.3} [{:.3}, {:.3}] {:>7.0} %   {}",
             a.arm,
             a.trials,
@@ -127,6 +147,7 @@ pub fn print_table(title: &str, name: &str, arms: &[ArmSummary], wall_s: f64) {
             a.final_test_quartiles[1],
             100.0 * a.share_train_zero,
             a.paper
-        );
+        )?;
     }
+    Ok(())
 }

@@ -1,13 +1,13 @@
 //! `orchestrator run`: one trial of Algorithm 1 over the real processes.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use serde_json::json;
 
 use crate::config::{MarginRule, TrialConfig, UserSpec};
 use crate::exit::InputError;
-use crate::results::{load_state_file, OutDir, TrialKey};
+use crate::results::{fresh_out_dir, load_state_file, OutDir, TrialKey, DEFAULT_OUT_PARENT};
 use crate::runner::{run_in_process, run_over_ipc, start_state, World};
 use crate::trial::TrialState;
 
@@ -64,9 +64,13 @@ pub struct RunArgs {
     /// Rejected corrections in a row after which the trial stops.
     #[arg(long, default_value_t = 5)]
     pub max_rejections: usize,
-    /// Folder for results.
-    #[arg(long, default_value = "out/run")]
-    pub out: PathBuf,
+    /// Folder for results [default: a new `out/run-<UTC date>-<time>` (`out/experiment-…`
+    /// for `experiment`), with `out/latest` pointing at it].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Replace the results in `--out` if it holds some (without it, such a folder is refused).
+    #[arg(long)]
+    pub overwrite: bool,
     /// Continue the interrupted run saved in this folder (its saved configuration is used).
     #[arg(long)]
     pub resume: Option<PathBuf>,
@@ -117,8 +121,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let key = run_key();
     let (out, config, resume) = match &args.resume {
         Some(dir) => {
-            let out = OutDir::create(dir)?;
-            let path = out.state_path(&key);
+            let path = dir.join("state").join(format!("{}.bin", key.stem()));
             if !path.exists() {
                 return Err(InputError(format!(
                     "--resume {}: no saved trial state at {}",
@@ -127,10 +130,19 @@ pub fn run(args: &RunArgs) -> Result<()> {
                 ))
                 .into());
             }
-            let saved = load_state_file(&path)?;
+            let out = OutDir::create(dir)?;
+            let saved = load_state_file(&out.state_path(&key))?;
             (out, saved.config, true)
         }
-        None => (OutDir::create(&args.out)?, args.config(), false),
+        None => {
+            let config = args.config();
+            config.validate()?;
+            let root = match &args.out {
+                Some(dir) => dir.clone(),
+                None => fresh_out_dir(Path::new(DEFAULT_OUT_PARENT), "run")?,
+            };
+            (OutDir::create_new(&root, args.overwrite)?, config, false)
+        }
     };
     config.validate()?;
     let world = World::load(&config)?;
@@ -151,10 +163,13 @@ pub fn run(args: &RunArgs) -> Result<()> {
     } else {
         run_over_ipc(&world, &mut state, &key, Some(&out))?;
     }
-    print_curve(&state);
+    // Everything is saved before anything is printed: a reader that goes away (`| head`)
+    // ends the printing, never the results.
     out.write_json("summary.json", &trial_summary(&state))?;
-    crate::commands::plot::draw_or_warn(out.root());
-    println!("results in {}", out.root().display());
+    let figures = crate::commands::plot::draw_or_warn(out.root());
+    print_curve(&state)?;
+    crate::commands::plot::print_drawn(&figures)?;
+    crate::outln!("results in {}", out.root().display())?;
     Ok(())
 }
 
@@ -175,14 +190,19 @@ pub fn trial_summary(state: &TrialState) -> serde_json::Value {
 }
 
 /// Print the learning curve and the time split.
-pub fn print_curve(state: &TrialState) {
+pub fn print_curve(state: &TrialState) -> std::io::Result<()> {
     let f = |e: Option<f64>| e.map(|x| format!("{x:.4}")).unwrap_or_else(|| "-".into());
-    println!(
+    crate::outln!(
         "{:>4}  {:<12} {:>9} {:>9} {:>5} {:>9}",
-        "k", "event", "train", "test", "corr", "solver ms"
-    );
+        "k",
+        "event",
+        "train",
+        "test",
+        "corr",
+        "solver ms"
+    )?;
     for r in &state.records {
-        println!(
+        crate::outln!(
             "{:>4}  {:<12} {:>9} {:>9} {:>5} {:>9.2}",
             r.iteration,
             r.event,
@@ -190,14 +210,14 @@ pub fn print_curve(state: &TrialState) {
             f(r.test_error),
             r.corrections,
             r.solver_ms
-        );
+        )?;
     }
     let total: f64 = state.records.iter().map(|r| r.total_ms).sum();
     let ipc: f64 = state.records.iter().map(|r| r.ipc_ms).sum();
     let solver: f64 = state.records.iter().map(|r| r.solver_ms).sum();
     let planner: f64 = state.records.iter().map(|r| r.planner_ms).sum();
-    println!(
+    crate::outln!(
         "trial {total:.1} ms: planner requests {planner:.1} ms, solver {solver:.1} ms, IPC {ipc:.2} ms ({:.1} % of the trial)",
         if total > 0.0 { 100.0 * ipc / total } else { 0.0 }
-    );
+    )
 }
