@@ -42,6 +42,10 @@ pub fn find_binary(name: &str) -> Result<PathBuf> {
     .into())
 }
 
+/// How long a child whose connection dropped may take to exit before the error names the
+/// dropped connection instead of its exit status.
+const DYING_GRACE: Duration = Duration::from_secs(2);
+
 /// One child process and the client of its service.
 pub struct Peer {
     /// `None` once shut down: the client's iceoryx2 node must be gone before the run's files
@@ -52,11 +56,28 @@ pub struct Peer {
     compute_ms: f64,
 }
 
+/// The error text of a child that exited; a SIGBUS says whether `/dev/shm` is full.
+fn death_text(dead: &lfc_shared::SuperviseError) -> String {
+    let signal = match dead {
+        lfc_shared::SuperviseError::Exited { signal, .. } => *signal,
+        _ => None,
+    };
+    match lfc_shared::shm::explain_signal(signal) {
+        Some(why) => format!("{dead}: {why}"),
+        None => dead.to_string(),
+    }
+}
+
 /// A fatal transport or process error, naming the child.
 fn fatal(process: &mut ChildProcess, e: RpcError) -> anyhow::Error {
-    // Prefer the exit status when the child is gone: it says more than "disconnected".
+    // Prefer the exit status when the child is gone: it says more than "disconnected". A
+    // dying process drops its connection before its exit status can be read (a crash may
+    // still be writing its core dump): give it a moment.
+    if matches!(e, RpcError::Disconnected { .. }) {
+        let _ = process.wait_timeout(DYING_GRACE);
+    }
     if let Err(dead) = process.check_alive() {
-        return ProcessError(dead.to_string()).into();
+        return ProcessError(death_text(&dead)).into();
     }
     match e {
         RpcError::Timeout { .. } => {
@@ -450,6 +471,29 @@ pub fn split_command(line: &str) -> Result<Vec<String>> {
     Ok(words)
 }
 
+/// A command line as a person recognises it in an error: each path shortened to its file
+/// name (`python/.venv/bin/python python/examples/lazy_user.py` → `python lazy_user.py`), at
+/// most [`SHORT_COMMAND_CHARS`] characters. An interpreter alone does not say which script died.
+pub fn short_command(words: &[String]) -> String {
+    let short: Vec<&str> = words
+        .iter()
+        .map(|w| match w.rsplit_once('/') {
+            Some((_, name)) if !name.is_empty() => name,
+            _ => w.as_str(),
+        })
+        .collect();
+    let line = short.join(" ");
+    if line.chars().count() <= SHORT_COMMAND_CHARS {
+        line
+    } else {
+        let cut: String = line.chars().take(SHORT_COMMAND_CHARS - 1).collect();
+        format!("{cut}…")
+    }
+}
+
+/// The longest command line [`short_command`] gives.
+pub const SHORT_COMMAND_CHARS: usize = 60;
+
 impl Children {
     /// Start the planner, learner and user of one trial, each connected.
     pub fn start(config: &TrialConfig, cells: usize, primitives: usize) -> Result<Self> {
@@ -481,6 +525,7 @@ impl Children {
     ) -> Result<Self> {
         let report = cleanup_dead_nodes(&run, Duration::from_secs(1));
         tracing::debug!("dead-node cleanup before start: {report:?}");
+        lfc_shared::shm::check_room(cells).map_err(ProcessError)?;
         let timeout = Duration::from_secs_f64(config.timeout_s);
         let base = base_args(&run, config);
 
@@ -521,7 +566,7 @@ impl Children {
                 let words = split_command(line)?;
                 let mut cmd = Command::new(&words[0]);
                 cmd.args(&words[1..]).args(&user_args);
-                (format!("user process `{}`", words[0]), cmd)
+                (format!("user process `{}`", short_command(&words)), cmd)
             }
         };
         let user_services = lfc_shared::rpc::prepare_service(&run, USER)
@@ -583,7 +628,54 @@ impl Drop for Children {
                 let _ = peer.process.kill();
             }
         }
+        // Release the dead children's iceoryx2 resources, then our own ports, and only then
+        // remove the run's files: a port dropped after its files are gone makes iceoryx2 warn
+        // of "a corrupted system", lines that would bury the error that says what happened.
+        let report = cleanup_dead_nodes(&self.run, Duration::from_millis(500));
+        tracing::debug!("dead-node cleanup after the children: {report:?}");
+        for peer in [
+            &mut self.planner.peer,
+            &mut self.learner.peer,
+            &mut self.user.peer,
+        ] {
+            peer.client = None;
+        }
         self.user_services = None;
         let _ = cleanup_run(&self.run);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn words(line: &str) -> Vec<String> {
+        split_command(line).expect("a command line")
+    }
+
+    #[test]
+    fn a_user_is_named_by_its_script_not_its_interpreter() {
+        assert_eq!(
+            short_command(&words(
+                "python/.venv/bin/python /work/x/python/examples/lazy_user.py --weights /tmp/w1.csv"
+            )),
+            "python lazy_user.py --weights w1.csv"
+        );
+        assert_eq!(short_command(&words("./my_user")), "my_user");
+        let long = short_command(&words(&format!("user {}", "a".repeat(100))));
+        assert_eq!(long.chars().count(), SHORT_COMMAND_CHARS);
+        assert!(long.ends_with('…'), "{long}");
+    }
+
+    #[test]
+    fn user_command_lines_split_on_spaces_and_group_quoted_words() {
+        assert_eq!(words("a  b\tc"), ["a", "b", "c"]);
+        assert_eq!(
+            words(r#"py "my user.py" 'x y' z"#),
+            ["py", "my user.py", "x y", "z"]
+        );
+        assert_eq!(words(r#"a "" b"#), ["a", "", "b"]);
+        assert!(split_command("a \"b").is_err());
+        assert!(split_command("   ").is_err());
     }
 }

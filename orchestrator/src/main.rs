@@ -67,6 +67,9 @@ fn main() -> ExitCode {
         command,
         Command::Run(_) | Command::Experiment(_) | Command::Bench(_)
     ) {
+        // A write into a full /dev/shm raises SIGBUS: end with a line saying so, not a bare
+        // "Bus error" (the state of every finished iteration is on disk already).
+        lfc_shared::shm::report_own_sigbus(i32::from(orchestrator::exit::EXIT_PROCESS));
         // An orchestrator that was killed leaves its run's files behind: remove them now.
         for run in lfc_shared::cleanup_stale_runs() {
             tracing::info!("removed the leftover iceoryx2 files of the dead run {run}");

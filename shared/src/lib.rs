@@ -13,6 +13,7 @@ pub mod naming;
 pub mod process;
 pub mod protocol;
 pub mod rpc;
+pub mod shm;
 pub mod supervise;
 pub mod testkit;
 pub mod transport_bench;

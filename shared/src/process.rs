@@ -6,7 +6,14 @@ pub const LOG_ENV: &str = "LFC_LOG";
 
 /// Log to stderr, filtered by `LFC_LOG`, else at `default` (e.g. `"warn"` for a child process,
 /// whose routine messages would drown the orchestrator's).
+///
+/// iceoryx2's own log is set one step quieter than ours (errors only at `warn` and `info`,
+/// warnings from `debug`, information from `trace`; `IOX2_LOG_LEVEL` overrides it): its
+/// warnings are expected where a peer crashed ("Detected dead node … Trying to cleanup stale
+/// resources"), and there they only bury the one line that says what happened.
 pub fn init_logging(default: &str) {
+    let level = std::env::var(LOG_ENV).unwrap_or_else(|_| default.to_string());
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2_level(&level));
     let filter = tracing_subscriber::EnvFilter::try_from_env(LOG_ENV)
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
     let _ = tracing_subscriber::fmt()
@@ -15,6 +22,19 @@ pub fn init_logging(default: &str) {
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_target(false)
         .try_init();
+}
+
+/// iceoryx2's log level for our log filter `level` (see [`init_logging`]).
+fn iceoryx2_level(level: &str) -> iceoryx2::prelude::LogLevel {
+    use iceoryx2::prelude::LogLevel;
+    let level = level.to_ascii_lowercase();
+    if level.contains("trace") {
+        LogLevel::Info
+    } else if level.contains("debug") {
+        LogLevel::Warn
+    } else {
+        LogLevel::Error
+    }
 }
 
 /// Create `service` of `run`, announce `info` in HELLO answers, and serve `handler` until the

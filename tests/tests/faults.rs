@@ -25,6 +25,25 @@ fn run(args: &[&str]) -> (i32, String) {
     )
 }
 
+/// The orchestrator's own error is the last line of `err`, and nothing alarming precedes it (no
+/// warning of any kind, none of iceoryx2's "static storage … corrupted system"); returns it.
+fn assert_error_is_last_and_alone(err: &str) -> &str {
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    let last = lines.last().copied().unwrap_or_default();
+    assert!(
+        last.starts_with("error: "),
+        "the error is the last line:\n{err}"
+    );
+    for line in &lines[..lines.len() - 1] {
+        let l = line.to_lowercase();
+        assert!(
+            !l.contains("warn") && !l.contains("corrupt") && !l.contains("static storage"),
+            "an alarming line precedes the error: {line}\n{err}"
+        );
+    }
+    last
+}
+
 fn assert_input_error(args: &[&str], needle: &str) {
     let (code, err) = run(args);
     assert_eq!(code, 2, "{args:?}: exit {code}, stderr:\n{err}");
@@ -192,7 +211,7 @@ fn a_killed_child_stops_the_run_with_exit_3_and_resume_finishes_it_exactly() {
             "{victim}: stopped after {took:?}"
         );
         assert!(
-            err.contains(victim) && err.contains("SIGKILL"),
+            assert_error_is_last_and_alone(&err).contains(victim) && err.contains("SIGKILL"),
             "{victim}: {err}"
         );
         assert!(dir.join("state/run-run-0.bin").exists());
@@ -330,7 +349,10 @@ fn a_hung_user_times_out_with_exit_3_and_is_killed() {
         "took {:?}",
         t.elapsed()
     );
-    assert!(err.contains("did not answer in time"), "{err}");
+    assert!(
+        assert_error_is_last_and_alone(&err).contains("did not answer in time"),
+        "{err}"
+    );
     let pid: u32 = std::fs::read_to_string(&pid_file)
         .unwrap()
         .trim()
@@ -441,4 +463,115 @@ fn a_correction_no_weights_can_explain_keeps_the_weights_and_the_run_goes_on() {
         csv.lines().skip(1).all(|l| l.split(',').nth(6) == Some("")),
         "{csv}"
     );
+}
+
+#[test]
+fn a_crashed_user_is_named_by_its_command_and_its_error_is_the_last_line() {
+    let dir = temp("segv");
+    let out = orchestrator()
+        .args(["run", "--out", dir.to_str().unwrap()])
+        .args(["--iterations", "3", "--train", "2", "--test", "2"])
+        .args(["--user-cmd", &bad_user("segfault", None)])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    let last = assert_error_is_last_and_alone(&err);
+    assert!(
+        last.contains("user process `misbehaving_user --mode segfault`")
+            && last.contains("signal 11 (SIGSEGV)"),
+        "names the command line and the signal: {last}"
+    );
+    assert!(
+        dir.join("state/run-run-0.bin").exists(),
+        "the state is kept"
+    );
+}
+
+/// Runs the orchestrator with `args` in a private mount namespace whose `/dev/shm` is a new
+/// tmpfs of `size` (`unshare`, as root): (exit code, stderr). `None` where the namespace cannot
+/// be made (a failure under `CI=true`).
+fn in_small_shm(size: &str, args: &[&str]) -> Option<(i32, String)> {
+    let script = format!("mount -t tmpfs -o size={size} tmpfs /dev/shm && exec \"$@\"");
+    let out = Command::new("unshare")
+        .args([
+            "--mount",
+            "--propagation",
+            "private",
+            "sh",
+            "-c",
+            &script,
+            "sh",
+        ])
+        .arg(find_binary("orchestrator").expect("orchestrator binary"))
+        .arg("--quiet")
+        .args(args)
+        .output();
+    let err = out
+        .as_ref()
+        .map(|o| String::from_utf8_lossy(&o.stderr).into_owned())
+        .unwrap_or_default();
+    match out {
+        Ok(o) if !err.starts_with("unshare:") && !err.starts_with("mount:") => {
+            Some((o.status.code().unwrap_or(-1), err))
+        }
+        other => {
+            let why = format!("cannot make a private /dev/shm: {other:?} {err}");
+            assert_ne!(std::env::var("CI").as_deref(), Ok("true"), "{why}");
+            eprintln!("skipping: {why}");
+            None
+        }
+    }
+}
+
+#[test]
+fn a_full_dev_shm_is_named_with_its_free_space_and_the_state_is_kept() {
+    // Too small from the start: refused before any child starts.
+    let dir = temp("shm-small");
+    let d = dir.to_str().unwrap();
+    let Some((code, err)) = in_small_shm("200k", &["run", "--out", d, "--iterations", "2"]) else {
+        return;
+    };
+    assert_eq!(code, 3, "{err}");
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "one line:\n{err}");
+    assert!(
+        lines[0].contains("shared memory is full (0.2 MiB free in /dev/shm)"),
+        "{err}"
+    );
+
+    // Full in the middle of a run: the child that hits it dies of SIGBUS, and the error says why.
+    let dir = temp("shm-full");
+    let d = dir.to_str().unwrap();
+    let user = bad_user("fill-shm", None);
+    let Some((code, err)) = in_small_shm(
+        "2m",
+        &[
+            "run",
+            "--out",
+            d,
+            "--iterations",
+            "3",
+            "--train",
+            "2",
+            "--test",
+            "2",
+            "--user-cmd",
+            &user,
+        ],
+    ) else {
+        return;
+    };
+    assert_eq!(code, 3, "{err}");
+    let last = err.lines().last().unwrap_or_default();
+    assert!(
+        last.contains("misbehaving_user --mode fill-shm")
+            && last.contains("signal 7 (SIGBUS)")
+            && last.contains("shared memory is full (0.0 MiB free in /dev/shm)"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    let state = orchestrator::results::load_state_file(&dir.join("state/run-run-0.bin"))
+        .expect("the state of the prior's iteration is kept");
+    assert_eq!(state.records.len(), 1);
 }

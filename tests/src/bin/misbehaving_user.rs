@@ -12,7 +12,10 @@
 //! (no hidden truth; answers with the presented path plus a full circle of four left turns, a
 //! "correction" that is worse under every admissible weight, so the QP becomes infeasible),
 //! `bad-version` (a raw iceoryx2 server, as a foreign peer would write one, whose CORRECT
-//! answers carry protocol version 99).
+//! answers carry protocol version 99), `segfault` (dies of SIGSEGV on its first CORRECT),
+//! `fill-shm` (on its first CORRECT fills `/dev/shm`, then writes into shared memory it cannot
+//! get and dies of the SIGBUS that raises; it refuses to run on a `/dev/shm` of 64 MiB or more,
+//! so that only a test's private small tmpfs is ever filled).
 
 use std::process::ExitCode;
 
@@ -83,6 +86,18 @@ impl Bad {
         let task = (t[0], t[1]);
         let presented = r.u32(correct::PATH).map_err(bad)?.to_vec();
         let answer: Vec<u32> = match self.mode.as_str() {
+            "segfault" => {
+                // dies as a crashing user does: of SIGSEGV, with its ports open
+                // Rust's runtime handles SIGSEGV (to report stack overflows): restore the
+                // default action first, so the signal ends the process as a crash does.
+                // SAFETY: signal(2) and raise(2) with valid signal numbers; the process ends.
+                unsafe {
+                    libc::signal(libc::SIGSEGV, libc::SIG_DFL);
+                    libc::raise(libc::SIGSEGV);
+                }
+                unreachable!("SIGSEGV ends the process")
+            }
+            "fill-shm" => fill_shm_and_touch(),
             "hang" => loop {
                 std::thread::sleep(std::time::Duration::from_secs(3600));
             },
@@ -331,4 +346,59 @@ fn raw_bad_version(
         }
         std::thread::sleep(std::time::Duration::from_millis(1));
     }
+}
+
+/// Fills `/dev/shm` with a file, then writes into a fresh shared mapping there: the kernel has no
+/// page for it and raises SIGBUS, as it does in any process of a run when `/dev/shm` is full.
+fn fill_shm_and_touch() -> ! {
+    use std::io::Write;
+    use std::os::fd::AsRawFd;
+    // SAFETY: statfs(2) into a zeroed struct of its type, with a valid C string.
+    let total = unsafe {
+        let mut st: libc::statfs = std::mem::zeroed();
+        if libc::statfs(c"/dev/shm".as_ptr(), &mut st) != 0 {
+            std::process::exit(2);
+        }
+        st.f_blocks as u64 * st.f_bsize as u64
+    };
+    if total >= 64 << 20 {
+        eprintln!("misbehaving_user: fill-shm runs only on a small private /dev/shm");
+        std::process::exit(2);
+    }
+    let pid = std::process::id();
+    if let Ok(mut f) = std::fs::File::create(format!("/dev/shm/lfc-test-filler-{pid}")) {
+        let chunk = [0xA5u8; 4096];
+        while f.write_all(&chunk).is_ok() {}
+    }
+    let Ok(f) = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(true)
+        .open(format!("/dev/shm/lfc-test-touch-{pid}"))
+    else {
+        std::process::exit(2);
+    };
+    let len = 1 << 20;
+    if f.set_len(len as u64).is_err() {
+        std::process::exit(2);
+    }
+    // SAFETY: a shared mapping of a file we own, `len` bytes, written once at its start; the
+    // write faults (SIGBUS) because tmpfs has no page left to back it.
+    unsafe {
+        let p = libc::mmap(
+            std::ptr::null_mut(),
+            len,
+            libc::PROT_READ | libc::PROT_WRITE,
+            libc::MAP_SHARED,
+            f.as_raw_fd(),
+            0,
+        );
+        if p == libc::MAP_FAILED {
+            std::process::exit(2);
+        }
+        std::ptr::write_volatile(p.cast::<u8>(), 1);
+    }
+    eprintln!("misbehaving_user: fill-shm: the write into a full /dev/shm did not fault");
+    std::process::exit(2)
 }
