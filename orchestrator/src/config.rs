@@ -23,6 +23,19 @@ impl From<MarginRule> for learner::Margin {
     }
 }
 
+/// Which learned weights a trial writes as files (`weights/<trial>/`, `docs/RESULTS.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum SaveWeights {
+    /// Only the final weights `w^K`, `u^K`.
+    Final,
+    /// The final weights, and the weights after every iteration `k = 0..K` as well.
+    Every,
+}
+
+/// What `--save-weights` is when it is not given.
+pub const DEFAULT_SAVE_WEIGHTS: SaveWeights = SaveWeights::Final;
+
 /// Which user answers the corrections.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum UserSpec {
@@ -63,6 +76,8 @@ pub struct TrialConfig {
     pub timeout_s: f64,
     /// Rejected corrections in a row after which the trial stops.
     pub max_rejections: usize,
+    /// Which learned weights are written as files.
+    pub save_weights: SaveWeights,
 }
 
 impl Default for TrialConfig {
@@ -82,11 +97,23 @@ impl Default for TrialConfig {
             seed: 1,
             timeout_s: 30.0,
             max_rejections: 5,
+            save_weights: DEFAULT_SAVE_WEIGHTS,
         }
     }
 }
 
 impl TrialConfig {
+    /// Where a simulated user's hidden cell weights come from: the weight grid of
+    /// `--preferences`, else `--constraints` areas of the map's constraint library.
+    pub fn preference_source(&self) -> user_sim::session::Source<'_> {
+        match &self.preferences {
+            Some(p) => user_sim::session::Source::GridFile(std::path::Path::new(p)),
+            None => user_sim::session::Source::Library {
+                count: self.constraints,
+            },
+        }
+    }
+
     /// Check every parameter; the error names the flag and what was expected.
     pub fn validate(&self) -> Result<(), InputError> {
         let bad = |m: String| Err(InputError(m));

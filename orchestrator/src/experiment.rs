@@ -13,6 +13,28 @@ use crate::config::{TrialConfig, UserSpec};
 use crate::results::{OutDir, TrialKey};
 use crate::runner::{run_in_process, run_over_ipc, start_state, World};
 use crate::trial::TrialState;
+use crate::weights::{arm_figures, finish_trial, Comparison};
+
+/// A finished trial: its state and how its learned weights compare with the hidden ones.
+#[derive(Debug, Clone)]
+pub struct FinishedTrial {
+    /// The trial's state after its `K` iterations.
+    pub state: TrialState,
+    /// Its learned weights against the hidden ones.
+    pub comparison: Comparison,
+}
+
+/// One trial's line in an arm's `trial_weights`.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+pub struct TrialWeights {
+    /// Trial number within the arm.
+    pub trial: usize,
+    /// Its seed.
+    pub seed: u64,
+    /// Its learned weights against the hidden ones.
+    #[serde(flatten)]
+    pub comparison: Comparison,
+}
 
 /// One arm of an experiment: a name and how it changes the base configuration.
 #[derive(Debug, Clone)]
@@ -201,6 +223,17 @@ pub struct ArmSummary {
     pub test_curve_median: Vec<f64>,
     /// Quartiles of the test error per iteration.
     pub test_curve_quartiles: Vec<[f64; 2]>,
+    /// Share of trials whose learned motion weights put every left turn above every right turn
+    /// above straight, as the hidden ones do (`None`: no hidden truth known).
+    #[serde(default)]
+    pub motion_order_right_share: Option<f64>,
+    /// Median over trials of the correlation of learned and hidden cell weights over the cells
+    /// the trial's paths touched (`None`: undefined in every trial).
+    #[serde(default)]
+    pub cell_weight_correlation_median: Option<f64>,
+    /// Per trial, its correlation, the cells it is taken over and its motion order.
+    #[serde(default)]
+    pub trial_weights: Vec<TrialWeights>,
 }
 
 /// Median and quartiles of `xs`.
@@ -220,12 +253,12 @@ fn quartiles(xs: &[f64]) -> (f64, [f64; 2]) {
 }
 
 /// Summarise the finished trials of one arm.
-pub fn summarise(experiment: &str, arm: &Arm, states: &[TrialState]) -> ArmSummary {
+pub fn summarise(experiment: &str, arm: &Arm, trials: &[FinishedTrial]) -> ArmSummary {
     let k = arm.config.iterations;
     let at = |i: usize, train: bool| -> Vec<f64> {
-        states
+        trials
             .iter()
-            .filter_map(|s| s.records.get(i))
+            .filter_map(|t| t.state.records.get(i))
             .filter_map(|r| if train { r.train_error } else { r.test_error })
             .collect()
     };
@@ -236,10 +269,12 @@ pub fn summarise(experiment: &str, arm: &Arm, states: &[TrialState]) -> ArmSumma
     let (test_m, test_q) = curve(false);
     let finals = at(k, true);
     let zero = finals.iter().filter(|&&e| e == 0.0).count();
+    let comparisons: Vec<Comparison> = trials.iter().map(|t| t.comparison.clone()).collect();
+    let (order_share, correlation_median) = arm_figures(&comparisons);
     ArmSummary {
         experiment: experiment.into(),
         arm: arm.name.clone(),
-        trials: states.len(),
+        trials: trials.len(),
         initial_train_median: train_m.first().copied().unwrap_or(f64::NAN),
         initial_test_median: test_m.first().copied().unwrap_or(f64::NAN),
         final_train_median: train_m.last().copied().unwrap_or(f64::NAN),
@@ -258,6 +293,17 @@ pub fn summarise(experiment: &str, arm: &Arm, states: &[TrialState]) -> ArmSumma
         train_curve_quartiles: train_q,
         test_curve_median: test_m,
         test_curve_quartiles: test_q,
+        motion_order_right_share: order_share,
+        cell_weight_correlation_median: correlation_median,
+        trial_weights: trials
+            .iter()
+            .enumerate()
+            .map(|(i, t)| TrialWeights {
+                trial: i,
+                seed: t.state.config.seed,
+                comparison: t.comparison.clone(),
+            })
+            .collect(),
     }
 }
 
@@ -278,20 +324,20 @@ pub struct RunOptions {
     pub progress: bool,
 }
 
-/// Run every arm's trials of `exp` (in parallel), saving as they go; the finished states per
-/// arm, in trial order.
+/// Run every arm's trials of `exp` (in parallel), saving as they go and writing each trial's
+/// weight files when it ends; the finished trials per arm, in trial order.
 pub fn run_experiment(
     exp: &Experiment,
     world: &World,
     out: &OutDir,
     opts: &RunOptions,
-) -> Result<Vec<Vec<TrialState>>> {
+) -> Result<Vec<Vec<FinishedTrial>>> {
     let jobs: Vec<(usize, usize)> = (0..exp.arms.len())
         .flat_map(|a| (0..opts.trials).map(move |t| (a, t)))
         .collect();
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<TrialState>>> = Mutex::new(vec![None; jobs.len()]);
+    let results: Mutex<Vec<Option<FinishedTrial>>> = Mutex::new(vec![None; jobs.len()]);
     let first_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
     let started = Instant::now();
     let bar = if opts.progress {
@@ -322,7 +368,7 @@ pub fn run_experiment(
                 };
                 let mut config = arm.config.clone();
                 config.seed = opts.seed + t as u64;
-                let outcome = (|| -> Result<TrialState> {
+                let outcome = (|| -> Result<FinishedTrial> {
                     let mut state = start_state(world, &config, &key, Some(out), opts.resume)?;
                     if !state.finished() {
                         if opts.in_process {
@@ -331,10 +377,12 @@ pub fn run_experiment(
                             run_over_ipc(world, &mut state, &key, Some(out))?;
                         }
                     }
-                    Ok(state)
+                    let comparison = finish_trial(world, &state, &key, Some(out))?;
+                    Ok(FinishedTrial { state, comparison })
                 })();
                 match outcome {
-                    Ok(state) => {
+                    Ok(trial) => {
+                        let state = &trial.state;
                         let n = done.fetch_add(1, Ordering::SeqCst) + 1;
                         if opts.progress {
                             let f =
@@ -351,7 +399,7 @@ pub fn run_experiment(
                             );
                         }
                         if let Ok(mut r) = results.lock() {
-                            r[i] = Some(state);
+                            r[i] = Some(trial);
                         }
                     }
                     Err(e) => {
@@ -371,7 +419,7 @@ pub fn run_experiment(
     let flat = results
         .into_inner()
         .map_err(|_| anyhow::anyhow!("a trial thread panicked"))?;
-    let mut per_arm: Vec<Vec<TrialState>> = vec![Vec::new(); exp.arms.len()];
+    let mut per_arm: Vec<Vec<FinishedTrial>> = vec![Vec::new(); exp.arms.len()];
     for ((a, _), s) in jobs.iter().zip(flat) {
         per_arm[*a].push(s.context("a trial finished without a result")?);
     }

@@ -12,3 +12,4 @@ pub mod ports;
 pub mod results;
 pub mod runner;
 pub mod trial;
+pub mod weights;

@@ -1,5 +1,6 @@
 //! Results on disk: `config.json`, `iterations.csv` (appended and flushed as iterations end),
-//! and each trial's state after every iteration (bincode), so a run can be resumed.
+//! each trial's state after every iteration (bincode), so a run can be resumed, and any text
+//! file (the weight files of `crate::weights`). `docs/RESULTS.md` describes every file.
 
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, Write};
@@ -80,7 +81,22 @@ impl OutDir {
     /// Write a JSON file in the folder (atomically: to a temporary name, then renamed).
     pub fn write_json<T: serde::Serialize>(&self, name: &str, value: &T) -> Result<()> {
         let text = serde_json::to_string_pretty(value)?;
-        atomic_write(&self.root.join(name), text.as_bytes())
+        self.write_text(Path::new(name), &text)
+    }
+
+    /// Write a text file at `rel` inside the folder (atomically; its folders are created).
+    pub fn write_text(&self, rel: &Path, text: &str) -> Result<()> {
+        let path = self.root.join(rel);
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        atomic_write(&path, text.as_bytes())
+    }
+
+    /// The folder of a trial's weight files, relative to the results folder
+    /// (`weights/<experiment>-<arm>-<trial>`; `docs/RESULTS.md`).
+    pub fn weights_dir(key: &TrialKey) -> PathBuf {
+        Path::new("weights").join(key.stem())
     }
 
     /// Append records to `iterations.csv` (with the header if the file is new) and flush.

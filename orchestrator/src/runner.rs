@@ -61,34 +61,34 @@ pub fn run_in_process(
             ))
         }
     };
-    let source = match &config.preferences {
-        Some(p) => user_sim::session::Source::GridFile(std::path::Path::new(p)),
-        None => user_sim::session::Source::Library {
-            count: config.constraints,
-        },
-    };
-    let session =
-        user_sim::session::Session::new(&world.map, &world.lattice, kind, source, config.seed)
-            .map_err(input)?;
+    let session = user_sim::session::Session::new(
+        &world.map,
+        &world.lattice,
+        kind,
+        config.preference_source(),
+        config.seed,
+    )
+    .map_err(input)?;
     let mut user = LocalUser::new(session);
     let mut ports = Ports {
         planner: &mut planner,
         learner: &mut learner,
         user: &mut user,
     };
-    drive(state, &mut ports, key, out)
+    drive(world, state, &mut ports, key, out)
 }
 
 /// Bring the learner up to the saved corrections, then run the remaining iterations, saving
 /// after each.
 fn drive(
+    world: &World,
     state: &mut TrialState,
     ports: &mut Ports<'_>,
     key: &TrialKey,
     out: Option<&OutDir>,
 ) -> Result<()> {
     restore_learner(state, ports)?;
-    run_trial(state, ports, |s| save(out, key, s))
+    run_trial(state, ports, |s| save(world, out, key, s))
 }
 
 /// Run (or resume) one trial over the planner, learner and user processes.
@@ -113,7 +113,7 @@ pub fn run_over_ipc(
             learner,
             user,
         };
-        drive(state, &mut ports, key, out)
+        drive(world, state, &mut ports, key, out)
     };
     match result {
         Ok(()) => children.shutdown(),
@@ -121,9 +121,11 @@ pub fn run_over_ipc(
     }
 }
 
-/// Save the state, then append the records the CSV does not have yet.
-pub fn save(out: Option<&OutDir>, key: &TrialKey, state: &TrialState) -> Result<()> {
+/// Save the state, then append the records the CSV does not have yet (and, with
+/// `--save-weights every`, write the iteration's weights).
+pub fn save(world: &World, out: Option<&OutDir>, key: &TrialKey, state: &TrialState) -> Result<()> {
     let Some(out) = out else { return Ok(()) };
+    crate::weights::save_iteration(out, world, key, state)?;
     out.save_state(key, state)?;
     out.save_answers(key, &state.answers)?;
     let have = out.recorded_iterations(key)?;

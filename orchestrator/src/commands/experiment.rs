@@ -80,12 +80,12 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
     let started = Instant::now();
     for exp in &experiments {
         let t = Instant::now();
-        let states = run_experiment(exp, &world, &out, &opts)?;
+        let trials = run_experiment(exp, &world, &out, &opts)?;
         let wall = t.elapsed().as_secs_f64();
         let summaries: Vec<ArmSummary> = exp
             .arms
             .iter()
-            .zip(&states)
+            .zip(&trials)
             .map(|(arm, s)| summarise(&exp.name, arm, s))
             .collect();
         print_table(&exp.title, &exp.name, &summaries, wall);
@@ -109,12 +109,21 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
 pub fn print_table(title: &str, name: &str, arms: &[ArmSummary], wall_s: f64) {
     println!("\n{name}: {title}  ({:.1} s)", wall_s);
     println!(
-        "{:<12} {:>6} {:>15} {:>22} {:>22} {:>8}   paper (train / test)",
-        "arm", "trials", "k=0 train/test", "final train [q1, q3]", "final test [q1, q3]", "train=0"
+        "{:<12} {:>6} {:>15} {:>22} {:>22} {:>8} {:>9} {:>8}   paper (train / test)",
+        "arm",
+        "trials",
+        "k=0 train/test",
+        "final train [q1, q3]",
+        "final test [q1, q3]",
+        "train=0",
+        "L>R>S u",
+        "median r"
     );
+    let share = |x: Option<f64>| x.map_or("-".into(), |v| format!("{:.0} %", 100.0 * v));
+    let r = |x: Option<f64>| x.map_or("-".into(), |v| format!("{v:.3}"));
     for a in arms {
         println!(
-            "{:<12} {:>6} {:>7.3}/{:<7.3} {:>7.3} [{:.3}, {:.3}] {:>7.3} [{:.3}, {:.3}] {:>7.0} %   {}",
+            "{:<12} {:>6} {:>7.3}/{:<7.3} {:>7.3} [{:.3}, {:.3}] {:>7.3} [{:.3}, {:.3}] {:>7.0} % {:>9} {:>8}   {}",
             a.arm,
             a.trials,
             a.initial_train_median,
@@ -126,7 +135,12 @@ pub fn print_table(title: &str, name: &str, arms: &[ArmSummary], wall_s: f64) {
             a.final_test_quartiles[0],
             a.final_test_quartiles[1],
             100.0 * a.share_train_zero,
+            share(a.motion_order_right_share),
+            r(a.cell_weight_correlation_median),
             a.paper
         );
     }
+    println!(
+        "L>R>S u: share of trials whose learned motion weights put every left turn above every right turn above straight (hidden: 4, 1.5, 1); median r: median Pearson correlation of learned and hidden cell weights over the cells the trial's paths and corrections touched"
+    );
 }

@@ -3,15 +3,15 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use planner::{Planner, PrimitiveSet, Task};
+use planner::{Planner, Task};
 
-use crate::config::UserSpec;
 use crate::exit::InputError;
-use crate::experiment::{summarise, Arm, ArmSummary};
+use crate::experiment::{summarise, Arm, ArmSummary, FinishedTrial};
 use crate::figures::{learning_curves, map_figure, MapFigure};
 use crate::results::load_state_file;
 use crate::runner::World;
 use crate::trial::TrialState;
+use crate::weights::{hidden_of, Comparison};
 
 /// Options of `orchestrator plot`.
 #[derive(Debug, clap::Args)]
@@ -87,7 +87,12 @@ pub fn draw_all(dir: &Path) -> Result<Vec<PathBuf>> {
             paper: String::new(),
             paper_medians: (None, None),
         };
-        let s = summarise("run", &arm, std::slice::from_ref(state));
+        // The curves need only the state (the weights' comparison is in `summary.json`).
+        let trial = FinishedTrial {
+            state: state.clone(),
+            comparison: Comparison::default(),
+        };
+        let s = summarise("run", &arm, std::slice::from_ref(&trial));
         files.extend(learning_curves(dir, "curves_run", "run", &[&s])?);
     }
     // The map figure of the first trial learned with the QP at λ = 0.5 (else the first trial).
@@ -112,29 +117,11 @@ type Drawer = Box<dyn Fn(&Path) -> Result<Vec<PathBuf>>>;
 /// The map figure of a trial: hidden weights rebuilt from the trial's seed (a simulated user's
 /// are a function of the map, the seed and the configuration), learned ones from its state.
 fn map_of(state: &TrialState) -> Result<Option<Drawer>> {
-    let UserSpec::Simulated(_) = &state.config.user else {
+    let world = World::load(&state.config)?;
+    let Some(hidden) = hidden_of(&world, &state.config)? else {
         return Ok(None);
     };
-    let world = World::load(&state.config)?;
-    let set = PrimitiveSet::paper();
-    let u_star = user_sim::MotionPreferences::default().weights(&set);
-    let hidden = match &state.config.preferences {
-        Some(p) => user_sim::HiddenPreferences::from_grid_file(Path::new(p), &world.map, u_star)?,
-        None => {
-            let library = user_sim::ConstraintLibrary::generate(
-                &world.map,
-                user_sim::session::LIBRARY_SEED,
-                60,
-            )?;
-            user_sim::HiddenPreferences::from_library(
-                &world.map,
-                &library,
-                state.config.constraints,
-                state.config.seed,
-                u_star,
-            )?
-        }
-    };
+    let set = world.lattice.primitives();
     let mut planner = Planner::shared(std::sync::Arc::clone(&world.lattice));
     let task: Task = state.train[0];
     let lat = std::sync::Arc::clone(&world.lattice);

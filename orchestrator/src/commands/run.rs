@@ -5,11 +5,12 @@ use std::path::PathBuf;
 use anyhow::Result;
 use serde_json::json;
 
-use crate::config::{MarginRule, TrialConfig, UserSpec};
+use crate::config::{MarginRule, SaveWeights, TrialConfig, UserSpec, DEFAULT_SAVE_WEIGHTS};
 use crate::exit::InputError;
 use crate::results::{load_state_file, OutDir, TrialKey};
 use crate::runner::{run_in_process, run_over_ipc, start_state, World};
 use crate::trial::TrialState;
+use crate::weights::{finish_trial, Comparison};
 
 /// Options of `orchestrator run`.
 #[derive(Debug, Clone, clap::Args)]
@@ -52,8 +53,9 @@ pub struct RunArgs {
     /// --seed S` are appended.
     #[arg(long)]
     pub user_cmd: Option<String>,
-    /// Hidden cell weights from a weight-grid file instead of the constraint library.
-    #[arg(long)]
+    /// Hidden cell weights from a weight-grid file instead of the constraint library (one
+    /// `orchestrator preferences` writes, or a run's `learned_weights.csv`).
+    #[arg(long, value_name = "FILE")]
     pub preferences: Option<String>,
     /// Seed of tasks, hidden preferences and the user's random choices.
     #[arg(long, default_value_t = 1)]
@@ -64,6 +66,10 @@ pub struct RunArgs {
     /// Rejected corrections in a row after which the trial stops.
     #[arg(long, default_value_t = 5)]
     pub max_rejections: usize,
+    /// Learned weights written as files: `final` (w^K, u^K) or `every` (also after each
+    /// iteration, for learning curves).
+    #[arg(long, value_enum, default_value_t = DEFAULT_SAVE_WEIGHTS)]
+    pub save_weights: SaveWeights,
     /// Folder for results.
     #[arg(long, default_value = "out/run")]
     pub out: PathBuf,
@@ -99,6 +105,7 @@ impl RunArgs {
             seed: self.seed,
             timeout_s: self.timeout,
             max_rejections: self.max_rejections,
+            save_weights: self.save_weights,
         }
     }
 }
@@ -152,14 +159,16 @@ pub fn run(args: &RunArgs) -> Result<()> {
         run_over_ipc(&world, &mut state, &key, Some(&out))?;
     }
     print_curve(&state);
-    out.write_json("summary.json", &trial_summary(&state))?;
+    let comparison = finish_trial(&world, &state, &key, Some(&out))?;
+    print_comparison(&comparison);
+    out.write_json("summary.json", &trial_summary(&state, &comparison))?;
     crate::commands::plot::draw_or_warn(out.root());
     println!("results in {}", out.root().display());
     Ok(())
 }
 
-/// A machine-readable summary of one trial.
-pub fn trial_summary(state: &TrialState) -> serde_json::Value {
+/// A machine-readable summary of one trial (its keys are listed in `docs/RESULTS.md`).
+pub fn trial_summary(state: &TrialState, comparison: &Comparison) -> serde_json::Value {
     let last = state.last();
     let total: f64 = state.records.iter().map(|r| r.total_ms).sum();
     let ipc: f64 = state.records.iter().map(|r| r.ipc_ms).sum();
@@ -171,7 +180,27 @@ pub fn trial_summary(state: &TrialState) -> serde_json::Value {
         "trial_ms": total,
         "ipc_ms": ipc,
         "ipc_share": if total > 0.0 { ipc / total } else { 0.0 },
+        "cell_weight_correlation": comparison.cell_weight_correlation,
+        "cells_compared": comparison.cells_compared,
+        "motion_order_right": comparison.motion_order_right,
     })
+}
+
+/// Print how the learned weights compare with the hidden ones.
+pub fn print_comparison(c: &Comparison) {
+    match (c.cell_weight_correlation, c.motion_order_right) {
+        (None, None) => println!("learned weights: no hidden truth to compare with"),
+        (r, order) => println!(
+            "learned against hidden weights: cell correlation {} over {} cells the paths touched; motion order left > right > straight {}",
+            r.map_or("undefined".into(), |r| format!("{r:.3}")),
+            c.cells_compared,
+            match order {
+                Some(true) => "right",
+                Some(false) => "wrong",
+                None => "undefined",
+            }
+        ),
+    }
 }
 
 /// Print the learning curve and the time split.
