@@ -1,6 +1,22 @@
 //! Integration tests live in `tests/`; this library holds what several of them need.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+/// The workspace's root folder (the checkout).
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from(".."))
+}
+
+/// The Python interpreter the tests of Python code use: `$LFC_PYTHON`, else
+/// `python/.venv/bin/python` of the checkout (`.ci/run` creates it). It may not exist.
+pub fn venv_python() -> PathBuf {
+    std::env::var_os("LFC_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace_root().join("python/.venv/bin/python"))
+}
 
 /// An empty temporary directory for one test, `<tmp>/lfc-<suite>-<pid>-<name>` (emptied if it
 /// was left by an earlier run).

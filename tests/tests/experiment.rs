@@ -55,9 +55,34 @@ fn one_or_two_jobs_give_the_same_numbers() {
                         a.train_curve_median.clone(),
                         a.test_curve_median.clone(),
                         a.share_train_zero,
+                        a.motion_order_right_share,
+                        a.trial_weights.clone(),
                     )
                 })
                 .collect::<Vec<_>>(),
+        );
+        // each trial's weights are compared with the hidden ones and written beside them
+        for a in &s {
+            assert_eq!(a.trial_weights.len(), 3, "{}", a.arm);
+            assert!(a
+                .trial_weights
+                .iter()
+                .all(|t| t.comparison.cells_compared > 0));
+            for t in 0..3 {
+                for f in [
+                    "learned_weights.csv",
+                    "learned_weights.json",
+                    "hidden_weights.csv",
+                ] {
+                    let p = dir.join(format!("weights/exp2-{}-{t}/{f}", a.arm));
+                    assert!(p.is_file(), "{} missing", p.display());
+                }
+            }
+        }
+        assert_eq!(
+            s[0].motion_order_right_share,
+            Some(0.0),
+            "the naive update leaves the motion weights at the prior"
         );
         let csv = std::fs::read_to_string(dir.join("iterations.csv")).unwrap();
         assert_eq!(

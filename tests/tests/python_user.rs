@@ -19,18 +19,11 @@ use orchestrator::trial::TrialState;
 use planner::{CostMap, Lattice, Planner, PrimitiveSet, VertexId};
 use user_sim::{HiddenPreferences, MotionPreferences};
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("the tests crate lies in the workspace")
-        .to_path_buf()
-}
+use lfc_tests::workspace_root as root;
 
 /// The venv's interpreter, or None (skip) outside CI.
 fn python() -> Option<PathBuf> {
-    let path = std::env::var_os("LFC_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root().join("python/.venv/bin/python"));
+    let path = lfc_tests::venv_python();
     if path.exists() {
         return Some(path);
     }
