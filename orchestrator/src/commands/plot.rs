@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use planner::{Planner, Task};
 
+use crate::config::UserSpec;
 use crate::exit::InputError;
 use crate::experiment::{summarise, Arm, ArmSummary, FinishedTrial};
 use crate::figures::{learning_curves, map_figure, MapFigure};
@@ -117,6 +118,9 @@ type Drawer = Box<dyn Fn(&Path) -> Result<Vec<PathBuf>>>;
 /// The map figure of a trial: hidden weights rebuilt from the trial's seed (a simulated user's
 /// are a function of the map, the seed and the configuration), learned ones from its state.
 fn map_of(state: &TrialState) -> Result<Option<Drawer>> {
+    if !matches!(state.config.user, UserSpec::Simulated(_)) {
+        return Ok(None);
+    }
     let world = World::load(&state.config)?;
     let Some(hidden) = hidden_of(&world, &state.config)? else {
         return Ok(None);
