@@ -139,6 +139,28 @@ fn final_line(dir: &Path) -> String {
     last.split(',').take(9).collect::<Vec<_>>().join(",")
 }
 
+/// Whether two texts are the same but for numbers that differ by at most `tol` relative.
+fn same_numbers(a: &str, b: &str, tol: f64) -> bool {
+    let split = |s: &str| -> Vec<String> {
+        s.split(|c: char| c == ',' || c == ':' || c.is_whitespace())
+            .filter(|t| !t.is_empty())
+            .map(str::to_string)
+            .collect()
+    };
+    let (ta, tb) = (split(a), split(b));
+    ta.len() == tb.len()
+        && ta
+            .iter()
+            .zip(&tb)
+            .all(|(x, y)| match (x.parse::<f64>(), y.parse::<f64>()) {
+                (Ok(u), Ok(v)) => (u - v).abs() <= tol * u.abs().max(v.abs()).max(1.0),
+                _ => x == y,
+            })
+}
+
+/// The resume test writes the weights after every iteration too.
+const EVERY: [&str; 2] = ["--save-weights", "every"];
+
 const TRIAL: [&str; 8] = [
     "--iterations",
     "12",
@@ -158,6 +180,7 @@ fn a_killed_child_stops_the_run_with_exit_3_and_resume_finishes_it_exactly() {
         let (code, err) = run(&[
             &["run", "--out", reference.to_str().unwrap()][..],
             &TRIAL[..],
+            &EVERY[..],
         ]
         .concat());
         assert_eq!(code, 0, "{err}");
@@ -165,6 +188,7 @@ fn a_killed_child_stops_the_run_with_exit_3_and_resume_finishes_it_exactly() {
         let mut child = orchestrator()
             .args(["--quiet", "run", "--out", dir.to_str().unwrap()])
             .args(TRIAL)
+            .args(EVERY)
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
@@ -216,6 +240,47 @@ fn a_killed_child_stops_the_run_with_exit_3_and_resume_finishes_it_exactly() {
             answers(&reference),
             "resumed after killing {victim}: the same answers, each once"
         );
+        // the resumed run keeps --save-weights every (from its saved configuration) and writes
+        // the uninterrupted run's weight files: the same files, the same numbers to 1e-12 (the
+        // resumed learner re-solves its saved corrections from scratch, which can move the
+        // last bits of a weight; the errors and answers above are the same)
+        let weights = |d: &Path| -> Vec<(String, String)> {
+            let w = d.join("weights/run-run-0");
+            let mut files: Vec<(String, String)> = ["", "iterations"]
+                .iter()
+                .flat_map(|sub| std::fs::read_dir(w.join(sub)).unwrap())
+                .map(|e| e.unwrap().path())
+                .filter(|p| p.is_file())
+                .map(|p| {
+                    let name = p.strip_prefix(&w).unwrap().display().to_string();
+                    (name, std::fs::read_to_string(&p).unwrap())
+                })
+                .collect();
+            files.sort();
+            files
+        };
+        let resumed = weights(&dir);
+        assert_eq!(
+            resumed
+                .iter()
+                .filter(|(n, _)| n.starts_with("iterations/"))
+                .count(),
+            2 * 13,
+            "a .csv and a .json for each k = 0..12"
+        );
+        let uninterrupted = weights(&reference);
+        let names = |f: &[(String, String)]| f.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
+        assert_eq!(
+            names(&resumed),
+            names(&uninterrupted),
+            "resumed after killing {victim}"
+        );
+        for ((name, a), (_, b)) in resumed.iter().zip(&uninterrupted) {
+            assert!(
+                same_numbers(a, b, 1e-12),
+                "resumed after killing {victim}: {name} differs"
+            );
+        }
         exercised += 1;
     }
     assert!(
