@@ -13,3 +13,4 @@ pub mod ports;
 pub mod results;
 pub mod runner;
 pub mod trial;
+pub mod weights;
