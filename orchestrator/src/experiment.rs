@@ -15,13 +15,31 @@ use crate::runner::{run_in_process, run_over_ipc, start_state, World};
 use crate::trial::TrialState;
 use crate::weights::{arm_figures, finish_trial, Comparison};
 
-/// A finished trial: its state and how its learned weights compare with the hidden ones.
-#[derive(Debug, Clone)]
+/// What an experiment keeps of a finished trial for its summary: the errors per iteration and
+/// how the learned weights compare with the hidden ones. Not the whole state (its weights and
+/// corrections are on disk): an experiment of 1,000 trials keeps a few hundred bytes a trial.
+#[derive(Debug, Clone, PartialEq)]
 pub struct FinishedTrial {
-    /// The trial's state after its `K` iterations.
-    pub state: TrialState,
+    /// The trial's seed.
+    pub seed: u64,
+    /// Training error after each iteration `0..=K` (`None` where it was not measured).
+    pub train_errors: Vec<Option<f64>>,
+    /// Test error after each iteration `0..=K`.
+    pub test_errors: Vec<Option<f64>>,
     /// Its learned weights against the hidden ones.
     pub comparison: Comparison,
+}
+
+impl FinishedTrial {
+    /// What the summary needs of `state`.
+    pub fn of(state: &TrialState, comparison: Comparison) -> Self {
+        Self {
+            seed: state.config.seed,
+            train_errors: state.records.iter().map(|r| r.train_error).collect(),
+            test_errors: state.records.iter().map(|r| r.test_error).collect(),
+            comparison,
+        }
+    }
 }
 
 /// One trial's line in an arm's `trial_weights`.
@@ -258,8 +276,14 @@ pub fn summarise(experiment: &str, arm: &Arm, trials: &[FinishedTrial]) -> ArmSu
     let at = |i: usize, train: bool| -> Vec<f64> {
         trials
             .iter()
-            .filter_map(|t| t.state.records.get(i))
-            .filter_map(|r| if train { r.train_error } else { r.test_error })
+            .filter_map(|t| {
+                let errors = if train {
+                    &t.train_errors
+                } else {
+                    &t.test_errors
+                };
+                errors.get(i).copied().flatten()
+            })
             .collect()
     };
     let curve = |train: bool| -> (Vec<f64>, Vec<[f64; 2]>) {
@@ -300,7 +324,7 @@ pub fn summarise(experiment: &str, arm: &Arm, trials: &[FinishedTrial]) -> ArmSu
             .enumerate()
             .map(|(i, t)| TrialWeights {
                 trial: i,
-                seed: t.state.config.seed,
+                seed: t.seed,
                 comparison: t.comparison.clone(),
             })
             .collect(),
@@ -378,23 +402,21 @@ pub fn run_experiment(
                         }
                     }
                     let comparison = finish_trial(world, &state, &key, Some(out))?;
-                    Ok(FinishedTrial { state, comparison })
+                    Ok(FinishedTrial::of(&state, comparison))
                 })();
                 match outcome {
                     Ok(trial) => {
-                        let state = &trial.state;
                         let n = done.fetch_add(1, Ordering::SeqCst) + 1;
                         if opts.progress {
                             let f =
                                 |e: Option<f64>| e.map(|x| format!("{x:.3}")).unwrap_or("-".into());
-                            let last = state.last();
                             eprintln!(
                                 "[{}] {n}/{} {} trial {t}: train {} test {} ({:.0} s)",
                                 exp.name,
                                 jobs.len(),
                                 arm.name,
-                                f(last.and_then(|r| r.train_error)),
-                                f(last.and_then(|r| r.test_error)),
+                                f(trial.train_errors.last().copied().flatten()),
+                                f(trial.test_errors.last().copied().flatten()),
                                 started.elapsed().as_secs_f64()
                             );
                         }

@@ -58,7 +58,9 @@ pub fn draw_all(dir: &Path) -> Result<Vec<PathBuf>> {
     })?;
     let value: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| InputError(format!("{}: not JSON: {e}", summary_path.display())))?;
-    let mut states: Vec<(PathBuf, TrialState)> = Vec::new();
+    // The trial the map figure shows: the first learned with the QP at λ = 0.5, else the first
+    // trial. States are read one at a time: a folder of 1,000 trials is never all in memory.
+    let mut pick: Option<(PathBuf, TrialState)> = None;
     let state_dir = dir.join("state");
     if let Ok(entries) = std::fs::read_dir(&state_dir) {
         let mut paths: Vec<PathBuf> = entries
@@ -67,7 +69,14 @@ pub fn draw_all(dir: &Path) -> Result<Vec<PathBuf>> {
             .collect();
         paths.sort();
         for p in paths {
-            states.push((p.clone(), load_state_file(&p)?));
+            let state = load_state_file(&p)?;
+            let preferred = state.config.method != "naive" && state.config.lambda == 0.5;
+            if pick.is_none() || preferred {
+                pick = Some((p, state));
+            }
+            if preferred {
+                break;
+            }
         }
     }
     if let Some(arms) = value.get("arms") {
@@ -84,7 +93,7 @@ pub fn draw_all(dir: &Path) -> Result<Vec<PathBuf>> {
                 &group,
             )?);
         }
-    } else if let Some((_, state)) = states.first() {
+    } else if let Some((_, state)) = &pick {
         let arm = Arm {
             name: "trial".into(),
             config: state.config.clone(),
@@ -92,19 +101,11 @@ pub fn draw_all(dir: &Path) -> Result<Vec<PathBuf>> {
             paper_medians: (None, None),
         };
         // The curves need only the state (the weights' comparison is in `summary.json`).
-        let trial = FinishedTrial {
-            state: state.clone(),
-            comparison: Comparison::default(),
-        };
+        let trial = FinishedTrial::of(state, Comparison::default());
         let s = summarise("run", &arm, std::slice::from_ref(&trial));
         files.extend(learning_curves(dir, "curves_run", "run", &[&s])?);
     }
-    // The map figure of the first trial learned with the QP at λ = 0.5 (else the first trial).
-    let pick = states
-        .iter()
-        .find(|(_, s)| s.config.method != "naive" && s.config.lambda == 0.5)
-        .or(states.first());
-    if let Some((path, state)) = pick {
+    if let Some((path, state)) = &pick {
         match map_of(state)? {
             Some(f) => files.extend(f(dir)?),
             None => tracing::info!(
