@@ -35,10 +35,23 @@ use std::time::Duration;
 
 pub use error::LearnError;
 pub use planner::features::PathFeatures;
-pub use problem::{Correction, Margin, QpShape};
+pub use problem::{Correction, Margin, QpShape, DEFAULT_EPSILON, DEFAULT_LAMBDA, DEFAULT_MARGIN};
 
-/// Which algorithm updates the weights.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+/// Which algorithm updates the weights (`--method`; in configurations `"dual"`, `"clarabel"`,
+/// `"naive"`).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
 pub enum Method {
     /// Exact dual active-set QP solver (Goldfarb–Idnani) with one sparse Cholesky per trial.
     #[default]
@@ -81,7 +94,8 @@ impl FromStr for Method {
 }
 
 /// How a solver's answer was obtained.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum SolveStatus {
     /// The exact optimum of eq. (11): all KKT conditions verified to the solver's stated
     /// tolerance (relative 1e-9).

@@ -22,13 +22,13 @@ struct Args {
     /// Cost cells of N × N map pixels.
     #[arg(long, default_value_t = 1)]
     downsample: usize,
-    /// `dual` (exact active set, default), `clarabel` (interior point) or `naive` (eq. 13).
-    #[arg(long, default_value = "dual")]
-    method: String,
+    /// `dual` (exact active set), `clarabel` (interior point) or `naive` (eq. 13).
+    #[arg(long, value_enum, default_value_t = Method::default())]
+    method: Method,
     /// Generalisation weight λ ∈ [0, 1) of eq. (12).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = learner::DEFAULT_LAMBDA)]
     lambda: f64,
-    /// Margin ε of every correction's inequality, in cost units.
+    /// Margin ε of every correction's inequality, in cost units [default: 3, `learner::DEFAULT_EPSILON`].
     #[arg(long, conflicts_with = "epsilon_relative")]
     epsilon: Option<f64>,
     /// Margin as a share of the presented path's cost: ε_k = r · C(P^k, w^k, u^k).
@@ -40,13 +40,13 @@ fn run(args: Args) -> Result<()> {
     let run = RunId::new(&args.run_id).context("--run-id")?;
     let map =
         CostMap::load(&args.map, args.downsample).with_context(|| format!("--map {}", args.map))?;
-    let method: Method = args.method.parse().context("--method")?;
+    let method = args.method;
     let margin = match (args.epsilon, args.epsilon_relative) {
         (_, Some(r)) if r > 0.0 && r.is_finite() => Margin::RelativeToPresented(r),
         (_, Some(r)) => bail!("--epsilon-relative {r}: expected a positive number"),
         (Some(e), None) if e > 0.0 && e.is_finite() => Margin::Absolute(e),
         (Some(e), None) => bail!("--epsilon {e}: expected a positive number"),
-        (None, None) => Margin::Absolute(3.0),
+        (None, None) => learner::DEFAULT_MARGIN,
     };
     let shape = QpShape {
         width: map.width(),

@@ -107,13 +107,24 @@ impl Correction {
 /// `ε` acts as a step size (SPEC §7): `Absolute(3.0)` is the default; a margin relative to the
 /// cost of the presented path under the current weights carries over between maps of different
 /// sizes.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Margin {
     /// `ε_k` = this value, in cost units.
     Absolute(f64),
     /// `ε_k` = this fraction of `C(P^k, w^k, u^k)` (eq. 5) at the weights the path was planned with.
+    #[serde(rename = "Relative")]
     RelativeToPresented(f64),
 }
+
+/// λ when none is given: generalisation and regularisation weighed equally (SPEC §7, §9).
+pub const DEFAULT_LAMBDA: f64 = 0.5;
+
+/// ε when none is given, in cost units where one free cell at the prior costs 2 (SPEC §7; the
+/// README has the sweep that confirmed it on campus).
+pub const DEFAULT_EPSILON: f64 = 3.0;
+
+/// The margin rule when none is given: the absolute [`DEFAULT_EPSILON`].
+pub const DEFAULT_MARGIN: Margin = Margin::Absolute(DEFAULT_EPSILON);
 
 impl Margin {
     /// The margin `ε_k` for presented path `presented`, planned with the current weights `w`, `u`.

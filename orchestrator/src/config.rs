@@ -4,25 +4,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::exit::InputError;
 
-/// How the margin `ε_k` of a correction's inequality (eq. 11) is chosen.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum MarginRule {
-    /// The same `ε` for every correction, in cost units (one free cell at the prior costs 2).
-    Absolute(f64),
-    /// `ε_k = r · C(P^k, w^k, u^k)`: a share of the presented path's cost under the weights it
-    /// was planned with (carries over between maps of different sizes).
-    Relative(f64),
-}
-
-impl From<MarginRule> for learner::Margin {
-    fn from(rule: MarginRule) -> Self {
-        match rule {
-            MarginRule::Absolute(e) => learner::Margin::Absolute(e),
-            MarginRule::Relative(r) => learner::Margin::RelativeToPresented(r),
-        }
-    }
-}
-
 /// Which learned weights a trial writes as files (`weights/<trial>/`, `docs/RESULTS.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
@@ -62,10 +43,10 @@ pub struct TrialConfig {
     pub constraints: usize,
     /// Generalisation weight `λ ∈ [0, 1)` (eq. 12).
     pub lambda: f64,
-    /// The margin rule.
-    pub margin: MarginRule,
-    /// `dual`, `clarabel` or `naive`.
-    pub method: String,
+    /// The margin rule of `ε_k` (eq. 11): absolute, or relative to the presented path's cost.
+    pub margin: learner::Margin,
+    /// The weight update.
+    pub method: learner::Method,
     /// Who corrects.
     pub user: UserSpec,
     /// Hidden preferences from a file instead of the constraint library.
@@ -89,9 +70,9 @@ impl Default for TrialConfig {
             train: 10,
             test: 20,
             constraints: 25,
-            lambda: 0.5,
-            margin: MarginRule::Absolute(3.0),
-            method: "dual".into(),
+            lambda: learner::DEFAULT_LAMBDA,
+            margin: learner::DEFAULT_MARGIN,
+            method: learner::Method::default(),
             user: UserSpec::Simulated("optimal".into()),
             preferences: None,
             seed: 1,
@@ -130,21 +111,15 @@ impl TrialConfig {
             ));
         }
         match self.margin {
-            MarginRule::Absolute(e) if !(e > 0.0 && e.is_finite()) => {
+            learner::Margin::Absolute(e) if !(e > 0.0 && e.is_finite()) => {
                 return bad(format!("--epsilon {e}: expected a positive number"))
             }
-            MarginRule::Relative(r) if !(r > 0.0 && r.is_finite()) => {
+            learner::Margin::RelativeToPresented(r) if !(r > 0.0 && r.is_finite()) => {
                 return bad(format!(
                     "--epsilon-relative {r}: expected a positive number"
                 ))
             }
             _ => {}
-        }
-        if !["dual", "clarabel", "naive"].contains(&self.method.as_str()) {
-            return bad(format!(
-                "--method {}: expected dual, clarabel or naive",
-                self.method
-            ));
         }
         if let UserSpec::Simulated(kind) = &self.user {
             if !["optimal", "uniform"].contains(&kind.as_str()) {

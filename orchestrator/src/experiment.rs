@@ -120,7 +120,7 @@ pub fn preset(name: &str, base: &TrialConfig) -> Result<Vec<Experiment>> {
                 |c| {
                     c.lambda = l;
                     c.train = 5;
-                    c.method = "dual".into();
+                    c.method = learner::Method::Dual;
                     c.user = optimal.clone();
                 },
                 p,
@@ -137,7 +137,7 @@ pub fn preset(name: &str, base: &TrialConfig) -> Result<Vec<Experiment>> {
                 "naive",
                 base,
                 |c| {
-                    c.method = "naive".into();
+                    c.method = learner::Method::Naive;
                     c.train = 10;
                     c.user = optimal.clone();
                 },
@@ -148,7 +148,7 @@ pub fn preset(name: &str, base: &TrialConfig) -> Result<Vec<Experiment>> {
                 "qp",
                 base,
                 |c| {
-                    c.method = "dual".into();
+                    c.method = learner::Method::Dual;
                     c.lambda = 0.5;
                     c.train = 10;
                     c.user = optimal.clone();
@@ -179,7 +179,7 @@ pub fn preset(name: &str, base: &TrialConfig) -> Result<Vec<Experiment>> {
                 kind,
                 base,
                 |c| {
-                    c.method = "dual".into();
+                    c.method = learner::Method::Dual;
                     c.lambda = 0.5;
                     c.train = 10;
                     c.user = UserSpec::Simulated(kind.into());

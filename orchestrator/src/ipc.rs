@@ -12,7 +12,7 @@ use lfc_shared::{
 };
 use planner::{PathFeatures, Task, VertexId};
 
-use crate::config::{MarginRule, TrialConfig, UserSpec};
+use crate::config::{TrialConfig, UserSpec};
 use crate::exit::{InputError, ProcessError};
 use crate::ports::{LearnedWeights, LearnerPort, PlannedPath, PlannerPort, UserAnswer, UserPort};
 
@@ -285,7 +285,6 @@ fn read_weights(
         w: w.to_vec(),
         u: u.to_vec(),
         status: learner::SolveStatus::from_code(resp.flags())
-            .map(|st| st.to_string())
             .ok_or_else(|| format!("unknown solver status code {}", resp.flags()))?,
         iterations: s[1] as u32,
         solve_ms: s[0],
@@ -536,13 +535,15 @@ impl Children {
         let mut cmd = Command::new(find_binary("learner")?);
         cmd.args(&base).args([
             "--method".into(),
-            config.method.clone(),
+            config.method.to_string(),
             "--lambda".into(),
             config.lambda.to_string(),
         ]);
         match config.margin {
-            MarginRule::Absolute(e) => cmd.args(["--epsilon".to_string(), e.to_string()]),
-            MarginRule::Relative(r) => cmd.args(["--epsilon-relative".to_string(), r.to_string()]),
+            learner::Margin::Absolute(e) => cmd.args(["--epsilon".to_string(), e.to_string()]),
+            learner::Margin::RelativeToPresented(r) => {
+                cmd.args(["--epsilon-relative".to_string(), r.to_string()])
+            }
         };
         let learner = Peer::start("learner", cmd, &run, LEARNER, timeout)?;
 

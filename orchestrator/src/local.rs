@@ -7,7 +7,6 @@ use anyhow::Result;
 use learner::{Correction, Margin, QpShape, WeightUpdate};
 use planner::{PathFeatures, Planner, Task, VertexId};
 
-use crate::config::MarginRule;
 use crate::ports::{LearnedWeights, LearnerPort, PlannedPath, PlannerPort};
 
 /// The planner library as a port.
@@ -79,12 +78,16 @@ pub struct LocalLearner {
 
 impl LocalLearner {
     /// A learner of `method` for a map of `shape`.
-    pub fn new(method: &str, shape: QpShape, lambda: f64, margin: MarginRule) -> Result<Self> {
-        let method: learner::Method = method.parse().map_err(crate::exit::input)?;
+    pub fn new(
+        method: learner::Method,
+        shape: QpShape,
+        lambda: f64,
+        margin: Margin,
+    ) -> Result<Self> {
         let update = learner::new_update(method, shape, lambda).map_err(crate::exit::input)?;
         Ok(Self {
             update,
-            margin: margin.into(),
+            margin,
             compute_ms: 0.0,
         })
     }
@@ -98,7 +101,7 @@ impl LocalLearner {
             LearnedWeights {
                 w: up.w,
                 u: up.u,
-                status: up.status.to_string(),
+                status: up.status,
                 iterations: up.iterations,
                 solve_ms: up.solve_time.as_secs_f64() * 1e3,
             }

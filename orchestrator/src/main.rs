@@ -1,5 +1,6 @@
 //! `orchestrator`: the command users launch.
 
+use std::io::Write;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -45,8 +46,37 @@ enum Command {
     Bench(commands::bench::BenchArgs),
 }
 
+/// A flag clap refuses, as one line like every other bad input (`error: invalid value 'magic'
+/// for '--method <METHOD>' [possible values: dual, clarabel, naive]`), exit code 2; help and
+/// version print as clap prints them.
+fn parse_cli() -> Result<Cli, ExitCode> {
+    use clap::error::ErrorKind;
+    Cli::try_parse().map_err(|e| {
+        if matches!(
+            e.kind(),
+            ErrorKind::DisplayHelp
+                | ErrorKind::DisplayVersion
+                | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+        ) {
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        let text = e.render().to_string();
+        let line: Vec<&str> = text
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
+            .collect();
+        let _ = writeln!(std::io::stderr(), "{}", line.join(" "));
+        ExitCode::from(orchestrator::exit::EXIT_INPUT)
+    })
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match parse_cli() {
+        Ok(cli) => cli,
+        Err(code) => return code,
+    };
     let level = match (cli.quiet, cli.verbose) {
         (true, _) => "warn",
         (false, 0) => "info",

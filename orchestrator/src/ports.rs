@@ -25,8 +25,8 @@ pub struct LearnedWeights {
     pub w: Vec<f64>,
     /// New motion weights `u`.
     pub u: Vec<f64>,
-    /// The solver's status, as text.
-    pub status: String,
+    /// How the solver's answer was obtained.
+    pub status: learner::SolveStatus,
     /// Solver iterations.
     pub iterations: u32,
     /// Time the solver reported, in milliseconds.

@@ -52,7 +52,7 @@ pub fn run_in_process(
     let config = state.config.clone();
     let mut planner = LocalPlanner::new(Planner::shared(Arc::clone(&world.lattice)));
     let mut learner =
-        LocalLearner::new(&config.method, world.shape(), config.lambda, config.margin)?;
+        LocalLearner::new(config.method, world.shape(), config.lambda, config.margin)?;
     let kind = match &config.user {
         UserSpec::Simulated(k) => k.parse().map_err(input)?,
         UserSpec::Command(_) => {

@@ -31,6 +31,56 @@ pub struct Pair {
     pub presented_cost: f64,
 }
 
+/// What happened in an iteration (the `event` column of `iterations.csv`, in kebab case).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Event {
+    /// Iteration 0: the errors of the prior, nothing presented.
+    Prior,
+    /// The user accepted the presented path: its task leaves play (Algorithm 1, line 7).
+    Accepted,
+    /// The user corrected the path and the weights were learned from it.
+    Corrected,
+    /// The correction was refused (not a lattice path, wrong ends, not better, malformed).
+    Rejected,
+    /// No weights explain the corrections (the QP is infeasible): the weights are kept.
+    Infeasible,
+    /// Every training task was accepted: nothing is left to present.
+    NoTaskLeft,
+}
+
+impl Event {
+    /// The name written in `iterations.csv` and printed.
+    pub fn name(self) -> &'static str {
+        match self {
+            Event::Prior => "prior",
+            Event::Accepted => "accepted",
+            Event::Corrected => "corrected",
+            Event::Rejected => "rejected",
+            Event::Infeasible => "infeasible",
+            Event::NoTaskLeft => "no-task-left",
+        }
+    }
+}
+
+impl std::fmt::Display for Event {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
+/// How the user answered a presented path (`answer` in `answers/<trial>.jsonl`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AnswerKind {
+    /// No correction.
+    Accept,
+    /// A corrected path.
+    Correct,
+    /// An answer that could not be read.
+    Malformed,
+}
+
 /// What happened in one iteration, and the errors after it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct IterationRecord {
@@ -38,8 +88,8 @@ pub struct IterationRecord {
     pub iteration: usize,
     /// The training task presented, if any.
     pub task: Option<usize>,
-    /// `prior`, `accepted`, `corrected`, `rejected`, `infeasible` or `no-task-left`.
-    pub event: String,
+    /// What happened.
+    pub event: Event,
     /// Why a correction was rejected or an update failed.
     pub detail: String,
     /// Mean relative error over all training tasks (None: the user has no hidden truth).
@@ -73,8 +123,8 @@ pub struct RecordedAnswer {
     pub task: [VertexId; 2],
     /// The presented path `P^k`.
     pub presented: Vec<VertexId>,
-    /// `accept`, `correct` or `malformed` (an answer that could not be read).
-    pub answer: String,
+    /// How the user answered.
+    pub answer: AnswerKind,
     /// The corrected path as the user sent it (empty unless `answer` is `correct`).
     pub path: Vec<VertexId>,
     /// What the orchestrator made of it: `learned`, `infeasible`, `rejected: <why>`, or empty
@@ -278,7 +328,7 @@ pub fn run_trial(
         let mut record = IterationRecord {
             iteration: k,
             task: None,
-            event: "prior".into(),
+            event: Event::Prior,
             detail: String::new(),
             train_error: None,
             test_error: None,
@@ -293,11 +343,11 @@ pub fn run_trial(
         if k > 0 {
             step(state, ports, k, &mut record, &mut clock, planned.take())?;
             if let Some(answer) = state.answers.last_mut().filter(|a| a.iteration == k) {
-                answer.outcome = match record.event.as_str() {
-                    "accepted" => String::new(),
-                    "corrected" => "learned".into(),
-                    "rejected" => format!("rejected: {}", record.detail),
-                    other => other.to_string(),
+                answer.outcome = match record.event {
+                    Event::Accepted => String::new(),
+                    Event::Corrected => "learned".into(),
+                    Event::Rejected => format!("rejected: {}", record.detail),
+                    other => other.name().to_string(),
                 };
             }
         }
@@ -366,7 +416,7 @@ fn step(
         .filter(|&i| state.in_play[i])
         .collect();
     if open.is_empty() {
-        record.event = "no-task-left".into();
+        record.event = Event::NoTaskLeft;
         return Ok(());
     }
     // The task of iteration k depends only on the seed and k, so a resumed trial picks the same.
@@ -397,7 +447,7 @@ fn step(
         iteration: k,
         task: [task.start, task.goal],
         presented: presented.vertices.clone(),
-        answer: "accept".into(),
+        answer: AnswerKind::Accept,
         path: Vec::new(),
         outcome: String::new(),
     };
@@ -406,16 +456,16 @@ fn step(
             state.answers.push(recorded);
             state.in_play[i] = false;
             state.rejections_in_row = 0;
-            record.event = "accepted".into();
+            record.event = Event::Accepted;
             return Ok(());
         }
         Ok(UserAnswer::Correction(q)) => {
-            recorded.answer = "correct".into();
+            recorded.answer = AnswerKind::Correct;
             recorded.path = q.clone();
             q
         }
         Err(e) => {
-            recorded.answer = "malformed".into();
+            recorded.answer = AnswerKind::Malformed;
             state.answers.push(recorded);
             return reject(state, record, format!("malformed answer: {e}"));
         }
@@ -465,7 +515,7 @@ fn step(
     match learned {
         Ok(lw) => {
             record.solver_ms = lw.solve_ms;
-            record.event = "corrected".into();
+            record.event = Event::Corrected;
             record.detail = format!("{} in {} iterations", lw.status, lw.iterations);
             state.w = lw.w;
             state.u = lw.u;
@@ -481,7 +531,7 @@ fn step(
             state.rejections_in_row = 0;
         }
         Err(e) => {
-            record.event = "infeasible".into();
+            record.event = Event::Infeasible;
             record.detail = format!("weights kept: {e}");
             tracing::warn!(
                 "iteration {k}: the learner could not update ({e}); keeping the previous weights"
@@ -511,7 +561,7 @@ fn endpoints_problem(q: &[VertexId], task: Task) -> Option<String> {
 fn reject(state: &mut TrialState, record: &mut IterationRecord, why: String) -> Result<()> {
     tracing::warn!("iteration {}: correction rejected: {why}", record.iteration);
     state.rejections_in_row += 1;
-    record.event = "rejected".into();
+    record.event = Event::Rejected;
     record.detail = why;
     Ok(())
 }

@@ -7,7 +7,7 @@ use std::process::Command;
 
 use orchestrator::ipc::find_binary;
 use orchestrator::results::load_state_file;
-use orchestrator::trial::TrialState;
+use orchestrator::trial::{AnswerKind, Event, TrialState};
 use planner::CostMap;
 
 fn temp(name: &str) -> PathBuf {
@@ -55,15 +55,15 @@ fn a_preferences_file_gives_the_same_user_as_the_library_it_was_drawn_from() {
     orchestrator(&["preferences", "--seed", "9", "--out", f]);
     let drawn = trial(&dir.join("library"), &[]);
     let from_file = trial(&dir.join("file"), &["--preferences", f]);
-    let summary = |s: &TrialState| -> Vec<(String, Option<f64>, Option<f64>)> {
+    let summary = |s: &TrialState| -> Vec<(Event, Option<f64>, Option<f64>)> {
         s.records
             .iter()
-            .map(|r| (r.event.clone(), r.train_error, r.test_error))
+            .map(|r| (r.event, r.train_error, r.test_error))
             .collect()
     };
     assert_eq!(summary(&from_file), summary(&drawn));
     assert_eq!(from_file.w, drawn.w);
-    assert!(drawn.records.iter().any(|r| r.event == "corrected"));
+    assert!(drawn.records.iter().any(|r| r.event == Event::Corrected));
 }
 
 #[test]
@@ -103,17 +103,22 @@ fn the_answers_file_holds_every_answer_as_the_user_gave_it() {
         let task = state.train[record.task.expect("a task")];
         assert_eq!(answer.task, [task.start, task.goal]);
         assert_eq!(answer.presented.first(), Some(&task.start));
-        match record.event.as_str() {
-            "accepted" => assert_eq!((answer.answer.as_str(), answer.path.len()), ("accept", 0)),
-            "corrected" => {
+        match record.event {
+            Event::Accepted => {
+                assert_eq!((answer.answer, answer.path.len()), (AnswerKind::Accept, 0))
+            }
+            Event::Corrected => {
                 assert_eq!(
-                    (answer.answer.as_str(), answer.outcome.as_str()),
-                    ("correct", "learned")
+                    (answer.answer, answer.outcome.as_str()),
+                    (AnswerKind::Correct, "learned")
                 );
                 assert_eq!(answer.path.last(), Some(&task.goal));
                 assert_ne!(answer.path, answer.presented);
             }
-            other => assert!(answer.outcome.starts_with(other), "{other}: {answer:?}"),
+            other => assert!(
+                answer.outcome.starts_with(other.name()),
+                "{other}: {answer:?}"
+            ),
         }
         assert_eq!(
             line["path"].as_array().map(Vec::len),

@@ -182,7 +182,10 @@ fn the_via_point_example_user_runs_a_whole_trial_by_command_line() {
     run_over_ipc(&world, &mut state, &key, None).unwrap();
     assert_eq!(state.records.len(), 7);
     assert!(
-        state.records.iter().all(|r| r.event != "rejected"),
+        state
+            .records
+            .iter()
+            .all(|r| r.event != orchestrator::trial::Event::Rejected),
         "{:?}",
         state.records
     );

@@ -15,7 +15,7 @@ use lfc_shared::{
 };
 use orchestrator::ipc::find_binary;
 use orchestrator::results::load_state_file;
-use orchestrator::trial::TrialState;
+use orchestrator::trial::{AnswerKind, TrialState};
 use planner::{CostMap, Lattice, Planner, PrimitiveSet, VertexId};
 use user_sim::{HiddenPreferences, MotionPreferences};
 
@@ -182,8 +182,8 @@ fn lazy_python_user_completes_a_trial_and_its_corrections_hold_assumption_1() {
             .expect("reachable")
             .cost;
         let presented = cost(&a.presented);
-        match a.answer.as_str() {
-            "correct" => {
+        match a.answer {
+            AnswerKind::Correct => {
                 corrected += 1;
                 let q = cost(&a.path);
                 assert!(
@@ -198,11 +198,11 @@ fn lazy_python_user_completes_a_trial_and_its_corrections_hold_assumption_1() {
                 assert!((q - best).abs() <= 1e-9 * best, "Q is the optimum");
                 assert_eq!(a.outcome, "learned", "{a:?}");
             }
-            "accept" => {
+            AnswerKind::Accept => {
                 accepted += 1;
                 assert!(presented < 1.1 * best, "accepted a path 10 % worse");
             }
-            other => panic!("iteration {}: answer {other}", a.iteration),
+            other => panic!("iteration {}: answer {other:?}", a.iteration),
         }
     }
     assert!(
@@ -232,11 +232,8 @@ fn replay_user_replays_a_recorded_session_exactly() {
         dir.join("lazy/answers/run-run-0.jsonl").display()
     );
     let (replayed, pid) = run_with_user(&dir.join("replay"), seed, k, &replay);
-    let events = |s: &TrialState| -> Vec<(String, Option<usize>)> {
-        s.records
-            .iter()
-            .map(|r| (r.event.clone(), r.task))
-            .collect()
+    let events = |s: &TrialState| -> Vec<(orchestrator::trial::Event, Option<usize>)> {
+        s.records.iter().map(|r| (r.event, r.task)).collect()
     };
     assert_eq!(events(&replayed), events(&recorded));
     assert_eq!(replayed.pairs, recorded.pairs);
@@ -441,7 +438,7 @@ fn the_documented_minimal_user_runs_a_trial_and_holds_assumption_1() {
     let corrections: Vec<_> = state
         .answers
         .iter()
-        .filter(|a| a.answer == "correct")
+        .filter(|a| a.answer == AnswerKind::Correct)
         .collect();
     assert!(!corrections.is_empty());
     for a in corrections {

@@ -6,12 +6,12 @@ use orchestrator::results::{OutDir, TrialKey};
 use orchestrator::runner::{run_in_process, run_over_ipc, start_state, World};
 use planner::{Lattice, Planner, PrimitiveSet};
 
-fn small(method: &str, user: &str, seed: u64) -> TrialConfig {
+fn small(method: learner::Method, user: &str, seed: u64) -> TrialConfig {
     TrialConfig {
         iterations: 6,
         train: 4,
         test: 4,
-        method: method.into(),
+        method,
         user: UserSpec::Simulated(user.into()),
         seed,
         ..TrialConfig::default()
@@ -28,7 +28,11 @@ fn key() -> TrialKey {
 
 #[test]
 fn small_trials_over_ipc_satisfy_every_correction() {
-    for (i, method) in ["dual", "clarabel", "naive"].iter().enumerate() {
+    use learner::Method;
+    for (i, &method) in [Method::Dual, Method::Clarabel, Method::Naive]
+        .iter()
+        .enumerate()
+    {
         for user in ["optimal", "uniform"] {
             let config = small(method, user, 10 + i as u64);
             let world = World::load(&config).unwrap();
@@ -42,7 +46,7 @@ fn small_trials_over_ipc_satisfy_every_correction() {
             let lattice = Lattice::build(&world.map, &PrimitiveSet::paper());
             let mut planner = Planner::new(lattice);
             for pair in &state.pairs {
-                if *method != "naive" {
+                if method != Method::Naive {
                     // eq. (10) holds for every correction under the final weights
                     let d = pair.corrected_features.cost(&state.w, &state.u)
                         - pair.presented_features.cost(&state.w, &state.u);
@@ -74,7 +78,7 @@ fn small_trials_over_ipc_satisfy_every_correction() {
 
 #[test]
 fn ipc_and_in_process_trials_agree_and_resume_continues_exactly() {
-    let config = small("dual", "uniform", 3);
+    let config = small(learner::Method::Dual, "uniform", 3);
     let world = World::load(&config).unwrap();
     let mut a = start_state(&world, &config, &key(), None, false).unwrap();
     run_in_process(&world, &mut a, &key(), None).unwrap();

@@ -70,7 +70,8 @@ pub fn draw_all(dir: &Path) -> Result<Vec<PathBuf>> {
         paths.sort();
         for p in paths {
             let state = load_state_file(&p)?;
-            let preferred = state.config.method != "naive" && state.config.lambda == 0.5;
+            let preferred = state.config.method != learner::Method::Naive
+                && state.config.lambda == learner::DEFAULT_LAMBDA;
             if pick.is_none() || preferred {
                 pick = Some((p, state));
             }

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use serde_json::json;
 
-use crate::config::{MarginRule, SaveWeights, TrialConfig, UserSpec, DEFAULT_SAVE_WEIGHTS};
+use crate::config::{SaveWeights, TrialConfig, UserSpec, DEFAULT_SAVE_WEIGHTS};
 use crate::exit::InputError;
 use crate::results::{fresh_out_dir, load_state_file, OutDir, TrialKey, DEFAULT_OUT_PARENT};
 use crate::runner::{run_in_process, run_over_ipc, start_state, World};
@@ -34,18 +34,19 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 25)]
     pub constraints: usize,
     /// λ ∈ [0, 1): generalisation (neighbour smoothness) against regularisation (eq. 12).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = learner::DEFAULT_LAMBDA)]
     pub lambda: f64,
     /// Margin ε of each correction's inequality, in cost units (one free cell at the prior
     /// costs 2).
-    #[arg(long, default_value_t = 3.0, conflicts_with = "epsilon_relative")]
+    #[arg(long, default_value_t = learner::DEFAULT_EPSILON, conflicts_with = "epsilon_relative")]
     pub epsilon: f64,
     /// Margin as a share of the presented path's cost instead: ε_k = r · C(P^k, w^k, u^k).
     #[arg(long)]
     pub epsilon_relative: Option<f64>,
-    /// `dual` (default), `clarabel` or `naive`.
-    #[arg(long, default_value = "dual")]
-    pub method: String,
+    /// The weight update: `dual` (exact dual active set), `clarabel` (interior point) or
+    /// `naive` (eq. 13).
+    #[arg(long, value_enum, default_value_t = learner::Method::default())]
+    pub method: learner::Method,
     /// The built-in simulated user: `optimal` or `uniform`.
     #[arg(long, default_value = "optimal")]
     pub user: String,
@@ -97,10 +98,10 @@ impl RunArgs {
             constraints: self.constraints,
             lambda: self.lambda,
             margin: match self.epsilon_relative {
-                Some(r) => MarginRule::Relative(r),
-                None => MarginRule::Absolute(self.epsilon),
+                Some(r) => learner::Margin::RelativeToPresented(r),
+                None => learner::Margin::Absolute(self.epsilon),
             },
-            method: self.method.clone(),
+            method: self.method,
             user: match &self.user_cmd {
                 Some(c) => UserSpec::Command(c.clone()),
                 None => UserSpec::Simulated(self.user.clone()),
