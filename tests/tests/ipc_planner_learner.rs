@@ -94,7 +94,7 @@ fn plan_and_update_over_ipc_equal_in_process() {
             .update(&p.features, &q.features, p.cost)
             .unwrap()
             .unwrap();
-        let eps: Margin = config.margin.into();
+        let eps: Margin = config.margin;
         let ours = lib
             .push(&Correction::new(
                 p.features.clone(),

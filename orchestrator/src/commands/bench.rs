@@ -500,7 +500,7 @@ pub fn qp_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
             learner::Correction::new(
                 p.presented_features.clone(),
                 p.corrected_features.clone(),
-                learner::Margin::from(config.margin).for_cost(p.presented_cost),
+                config.margin.for_cost(p.presented_cost),
             )
         })
         .collect();
