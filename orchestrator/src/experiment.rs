@@ -8,10 +8,10 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use serde::Serialize;
 
-use crate::commands::bench::median_iqr;
 use crate::config::{TrialConfig, UserSpec};
 use crate::results::{OutDir, TrialKey};
 use crate::runner::{run_in_process, run_over_ipc, start_state, World};
+use crate::stats::median_quartiles;
 use crate::trial::TrialState;
 use crate::weights::{arm_figures, finish_trial, Comparison};
 
@@ -254,22 +254,6 @@ pub struct ArmSummary {
     pub trial_weights: Vec<TrialWeights>,
 }
 
-/// Median and quartiles of `xs`.
-fn quartiles(xs: &[f64]) -> (f64, [f64; 2]) {
-    let (m, _) = median_iqr(xs);
-    let mut v = xs.to_vec();
-    v.sort_by(f64::total_cmp);
-    let q = |p: f64| {
-        if v.is_empty() {
-            return f64::NAN;
-        }
-        let x = p * (v.len() - 1) as f64;
-        let (lo, hi) = (x.floor() as usize, x.ceil() as usize);
-        v[lo] + (v[hi] - v[lo]) * (x - lo as f64)
-    };
-    (m, [q(0.25), q(0.75)])
-}
-
 /// Summarise the finished trials of one arm.
 pub fn summarise(experiment: &str, arm: &Arm, trials: &[FinishedTrial]) -> ArmSummary {
     let k = arm.config.iterations;
@@ -287,7 +271,7 @@ pub fn summarise(experiment: &str, arm: &Arm, trials: &[FinishedTrial]) -> ArmSu
             .collect()
     };
     let curve = |train: bool| -> (Vec<f64>, Vec<[f64; 2]>) {
-        (0..=k).map(|i| quartiles(&at(i, train))).unzip()
+        (0..=k).map(|i| median_quartiles(&at(i, train))).unzip()
     };
     let (train_m, train_q) = curve(true);
     let (test_m, test_q) = curve(false);

@@ -23,11 +23,11 @@ use planner::{PrimitiveSet, Turn};
 use serde::{Deserialize, Serialize};
 use user_sim::HiddenPreferences;
 
-use crate::commands::bench::median_iqr;
 use crate::config::{SaveWeights, TrialConfig, UserSpec};
 use crate::exit::input;
 use crate::results::{OutDir, TrialKey};
 use crate::runner::World;
+use crate::stats::median_iqr;
 use crate::trial::TrialState;
 
 /// How much one motion weight must exceed another to count as above it in

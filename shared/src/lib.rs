@@ -15,7 +15,9 @@ pub mod protocol;
 pub mod rpc;
 pub mod shm;
 pub mod supervise;
+#[cfg(feature = "testkit")]
 pub mod testkit;
+#[cfg(feature = "transport-bench")]
 pub mod transport_bench;
 
 pub use naming::{

@@ -1,0 +1,89 @@
+//! `orchestrator bench`: the performance table, every figure measured in the same run, one
+//! module per group of rows.
+
+mod ipc;
+mod peer;
+mod planner_rows;
+mod python_user;
+mod qp;
+mod row;
+mod scaling;
+mod transport;
+mod workload;
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+
+pub use row::{print_table, proc_status_bytes, repeat, resident_bytes, Row};
+pub use scaling::scaling_case;
+pub use workload::{random_weights, LearnedTrial};
+
+/// What `orchestrator bench` measures and where it finds its inputs.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// Fewer repetitions and sizes.
+    pub quick: bool,
+    /// Folder for `bench.json` and the figures.
+    pub out: PathBuf,
+    /// Folder of the real maps (`../shared/maps`); rows that need one are skipped with a
+    /// message when it is absent.
+    pub maps: PathBuf,
+    /// Python with numpy, scipy, networkx and cvxpy for the peer rows.
+    pub peer_python: PathBuf,
+    /// The peer (`../shared/peer/peer.py`).
+    pub peer_script: PathBuf,
+    /// Python with the `lfc_user` package for the Python-user rows.
+    pub user_python: PathBuf,
+}
+
+/// Run every benchmark, print the table and write `bench.json`.
+pub fn run(opts: &Options) -> Result<()> {
+    let trial = LearnedTrial::run().context("running the default trial the rows measure on")?;
+    let mut rows = planner_rows::planner_rows(opts.quick, &trial)?;
+    rows.extend(qp::qp_rows(opts.quick, &trial)?);
+    rows.extend(ipc::ipc_rows(opts.quick)?);
+    rows.extend(transport::transport_rows(opts.quick)?);
+    rows.extend(scaling::scaling_rows(opts.quick, &opts.out, &opts.maps)?);
+    rows.extend(peer::peer_rows(opts, &trial)?);
+    rows.extend(python_user::python_user_rows(opts)?);
+    if !opts.quick {
+        // the whole paper reproduction, as users run it
+        let started = Instant::now();
+        let exe = std::env::current_exe().context("locating this executable")?;
+        let dir = opts.out.join("reproduction");
+        let status = std::process::Command::new(exe)
+            .args([
+                "--quiet",
+                "experiment",
+                "--preset",
+                "all",
+                "--trials",
+                "24",
+                "--jobs",
+                "2",
+                "--overwrite",
+                "--out",
+            ])
+            .arg(&dir)
+            .stdout(std::process::Stdio::null())
+            .status()
+            .context("running the paper reproduction")?;
+        if !status.success() {
+            anyhow::bail!("the paper reproduction failed: {status}");
+        }
+        rows.push(Row::timing(
+            "paper reproduction: 3 experiments, 168 trials, --jobs 2",
+            &[started.elapsed()],
+        ));
+    }
+    print_table(&rows)?;
+    std::fs::create_dir_all(&opts.out)
+        .with_context(|| format!("creating {}", opts.out.display()))?;
+    let path = opts.out.join("bench.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&rows)?)
+        .with_context(|| format!("writing {}", path.display()))?;
+    crate::outln!("\nwrote {}", path.display())?;
+    Ok(())
+}

@@ -1,0 +1,55 @@
+//! QP rows: a real trial's corrections learned by `dual` and by `clarabel`.
+use std::time::{Duration, Instant};
+
+use anyhow::Result;
+
+use super::{LearnedTrial, Row};
+
+/// The QP rows: the corrections of a real default trial, learned by `dual` and by `clarabel`
+/// (the whole sequence, factorisation included), against the paper's 9 s per solve.
+pub fn qp_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
+    let (world, state, config) = (&trial.world, &trial.state, &trial.state.config);
+    let rows: Vec<learner::Correction> = state
+        .pairs
+        .iter()
+        .map(|p| {
+            learner::Correction::new(
+                p.presented_features.clone(),
+                p.corrected_features.clone(),
+                config.margin.for_cost(p.presented_cost),
+            )
+        })
+        .collect();
+    let n = rows.len();
+    let sequence = |method: learner::Method| -> Result<Duration> {
+        let t = Instant::now();
+        let mut up = learner::new_update(method, world.shape(), config.lambda)?;
+        for r in &rows {
+            up.push(r)?;
+        }
+        Ok(t.elapsed())
+    };
+    let reps = if quick { 3 } else { 11 };
+    let dual: Vec<Duration> = (0..reps)
+        .map(|_| sequence(learner::Method::Dual))
+        .collect::<Result<_>>()?;
+    let clar: Vec<Duration> = (0..reps.min(5))
+        .map(|_| sequence(learner::Method::Clarabel))
+        .collect::<Result<_>>()?;
+    let clar_row = Row::timing(
+        format!("QP: {n}-correction sequence of a real trial, clarabel"),
+        &clar,
+    );
+    let dual_row = Row::timing(
+        format!("QP: {n}-correction sequence of a real trial, dual"),
+        &dual,
+    )
+    .against("clarabel, same sequence", clar_row.value);
+    let per_solve = Row::quantity(
+        "QP: one solve with dual (sequence / corrections)",
+        dual_row.value / n.max(1) as f64,
+        "ms",
+    )
+    .against("paper's implementation, 9 s per solve", 9_000.0);
+    Ok(vec![dual_row, clar_row, per_solve])
+}
