@@ -36,7 +36,8 @@ struct Args {
     epsilon_relative: Option<f64>,
 }
 
-fn run(args: Args) -> Result<()> {
+/// The learner's update from the flags (an error here is bad input, exit 2).
+fn setup(args: Args) -> Result<(RunId, Method, LearnerService)> {
     let run = RunId::new(&args.run_id).context("--run-id")?;
     let map =
         CostMap::load(&args.map, args.downsample).with_context(|| format!("--map {}", args.map))?;
@@ -54,19 +55,25 @@ fn run(args: Args) -> Result<()> {
         primitives: PrimitiveSet::paper().len(),
     };
     let update = learner::new_update(method, shape, args.lambda).context("--lambda / --method")?;
-    let mut handler = LearnerService::new(update, margin, shape.cells(), shape.primitives);
-    lfc_shared::process::serve_until_done(
-        &run,
-        LEARNER,
-        format!("learner {method} {}", env!("CARGO_PKG_VERSION")),
-        &mut handler,
-    )
-    .context("serving")?;
-    Ok(())
+    let handler = LearnerService::new(update, margin, shape.cells(), shape.primitives);
+    Ok((run, method, handler))
 }
 
+/// Exit codes and signals: `lfc_shared::process` (0 clean, also after SIGTERM / SIGINT; 1
+/// iceoryx2 failure; 2 bad input).
 fn main() -> ExitCode {
-    lfc_shared::process::init_logging("warn");
-    let args = Args::parse();
-    lfc_shared::process::exit_code("learner", run(args))
+    lfc_shared::process::child_main(
+        "learner",
+        setup,
+        |(run, method, mut handler), should_stop| {
+            lfc_shared::process::serve_until_done(
+                &run,
+                LEARNER,
+                format!("learner {method} {}", env!("CARGO_PKG_VERSION")),
+                &mut handler,
+                should_stop,
+            )
+            .with_context(|| format!("serving the learner of run {run}"))
+        },
+    )
 }

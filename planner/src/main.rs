@@ -23,24 +23,26 @@ struct Args {
     downsample: usize,
 }
 
-fn run(args: Args) -> Result<()> {
+/// The map and lattice from the flags (an error here is bad input, exit 2).
+fn setup(args: Args) -> Result<(RunId, PlannerService)> {
     let run = RunId::new(&args.run_id).context("--run-id")?;
     let map =
         CostMap::load(&args.map, args.downsample).with_context(|| format!("--map {}", args.map))?;
     let lattice = Lattice::build(&map, &PrimitiveSet::paper());
-    let mut handler = PlannerService::new(Planner::new(lattice));
-    lfc_shared::process::serve_until_done(
-        &run,
-        PLANNER,
-        format!("planner {}", env!("CARGO_PKG_VERSION")),
-        &mut handler,
-    )
-    .context("serving")?;
-    Ok(())
+    Ok((run, PlannerService::new(Planner::new(lattice))))
 }
 
+/// Exit codes and signals: `lfc_shared::process` (0 clean, also after SIGTERM / SIGINT; 1
+/// iceoryx2 failure; 2 bad input).
 fn main() -> ExitCode {
-    lfc_shared::process::init_logging("warn");
-    let args = Args::parse();
-    lfc_shared::process::exit_code("planner", run(args))
+    lfc_shared::process::child_main("planner", setup, |(run, mut handler), should_stop| {
+        lfc_shared::process::serve_until_done(
+            &run,
+            PLANNER,
+            format!("planner {}", env!("CARGO_PKG_VERSION")),
+            &mut handler,
+            should_stop,
+        )
+        .with_context(|| format!("serving the planner of run {run}"))
+    })
 }

@@ -273,13 +273,24 @@ impl Drop for ChildProcess {
     }
 }
 
-/// Tells a child process whether its parent has gone (its parent pid changed).
+/// Tells a child process whether its parent has gone.
 ///
-/// The expected parent is [`PARENT_PID_ENV`] if set (so a parent that died before the watch
-/// was created is still noticed), else the parent pid at creation.
+/// Two checks, as the Python package's server makes them (`python/lfc_user/server.py`):
+///
+/// * the process's own parent changed (it died and the process was re-parented), and
+/// * the orchestrator named by [`PARENT_PID_ENV`], if set, is no longer an ancestor of this
+///   process (it died, even before the watch was created, or its pid now belongs to another
+///   process).
+///
+/// So a child started through a wrapper that forks (`sh -c '…; exit $?'`, `conda run`), whose
+/// own parent is the wrapper and not the orchestrator, still serves while the orchestrator
+/// lives, and stops once the orchestrator or the wrapper is gone. A direct child of the
+/// orchestrator costs one `getppid` per check; a wrapped one also reads `/proc/<pid>/stat` of
+/// each process between it and the orchestrator.
 #[derive(Debug, Clone, Copy)]
 pub struct ParentWatch {
-    parent: u32,
+    own_parent: u32,
+    orchestrator: Option<u32>,
 }
 
 impl Default for ParentWatch {
@@ -288,28 +299,82 @@ impl Default for ParentWatch {
     }
 }
 
+/// Longest chain of ancestors [`ParentWatch`] walks looking for the orchestrator.
+const MAX_ANCESTORS: usize = 64;
+
+/// The parent pid of `pid` from `/proc/<pid>/stat`, `None` if it cannot be read.
+fn parent_of(pid: u32) -> Option<u32> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // `pid (comm) state ppid …`; comm may itself hold spaces and parentheses.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    rest.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// True while process `pid` exists (kill(2) with signal 0).
+fn alive(pid: u32) -> bool {
+    let Ok(pid) = libc::pid_t::try_from(pid) else {
+        return false;
+    };
+    // SAFETY: kill with signal 0 only checks that the process exists; no memory is involved.
+    let rc = unsafe { libc::kill(pid, 0) };
+    rc == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+}
+
 impl ParentWatch {
-    /// Starts watching the current parent.
+    /// Starts watching the current parent and the orchestrator of [`PARENT_PID_ENV`].
     pub fn new() -> Self {
-        let parent = std::env::var(PARENT_PID_ENV)
+        let orchestrator = std::env::var(PARENT_PID_ENV)
             .ok()
-            .and_then(|v| v.parse::<u32>().ok())
-            .unwrap_or_else(std::os::unix::process::parent_id);
-        Self { parent }
+            .and_then(|v| v.trim().parse::<u32>().ok())
+            .filter(|&pid| pid > 1);
+        Self {
+            own_parent: std::os::unix::process::parent_id(),
+            orchestrator,
+        }
     }
 
-    /// The parent pid being watched.
+    /// The parent pid being watched: the orchestrator's if [`PARENT_PID_ENV`] names one, else
+    /// the parent's at creation.
     pub fn parent(&self) -> u32 {
-        self.parent
+        self.orchestrator.unwrap_or(self.own_parent)
     }
 
-    /// True once the parent has exited (the process was re-parented).
+    /// True once the parent has gone: the process's own parent changed, or the orchestrator is
+    /// no longer among its ancestors.
     pub fn gone(&self) -> bool {
-        std::os::unix::process::parent_id() != self.parent
+        let parent = std::os::unix::process::parent_id();
+        if parent != self.own_parent {
+            return true;
+        }
+        match self.orchestrator {
+            None => false,
+            Some(pid) if pid == parent => false,
+            Some(pid) => !self.is_ancestor(pid, parent),
+        }
+    }
+
+    /// Whether `pid` is `parent` or one of its ancestors; where `/proc` cannot be read, whether
+    /// `pid` is alive.
+    fn is_ancestor(&self, pid: u32, parent: u32) -> bool {
+        let mut current = parent;
+        for _ in 0..MAX_ANCESTORS {
+            if current == pid {
+                return true;
+            }
+            if current <= 1 {
+                return false;
+            }
+            match parent_of(current) {
+                Some(next) => current = next,
+                None => return alive(pid),
+            }
+        }
+        false
     }
 }
 
-/// A `should_stop` check for [`crate::rpc::Server::serve`]: true once the parent has gone.
+/// A `should_stop` check for [`crate::rpc::Server::serve`]: true once the parent has gone
+/// (see [`ParentWatch`]).
 pub fn parent_watch() -> impl FnMut() -> bool {
     let watch = ParentWatch::new();
     move || watch.gone()
