@@ -348,29 +348,23 @@ impl UserPort for IpcUser {
         w: &[f64],
         u: &[f64],
     ) -> Result<std::result::Result<UserAnswer, String>> {
-        use messages::correct::*;
-        let layout = request_layout(presented.len(), w.len(), u.len());
+        use messages::correct;
+        let request = correct::Request {
+            task: (task.start, task.goal),
+            presented,
+            w,
+            u,
+        };
         let r = call(
             &mut self.peer,
             RequestKind::CORRECT,
             [iteration as f64, 0.0, 0.0, 0.0],
-            &layout,
-            |out| {
-                out.u32_mut(TASK).copy_from_slice(&[task.start, task.goal]);
-                out.u32_mut(PATH).copy_from_slice(presented);
-                out.f64_mut(W).copy_from_slice(w);
-                out.f64_mut(U).copy_from_slice(u);
-            },
-            |resp| match resp.flags() {
-                ACCEPT => Ok(UserAnswer::Accept),
-                CORRECTED => resp
-                    .payload()
-                    .u32(CORRECTION)
-                    .map(|q| UserAnswer::Correction(q.to_vec()))
-                    .map_err(|e| format!("a correction without a path: {e}")),
-                other => Err(format!(
-                    "unknown CORRECT flags {other}: expected 0 (accept) or 1 (corrected)"
-                )),
+            &request.layout(),
+            |out| correct::write_request(out, &request),
+            |resp| match correct::read_response(resp.flags(), &resp.payload()) {
+                Ok(correct::Answer::Accept) => Ok(UserAnswer::Accept),
+                Ok(correct::Answer::Correct(q)) => Ok(UserAnswer::Correction(q)),
+                Err(e) => Err(e.to_string()),
             },
         )?;
         Ok(r.map_err(|(code, e)| format!("the user answered {}: {e}", ErrorCode::name(code))))
@@ -387,12 +381,7 @@ impl UserPort for IpcUser {
             [0.0; 4],
             &layout,
             |out| write_request(out, &pairs, paths),
-            |resp| {
-                resp.payload()
-                    .f64_exact(ERRORS, n)
-                    .map(<[f64]>::to_vec)
-                    .map_err(|e| e.to_string())
-            },
+            |resp| read_response(&resp.payload(), n).map_err(|e| e.to_string()),
         )?;
         match r {
             Ok(errors) => Ok(Some(errors)),

@@ -364,6 +364,36 @@ pub mod reset {
     }
 }
 
+/// A section of a request that could not be read, named for the error message
+/// (`w (slot 2, f64, one per cell: 1200): section 2 has 3 elements, expected 1200`).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{what}: {source}")]
+pub struct SectionError {
+    /// The section: its name, slot, type and expected length.
+    pub what: String,
+    /// What was wrong with it.
+    #[source]
+    pub source: ProtocolError,
+}
+
+impl SectionError {
+    fn new(what: impl Into<String>) -> impl FnOnce(ProtocolError) -> Self {
+        let what = what.into();
+        move |source| Self { what, source }
+    }
+
+    /// The [`crate::ErrorCode`] it is answered with (`MALFORMED`, or `BAD_VERSION`).
+    pub fn code(&self) -> u32 {
+        self.source.code()
+    }
+}
+
+impl From<SectionError> for crate::rpc::ServiceError {
+    fn from(e: SectionError) -> Self {
+        Self::new(e.code(), e.to_string())
+    }
+}
+
 /// `CORRECT`: a presented path in (scalar 0: the iteration); a correction or "accept" out
 /// (flags 0: accept, no payload; flags 1: the correction in slot 0).
 pub mod correct {
@@ -392,6 +422,126 @@ pub mod correct {
             .u32(PATH, path)
             .f64(W, cells)
             .f64(U, prims)
+    }
+
+    /// A CORRECT request as it travels, borrowed from the payload (scalar 0, the iteration,
+    /// travels in the header).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Request<'a> {
+        /// The task: `(start, goal)` vertex ids.
+        pub task: (u32, u32),
+        /// The presented path's vertex ids.
+        pub presented: &'a [u32],
+        /// The cell weights the path was planned with.
+        pub w: &'a [f64],
+        /// The motion weights it was planned with.
+        pub u: &'a [f64],
+    }
+
+    impl Request<'_> {
+        /// Its layout.
+        pub fn layout(&self) -> Layout {
+            request_layout(self.presented.len(), self.w.len(), self.u.len())
+        }
+    }
+
+    /// Write a request laid out by [`request_layout`] (or [`Request::layout`]).
+    pub fn write_request(out: &mut PayloadWriter<'_>, req: &Request<'_>) {
+        out.u32_mut(TASK).copy_from_slice(&[req.task.0, req.task.1]);
+        out.u32_mut(PATH).copy_from_slice(req.presented);
+        out.f64_mut(W).copy_from_slice(req.w);
+        out.f64_mut(U).copy_from_slice(req.u);
+    }
+
+    /// Read a request; `cells` and `prims`, when known, are the lengths `w` and `u` must have.
+    /// Every error names its slot.
+    pub fn read_request<'a>(
+        r: &PayloadReader<'a>,
+        cells: Option<usize>,
+        prims: Option<usize>,
+    ) -> Result<Request<'a>, SectionError> {
+        let task = r
+            .u32_exact(TASK, 2)
+            .map_err(SectionError::new("task (slot 0, u32 start, goal)"))?;
+        let presented = r
+            .u32(PATH)
+            .map_err(SectionError::new("path (slot 1, u32 vertex ids)"))?;
+        let w = match cells {
+            Some(n) => r.f64_exact(W, n),
+            None => r.f64(W),
+        }
+        .map_err(SectionError::new(match cells {
+            Some(n) => format!("w (slot 2, f64, one per cell: {n})"),
+            None => "w (slot 2, f64, one per cell)".to_string(),
+        }))?;
+        let u = match prims {
+            Some(n) => r.f64_exact(U, n),
+            None => r.f64(U),
+        }
+        .map_err(SectionError::new(match prims {
+            Some(n) => format!("u (slot 3, f64, one per primitive: {n})"),
+            None => "u (slot 3, f64, one per primitive)".to_string(),
+        }))?;
+        Ok(Request {
+            task: (task[0], task[1]),
+            presented,
+            w,
+            u,
+        })
+    }
+
+    /// A user's answer to CORRECT.
+    #[derive(Debug, Clone, PartialEq, Eq)]
+    pub enum Answer {
+        /// The presented path is good enough (flags [`ACCEPT`], no payload).
+        Accept,
+        /// A corrected path `Q`, vertex ids from the task's start to its goal (flags
+        /// [`CORRECTED`], slot [`CORRECTION`]).
+        Correct(Vec<u32>),
+    }
+
+    impl Answer {
+        /// The response flags.
+        pub fn flags(&self) -> u32 {
+            match self {
+                Answer::Accept => ACCEPT,
+                Answer::Correct(_) => CORRECTED,
+            }
+        }
+    }
+
+    /// Layout of a response (fails only for a path too long for the wire format).
+    pub fn response_layout(answer: &Answer) -> Result<Layout, ProtocolError> {
+        match answer {
+            Answer::Accept => Ok(Layout::new()),
+            Answer::Correct(q) => {
+                Layout::new().try_add(CORRECTION, crate::protocol::SectionType::U32, q.len())
+            }
+        }
+    }
+
+    /// Write a response laid out by [`response_layout`].
+    pub fn write_response(out: &mut PayloadWriter<'_>, answer: &Answer) {
+        if let Answer::Correct(q) = answer {
+            if let Ok(dst) = out.try_u32_mut(CORRECTION) {
+                dst.copy_from_slice(q);
+            }
+        }
+    }
+
+    /// Read a response from its flags and payload. A correction without a section reads as
+    /// an empty path (the orchestrator rejects it as empty).
+    pub fn read_response(flags: u32, r: &PayloadReader<'_>) -> Result<Answer, ProtocolError> {
+        match flags {
+            ACCEPT => Ok(Answer::Accept),
+            CORRECTED => r
+                .u32(CORRECTION)
+                .map(|q| Answer::Correct(q.to_vec()))
+                .map_err(|e| malformed(format!("a correction without a path: {e}"))),
+            other => Err(malformed(format!(
+                "unknown CORRECT flags {other}: expected 0 (accept) or 1 (corrected)"
+            ))),
+        }
     }
 }
 
@@ -452,5 +602,23 @@ pub mod score {
             .map(|i| verts[off[i] as usize..off[i + 1] as usize].to_vec())
             .collect();
         Ok((tasks, paths))
+    }
+
+    /// Layout of a response with one relative error per task (fails only for more errors than
+    /// the wire format holds).
+    pub fn response_layout(tasks: usize) -> Result<Layout, ProtocolError> {
+        Layout::new().try_add(ERRORS, crate::protocol::SectionType::F64, tasks)
+    }
+
+    /// Write a response laid out by [`response_layout`].
+    pub fn write_response(out: &mut PayloadWriter<'_>, errors: &[f64]) {
+        if let Ok(dst) = out.try_f64_mut(ERRORS) {
+            dst.copy_from_slice(errors);
+        }
+    }
+
+    /// Read a response to a request of `tasks` tasks: one relative error each.
+    pub fn read_response(r: &PayloadReader<'_>, tasks: usize) -> Result<Vec<f64>, ProtocolError> {
+        r.f64_exact(ERRORS, tasks).map(<[f64]>::to_vec)
     }
 }
