@@ -1,6 +1,8 @@
 //! Shared pieces of the lfc processes: the language-neutral wire format ([`protocol`]), run ids,
 //! service names and file cleanup ([`naming`]), a request-response client/server over iceoryx2
-//! shared memory ([`rpc`]), and supervision of child processes ([`supervise`]).
+//! shared memory ([`rpc`]), a user's trait and serve loop ([`user`]), a child process's life
+//! (signals, exit codes, errors: [`process`]) and supervision of child processes
+//! ([`supervise`]).
 //!
 //! Read `docs/USER_PROTOCOL.md` (byte layouts) and the module docs before writing a peer in
 //! another language.
@@ -17,6 +19,7 @@ pub mod shm;
 pub mod supervise;
 pub mod testkit;
 pub mod transport_bench;
+pub mod user;
 
 pub use naming::{
     cleanup_run, cleanup_stale_runs, run_config, run_files, service_name, NamingError, RunId,
@@ -33,6 +36,7 @@ pub use rpc::{
 pub use supervise::{
     cleanup_dead_nodes, parent_watch, ChildProcess, CleanupReport, ParentWatch, SuperviseError,
 };
+pub use user::{serve_user, serve_user_until, Answer, CorrectRequest, Limits, UserModel};
 
 /// One error type for callers that mix the modules; every variant's text names the service or
 /// process concerned.

@@ -3,7 +3,7 @@
 //! plugs into the orchestrator (`orchestrator run --user-cmd "via_point_user"`).
 //!
 //! ```text
-//! via_point_user --run-id ID --map MAP --downsample N --seed S [--constraints 25]
+//! via_point_user --run-id ID --map MAP --downsample N --seed S [--constraints 25] [--lattice FILE]
 //! ```
 //!
 //! Its hidden preferences are built by `user_sim::session::hidden_preferences`, as `user_sim`
@@ -22,20 +22,19 @@
 //!    `P*` has no interior vertex) it falls back to `P*` and counts the fallback (logged).
 //!
 //! SCORE is answered with the relative errors under the hidden weights (`user_sim::Scorer`).
-//! HELLO and SHUTDOWN are answered by `lfc_shared::rpc::Server`. Build it with
-//! `cargo build --release -p user_sim --examples`; it lands in `target/release/examples/`.
+//! Everything else (the services, HELLO and SHUTDOWN, decoding and checking requests, signals,
+//! the parent watch, exit codes) is `lfc_shared::user::UserModel`'s serve loop and
+//! `lfc_shared::process::child_main`. Build it with `cargo build --release -p user_sim
+//! --examples`; it lands in `target/release/examples/`.
 
 use std::process::ExitCode;
 
 use anyhow::Context as _;
 use clap::Parser;
-use lfc_shared::messages::{correct, score};
-use lfc_shared::rpc::{Handler, Reply, Server, ServiceError, StopReason};
-use lfc_shared::{
-    parent_watch, ErrorCode, Layout, PayloadReader, PayloadWriter, RequestHeader, RequestKind,
-    RunId, SectionType,
-};
-use planner::{CostMap, Lattice, PathFeatures, Planner, PrimitiveSet, Task, VertexId};
+use lfc_shared::rpc::ServiceError;
+use lfc_shared::user::{serve_user_until, Answer, CorrectRequest, Limits, UserModel};
+use lfc_shared::RunId;
+use planner::{CostMap, Lattice, Planner, PrimitiveSet, Task, VertexId};
 use user_sim::session::{hidden_preferences, Source};
 use user_sim::{HiddenPreferences, Scorer, OPTIMALITY_TOLERANCE};
 
@@ -64,6 +63,9 @@ struct Cli {
     /// Areas drawn from the constraint library of 60.
     #[arg(long, default_value_t = 25)]
     constraints: usize,
+    /// A lattice file the orchestrator may append; this user builds its lattice itself.
+    #[arg(long, value_name = "FILE")]
+    lattice: Option<std::path::PathBuf>,
 }
 
 /// The via-point user: hidden preferences, a planner under them, a scorer.
@@ -72,9 +74,6 @@ struct ViaPointUser {
     planner: Planner,
     scorer: Scorer,
     fallbacks: u64,
-    /// The prepared response payload: a correction (vertex ids) or relative errors.
-    out_path: Vec<VertexId>,
-    out_errors: Vec<f64>,
 }
 
 fn bad(message: String) -> ServiceError {
@@ -87,13 +86,8 @@ impl ViaPointUser {
     }
 
     /// `C(P, w*, u*)` of a path from the task's start to its goal, validated.
-    fn cost_of(&self, task: Task, path: &[VertexId]) -> Result<(PathFeatures, f64), ServiceError> {
-        let n = self.lattice().num_vertices();
-        if let Some((i, &v)) = path.iter().enumerate().find(|(_, &v)| v as usize >= n) {
-            return Err(ServiceError::out_of_range(format!(
-                "path vertex {v} at position {i} is out of range: the lattice has {n} vertices"
-            )));
-        }
+    /// (Vertex ranges are checked by the serve loop, from [`UserModel::limits`].)
+    fn cost_of(&self, task: Task, path: &[VertexId]) -> Result<f64, ServiceError> {
         let f = self
             .lattice()
             .path_features(path)
@@ -107,8 +101,7 @@ impl ViaPointUser {
                 task.goal
             )));
         }
-        let c = self.hidden.cost(&f);
-        Ok((f, c))
+        Ok(self.hidden.cost(&f))
     }
 
     /// The shortest path under the hidden weights.
@@ -148,16 +141,13 @@ impl ViaPointUser {
         path[best.1.min(path.len() - 1)]
     }
 
-    fn correct(
-        &mut self,
-        task: Task,
-        presented: &[VertexId],
-    ) -> Result<Vec<VertexId>, ServiceError> {
-        let (_, c_p) = self.cost_of(task, presented)?;
+    /// The answer to `presented` for `task`: steps 1–4 of the module's description.
+    fn answer(&mut self, task: Task, presented: &[VertexId]) -> Result<Answer, ServiceError> {
+        let c_p = self.cost_of(task, presented)?;
         let optimal = self.shortest(task.start, task.goal)?;
-        let (_, c_star) = self.cost_of(task, &optimal)?;
+        let c_star = self.cost_of(task, &optimal)?;
         if c_p <= c_star * (1.0 + OPTIMALITY_TOLERANCE) {
-            return Ok(Vec::new()); // accept
+            return Ok(Answer::Accept);
         }
         let lat = self.lattice();
         let m = lat.cell_of(self.worst_vertex(presented));
@@ -178,10 +168,10 @@ impl ViaPointUser {
             let mut q = self.shortest(task.start, v)?;
             let rest = self.shortest(v, task.goal)?;
             q.extend_from_slice(&rest[1..]);
-            if let Ok((_, c_q)) = self.cost_of(task, &q) {
+            if let Ok(c_q) = self.cost_of(task, &q) {
                 if c_q < c_p - OPTIMALITY_TOLERANCE * c_star {
                     tracing::debug!(via = v, c_p, c_q, "correction through a via-point");
-                    return Ok(q);
+                    return Ok(Answer::Correct(q));
                 }
             }
         }
@@ -190,91 +180,60 @@ impl ViaPointUser {
             fallbacks = self.fallbacks,
             "the via-point correction does not satisfy Assumption 1: falling back to the optimal path"
         );
-        Ok(optimal)
+        Ok(Answer::Correct(optimal))
     }
 }
 
-impl Handler for ViaPointUser {
-    fn handle(
-        &mut self,
-        header: &RequestHeader,
-        payload: &PayloadReader<'_>,
-    ) -> Result<Reply, ServiceError> {
-        self.out_path.clear();
-        self.out_errors.clear();
-        let (cells, prims) = (self.lattice().cells(), self.lattice().primitives().len());
-        match header.kind {
-            RequestKind::CORRECT => {
-                let t = payload.u32_exact(correct::TASK, 2)?;
-                let path = payload.u32(correct::PATH)?;
-                // The planning weights are not used by this user, but their sizes are checked.
-                payload.f64_exact(correct::W, cells)?;
-                payload.f64_exact(correct::U, prims)?;
-                let task = Task {
-                    start: t[0],
-                    goal: t[1],
-                };
-                let q = self
-                    .correct(task, path)
-                    .map_err(|e| ServiceError::new(e.code, format!("CORRECT: {}", e.message)))?;
-                if q.is_empty() {
-                    return Ok(Reply {
-                        flags: correct::ACCEPT,
-                        ..Reply::default()
-                    });
-                }
-                self.out_path = q;
-                let layout = Layout::from_entries(&[(
-                    correct::CORRECTION,
-                    SectionType::U32,
-                    self.out_path.len(),
-                )])?;
-                Ok(Reply {
-                    layout,
-                    flags: correct::CORRECTED,
-                    ..Reply::default()
-                })
-            }
-            RequestKind::SCORE => {
-                let (tasks, paths) = score::read_request(payload)?;
-                let tasks: Vec<Task> = tasks
-                    .into_iter()
-                    .map(|(start, goal)| Task { start, goal })
-                    .collect();
-                for (k, (t, p)) in tasks.iter().zip(&paths).enumerate() {
-                    self.cost_of(*t, p).map_err(|e| {
-                        ServiceError::new(e.code, format!("SCORE: task {k}: {}", e.message))
-                    })?;
-                }
-                self.out_errors = self
-                    .scorer
-                    .relative_errors(&tasks, &paths)
-                    .map_err(|e| ServiceError::failed(format!("SCORE: {e}")))?;
-                let layout = Layout::from_entries(&[(
-                    score::ERRORS,
-                    SectionType::F64,
-                    self.out_errors.len(),
-                )])?;
-                Ok(Reply::with_layout(layout))
-            }
-            other => Err(ServiceError::new(
-                ErrorCode::UNKNOWN_KIND,
-                format!("via_point_user does not answer kind {other}"),
-            )),
+impl UserModel for ViaPointUser {
+    fn hello(&self) -> String {
+        format!("via_point_user {}", env!("CARGO_PKG_VERSION"))
+    }
+
+    fn limits(&self) -> Limits {
+        let lat = self.lattice();
+        Limits {
+            cells: Some(lat.cells()),
+            primitives: Some(lat.primitives().len()),
+            vertices: Some(lat.num_vertices()),
         }
     }
 
-    fn write(&mut self, out: &mut PayloadWriter<'_>) {
-        if let Ok(dst) = out.try_u32_mut(correct::CORRECTION) {
-            dst.copy_from_slice(&self.out_path);
-        } else if let Ok(dst) = out.try_f64_mut(score::ERRORS) {
-            dst.copy_from_slice(&self.out_errors);
+    fn correct(&mut self, req: &CorrectRequest<'_>) -> Result<Answer, ServiceError> {
+        let (start, goal) = req.task;
+        self.answer(Task { start, goal }, req.presented)
+    }
+
+    fn score(
+        &mut self,
+        tasks: &[(u32, u32)],
+        paths: &[Vec<u32>],
+    ) -> Result<Vec<f64>, ServiceError> {
+        let tasks: Vec<Task> = tasks
+            .iter()
+            .map(|&(start, goal)| Task { start, goal })
+            .collect();
+        for (k, (t, p)) in tasks.iter().zip(paths).enumerate() {
+            self.cost_of(*t, p)
+                .map_err(|e| ServiceError::new(e.code, format!("task {k}: {}", e.message)))?;
         }
+        self.scorer
+            .relative_errors(&tasks, paths)
+            .map_err(|e| ServiceError::failed(e.to_string()))
+    }
+
+    fn fallbacks(&self) -> u64 {
+        self.fallbacks
     }
 }
 
 fn build(cli: &Cli) -> anyhow::Result<(RunId, ViaPointUser)> {
     let run = RunId::new(&cli.run_id).context("--run-id")?;
+    if let Some(file) = &cli.lattice {
+        tracing::debug!(
+            "--lattice {}: not used, the lattice is built from --map",
+            file.display()
+        );
+    }
     let map = CostMap::load(&cli.map, cli.downsample).context("--map / --downsample")?;
     let lattice = Lattice::build(&map, &PrimitiveSet::paper());
     let source = Source::Library {
@@ -290,47 +249,14 @@ fn build(cli: &Cli) -> anyhow::Result<(RunId, ViaPointUser)> {
             planner: Planner::new(lattice),
             scorer,
             fallbacks: 0,
-            out_path: Vec::new(),
-            out_errors: Vec::new(),
         },
     ))
 }
 
 fn main() -> ExitCode {
-    let mut parent_gone = parent_watch(); // first: a parent that exits during start-up counts
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_ansi(false)
-        .init();
-    let cli = match Cli::try_parse() {
-        Ok(c) => c,
-        Err(e) => {
-            let _ = e.print();
-            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
-        }
-    };
-    let (run, mut user) = match build(&cli) {
-        Ok(v) => v,
-        Err(e) => {
-            eprintln!("via_point_user: {e:#}");
-            return ExitCode::from(2);
-        }
-    };
-    let result = Server::create(&run, lfc_shared::USER).and_then(|mut server| {
-        server.set_info(format!("via_point_user {}", env!("CARGO_PKG_VERSION")));
-        server.serve(&mut user, &mut parent_gone)
-    });
-    match result {
-        Ok(reason) => {
-            if reason != StopReason::Shutdown {
-                tracing::info!(?reason, "stopping");
-            }
-            tracing::info!(fallbacks = user.fallbacks, "done");
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("via_point_user: {e}");
-            ExitCode::from(1)
-        }
-    }
+    lfc_shared::process::child_main(
+        "via_point_user",
+        |cli: Cli| build(&cli),
+        |(run, mut user), stop| serve_user_until(&run, &mut user, stop).context("serving"),
+    )
 }

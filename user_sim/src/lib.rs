@@ -18,6 +18,7 @@ pub mod motion;
 mod oracle;
 pub mod preferences;
 pub mod score;
+pub mod service;
 pub mod session;
 pub mod user;
 
@@ -27,4 +28,6 @@ pub use motion::MotionPreferences;
 pub use oracle::OPTIMALITY_TOLERANCE;
 pub use preferences::HiddenPreferences;
 pub use score::Scorer;
+pub use service::{SimulatedUser, UserArgs};
+pub use session::UserKind;
 pub use user::{Answer, OptimalUser, UniformUser, User, MAX_DRAWS};

@@ -16,21 +16,45 @@ use crate::user::{Answer, OptimalUser, UniformUser, User};
 /// paper's "subset of 60 constraints"); each trial draws from it with its own seed.
 pub const LIBRARY_SEED: u64 = 0x5EED_0060;
 
-/// Which simulated user.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kind {
+/// Which simulated user (`--kind optimal|uniform` of `user_sim`, `optimal` / `uniform` in
+/// serde).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+#[value(rename_all = "lowercase")]
+pub enum UserKind {
     /// Always the optimal correction.
     Optimal,
     /// A random correction that still satisfies Assumption 1.
     Uniform,
 }
 
-impl std::str::FromStr for Kind {
+/// The former name of [`UserKind`].
+pub type Kind = UserKind;
+
+impl UserKind {
+    /// The lowercase name (`optimal`, `uniform`), as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            UserKind::Optimal => "optimal",
+            UserKind::Uniform => "uniform",
+        }
+    }
+}
+
+impl std::fmt::Display for UserKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for UserKind {
     type Err = UserError;
     fn from_str(s: &str) -> Result<Self, UserError> {
         match s {
-            "optimal" => Ok(Kind::Optimal),
-            "uniform" => Ok(Kind::Uniform),
+            "optimal" => Ok(UserKind::Optimal),
+            "uniform" => Ok(UserKind::Uniform),
             other => Err(UserError::Parameter(format!(
                 "user kind `{other}`: expected optimal or uniform"
             ))),

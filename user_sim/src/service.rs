@@ -1,0 +1,208 @@
+//! The simulated user as a [`UserModel`]: what the `user_sim` process serves, testable in
+//! process (see `lfc_shared::user::answer_in_process`).
+//!
+//! Its arguments ([`UserArgs`]) are what the orchestrator appends to any user command
+//! (`--run-id --map --downsample --seed`) plus `--kind`, `--constraints` and `--preferences`;
+//! [`setup`] turns them into a run id and a [`SimulatedUser`]. Only paths (vertex ids) and
+//! relative errors leave it, never the hidden weights.
+
+use std::path::PathBuf;
+
+use lfc_shared::rpc::ServiceError;
+use lfc_shared::user::{Answer, CorrectRequest, Limits, UserModel};
+use lfc_shared::{ErrorCode, RunId};
+use planner::{CostMap, Lattice, PlanError, PrimitiveSet, Task};
+
+use crate::error::UserError;
+use crate::session::{Session, Source, UserKind};
+
+/// Command line of the user process. The orchestrator appends `--run-id --map --downsample
+/// --seed` to any user command; the other flags have defaults.
+#[derive(Debug, Clone, clap::Parser)]
+#[command(
+    name = "user_sim",
+    version,
+    about = "A simulated user with hidden preferences, served over iceoryx2 (docs/USER_PROTOCOL.md)."
+)]
+pub struct UserArgs {
+    /// The run id: the user service is `lfc/<run-id>/user`.
+    #[arg(long, value_name = "ID")]
+    pub run_id: String,
+    /// Map: `campus`, a Moving AI `.map` file or a ROS map_server `.yaml` file.
+    #[arg(long, value_name = "MAP")]
+    pub map: String,
+    /// Cost cells of N × N map pixels.
+    #[arg(long, value_name = "N")]
+    pub downsample: usize,
+    /// The trial seed: the hidden weights and the uniform user's random choices derive from it.
+    #[arg(long, value_name = "S")]
+    pub seed: u64,
+    /// Which simulated user.
+    #[arg(long, value_enum, value_name = "KIND", default_value_t = UserKind::Optimal)]
+    pub kind: UserKind,
+    /// Areas drawn from the map's constraint library of 60.
+    #[arg(long, value_name = "N", default_value_t = 25)]
+    pub constraints: usize,
+    /// Hidden cell weights from a weight grid file instead of the constraint library.
+    #[arg(long, value_name = "FILE")]
+    pub preferences: Option<PathBuf>,
+}
+
+/// Why [`setup`] failed: the flag or file concerned and the error (every one is bad input).
+#[derive(Debug, thiserror::Error)]
+#[error("{what}")]
+pub struct SetupError {
+    /// The flags or file concerned.
+    pub what: String,
+    /// What was wrong.
+    #[source]
+    pub source: Box<dyn std::error::Error + Send + Sync + 'static>,
+}
+
+fn at<E: std::error::Error + Send + Sync + 'static>(
+    what: impl Into<String>,
+) -> impl FnOnce(E) -> SetupError {
+    let what = what.into();
+    move |e| SetupError {
+        what,
+        source: Box::new(e),
+    }
+}
+
+/// The run id and the simulated user the flags ask for: the map loaded, the lattice built, the
+/// hidden preferences drawn (or read).
+pub fn setup(args: &UserArgs) -> Result<(RunId, SimulatedUser), SetupError> {
+    let run = RunId::new(&args.run_id).map_err(at(format!("--run-id {:?}", args.run_id)))?;
+    if args.downsample == 0 {
+        return Err(at("--downsample 0")(UserError::Parameter(
+            "expected a whole number of at least 1".into(),
+        )));
+    }
+    let map = CostMap::load(&args.map, args.downsample).map_err(at(format!(
+        "--map {} --downsample {}",
+        args.map, args.downsample
+    )))?;
+    let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+    let (source, what) = match &args.preferences {
+        Some(path) => (
+            Source::GridFile(path),
+            format!("hidden preferences from --preferences {}", path.display()),
+        ),
+        None => (
+            Source::Library {
+                count: args.constraints,
+            },
+            format!(
+                "hidden preferences from --constraints {} with --seed {}",
+                args.constraints, args.seed
+            ),
+        ),
+    };
+    let session = Session::new(&map, &lattice, args.kind, source, args.seed).map_err(at(what))?;
+    Ok((run, SimulatedUser::new(session, &lattice)))
+}
+
+/// A simulated user's [`Session`] served as a [`UserModel`]: CORRECT answers a presented path
+/// (Assumption 1), SCORE gives relative errors under the hidden weights.
+pub struct SimulatedUser {
+    session: Session,
+    limits: Limits,
+}
+
+impl std::fmt::Debug for SimulatedUser {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SimulatedUser")
+            .field("kind", &self.session.kind())
+            .field("limits", &self.limits)
+            .finish_non_exhaustive()
+    }
+}
+
+impl SimulatedUser {
+    /// Serves `session`, whose lattice is `lattice` (its sizes are checked in every request).
+    pub fn new(session: Session, lattice: &Lattice) -> Self {
+        Self {
+            session,
+            limits: Limits {
+                cells: Some(lattice.cells()),
+                primitives: Some(lattice.primitives().len()),
+                vertices: Some(lattice.num_vertices()),
+            },
+        }
+    }
+
+    /// Its kind.
+    pub fn kind(&self) -> UserKind {
+        self.session.kind()
+    }
+}
+
+/// The error code of a user error caused by the request.
+pub fn user_error(e: UserError) -> ServiceError {
+    let code = match &e {
+        UserError::Path {
+            source: planner::PathError::OutOfRange { .. },
+            ..
+        } => ErrorCode::OUT_OF_RANGE,
+        UserError::Plan(PlanError::OutOfRange { .. }) => ErrorCode::OUT_OF_RANGE,
+        UserError::Plan(PlanError::Unreachable { .. } | PlanError::Blocked { .. }) => {
+            ErrorCode::INFEASIBLE
+        }
+        UserError::Path { .. }
+        | UserError::PathEnds { .. }
+        | UserError::Weights(_)
+        | UserError::Plan(PlanError::Weights(_))
+        | UserError::Degenerate { .. } => ErrorCode::INVALID_VALUE,
+        UserError::Length { .. } => ErrorCode::MALFORMED,
+        _ => ErrorCode::FAILED,
+    };
+    ServiceError::new(code, e.to_string())
+}
+
+impl UserModel for SimulatedUser {
+    fn hello(&self) -> String {
+        format!("user_sim {} {}", self.kind(), env!("CARGO_PKG_VERSION"))
+    }
+
+    fn limits(&self) -> Limits {
+        self.limits
+    }
+
+    fn correct(&mut self, req: &CorrectRequest<'_>) -> Result<Answer, ServiceError> {
+        let task = Task {
+            start: req.task.0,
+            goal: req.task.1,
+        };
+        match self
+            .session
+            .correct(req.iteration, task, req.presented, req.w, req.u)
+            .map_err(user_error)?
+        {
+            crate::Answer::Accept => Ok(Answer::Accept),
+            crate::Answer::Correction(q) => Ok(Answer::Correct(q)),
+        }
+    }
+
+    fn score(
+        &mut self,
+        tasks: &[(u32, u32)],
+        paths: &[Vec<u32>],
+    ) -> Result<Vec<f64>, ServiceError> {
+        let mut errors = Vec::with_capacity(tasks.len());
+        for (k, (&(start, goal), path)) in tasks.iter().zip(paths).enumerate() {
+            let e = self
+                .session
+                .score(&[Task { start, goal }], std::slice::from_ref(path))
+                .map_err(|e| {
+                    let e = user_error(e);
+                    ServiceError::new(e.code, format!("task {k}: {}", e.message))
+                })?;
+            errors.extend(e);
+        }
+        Ok(errors)
+    }
+
+    fn fallbacks(&self) -> u64 {
+        self.session.fallbacks()
+    }
+}
