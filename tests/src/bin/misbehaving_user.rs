@@ -17,23 +17,63 @@
 //! get and dies of the SIGBUS that raises; it refuses to run on a `/dev/shm` of 64 MiB or more,
 //! so that only a test's private small tmpfs is ever filled).
 
+//!
+//! The modes that answer well-formed but wrong corrections go through
+//! `lfc_shared::user::UserModel` as any Rust user does; `no-section` (a header that says
+//! "corrected" with no section) wraps the model's handler, and `bad-version` is a raw iceoryx2
+//! server: those messages cannot be written through the trait. Unknown flags (`--lattice FILE`)
+//! are ignored.
+
 use std::process::ExitCode;
 
-use lfc_shared::messages::{correct, score};
-use lfc_shared::protocol::{
-    ErrorCode, Layout, PayloadReader, PayloadWriter, RequestHeader, RequestKind,
-};
+use lfc_shared::messages::correct;
+use lfc_shared::protocol::{ErrorCode, PayloadReader, PayloadWriter, RequestHeader, RequestKind};
 use lfc_shared::rpc::{Handler, Reply, ServiceError};
+use lfc_shared::user::{Answer, CorrectRequest, UserHandler, UserModel};
 use lfc_shared::{parent_watch, RunId, Server, USER};
 use planner::{CostMap, Lattice, Planner, PrimitiveSet};
 
+/// How the user misbehaves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Hang,
+    OutOfRange,
+    NoEdge,
+    WrongStart,
+    Empty,
+    NoSection,
+    Costlier,
+    Inconsistent,
+    BadVersion,
+    Segfault,
+    FillShm,
+}
+
+impl std::str::FromStr for Mode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Ok(match s {
+            "hang" => Mode::Hang,
+            "out-of-range" => Mode::OutOfRange,
+            "no-edge" => Mode::NoEdge,
+            "wrong-start" => Mode::WrongStart,
+            "empty" => Mode::Empty,
+            "no-section" => Mode::NoSection,
+            "costlier" => Mode::Costlier,
+            "inconsistent" => Mode::Inconsistent,
+            "bad-version" => Mode::BadVersion,
+            "segfault" => Mode::Segfault,
+            "fill-shm" => Mode::FillShm,
+            other => return Err(format!("unknown --mode {other}")),
+        })
+    }
+}
+
 struct Bad {
-    mode: String,
+    mode: Mode,
     planner: Planner,
     hidden_w: Vec<f64>,
     hidden_u: Vec<f64>,
-    answer: Option<Vec<u32>>,
-    errors: Option<Vec<f64>>,
 }
 
 impl Bad {
@@ -80,13 +120,25 @@ impl Bad {
         None
     }
 
-    fn correct(&mut self, r: &PayloadReader<'_>) -> Result<Reply, ServiceError> {
-        let bad = |e: lfc_shared::ProtocolError| ServiceError::malformed(e.to_string());
-        let t = r.u32_exact(correct::TASK, 2).map_err(bad)?;
-        let task = (t[0], t[1]);
-        let presented = r.u32(correct::PATH).map_err(bad)?.to_vec();
-        let answer: Vec<u32> = match self.mode.as_str() {
-            "segfault" => {
+    /// `C(P)` under its hidden truth, NaN for a path that is not a lattice path.
+    fn cost(&self, p: &[u32]) -> f64 {
+        self.planner
+            .lattice()
+            .path_features(p)
+            .map(|f| f.cost(&self.hidden_w, &self.hidden_u))
+            .unwrap_or(f64::NAN)
+    }
+}
+
+impl UserModel for Bad {
+    fn hello(&self) -> String {
+        format!("misbehaving_user {:?}", self.mode)
+    }
+
+    fn correct(&mut self, req: &CorrectRequest<'_>) -> Result<Answer, ServiceError> {
+        let (task, presented) = (req.task, req.presented);
+        Ok(Answer::Correct(match self.mode {
+            Mode::Segfault => {
                 // dies as a crashing user does: of SIGSEGV, with its ports open
                 // Rust's runtime handles SIGSEGV (to report stack overflows): restore the
                 // default action first, so the signal ends the process as a crash does.
@@ -97,108 +149,87 @@ impl Bad {
                 }
                 unreachable!("SIGSEGV ends the process")
             }
-            "fill-shm" => fill_shm_and_touch(),
-            "hang" => loop {
+            Mode::FillShm => fill_shm_and_touch(),
+            Mode::Hang => loop {
                 std::thread::sleep(std::time::Duration::from_secs(3600));
             },
-            "out-of-range" => vec![task.0, 99_999_999, task.1],
-            "no-edge" => vec![task.0, task.1],
-            "wrong-start" => presented[1..].to_vec(),
-            "empty" => Vec::new(),
-            "no-section" => {
-                return Ok(Reply {
-                    layout: Layout::new(),
-                    scalars: [0.0; 4],
-                    flags: correct::CORRECTED,
-                })
-            }
-            "costlier" => {
-                let q = self.detour(task, &presented)?;
-                let cost = |p: &[u32], me: &Self| {
-                    me.planner
-                        .lattice()
-                        .path_features(p)
-                        .map(|f| f.cost(&me.hidden_w, &me.hidden_u))
-                        .unwrap_or(f64::NAN)
-                };
-                if cost(&q, self) > cost(&presented, self) {
+            Mode::OutOfRange => vec![task.0, 99_999_999, task.1],
+            Mode::NoEdge => vec![task.0, task.1],
+            Mode::WrongStart => presented.get(1..).unwrap_or_default().to_vec(),
+            Mode::Empty => Vec::new(),
+            Mode::Costlier => {
+                let q = self.detour(task, presented)?;
+                if self.cost(&q) > self.cost(presented) {
                     q
                 } else {
                     // the detour happens to be better: nothing costlier at hand, so accept
-                    return Ok(Reply {
-                        layout: Layout::new(),
-                        scalars: [0.0; 4],
-                        flags: correct::ACCEPT,
-                    });
+                    return Ok(Answer::Accept);
                 }
             }
-            "inconsistent" => self
-                .with_loop(&presented)
-                .unwrap_or_else(|| presented.clone()),
-            other => return Err(ServiceError::failed(format!("unknown --mode {other}"))),
-        };
-        let layout = Layout::new().u32(correct::CORRECTION, answer.len());
-        self.answer = Some(answer);
-        Ok(Reply {
-            layout,
-            scalars: [0.0; 4],
-            flags: correct::CORRECTED,
-        })
+            Mode::Inconsistent => self
+                .with_loop(presented)
+                .unwrap_or_else(|| presented.to_vec()),
+            // answered by `NoSection` and `raw_bad_version`, never here
+            Mode::NoSection | Mode::BadVersion => {
+                return Err(ServiceError::failed(format!(
+                    "{:?} has a raw path",
+                    self.mode
+                )))
+            }
+        }))
     }
 
-    fn score(&mut self, r: &PayloadReader<'_>) -> Result<Reply, ServiceError> {
-        if self.mode == "inconsistent" {
+    fn score(
+        &mut self,
+        tasks: &[(u32, u32)],
+        paths: &[Vec<u32>],
+    ) -> Result<Vec<f64>, ServiceError> {
+        if self.mode == Mode::Inconsistent {
             return Err(ServiceError::new(
                 ErrorCode::UNSUPPORTED,
                 "this user has no hidden truth",
             ));
         }
-        let (tasks, paths) =
-            score::read_request(r).map_err(|e| ServiceError::malformed(e.to_string()))?;
-        let lat = self.planner.lattice().clone();
         let mut errors = Vec::with_capacity(tasks.len());
-        for ((s, g), p) in tasks.iter().zip(&paths) {
-            let c = lat
+        for (&(s, g), p) in tasks.iter().zip(paths) {
+            let c = self
+                .planner
+                .lattice()
                 .path_features(p)
                 .map(|f| f.cost(&self.hidden_w, &self.hidden_u))
                 .map_err(|e| ServiceError::invalid_value(e.to_string()))?;
             let best = self
                 .planner
-                .plan(&self.hidden_w, &self.hidden_u, *s, *g)
+                .plan(&self.hidden_w, &self.hidden_u, s, g)
                 .map_err(|e| ServiceError::failed(e.to_string()))?
                 .cost;
             errors.push(c / best - 1.0);
         }
-        let layout = Layout::new().f64(score::ERRORS, errors.len());
-        self.errors = Some(errors);
-        Ok(Reply {
-            layout,
-            scalars: [0.0; 4],
-            flags: 0,
-        })
+        Ok(errors)
     }
 }
 
-impl Handler for Bad {
+/// The raw path of `no-section`: CORRECT is answered "corrected" with no section at all (the
+/// trait always sends the section of a correction); everything else goes to the model.
+struct NoSection<'m>(UserHandler<'m>);
+
+impl Handler for NoSection<'_> {
     fn handle(
         &mut self,
         header: &RequestHeader,
         r: &PayloadReader<'_>,
     ) -> Result<Reply, ServiceError> {
-        match header.kind {
-            RequestKind::CORRECT => self.correct(r),
-            RequestKind::SCORE => self.score(r),
-            other => Err(ServiceError::unknown_kind(other)),
+        if header.kind == RequestKind::CORRECT {
+            return Ok(Reply {
+                flags: correct::CORRECTED,
+                ..Reply::default()
+            });
         }
+        self.0.handle(header, r)
     }
 
     fn write(&mut self, out: &mut PayloadWriter<'_>) {
-        if let (Some(a), Ok(dst)) = (self.answer.take(), out.try_u32_mut(correct::CORRECTION)) {
-            dst.copy_from_slice(&a);
-        }
-        if let (Some(e), Ok(dst)) = (self.errors.take(), out.try_f64_mut(score::ERRORS)) {
-            dst.copy_from_slice(&e);
-        }
+        self.0.write(out)
     }
 }
 
@@ -217,6 +248,13 @@ fn main() -> ExitCode {
     ) else {
         eprintln!("misbehaving_user: --mode, --run-id and --map are required");
         return ExitCode::from(2);
+    };
+    let mode: Mode = match mode.parse() {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("misbehaving_user: {e}");
+            return ExitCode::from(2);
+        }
     };
     if let Some(f) = arg(&args, "--pid-file") {
         let _ = std::fs::write(f, std::process::id().to_string());
@@ -240,35 +278,27 @@ fn main() -> ExitCode {
         })
         .collect();
     let hidden_u = vec![1.0, 4.0, 4.0, 4.0, 1.5, 1.5, 1.5];
-    let mut handler = Bad {
+    let mut model = Bad {
         mode,
         planner: Planner::new(lattice),
         hidden_w,
         hidden_u,
-        answer: None,
-        errors: None,
-    };
-    let server = match Server::create(&run, USER) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("misbehaving_user: {e}");
-            return ExitCode::from(1);
-        }
     };
     let mut gone = parent_watch();
-    if handler.mode == "bad-version" {
-        drop(server);
-        return match raw_bad_version(&run, &mut gone) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("misbehaving_user: {e}");
-                ExitCode::from(1)
-            }
-        };
-    }
-    let mut server = server;
-    match server.serve(&mut handler, &mut gone) {
-        Ok(_) => ExitCode::SUCCESS,
+    let result = match mode {
+        Mode::BadVersion => raw_bad_version(&run, &mut gone),
+        Mode::NoSection => Server::create(&run, USER)
+            .and_then(|mut server| {
+                server.serve(&mut NoSection(UserHandler::new(&mut model)), &mut gone)
+            })
+            .map(|_| ())
+            .map_err(Into::into),
+        _ => lfc_shared::user::serve_user_until(&run, &mut model, &mut gone)
+            .map(|_| ())
+            .map_err(Into::into),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("misbehaving_user: {e}");
             ExitCode::from(1)
