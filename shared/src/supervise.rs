@@ -417,3 +417,56 @@ pub fn cleanup_dead_nodes(run: &RunId, timeout: Duration) -> CleanupReport {
     }
     report
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn watch(orchestrator: Option<u32>) -> ParentWatch {
+        ParentWatch {
+            own_parent: std::os::unix::process::parent_id(),
+            orchestrator,
+        }
+    }
+
+    #[test]
+    fn a_living_ancestor_behind_a_wrapper_is_not_gone() {
+        let parent = std::os::unix::process::parent_id();
+        assert!(!watch(None).gone());
+        assert!(!watch(Some(parent)).gone());
+        // The test's grandparent stands for an orchestrator behind a wrapper (the parent).
+        if let Some(grandparent) = parent_of(parent).filter(|&g| g > 1) {
+            assert!(
+                !watch(Some(grandparent)).gone(),
+                "grandparent {grandparent}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_dead_orchestrator_or_one_that_is_no_ancestor_is_gone() {
+        let mut child = std::process::Command::new("true")
+            .spawn()
+            .expect("spawn true");
+        let dead = child.id();
+        child.wait().expect("reap");
+        assert!(watch(Some(dead)).gone(), "dead pid {dead}");
+        // Alive, but not an ancestor: this process itself.
+        assert!(watch(Some(std::process::id())).gone());
+        // The own parent changed.
+        let moved = ParentWatch {
+            own_parent: std::os::unix::process::parent_id() + 1,
+            orchestrator: None,
+        };
+        assert!(moved.gone());
+    }
+
+    #[test]
+    fn parent_of_reads_proc_stat() {
+        assert_eq!(
+            parent_of(std::process::id()),
+            Some(std::os::unix::process::parent_id())
+        );
+        assert_eq!(parent_of(u32::MAX), None);
+    }
+}
