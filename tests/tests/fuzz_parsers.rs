@@ -109,6 +109,10 @@ proptest! {
             let _ = messages::plan::read_response(&reader, 7);
             let _ = messages::reset::read_request(&reader, 7);
             let _ = messages::score::read_request(&reader);
+            let _ = messages::score::read_response(&reader, 3);
+            let _ = messages::correct::read_request(&reader, None, None);
+            let _ = messages::correct::read_request(&reader, Some(7), Some(7));
+            let _ = messages::correct::read_response(words.first().map_or(1, |&w| w as u32 % 3), &reader);
             let _ = messages::features::read_features(&reader, 0, 1, 2, 7);
             for slot in 0..MAX_SECTIONS {
                 let _ = reader.u32(slot);
