@@ -423,6 +423,64 @@ pub struct Children {
     /// The user's services, created before the user was started (a peer in another language
     /// opens them rather than creating them; see docs/USER_PROTOCOL.md).
     user_services: Option<lfc_shared::rpc::PreparedService>,
+    /// The lattice file given to a user command as `--lattice PATH`, when it is a temporary
+    /// one (no results folder): removed when the children are dropped.
+    _temp_lattice: Option<TempFile>,
+}
+
+/// The name of the lattice file a run writes into its results folder for a user command.
+pub const LATTICE_FILE_NAME: &str = "lattice.json";
+
+/// A file removed when the value is dropped.
+#[derive(Debug)]
+struct TempFile(PathBuf);
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+/// The lattice a trial runs on, for the lattice file of a user command (`--lattice PATH`).
+#[derive(Debug, Clone, Copy)]
+pub struct UserLattice<'a> {
+    /// The cost map after downsampling.
+    pub map: &'a planner::CostMap,
+    /// Its lattice.
+    pub lattice: &'a planner::Lattice,
+    /// The results folder to write `lattice.json` into; `None`: a temporary file named by the
+    /// run id in the system's temporary folder, removed with the children.
+    pub dir: Option<&'a std::path::Path>,
+}
+
+/// Write the lattice file of a user command; the path, and the guard of a temporary file.
+fn write_user_lattice(
+    run: &RunId,
+    config: &TrialConfig,
+    given: Option<UserLattice<'_>>,
+) -> Result<(PathBuf, Option<TempFile>)> {
+    let built;
+    let (map, lattice, dir) = match given {
+        Some(g) => (g.map, g.lattice, g.dir),
+        None => {
+            let map = planner::CostMap::load(&config.map, config.downsample)
+                .map_err(|e| InputError(e.to_string()))?;
+            let lattice = planner::Lattice::build(&map, &planner::PrimitiveSet::paper());
+            built = (map, lattice);
+            (&built.0, &built.1, None)
+        }
+    };
+    let (path, temp) = match dir {
+        Some(d) => (d.join(LATTICE_FILE_NAME), None),
+        None => {
+            let p = std::env::temp_dir().join(format!("lfc-{run}-lattice.json"));
+            (p.clone(), Some(TempFile(p)))
+        }
+    };
+    planner::LatticeFile::new(map, lattice, &config.map, config.downsample)
+        .write(&path)
+        .with_context(|| "writing the lattice file of the user command".to_string())?;
+    Ok((path, temp))
 }
 
 fn base_args(run: &RunId, config: &TrialConfig) -> Vec<String> {
@@ -496,9 +554,25 @@ pub const SHORT_COMMAND_CHARS: usize = 60;
 
 impl Children {
     /// Start the planner, learner and user of one trial, each connected.
+    ///
+    /// A user command gets the lattice file (`--lattice PATH`) of the configuration's map, built
+    /// here and written to a temporary file; [`Children::start_with_lattice`] takes a lattice
+    /// already built and a results folder to write it into.
     pub fn start(config: &TrialConfig, cells: usize, primitives: usize) -> Result<Self> {
         let run = RunId::fresh();
         Self::start_in(run, config, cells, primitives)
+    }
+
+    /// As [`Children::start`], with the lattice the trial runs on (and where its lattice file
+    /// goes, for a user command).
+    pub fn start_with_lattice(config: &TrialConfig, lattice: UserLattice<'_>) -> Result<Self> {
+        let run = RunId::fresh();
+        let (cells, primitives) = (lattice.map.cells(), lattice.lattice.primitives().len());
+        let started = Self::spawn_all(run.clone(), config, cells, primitives, Some(lattice));
+        if started.is_err() {
+            let _ = cleanup_run(&run);
+        }
+        started
     }
 
     /// As [`Children::start`], in the given run.
@@ -509,7 +583,7 @@ impl Children {
         cells: usize,
         primitives: usize,
     ) -> Result<Self> {
-        let started = Self::spawn_all(run.clone(), config, cells, primitives);
+        let started = Self::spawn_all(run.clone(), config, cells, primitives, None);
         if started.is_err() {
             // The peers started so far were killed and reaped when they were dropped.
             let _ = cleanup_run(&run);
@@ -522,6 +596,7 @@ impl Children {
         config: &TrialConfig,
         cells: usize,
         primitives: usize,
+        lattice: Option<UserLattice<'_>>,
     ) -> Result<Self> {
         let report = cleanup_dead_nodes(&run, Duration::from_secs(1));
         tracing::debug!("dead-node cleanup before start: {report:?}");
@@ -548,6 +623,7 @@ impl Children {
 
         let mut user_args = base.clone();
         user_args.extend(["--seed".into(), config.seed.to_string()]);
+        let mut temp_lattice = None;
         let (name, cmd) = match &config.user {
             UserSpec::Simulated(kind) => {
                 let mut cmd = Command::new(find_binary("user_sim")?);
@@ -564,8 +640,13 @@ impl Children {
             }
             UserSpec::Command(line) => {
                 let words = split_command(line)?;
+                let (path, temp) = write_user_lattice(&run, config, lattice)?;
+                temp_lattice = temp;
                 let mut cmd = Command::new(&words[0]);
-                cmd.args(&words[1..]).args(&user_args);
+                cmd.args(&words[1..])
+                    .args(&user_args)
+                    .arg("--lattice")
+                    .arg(&path);
                 (format!("user process `{}`", short_command(&words)), cmd)
             }
         };
@@ -585,6 +666,7 @@ impl Children {
             },
             user: IpcUser { peer: user },
             user_services: Some(user_services),
+            _temp_lattice: temp_lattice,
         })
     }
 

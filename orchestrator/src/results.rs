@@ -76,7 +76,13 @@ pub const DEFAULT_OUT_PARENT: &str = "out";
 pub const LOCK_FILE: &str = ".lock";
 
 /// What a run writes at the top of its folder; a folder with any of them holds results.
-pub const RESULT_FILES: &[&str] = &["config.json", "iterations.csv", "summary.json"];
+/// (`lattice.json` is the lattice file a user command was given, `--lattice PATH`.)
+pub const RESULT_FILES: &[&str] = &[
+    "config.json",
+    "iterations.csv",
+    "summary.json",
+    "lattice.json",
+];
 
 /// The folders of results a run writes.
 pub const RESULT_DIRS: &[&str] = &["state", "answers", "weights"];

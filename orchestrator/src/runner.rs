@@ -99,8 +99,14 @@ pub fn run_over_ipc(
     out: Option<&OutDir>,
 ) -> Result<()> {
     let config = state.config.clone();
-    let mut children =
-        crate::ipc::Children::start(&config, world.map.cells(), world.lattice.primitives().len())?;
+    let mut children = crate::ipc::Children::start_with_lattice(
+        &config,
+        crate::ipc::UserLattice {
+            map: &world.map,
+            lattice: &world.lattice,
+            dir: out.map(OutDir::root),
+        },
+    )?;
     let result = {
         let crate::ipc::Children {
             planner,

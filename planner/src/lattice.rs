@@ -69,14 +69,28 @@ pub struct Lattice {
 impl Lattice {
     /// Build the lattice of `map` under `primitives`.
     pub fn build(map: &CostMap, primitives: &PrimitiveSet) -> Self {
-        let (width, height) = (map.width(), map.height());
-        let m = primitives.len();
-        let mut footprints = Vec::with_capacity(HEADINGS * m);
+        let mut footprints = Vec::with_capacity(HEADINGS * primitives.len());
         for heading in 0..HEADINGS {
             for p in primitives.iter() {
                 footprints.push(footprint(p, heading));
             }
         }
+        Self::with_footprints(map, primitives, footprints)
+    }
+
+    /// Build the lattice of `map` from footprints given per (heading, primitive), in the order
+    /// `footprints[heading * |B| + l]` (as [`Lattice::footprint`] returns them): what a lattice
+    /// file ([`crate::lattice_file`]) holds. [`Lattice::build`] computes them from the
+    /// primitives' swept paths and then calls this. The caller guarantees
+    /// `footprints.len() == 4 × |B|`.
+    pub fn with_footprints(
+        map: &CostMap,
+        primitives: &PrimitiveSet,
+        footprints: Vec<Footprint>,
+    ) -> Self {
+        let (width, height) = (map.width(), map.height());
+        let m = primitives.len();
+        debug_assert_eq!(footprints.len(), HEADINGS * m);
         let deltas: Vec<Vec<(isize, f64)>> = footprints
             .iter()
             .map(|f| {
@@ -313,9 +327,10 @@ pub enum PathError {
     },
 }
 
-/// The footprint of `p` applied at `heading`, starting at the centre of cell (0, 0).
-fn footprint(p: &crate::primitive::Primitive, heading: usize) -> Footprint {
-    let fwd = HEADING_STEP[heading];
+/// The swept path of `p` applied at `heading` in map coordinates relative to the start cell's
+/// corner (x = col, y = row), starting at the centre of cell (0, 0).
+pub fn placed_polyline(p: &crate::primitive::Primitive, heading: usize) -> Vec<(f64, f64)> {
+    let fwd = HEADING_STEP[heading % HEADINGS];
     let left = HEADING_STEP[(heading + 1) % HEADINGS];
     // Local (x forward, y left) to map (col, row): exact, since the steps are unit axis vectors.
     let place = |(x, y): (f64, f64)| {
@@ -324,7 +339,14 @@ fn footprint(p: &crate::primitive::Primitive, heading: usize) -> Footprint {
             0.5 + x * fwd.1 as f64 + y * left.1 as f64,
         )
     };
-    let polyline: Vec<(f64, f64)> = p.polyline.iter().copied().map(place).collect();
+    p.polyline.iter().copied().map(place).collect()
+}
+
+/// The footprint of `p` applied at `heading`, starting at the centre of cell (0, 0).
+fn footprint(p: &crate::primitive::Primitive, heading: usize) -> Footprint {
+    let fwd = HEADING_STEP[heading];
+    let left = HEADING_STEP[(heading + 1) % HEADINGS];
+    let polyline = placed_polyline(p, heading);
     let mut cells: Vec<(i64, i64, f64)> = Vec::new();
     for seg in polyline.windows(2) {
         for (c, r, len) in clip_segment(seg[0], seg[1]) {

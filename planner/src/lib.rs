@@ -8,6 +8,7 @@
 
 pub mod features;
 pub mod lattice;
+pub mod lattice_file;
 pub mod map;
 pub mod movingai;
 mod open_list;
@@ -20,6 +21,7 @@ pub mod tasks;
 
 pub use features::PathFeatures;
 pub use lattice::{Lattice, PathError, Pose, VertexId, HEADINGS};
+pub use lattice_file::{LatticeFile, LatticeFileError, LATTICE_FORMAT, LATTICE_VERSION};
 pub use map::{CostMap, MapError};
 pub use primitive::{Primitive, PrimitiveSet, Turn};
 pub use search::{check_weights, Plan, PlanError, Planner};

@@ -1,7 +1,7 @@
 //! `orchestrator map`: what a map looks like to the planner.
 
 use anyhow::Result;
-use planner::{CostMap, Lattice, PrimitiveSet};
+use planner::{CostMap, Lattice, LatticeFile, PrimitiveSet};
 
 use crate::exit::input;
 
@@ -18,6 +18,12 @@ pub struct MapArgs {
     /// `@` obstacle (for tools that read only that format, such as the Python user package).
     #[arg(long, value_name = "FILE")]
     pub export: Option<std::path::PathBuf>,
+    /// Also write the lattice (cost cells after downsampling, headings, primitives and their
+    /// footprints with exact per-cell lengths) as a lattice file, JSON, version 1: the file
+    /// the orchestrator gives user commands as `--lattice PATH` (docs/USER_PROTOCOL.md,
+    /// "The lattice file").
+    #[arg(long, value_name = "FILE")]
+    pub export_lattice: Option<std::path::PathBuf>,
 }
 
 /// Load the map named by the flags, as bad input on failure.
@@ -50,6 +56,12 @@ pub fn run(args: &MapArgs) -> Result<()> {
         std::fs::write(path, movingai_text(&map))
             .map_err(|e| input(format!("--export {}: cannot write: {e}", path.display())))?;
         crate::outln!("exported   {}", path.display())?;
+    }
+    if let Some(path) = &args.export_lattice {
+        LatticeFile::new(&map, &lattice, &args.map, args.downsample)
+            .write(path)
+            .map_err(|e| input(format!("--export-lattice {e}")))?;
+        crate::outln!("lattice    {}", path.display())?;
     }
     crate::outln!()?;
     crate::out!("{}", draw(&map, 120))?;
