@@ -20,7 +20,7 @@ from typing import Dict, List, Tuple
 
 import lfc_user
 from lfc_user.grid import GridError, read_grid
-from lfc_user.lattice import CostMap, Lattice, MapError, PathError
+from lfc_user.lattice import Lattice, LatticeFileError, PathError
 from lfc_user.protocol import RequestError, Status
 
 
@@ -29,7 +29,7 @@ class LazyUser:
 
     def __init__(self, lattice: Lattice, w: List[float], motion: Tuple[float, float, float], threshold: float):
         straight, right, left = motion
-        u = [straight if p.quarter_turns == 0 else (left if p.quarter_turns > 0 else right) for p in lattice.primitives]
+        u = [{"straight": straight, "left": left, "right": right}[p.class_] for p in lattice.primitives]
         self.lattice = lattice
         self.costs = lattice.costs(w, u)
         self.threshold = threshold
@@ -93,9 +93,9 @@ def main() -> int:
     if not args.threshold >= 0.0:
         parser.error(f"--threshold {args.threshold}: expected a number >= 0")
     try:
-        lattice = Lattice(CostMap.load(args.map, args.downsample))
+        lattice = Lattice.load(args.lattice)
         w = read_grid(args.weights, lattice.width, lattice.height)
-    except (MapError, GridError) as e:
+    except (LatticeFileError, GridError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     user = LazyUser(lattice, w, motion, args.threshold)

@@ -3,12 +3,12 @@
 import argparse
 
 import lfc_user
-from lfc_user.lattice import CostMap, Lattice
+from lfc_user.lattice import Lattice
 
 parser = argparse.ArgumentParser()
-lfc_user.add_user_arguments(parser)  # --run-id --map --downsample --seed, appended by the orchestrator
+lfc_user.add_user_arguments(parser)  # --run-id --map --downsample --seed --lattice, appended by the orchestrator
 args = parser.parse_args()
-lattice = Lattice(CostMap.load(args.map, args.downsample))
+lattice = Lattice.load(args.lattice)  # the run's lattice file: cells, primitives, footprints
 mine = lattice.costs([1.0] * lattice.cells, [1, 4, 4, 4, 1.5, 1.5, 1.5])  # my w*, u*: S, L x3, R x3
 
 

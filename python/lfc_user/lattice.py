@@ -1,43 +1,46 @@
-"""The state lattice the vertex ids of the protocol refer to, for users who plan themselves.
+"""The state lattice the vertex ids of the protocol refer to, loaded from a lattice file.
 
-The same geometry as the Rust planner (SPEC sections 2-3, ``planner/src/lattice.rs``): the
-robot sits at the centre of its cell; the paper's seven primitives (straight; quarter circle
-of radius 1; cubic Bezier turns to (2, 1) and (1, 2) with inner control points on the end
-tangents at half the chord; right turns the mirror images), each a polyline of 64 segments,
-clipped exactly at the cell borders; an edge exists when its start cell and every cell its
-swept path passes through are free and on the map. Vertex ids are
-``(row * W + col) * 4 + heading`` with headings 0 east, 1 north (toward row 0), 2 west,
-3 south. Costs are ``sum_j w_j phi_j(e) + u_l t_l`` (paper eq. 1).
+The orchestrator gives every user command ``--lattice PATH``, a lattice file (JSON, written by
+the Rust planner's ``planner::lattice_file``; ``orchestrator map --map M --downsample N
+--export-lattice FILE`` writes one by hand; every field is described in
+``docs/USER_PROTOCOL.md``, section "The lattice file"). It holds the cost cells after
+downsampling, the headings, the primitives and, per (start heading, primitive), the footprint:
+the cells its swept path crosses, relative to the start cell, with their exact lengths ``phi``.
+There is no geometry here: this module only applies the file's rules, as the planner does:
 
-Maps: ``campus`` (the embedded map) and Moving AI ``.map`` files, downsampled as the planner
-does (a cost cell is an obstacle when more than half of its pixels are not free). For a ROS
-map_server map, write it as a Moving AI file first with
-``orchestrator map --map FILE.yaml --downsample N --export FILE.map`` and use that with
-downsample 1.
+* vertex id ``(row * W + col) * N + heading`` (``N`` = 4 headings: 0 east, 1 north toward
+  row 0, 2 west, 3 south); cell ``j = row * W + col``;
+* an edge applies primitive ``l`` at a vertex whose cell is free; it exists when every cell of
+  its footprint, placed at the start cell, is on the map and free; out-edges in primitive order;
+* ``c(e) = u_l t_l + sum_j w_j phi_j(e)``, summed in that order, the cells in footprint order
+  (paper eq. 1); ``C(P) = sum of c(e)`` along the path (eq. 5);
+* A* as in ``planner/src/search.rs``: heuristic ``(min w + min u) * sqrt(dx*dx + dy*dy)``
+  between cell centres, open list ordered by lowest ``f``, then highest ``g``, then lowest
+  vertex id; a vertex's predecessor is replaced only by a strictly cheaper one; the goal is a
+  vertex (its heading must match).
+
+With the same weights, :meth:`EdgeCosts.shortest_path` returns the Rust planner's path vertex
+for vertex and its cost bit for bit (``tests/tests/lattice_file.rs`` checks it).
 """
 
 from __future__ import annotations
 
 import heapq
+import json
 import math
-from array import array
 from dataclasses import dataclass
-from importlib import resources
-from pathlib import Path
-from typing import Dict, Iterable, List, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple
 
+FORMAT = "lfc-lattice"
+"""The ``format`` field of a lattice file."""
+VERSION = 1
+"""The lattice-file version this module reads."""
 HEADINGS = 4
-HEADING_STEP = ((1, 0), (0, -1), (-1, 0), (0, 1))
-"""Unit step ``(dcol, drow)`` of each heading; north points toward row 0."""
-SEGMENTS = 64
-"""Segments of each primitive's polyline."""
-
-_FREE = set(".GS")
-_BLOCKED = set("@OTW")
+"""Headings of the lattice (a file with another count is rejected)."""
 
 
-class MapError(ValueError):
-    """A map that cannot be read: the message names the file, the line and what was expected."""
+class LatticeFileError(ValueError):
+    """A lattice file that cannot be read: the message names the file and what was expected."""
 
 
 @dataclass(frozen=True)
@@ -57,254 +60,219 @@ class CostMap:
         """Whether ``(col, row)`` is on the map and free."""
         return 0 <= col < self.width and 0 <= row < self.height and not self.obstacle[row * self.width + col]
 
-    @staticmethod
-    def load(source: str, downsample: int = 1) -> "CostMap":
-        """``campus`` or a Moving AI ``.map`` file, downsampled by ``downsample``."""
-        if downsample < 1:
-            raise MapError(f"--downsample {downsample}: expected a whole number of at least 1")
-        if source == "campus":
-            text = resources.files("lfc_user").joinpath("maps/campus.map").read_text(encoding="utf-8")
-            width, height, pixels = parse_movingai(text, "<embedded campus>")
-        else:
-            path = Path(source)
-            if path.suffix.lower() not in (".map", ".yaml", ".yml"):
-                raise MapError(f"map `{source}`: expected `campus` or a Moving AI `.map` file")
-            if path.suffix.lower() in (".yaml", ".yml"):
-                raise MapError(
-                    f"{source}: lfc_user reads `campus` and Moving AI .map files; write this ROS map "
-                    f"as one with `orchestrator map --map {source} --downsample N --export FILE.map` "
-                    "and pass that with --downsample 1"
-                )
-            try:
-                text = path.read_text(encoding="utf-8")
-            except (OSError, UnicodeDecodeError) as e:
-                raise MapError(f"{source}: cannot read the map: {e}") from None
-            width, height, pixels = parse_movingai(text, source)
-        return _downsample(width, height, pixels, downsample)
-
-
-def parse_movingai(text: str, name: str) -> Tuple[int, int, List[bool]]:
-    """Width, height and the not-free mask of a Moving AI map."""
-    # Lines as Rust's str::lines gives them: split at \n, a trailing \r dropped.
-    lines = [line[:-1] if line.endswith("\r") else line for line in text.split("\n")]
-    if lines and lines[-1] == "":
-        lines.pop()
-    width = height = None
-    i = 0
-    while i < len(lines):
-        line = lines[i].strip()
-        i += 1
-        if not line:
-            continue
-        words = line.split()
-        if words[0] == "type" and len(words) >= 2:
-            continue
-        if words[0] in ("height", "width") and len(words) >= 2:
-            digits = words[1][1:] if words[1].startswith("+") else words[1]
-            value = int(digits) if digits.isascii() and digits.isdigit() else 0
-            if not 0 < value <= 1 << 16:
-                raise MapError(f"{name}:{i}: `{line}`: expected a whole number from 1 to 65536")
-            if words[0] == "height":
-                height = value
-            else:
-                width = value
-            continue
-        if line == "map":
-            break
-        raise MapError(f"{name}:{i}: unexpected header line `{line}`: expected type, height, width or map")
-    else:
-        raise MapError(f"{name}: no `map` line: expected a header `height H`, `width W`, `map`")
-    if width is None or height is None:
-        raise MapError(f"{name}: the header needs `height` and `width` lines")
-    pixels: List[bool] = []
-    rows = 0
-    for line in lines[i:]:
-        i += 1
-        row = line.rstrip()
-        if rows == height:
-            if row.strip():
-                raise MapError(f"{name}:{i}: more rows than the header's height {height}")
-            continue
-        if len(row) != width:
-            raise MapError(f"{name}:{i}: row {rows} has {len(row)} characters, expected width {width}")
-        for col, c in enumerate(row):
-            if c in _FREE:
-                pixels.append(False)
-            elif c in _BLOCKED:
-                pixels.append(True)
-            else:
-                raise MapError(
-                    f"{name}:{i}: unknown terrain character {c!r} in column {col}: expected one of . G S @ O T W"
-                )
-        rows += 1
-    if rows < height:
-        raise MapError(f"{name}: {rows} rows, expected the header's height {height}")
-    return width, height, pixels
-
-
-def _downsample(width: int, height: int, blocked_px: Sequence[bool], factor: int) -> CostMap:
-    w, h = -(-width // factor), -(-height // factor)
-    blocked = [0] * (w * h)
-    total = [0] * (w * h)
-    for row in range(height):
-        base = (row // factor) * w
-        for col in range(width):
-            j = base + col // factor
-            total[j] += 1
-            if blocked_px[row * width + col]:
-                blocked[j] += 1
-    return CostMap(w, h, tuple(2 * b > t for b, t in zip(blocked, total)))
-
 
 @dataclass(frozen=True)
 class Primitive:
-    """A motion primitive in the robot's frame (x forward, y left): end offset ``(forward,
-    left)``, heading change in quarter turns (counter-clockwise positive), swept polyline."""
+    """A motion primitive as the file describes it (``primitives[l]``): its end offset ``left``
+    cells to the left and ``forward`` cells ahead, its heading change in quarter turns
+    (counter-clockwise positive), ``class_`` (``straight``, ``left`` or ``right``), its length
+    and travel time ``t_l``, and its swept polyline in the robot's frame (x forward, y left)."""
 
+    index: int
     name: str
+    class_: str
     left: int
     forward: int
     quarter_turns: int
+    length: float
+    travel_time: float
     polyline: Tuple[Tuple[float, float], ...]
-
-    @property
-    def length(self) -> float:
-        """Length of the swept polyline, in cells (= travel time ``t_l`` at 1 cell/s)."""
-        pts = self.polyline
-        total = 0.0
-        for a, b in zip(pts, pts[1:]):  # left to right, as Rust sums (Python >= 3.12's sum()
-            total += math.hypot(b[0] - a[0], b[1] - a[1])  # compensates, which differs)
-        return total
-
-
-def paper_primitives() -> List[Primitive]:
-    """The paper's set in feature order: S(0,1), L(1,1), L(2,1), L(1,2), R(-1,1), R(-2,1), R(-1,2)."""
-    quarter = [
-        (math.sin(a), 1.0 - math.cos(a))
-        for a in (math.pi / 2 * k / SEGMENTS for k in range(SEGMENTS + 1))
-    ]
-    lefts = [
-        _snap(Primitive("L(1,1)", 1, 1, 1, tuple(quarter))),
-        _snap(_bezier("L(2,1)", 2, 1)),
-        _snap(_bezier("L(1,2)", 1, 2)),
-    ]
-    rights = [
-        Primitive(
-            q.name.replace("L(", "R(-", 1),
-            -q.left,
-            q.forward,
-            -q.quarter_turns,
-            tuple((x, -y) for x, y in q.polyline),
-        )
-        for q in lefts
-    ]
-    return [Primitive("S(0,1)", 0, 1, 0, ((0.0, 0.0), (1.0, 0.0)))] + lefts + rights
-
-
-def _bezier(name: str, left: int, forward: int) -> Primitive:
-    p3 = (float(forward), float(left))
-    h = 0.5 * math.hypot(p3[0], p3[1])
-    p1 = (h, 0.0)
-    p2 = (p3[0], p3[1] - h)
-    pts = []
-    for k in range(SEGMENTS + 1):
-        t = k / SEGMENTS
-        s = 1.0 - t
-        b0, b1, b2, b3 = s * s * s, 3.0 * s * s * t, 3.0 * s * t * t, t * t * t
-        pts.append((b0 * 0.0 + b1 * p1[0] + b2 * p2[0] + b3 * p3[0], b0 * 0.0 + b1 * p1[1] + b2 * p2[1] + b3 * p3[1]))
-    return Primitive(name, left, forward, 1, tuple(pts))
-
-
-def _snap(prim: Primitive) -> Primitive:
-    pts = list(prim.polyline)
-    pts[0] = (0.0, 0.0)
-    pts[-1] = (float(prim.forward), float(prim.left))
-    return Primitive(prim.name, prim.left, prim.forward, prim.quarter_turns, tuple(pts))
-
-
-def clip_segment(a: Tuple[float, float], b: Tuple[float, float]) -> List[Tuple[int, int, float]]:
-    """The length of segment ``a -> b`` inside each unit cell it crosses, ``(col, row, length)``."""
-    d = (b[0] - a[0], b[1] - a[1])
-    length = math.hypot(d[0], d[1])
-    ts = [0.0, 1.0]
-    for pos, dp in ((a[0], d[0]), (a[1], d[1])):
-        if dp != 0.0:
-            lo, hi = (pos, pos + dp) if dp > 0.0 else (pos + dp, pos)
-            k = math.floor(lo) + 1.0
-            while k < hi:
-                t = (k - pos) / dp
-                if 0.0 < t < 1.0:
-                    ts.append(t)
-                k += 1.0
-    ts.sort()
-    out = []
-    for t0, t1 in zip(ts, ts[1:]):
-        if t1 - t0 <= 0.0:
-            continue
-        mid = 0.5 * (t0 + t1)
-        out.append((math.floor(a[0] + mid * d[0]), math.floor(a[1] + mid * d[1]), (t1 - t0) * length))
-    return out
 
 
 @dataclass(frozen=True)
 class Footprint:
-    """Where primitive ``l`` at one heading runs, relative to its start cell: ``cells`` are
-    ``(dcol, drow, length)``; the end is ``end`` cells away, facing ``end_heading``."""
+    """Where primitive ``primitive`` at ``start_heading`` runs, relative to its start cell:
+    ``cells`` are ``(dcol, drow, phi)`` in file order; the end is ``end = (dcol, drow)`` cells
+    away, facing ``end_heading``."""
 
+    start_heading: int
+    primitive: int
     cells: Tuple[Tuple[int, int, float], ...]
     end: Tuple[int, int]
     end_heading: int
 
 
-def footprint(prim: Primitive, heading: int) -> Footprint:
-    """The footprint of ``prim`` applied at ``heading`` from the centre of cell (0, 0)."""
-    fwd = HEADING_STEP[heading]
-    lft = HEADING_STEP[(heading + 1) % HEADINGS]
-    pts = [(0.5 + x * fwd[0] + y * lft[0], 0.5 + x * fwd[1] + y * lft[1]) for x, y in prim.polyline]
-    acc: Dict[Tuple[int, int], float] = {}
-    order: List[Tuple[int, int]] = []
-    for a, b in zip(pts, pts[1:]):
-        for c, r, length in clip_segment(a, b):
-            if (c, r) not in acc:
-                acc[(c, r)] = 0.0
-                order.append((c, r))
-            acc[(c, r)] += length
-    cells = sorted(((c, r, acc[(c, r)]) for c, r in order if acc[(c, r)] > 1e-12), key=lambda e: (e[1], e[0]))
-    end = (prim.forward * fwd[0] + prim.left * lft[0], prim.forward * fwd[1] + prim.left * lft[1])
-    return Footprint(tuple(cells), end, (heading + prim.quarter_turns) % HEADINGS)
-
-
 class PathError(ValueError):
-    """A vertex sequence that is not a lattice path; the message says where."""
+    """A vertex sequence that is not a lattice path, or a task without one; the message says where."""
+
+
+class _Reader:
+    """Typed access to the parsed JSON, with errors naming the file and the field."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def fail(self, message: str) -> LatticeFileError:
+        return LatticeFileError(f"{self.name}: {message}")
+
+    def obj(self, value: Any, what: str) -> Dict[str, Any]:
+        if not isinstance(value, dict):
+            raise self.fail(f"{what}: expected a JSON object")
+        return value
+
+    def field(self, obj: Dict[str, Any], key: str, what: str) -> Any:
+        if key not in obj:
+            raise self.fail(f"{what}: missing field `{key}`")
+        return obj[key]
+
+    def int_(self, value: Any, what: str, lo: int = 0) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or value < lo:
+            raise self.fail(f"{what} = {value!r}: expected a whole number >= {lo}")
+        return value
+
+    def any_int(self, value: Any, what: str) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(f"{what} = {value!r}: expected a whole number")
+        return value
+
+    def num(self, value: Any, what: str, positive: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise self.fail(f"{what} = {value!r}: expected a finite number")
+        if positive and not value > 0:
+            raise self.fail(f"{what} = {value!r}: expected a number > 0")
+        return float(value)
+
+    def list_(self, value: Any, what: str) -> List[Any]:
+        if not isinstance(value, list):
+            raise self.fail(f"{what}: expected a JSON array")
+        return value
+
+    def str_(self, value: Any, what: str) -> str:
+        if not isinstance(value, str):
+            raise self.fail(f"{what}: expected a string")
+        return value
 
 
 class Lattice:
-    """The state lattice of a cost map under the paper's primitives."""
+    """The state lattice of a lattice file: cost map, primitives, footprints and edges."""
 
-    def __init__(self, cost_map: CostMap) -> None:
-        self.map = cost_map
-        self.width, self.height = cost_map.width, cost_map.height
-        self.primitives = paper_primitives()
-        self.times = [prim.length for prim in self.primitives]
-        m = len(self.primitives)
-        self.footprints = [footprint(prim, hd) for hd in range(HEADINGS) for prim in self.primitives]
+    def __init__(self, data: Any, name: str = "<lattice>") -> None:
+        """Build the lattice from a parsed lattice file (``json.load``); ``name`` names it in
+        errors. :meth:`load` reads one from a path."""
+        rd = _Reader(name)
+        top = rd.obj(data, "the file")
+        fmt = top.get("format")
+        if fmt != FORMAT:
+            raise rd.fail(f"format {fmt!r}: expected {FORMAT!r} (a file written by `orchestrator map --export-lattice`)")
+        version = top.get("version")
+        if version != VERSION or isinstance(version, bool):
+            raise rd.fail(f"version {version!r}: this lfc_user reads lattice files of version {VERSION}")
+        m = rd.obj(rd.field(top, "map", "the file"), "map")
+        self.width = rd.int_(rd.field(m, "width", "map"), "map.width", 1)
+        self.height = rd.int_(rd.field(m, "height", "map"), "map.height", 1)
+        rows = rd.list_(rd.field(m, "rows", "map"), "map.rows")
+        if len(rows) != self.height:
+            raise rd.fail(f"map.rows has {len(rows)} rows, expected map.height = {self.height}")
+        obstacle: List[bool] = []
+        for r, row in enumerate(rows):
+            row = rd.str_(row, f"map.rows[{r}]")
+            if len(row) != self.width:
+                raise rd.fail(f"map.rows[{r}] has {len(row)} characters, expected map.width = {self.width}")
+            bad = set(row) - {".", "@"}
+            if bad:
+                raise rd.fail(f"map.rows[{r}] has the character {sorted(bad)[0]!r}: expected '.' (free) or '@' (obstacle)")
+            obstacle.extend(c == "@" for c in row)
+        self.map = CostMap(self.width, self.height, tuple(obstacle))
+        hd = rd.obj(rd.field(top, "headings", "the file"), "headings")
+        count = rd.field(hd, "count", "headings")
+        if count != HEADINGS or isinstance(count, bool):
+            raise rd.fail(f"headings.count = {count!r}: expected {HEADINGS}")
+        self.headings = HEADINGS
+
+        prims = rd.list_(rd.field(top, "primitives", "the file"), "primitives")
+        if not prims:
+            raise rd.fail("primitives: expected at least one")
+        self.primitives: List[Primitive] = []
+        for i, p in enumerate(prims):
+            what = f"primitives[{i}]"
+            p = rd.obj(p, what)
+            if rd.int_(rd.field(p, "index", what), f"{what}.index") != i:
+                raise rd.fail(f"{what}.index = {p['index']}: expected {i}")
+            poly = [rd.list_(pt, f"{what}.polyline") for pt in rd.list_(rd.field(p, "polyline", what), f"{what}.polyline")]
+            if len(poly) < 2 or any(len(pt) != 2 for pt in poly):
+                raise rd.fail(f"{what}.polyline: expected at least 2 points [x, y]")
+            class_ = rd.str_(rd.field(p, "class", what), f"{what}.class")
+            if class_ not in ("straight", "left", "right"):
+                raise rd.fail(f"{what}.class = {class_!r}: expected 'straight', 'left' or 'right'")
+            self.primitives.append(
+                Primitive(
+                    index=i,
+                    name=rd.str_(rd.field(p, "name", what), f"{what}.name"),
+                    class_=class_,
+                    left=rd.any_int(rd.field(p, "left", what), f"{what}.left"),
+                    forward=rd.any_int(rd.field(p, "forward", what), f"{what}.forward"),
+                    quarter_turns=rd.any_int(rd.field(p, "quarter_turns", what), f"{what}.quarter_turns"),
+                    length=rd.num(rd.field(p, "length", what), f"{what}.length", True),
+                    travel_time=rd.num(rd.field(p, "travel_time", what), f"{what}.travel_time", True),
+                    polyline=tuple((rd.num(x, f"{what}.polyline"), rd.num(y, f"{what}.polyline")) for x, y in poly),
+                )
+            )
+        self.times = [p.travel_time for p in self.primitives]
+        """Travel times ``t_l``, in motion-weight order."""
+        nprim = len(self.primitives)
+        feet = rd.list_(rd.field(top, "footprints", "the file"), "footprints")
+        if len(feet) != HEADINGS * nprim:
+            raise rd.fail(f"{len(feet)} footprints: expected one per heading and primitive, {HEADINGS} x {nprim} = {HEADINGS * nprim}")
+        self.footprints: List[Footprint] = []
+        """``footprints[heading * |B| + l]``."""
+        for k, f in enumerate(feet):
+            what = f"footprints[{k}]"
+            f = rd.obj(f, what)
+            start_heading = rd.int_(rd.field(f, "start_heading", what), f"{what}.start_heading")
+            prim = rd.int_(rd.field(f, "primitive", what), f"{what}.primitive")
+            if (start_heading, prim) != (k // nprim, k % nprim):
+                raise rd.fail(
+                    f"{what} is for heading {start_heading} and primitive {prim}: expected heading {k // nprim} and primitive {k % nprim} (heading-major order)"
+                )
+            end = rd.list_(rd.field(f, "end", what), f"{what}.end")
+            if len(end) != 2:
+                raise rd.fail(f"{what}.end: expected [dcol, drow]")
+            end_heading = rd.int_(rd.field(f, "end_heading", what), f"{what}.end_heading")
+            if end_heading >= HEADINGS:
+                raise rd.fail(f"{what}.end_heading = {end_heading}: expected 0 to {HEADINGS - 1}")
+            cells = []
+            for c in rd.list_(rd.field(f, "cells", what), f"{what}.cells"):
+                c = rd.list_(c, f"{what}.cells")
+                if len(c) != 3:
+                    raise rd.fail(f"{what}.cells: expected [dcol, drow, phi] triples")
+                cells.append((rd.any_int(c[0], f"{what}.cells"), rd.any_int(c[1], f"{what}.cells"), rd.num(c[2], f"{what}.cells phi", True)))
+            if not cells:
+                raise rd.fail(f"{what} has no cells")
+            self.footprints.append(
+                Footprint(start_heading, prim, tuple(cells), (rd.any_int(end[0], f"{what}.end"), rd.any_int(end[1], f"{what}.end")), end_heading)
+            )
+
         w = self.width
-        # Per footprint: (cell delta, length) pairs and the vertex-id delta of its end.
-        self._deltas = [tuple((dr * w + dc, length) for dc, dr, length in f.cells) for f in self.footprints]
-        # out[v] = list of (target, primitive)
+        # Per footprint: (cell delta, phi) pairs in file order, as the planner keeps them.
+        self._deltas = [tuple((dr * w + dc, phi) for dc, dr, phi in f.cells) for f in self.footprints]
         self.out: List[List[Tuple[int, int]]] = [[] for _ in range(self.num_vertices)]
+        """``out[v]``: the out-edges of ``v`` as ``(target, primitive)``, in primitive order."""
+        cost_map = self.map
         for row in range(self.height):
             for col in range(w):
                 if not cost_map.is_free(col, row):
                     continue
                 cell = row * w + col
-                for hd in range(HEADINGS):
-                    edges = self.out[cell * HEADINGS + hd]
-                    for l in range(m):
-                        f = self.footprints[hd * m + l]
+                for h in range(HEADINGS):
+                    edges = self.out[cell * HEADINGS + h]
+                    for l in range(nprim):
+                        f = self.footprints[h * nprim + l]
                         if all(cost_map.is_free(col + dc, row + dr) for dc, dr, _ in f.cells):
                             end_cell = (row + f.end[1]) * w + col + f.end[0]
                             edges.append((end_cell * HEADINGS + f.end_heading, l))
+
+    @staticmethod
+    def load(path: str) -> "Lattice":
+        """Read the lattice file at ``path`` (the ``--lattice`` argument of a user command);
+        :class:`LatticeFileError` naming the file when it cannot be read or is not one."""
+        try:
+            with open(path, encoding="utf-8") as f:
+                data = json.load(f)
+        except OSError as e:
+            raise LatticeFileError(f"{path}: cannot read: {e}") from None
+        except (UnicodeDecodeError, json.JSONDecodeError) as e:
+            raise LatticeFileError(f"{path}: not JSON ({e}): expected a lattice file") from None
+        return Lattice(data, path)
 
     @property
     def cells(self) -> int:
@@ -320,6 +288,10 @@ class Lattice:
     def num_edges(self) -> int:
         """Number of edges."""
         return sum(len(e) for e in self.out)
+
+    def footprint(self, heading: int, l: int) -> Footprint:
+        """The footprint of primitive ``l`` applied at ``heading``."""
+        return self.footprints[heading * len(self.primitives) + l]
 
     def vertex(self, col: int, row: int, heading: int) -> int:
         """The id of a pose."""
@@ -343,7 +315,7 @@ class Lattice:
         return ((cell + d, length) for d, length in self._deltas[(v % HEADINGS) * len(self.primitives) + l])
 
     def edge_cost(self, v: int, l: int, w: Sequence[float], u: Sequence[float]) -> float:
-        """``c(e) = sum_j w_j phi_j(e) + u_l t_l`` (paper eq. 1)."""
+        """``c(e) = u_l t_l + sum_j w_j phi_j(e)`` (paper eq. 1), in the planner's order."""
         cell = v // HEADINGS
         c = u[l] * self.times[l]
         for d, length in self._deltas[(v % HEADINGS) * len(self.primitives) + l]:
@@ -367,7 +339,7 @@ class Lattice:
         return out
 
     def path_cost(self, path: Sequence[int], w: Sequence[float], u: Sequence[float]) -> float:
-        """``C(P, w, u)``: the sum of the edge costs (paper eq. 2)."""
+        """``C(P, w, u)``: the sum of the edge costs along the path (paper eq. 5)."""
         total = 0.0
         for v, l in zip(path, self.primitives_of(path)):
             total += self.edge_cost(v, l, w, u)
@@ -387,48 +359,64 @@ class EdgeCosts:
                 f"{len(w)} cell and {len(u)} motion weights: expected {lattice.cells} and {len(lattice.primitives)}"
             )
         self.lattice = lattice
-        self.w, self.u = list(w), list(u)
+        self.w, self.u = [float(x) for x in w], [float(x) for x in u]
+        if any(not (math.isfinite(x) and x >= 0.0) for x in self.w + self.u):
+            raise ValueError("weights must be finite numbers >= 0")
         self.out = [[(t, lattice.edge_cost(v, l, self.w, self.u)) for t, l in edges] for v, edges in enumerate(lattice.out)]
-        # A* heuristic: Euclidean distance between cell centres times (min w + min u), a lower
-        # bound of every edge's cost per cell of displacement.
-        self._scale = min(self.w) + min(self.u)
+        # The planner's heuristic factor: min w + min u (each at least 0).
+        self._scale = max(min(self.w), 0.0) + max(min(self.u), 0.0)
 
     def cost(self, path: Sequence[int]) -> float:
         """``C(P)`` under these weights."""
         return self.lattice.path_cost(path, self.w, self.u)
 
     def shortest_path(self, start: int, goal: int) -> Tuple[float, List[int]]:
-        """The cheapest path from ``start`` to ``goal`` (A*), and its cost; :class:`PathError`
-        when the goal cannot be reached."""
+        """The cheapest path from ``start`` to ``goal`` (A*, as the Rust planner searches) and
+        its cost; :class:`PathError` when a vertex is out of range, blocked, or the goal cannot
+        be reached."""
         lat = self.lattice
+        n = lat.num_vertices
+        for what, v in (("start", start), ("goal", goal)):
+            if not 0 <= v < n:
+                raise PathError(f"{what} vertex {v} is out of range: the lattice has {n} vertices")
+        for what, v in (("start", start), ("goal", goal)):
+            if not lat.out[v] and not (what == "goal" and v == start):
+                raise PathError(f"{what} vertex {v} lies in an obstacle or has no lattice edges")
         width = lat.width
-        gc, gr = (goal // HEADINGS) % width, (goal // HEADINGS) // width
+        gcell = goal // HEADINGS
+        gx, gy = float(gcell % width), float(gcell // width)
         scale = self._scale
+        sqrt = math.sqrt
 
         def h(v: int) -> float:
-            cell = v // HEADINGS
-            return scale * math.hypot(cell % width - gc, cell // width - gr)
+            c = v // HEADINGS
+            dx, dy = float(c % width) - gx, float(c // width) - gy
+            return scale * sqrt(dx * dx + dy * dy)
 
-        best = {start: 0.0}
-        parent = {start: -1}
-        heap = [(h(start), 0.0, start)]
-        done = set()
+        # Entries (f, -g, v): the lowest f first, then the highest g, then the lowest id, as
+        # the planner's open list orders them. An entry whose g is no longer the vertex's best
+        # is stale (the planner lowers the key in place instead) and is skipped.
+        best: Dict[int, float] = {start: 0.0}
+        parent: Dict[int, int] = {start: start}
+        heap: List[Tuple[float, float, int]] = [(h(start), -0.0, start)]
         out = self.out
+        pop, push = heapq.heappop, heapq.heappush
         while heap:
-            _, g, v = heapq.heappop(heap)
-            if v in done:
+            _, neg_g, v = pop(heap)
+            g = -neg_g
+            if g != best[v]:
                 continue
             if v == goal:
                 path = [v]
-                while parent[path[-1]] != -1:
+                while path[-1] != start:
                     path.append(parent[path[-1]])
                 path.reverse()
                 return g, path
-            done.add(v)
             for t, c in out[v]:
                 ng = g + c
-                if ng < best.get(t, math.inf):
+                bt = best.get(t)
+                if bt is None or ng < bt:
                     best[t] = ng
                     parent[t] = v
-                    heapq.heappush(heap, (ng + h(t), ng, t))
-        raise PathError(f"no path from vertex {start} to vertex {goal}")
+                    push(heap, (ng + h(t), -ng, t))
+        raise PathError(f"the goal {goal} cannot be reached from the start {start}")

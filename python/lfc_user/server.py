@@ -58,11 +58,13 @@ ScoreFn = Callable[[List[Task], List["array[int]"]], Sequence[float]]
 
 
 def add_user_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--run-id --map --downsample --seed`` (appended by the orchestrator) to ``parser``."""
+    """Add ``--run-id --map --downsample --seed --lattice`` (appended by the orchestrator) to
+    ``parser``; load the lattice with ``lfc_user.lattice.Lattice.load(args.lattice)``."""
     parser.add_argument("--run-id", required=True, help="the run id (names the services)")
-    parser.add_argument("--map", required=True, help="campus, or a Moving AI .map file")
-    parser.add_argument("--downsample", type=int, required=True, help="cost cells of N x N pixels")
+    parser.add_argument("--map", required=True, help="the run's map as the orchestrator was given it (informational)")
+    parser.add_argument("--downsample", type=int, required=True, help="cost cells of N x N pixels (informational)")
     parser.add_argument("--seed", type=int, required=True, help="the trial's seed")
+    parser.add_argument("--lattice", required=True, help="the run's lattice file (JSON, docs/USER_PROTOCOL.md)")
 
 
 def _iox() -> Any:

@@ -1,20 +1,20 @@
-"""The Python lattice against the Rust planner: same edges, same shortest-path costs.
+"""The Python lattice loads the lattice file the Rust planner writes, and rejects bad ones.
 
-The comparisons run the real ``orchestrator`` binary (``$LFC_ORCHESTRATOR``, else
-``target/release/orchestrator`` of the checkout); without it they skip, except under
-``CI=true``, where a missing binary fails.
+The file comes from the real ``orchestrator`` binary (``$LFC_ORCHESTRATOR``, else
+``target/release/orchestrator`` of the checkout); without it these tests skip, except under
+``CI=true``, where a missing binary fails. The path-for-path comparison with the Rust planner
+is ``tests/tests/lattice_file.rs``.
 """
 
 import json
 import math
 import os
-import random
 import subprocess
 import tempfile
 import unittest
 from pathlib import Path
 
-from lfc_user.lattice import HEADINGS, CostMap, Lattice, MapError, PathError, footprint, paper_primitives
+from lfc_user.lattice import HEADINGS, Lattice, LatticeFileError, PathError
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -28,22 +28,49 @@ def orchestrator():
     raise unittest.SkipTest(f"{path} is missing: build it to compare with the Rust planner")
 
 
-class Geometry(unittest.TestCase):
-    def test_cell_lengths_sum_to_the_primitive_length_at_every_heading(self):
-        for prim in paper_primitives():
-            for heading in range(HEADINGS):
-                f = footprint(prim, heading)
-                self.assertAlmostEqual(sum(c[2] for c in f.cells), prim.length, delta=1e-9)
-                self.assertTrue(all(c[2] > 1e-12 for c in f.cells))
+def export(d, downsample=1):
+    """Write campus's lattice file into folder ``d``; its path and the map command's output."""
+    path = os.path.join(d, f"campus{downsample}.json")
+    out = subprocess.run(
+        [orchestrator(), "map", "--map", "campus", "--downsample", str(downsample), "--export-lattice", path],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    return path, out
 
-    def test_right_turns_mirror_left_turns(self):
-        prims = paper_primitives()
-        for left, right in zip(prims[1:4], prims[4:7]):
-            self.assertEqual((right.left, right.forward, right.quarter_turns), (-left.left, left.forward, -left.quarter_turns))
-            self.assertEqual(right.length, left.length)
+
+class FromTheRustFile(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.dir = tempfile.TemporaryDirectory()
+        cls.path, cls.map_out = export(cls.dir.name)
+        cls.lat = Lattice.load(cls.path)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.dir.cleanup()
+
+    def test_edge_count_equals_the_rust_lattice(self):
+        edges = int(next(line.split()[1] for line in self.map_out.splitlines() if line.startswith("edges")))
+        self.assertEqual(self.lat.num_edges, edges)
+        self.assertEqual((self.lat.width, self.lat.height), (64, 43))
+        with tempfile.TemporaryDirectory() as d:
+            path, out = export(d, 2)
+            edges = int(next(line.split()[1] for line in out.splitlines() if line.startswith("edges")))
+            self.assertEqual(Lattice.load(path).num_edges, edges)
+
+    def test_footprint_lengths_sum_to_the_primitive_length(self):
+        for prim in self.lat.primitives:
+            self.assertEqual(prim.travel_time, prim.length)
+            for heading in range(HEADINGS):
+                f = self.lat.footprint(heading, prim.index)
+                self.assertAlmostEqual(sum(c[2] for c in f.cells), prim.length, delta=1e-9)
+        self.assertEqual([p.name for p in self.lat.primitives], ["S(0,1)", "L(1,1)", "L(2,1)", "L(1,2)", "R(-1,1)", "R(-2,1)", "R(-1,2)"])
+        self.assertEqual([p.class_ for p in self.lat.primitives], ["straight"] + ["left"] * 3 + ["right"] * 3)
 
     def test_path_cost_and_errors(self):
-        lat = Lattice(CostMap.load("campus"))
+        lat = self.lat
         ec = lat.costs([1.0] * lat.cells, [1.0] * 7)
         start = next(v for v in range(lat.num_vertices) if lat.out[v])
         target, l = lat.out[start][0]
@@ -52,77 +79,44 @@ class Geometry(unittest.TestCase):
             lat.path_cost([start, start], ec.w, ec.u)
         with self.assertRaises(PathError):
             lat.path_cost([lat.num_vertices], ec.w, ec.u)
+        self.assertEqual(ec.shortest_path(start, start), (0.0, [start]))
+        blocked = next(v for v in range(lat.num_vertices) if not lat.out[v])
+        with self.assertRaises(PathError):
+            ec.shortest_path(start, blocked)
+        cost, path = ec.shortest_path(start, target)
+        self.assertTrue(math.isclose(cost, ec.cost(path), rel_tol=1e-12))
 
-
-class Maps(unittest.TestCase):
-    def test_moving_ai_files_are_read_as_the_rust_planner_reads_them(self):
+    def test_bad_files_raise_an_error_naming_the_file(self):
+        text = Path(self.path).read_text(encoding="utf-8")
+        good = json.loads(text)
         with tempfile.TemporaryDirectory() as d:
-            def load(name, text):
-                path = os.path.join(d, name)
-                with open(path, "w", newline="") as f:
-                    f.write(text)
-                return CostMap.load(path)
+            def broken(name, change):
+                data = json.loads(text)
+                change(data)
+                return name, json.dumps(data)
 
-            crlf = load("crlf.map", "type octile\r\nheight 2\r\nwidth 3\r\nmap\r\n..@\r\n@..\r\n")
-            self.assertEqual((crlf.width, crlf.height), (3, 2))
-            self.assertEqual(crlf.obstacle, (False, False, True, True, False, False))
-            for name, text, needle in [
-                ("under.map", "height 1_0\nwidth 3\nmap\n", "1 to 65536"),
-                ("huge.map", "height 70000\nwidth 3\nmap\n", "1 to 65536"),
-                ("short.map", "height 2\nwidth 3\nmap\n...\n", "rows"),
-                ("wide.map", "height 1\nwidth 3\nmap\n....\n", "width 3"),
-                ("char.map", "height 1\nwidth 3\nmap\n.x.\n", "terrain"),
-                ("grid.txt", "height 1\nwidth 3\nmap\n...\n", "Moving AI"),
-                ("ros.yaml", "image: ros.pgm\n", "--export"),
-            ]:
-                with self.assertRaises(MapError) as e:
-                    load(name, text)
+            cases = [
+                ("truncated.json", text[: len(text) // 2], "not JSON"),
+                (*broken("version.json", lambda d: d.update(version=2)), "version"),
+                (*broken("format.json", lambda d: d.update(format="x")), "format"),
+                (*broken("rows.json", lambda d: d["map"]["rows"].pop()), "map.rows"),
+                (*broken("char.json", lambda d: d["map"]["rows"].__setitem__(0, "x" * 64)), "character"),
+                (*broken("feet.json", lambda d: d["footprints"].pop()), "footprints"),
+                (*broken("phi.json", lambda d: d["footprints"][3]["cells"][0].__setitem__(2, -1.0)), "phi"),
+                (*broken("class.json", lambda d: d["primitives"][0].update({"class": "up"})), "class"),
+                (*broken("missing.json", lambda d: d.pop("primitives")), "primitives"),
+            ]
+            for name, content, needle in cases:
+                path = os.path.join(d, name)
+                Path(path).write_text(content, encoding="utf-8")
+                with self.assertRaises(LatticeFileError) as e:
+                    Lattice.load(path)
                 self.assertIn(needle, str(e.exception), name)
                 self.assertIn(name, str(e.exception))
-
-
-class AgainstRust(unittest.TestCase):
-    def test_edge_count_equals_the_rust_lattice(self):
-        exe = orchestrator()
-        for downsample in (1, 2):
-            out = subprocess.run([exe, "map", "--map", "campus", "--downsample", str(downsample)], check=True, capture_output=True, text=True).stdout
-            edges = int(next(line.split()[1] for line in out.splitlines() if line.startswith("edges")))
-            self.assertEqual(Lattice(CostMap.load("campus", downsample)).num_edges, edges)
-
-    def test_exported_map_loads_as_the_same_cost_map(self):
-        exe = orchestrator()
-        with tempfile.TemporaryDirectory() as d:
-            path = os.path.join(d, "campus2.map")
-            subprocess.run([exe, "map", "--map", "campus", "--downsample", "2", "--export", path], check=True, capture_output=True)
-            self.assertEqual(CostMap.load(path, 1), CostMap.load("campus", 2))
-
-    def test_shortest_path_costs_equal_the_rust_planner(self):
-        exe = orchestrator()
-        lat = Lattice(CostMap.load("campus"))
-        ec = lat.costs([1.0] * lat.cells, [1.0] * 7)
-        free = [v for v in range(lat.num_vertices) if lat.out[v]]
-        rng = random.Random(5)
-        compared = 0
-        while compared < 12:
-            a, b = rng.sample(free, 2)
-            ca, ra, ha = lat.pose(a)
-            cb, rb, hb = lat.pose(b)
-            res = subprocess.run(
-                [exe, "plan", "--json", "--from", f"{ca},{ra},{ha}", "--to", f"{cb},{rb},{hb}"],
-                capture_output=True,
-                text=True,
-            )
-            try:
-                ours, path = ec.shortest_path(a, b)
-            except PathError:
-                self.assertNotEqual(res.returncode, 0, "Rust found a path that Python did not")
-                continue
-            self.assertEqual(res.returncode, 0, res.stderr)
-            theirs = json.loads(res.stdout)
-            self.assertTrue(math.isclose(ours, theirs["cost"], rel_tol=1e-12), (a, b, ours, theirs["cost"]))
-            self.assertAlmostEqual(ec.cost(path), ours, delta=1e-9)
-            self.assertAlmostEqual(ec.cost(theirs["vertices"]), theirs["cost"], delta=1e-9)
-            compared += 1
+            with self.assertRaises(LatticeFileError) as e:
+                Lattice.load(os.path.join(d, "absent.json"))
+            self.assertIn("absent.json: cannot read", str(e.exception))
+        self.assertEqual(Lattice(good, "x").num_edges, self.lat.num_edges)
 
 
 if __name__ == "__main__":

@@ -26,3 +26,15 @@ pub fn fresh_dir(suite: &str, name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).unwrap_or_else(|e| panic!("create {}: {e}", d.display()));
     d
 }
+
+/// The lattice file of the embedded `campus` map (downsample 1) written into `dir`: what the
+/// orchestrator gives a user command as `--lattice PATH`, for tests that start a user by hand.
+pub fn campus_lattice_file(dir: &Path) -> PathBuf {
+    let map = planner::CostMap::campus();
+    let lattice = planner::Lattice::build(&map, &planner::PrimitiveSet::paper());
+    let path = dir.join("campus-lattice.json");
+    planner::LatticeFile::new(&map, &lattice, "campus", 1)
+        .write(&path)
+        .unwrap_or_else(|e| panic!("{e}"));
+    path
+}

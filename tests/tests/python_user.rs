@@ -279,7 +279,11 @@ fn start_lazy_user(py: &Path, run: &RunId, weights: &Path) -> (ChildProcess, Cli
             "1",
             "--seed",
             "1",
-        ]);
+        ])
+        .arg("--lattice")
+        .arg(lfc_tests::campus_lattice_file(
+            weights.parent().expect("the weights' folder"),
+        ));
     let mut child = ChildProcess::spawn_command("lazy_user", cmd, true).expect("spawn");
     let client = {
         let mut alive = child.liveness();

@@ -615,6 +615,7 @@ fn python_user_answers_valid_requests_alike_whatever_came_before() {
     let (lattice, mut planner) = campus();
     let (n, m) = (lattice.cells(), lattice.primitives().len());
     let valid = user_requests(&mut planner, n, m);
+    let lattice_file = lfc_tests::campus_lattice_file(&dir);
     let start = || {
         Served::start(
             "lazy_user",
@@ -633,7 +634,9 @@ fn python_user_answers_valid_requests_alike_whatever_came_before() {
                         "1",
                         "--seed",
                         "4",
-                    ]);
+                    ])
+                    .arg("--lattice")
+                    .arg(&lattice_file);
                 cmd
             },
             true,

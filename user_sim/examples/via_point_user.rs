@@ -3,8 +3,11 @@
 //! plugs into the orchestrator (`orchestrator run --user-cmd "via_point_user"`).
 //!
 //! ```text
-//! via_point_user --run-id ID --map MAP --downsample N --seed S [--constraints 25]
+//! via_point_user --run-id ID --map MAP --downsample N --seed S [--lattice FILE] [--constraints 25]
 //! ```
+//!
+//! With `--lattice` (the orchestrator appends it) the map and lattice come from the run's
+//! lattice file (`planner::LatticeFile`), else from `--map` and `--downsample`.
 //!
 //! Its hidden preferences are built by `user_sim::session::hidden_preferences`, as `user_sim`
 //! builds them (the map's constraint library with `user_sim::session::LIBRARY_SEED`,
@@ -61,6 +64,9 @@ struct Cli {
     /// The trial seed (hidden weights).
     #[arg(long)]
     seed: u64,
+    /// The run's lattice file (appended by the orchestrator); without it, `--map` is loaded.
+    #[arg(long)]
+    lattice: Option<std::path::PathBuf>,
     /// Areas drawn from the constraint library of 60.
     #[arg(long, default_value_t = 25)]
     constraints: usize,
@@ -275,8 +281,16 @@ impl Handler for ViaPointUser {
 
 fn build(cli: &Cli) -> anyhow::Result<(RunId, ViaPointUser)> {
     let run = RunId::new(&cli.run_id).context("--run-id")?;
-    let map = CostMap::load(&cli.map, cli.downsample).context("--map / --downsample")?;
-    let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+    let (map, lattice) = match &cli.lattice {
+        Some(path) => planner::LatticeFile::read(path)
+            .and_then(|f| f.lattice(path))
+            .context("--lattice")?,
+        None => {
+            let map = CostMap::load(&cli.map, cli.downsample).context("--map / --downsample")?;
+            let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+            (map, lattice)
+        }
+    };
     let source = Source::Library {
         count: cli.constraints,
     };

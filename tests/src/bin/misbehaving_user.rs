@@ -3,6 +3,7 @@
 //!
 //! ```text
 //! misbehaving_user --mode MODE [--pid-file FILE] --run-id ID --map MAP --downsample N --seed S
+//!                  [--lattice FILE (appended by the orchestrator; ignored, the map is loaded)]
 //! ```
 //!
 //! Modes: `hang` (never answers), `out-of-range` (a vertex id off the lattice), `no-edge` (two
