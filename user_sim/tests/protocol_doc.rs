@@ -5,7 +5,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::mem::{align_of, offset_of, size_of, size_of_val};
 
-use lfc_shared::messages::{correct, score};
+use lfc_shared::messages::{correct, features, plan, reset, score, update};
 use lfc_shared::protocol::{
     ErrorCode, RequestHeader, RequestKind, ResponseHeader, Section, SectionType, MAX_SECTIONS,
     MESSAGE_CAPACITY, PROTOCOL_VERSION,
@@ -426,6 +426,134 @@ fn message_slots_match_the_messages_module() {
     assert_eq!(cr.len(correct::W), 7);
     assert_eq!(sr.len(score::TASKS), 4);
     assert_eq!(sr.len(score::PATH_OFFSETS), 3);
+}
+
+#[test]
+fn internal_message_slots_match_the_messages_module() {
+    use SectionType::{F64, U32};
+    // Every slot constant of `lfc_shared::messages::{plan, features, update, reset}`.
+    let expected: BTreeMap<(&str, &str, &str), (usize, SectionType)> = BTreeMap::from([
+        (("PLAN", "request", "W"), (plan::W, F64)),
+        (("PLAN", "request", "U"), (plan::U, F64)),
+        (("PLAN", "request", "TASKS"), (plan::TASKS, U32)),
+        (
+            ("PLAN", "response", "PATH_OFFSETS"),
+            (plan::PATH_OFFSETS, U32),
+        ),
+        (("PLAN", "response", "VERTICES"), (plan::VERTICES, U32)),
+        (
+            ("PLAN", "response", "ENV_OFFSETS"),
+            (plan::ENV_OFFSETS, U32),
+        ),
+        (("PLAN", "response", "ENV_CELLS"), (plan::ENV_CELLS, U32)),
+        (
+            ("PLAN", "response", "ENV_LENGTHS"),
+            (plan::ENV_LENGTHS, F64),
+        ),
+        (("PLAN", "response", "MOTION"), (plan::MOTION, F64)),
+        (("PLAN", "response", "COSTS"), (plan::COSTS, F64)),
+        (("FEATURES", "request", "W"), (features::W, F64)),
+        (("FEATURES", "request", "U"), (features::U, F64)),
+        (("FEATURES", "request", "PATH"), (features::PATH, U32)),
+        (
+            ("FEATURES", "response", "ENV_CELLS"),
+            (features::ENV_CELLS, U32),
+        ),
+        (
+            ("FEATURES", "response", "ENV_LENGTHS"),
+            (features::ENV_LENGTHS, F64),
+        ),
+        (("FEATURES", "response", "MOTION"), (features::MOTION, F64)),
+        (("UPDATE", "request", "P_CELLS"), (update::P_CELLS, U32)),
+        (("UPDATE", "request", "P_LENGTHS"), (update::P_LENGTHS, F64)),
+        (("UPDATE", "request", "P_MOTION"), (update::P_MOTION, F64)),
+        (("UPDATE", "request", "Q_CELLS"), (update::Q_CELLS, U32)),
+        (("UPDATE", "request", "Q_LENGTHS"), (update::Q_LENGTHS, F64)),
+        (("UPDATE", "request", "Q_MOTION"), (update::Q_MOTION, F64)),
+        (("UPDATE", "response", "W"), (update::W, F64)),
+        (("UPDATE", "response", "U"), (update::U, F64)),
+        (("RESET", "request", "OFFSETS"), (reset::OFFSETS, U32)),
+        (("RESET", "request", "CELLS"), (reset::CELLS, U32)),
+        (("RESET", "request", "LENGTHS"), (reset::LENGTHS, F64)),
+        (("RESET", "request", "MOTION"), (reset::MOTION, F64)),
+        (("RESET", "request", "COSTS"), (reset::COSTS, F64)),
+    ]);
+    let plan_request = plan::request_layout(5, 7, 3);
+    let rows = table("internal-slots");
+    let mut seen = BTreeSet::new();
+    for r in &rows {
+        let key = (r[0].as_str(), r[1].as_str(), r[3].as_str());
+        let Some(&(slot, ty)) = expected.get(&key) else {
+            panic!("internal-slots table: unknown slot {key:?}");
+        };
+        assert_eq!(num(&r[2], &r[3]), slot, "slot number of {key:?}");
+        assert_eq!(r[4], ty.to_string(), "element type of {key:?}");
+        if let ("PLAN", "request", _) = key {
+            assert_eq!(plan_request.slot_type(slot), Some(ty), "{key:?}");
+        }
+        assert!(seen.insert(key), "{key:?} documented twice");
+    }
+    assert_eq!(seen, expected.keys().copied().collect::<BTreeSet<_>>());
+    // Every message kind's name appears in the document, as does every status code.
+    for k in (0..10_000).filter(|&k| RequestKind::name(k) != "UNKNOWN") {
+        assert!(
+            DOC.contains(&format!("{} ({k})", RequestKind::name(k)))
+                || DOC.contains(&format!("| {} | {k} |", RequestKind::name(k))),
+            "kind {k}"
+        );
+    }
+}
+
+#[test]
+fn the_lattice_file_and_its_rules_are_documented() {
+    for needle in [
+        "--run-id ID --map MAP --downsample N --seed S --lattice PATH",
+        "## 10. The lattice file",
+        "`format` | string | always `\"lfc-lattice\"`",
+        "lowest `f`, then the highest `g`, then the lowest vertex id",
+        "s = max(min_j w_j, 0) + max(min_l u_l, 0)",
+        "--export-lattice FILE",
+    ] {
+        assert!(DOC.contains(needle), "the doc lacks {needle:?}");
+    }
+    assert!(
+        DOC.contains(&format!("`{}`", planner::LATTICE_FORMAT))
+            || DOC.contains(planner::LATTICE_FORMAT)
+    );
+    assert!(DOC.contains(&format!(
+        "`{}`; a reader rejects any other",
+        planner::LATTICE_VERSION
+    )));
+    // Every field the Rust writer writes is in the field table.
+    let map = planner::CostMap::open(2, 2).expect("a map");
+    let lattice = planner::Lattice::build(&map, &planner::PrimitiveSet::paper());
+    let file = planner::LatticeFile::new(&map, &lattice, "x", 1);
+    let value = serde_json::to_value(&file).expect("json");
+    let mut fields = Vec::new();
+    for (k, v) in value.as_object().expect("object") {
+        match v {
+            serde_json::Value::Object(o) => fields.extend(o.keys().map(|f| format!("{k}.{f}"))),
+            serde_json::Value::Array(a) => match a.first() {
+                Some(serde_json::Value::Object(o)) => {
+                    let idx = if k == "primitives" { "[l]" } else { "[k]" };
+                    fields.extend(o.keys().map(|f| format!("{k}{idx}.{f}")))
+                }
+                _ => fields.push(k.clone()),
+            },
+            _ => fields.push(k.clone()),
+        }
+    }
+    let section = DOC
+        .split("## 10. The lattice file")
+        .nth(1)
+        .expect("section 10");
+    for f in fields {
+        let last = f.rsplit('.').next().unwrap_or(&f);
+        assert!(
+            section.contains(&format!("`{f}`")) || section.contains(&format!("`.{last}`")),
+            "field {f} is not in the lattice file's table"
+        );
+    }
 }
 
 #[test]
