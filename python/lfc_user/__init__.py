@@ -14,7 +14,8 @@ speaks the protocol of ``docs/USER_PROTOCOL.md`` over iceoryx2 shared memory; yo
     lfc_user.main(correct)
 
 and run it with ``orchestrator run --user-cmd "python my_user.py"``. ``lfc_user.lattice``
-has the lattice the vertex ids refer to (poses, edges, costs, shortest paths) for users that
+loads the lattice the vertex ids refer to from the run's lattice file (``--lattice PATH``,
+appended by the orchestrator): poses, edges, costs and shortest paths, for users that
 plan their own corrections, and ``lfc_user.grid`` reads weight grid files.
 """
 

@@ -233,3 +233,57 @@ fn python_plans_on_an_open_map_exactly_as_the_rust_planner() {
     assert_eq!(open.tasks, TASKS);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_user_command_is_given_the_runs_lattice_file() {
+    let Some(py) = python() else { return };
+    let dir = lfc_tests::fresh_dir("lattice-file", "given");
+    let user = format!(
+        "{} {}",
+        py.display(),
+        lfc_tests::workspace_root()
+            .join("python/examples/minimal_user.py")
+            .display()
+    );
+    // `orchestrator run --out DIR`: DIR/lattice.json, the file `map --export-lattice` writes.
+    let out = dir.join("out");
+    let status = Command::new(find_binary("orchestrator").expect("orchestrator"))
+        .args([
+            "--quiet",
+            "run",
+            "--iterations",
+            "2",
+            "--train",
+            "2",
+            "--test",
+            "2",
+        ])
+        .args(["--seed", "3", "--user-cmd", &user, "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .status()
+        .expect("orchestrator run");
+    assert!(status.success(), "the run with {user:?} failed");
+    let map = CostMap::campus();
+    let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+    let want = planner::LatticeFile::new(&map, &lattice, "campus", 1).to_json();
+    let given = std::fs::read_to_string(out.join("lattice.json")).expect("out/lattice.json");
+    assert_eq!(given, want);
+
+    // A trial with no results folder: a temporary file named by the run id, gone with the
+    // children.
+    let mut config = orchestrator::config::TrialConfig::default();
+    config.user = orchestrator::config::UserSpec::Command(user);
+    let mut children =
+        orchestrator::ipc::Children::start(&config, lattice.cells(), lattice.primitives().len())
+            .expect("children start");
+    let temp = std::env::temp_dir().join(format!("lfc-{}-lattice.json", children.run));
+    assert_eq!(
+        std::fs::read_to_string(&temp).expect("the temporary lattice file"),
+        want
+    );
+    children.shutdown().expect("shutdown");
+    drop(children);
+    assert!(!temp.exists(), "{} is left behind", temp.display());
+    let _ = std::fs::remove_dir_all(&dir);
+}
