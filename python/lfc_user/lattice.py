@@ -247,19 +247,39 @@ class Lattice:
         self._deltas = [tuple((dr * w + dc, phi) for dc, dr, phi in f.cells) for f in self.footprints]
         self.out: List[List[Tuple[int, int]]] = [[] for _ in range(self.num_vertices)]
         """``out[v]``: the out-edges of ``v`` as ``(target, primitive)``, in primitive order."""
-        cost_map = self.map
+        # The edge rule, per footprint: the columns and rows where all its cells are on the
+        # map, its cells as index deltas, and its end as a vertex-id delta.
+        blocked = self.map.obstacle
+        rules = []
+        for f in self.footprints:
+            cols = [dc for dc, _, _ in f.cells]
+            rows_ = [dr for _, dr, _ in f.cells]
+            rules.append(
+                (
+                    -min(cols),
+                    w - max(cols),
+                    -min(rows_),
+                    self.height - max(rows_),
+                    tuple(dr * w + dc for dc, dr, _ in f.cells),
+                    (f.end[1] * w + f.end[0]) * HEADINGS + f.end_heading,
+                )
+            )
         for row in range(self.height):
             for col in range(w):
-                if not cost_map.is_free(col, row):
-                    continue
                 cell = row * w + col
+                if blocked[cell]:
+                    continue
                 for h in range(HEADINGS):
                     edges = self.out[cell * HEADINGS + h]
                     for l in range(nprim):
-                        f = self.footprints[h * nprim + l]
-                        if all(cost_map.is_free(col + dc, row + dr) for dc, dr, _ in f.cells):
-                            end_cell = (row + f.end[1]) * w + col + f.end[0]
-                            edges.append((end_cell * HEADINGS + f.end_heading, l))
+                        col_lo, col_hi, row_lo, row_hi, deltas, to = rules[h * nprim + l]
+                        if not (col_lo <= col < col_hi and row_lo <= row < row_hi):
+                            continue
+                        for d in deltas:
+                            if blocked[cell + d]:
+                                break
+                        else:
+                            edges.append((cell * HEADINGS + to, l))
 
     @staticmethod
     def load(path: str) -> "Lattice":

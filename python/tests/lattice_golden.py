@@ -4,7 +4,7 @@
 
 CASES.json: ``{"lattice": PATH, "cases": [{"w": [...], "u": [...], "tasks": [[start, goal], ...]}]}``.
 OUT.json gets, per case, the path and the cost's IEEE-754 bits (an integer) of every task
-(``null`` for no path), the loaded lattice's edge count, and every footprint with the bits of
+(``null`` for no path), the loaded lattice's edges ``[from, to, primitive]``, and every footprint with the bits of
 its lengths, so that the Rust test compares bit for bit.
 """
 
@@ -50,6 +50,7 @@ def main():
     result = {
         "load_s": load_s,
         "edges": lat.num_edges,
+        "out": [[v, t, l] for v, edges in enumerate(lat.out) for t, l in edges],
         "times_bits": [bits(t) for t in lat.times],
         "footprints": footprints,
         "cases": cases,

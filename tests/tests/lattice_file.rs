@@ -71,6 +71,7 @@ fn weights(set: usize, rng: &mut ChaCha8Rng, n: usize, m: usize) -> (Vec<f64>, V
 struct Counts {
     tasks: usize,
     unreachable: usize,
+    edges: usize,
     footprints: usize,
     footprint_cells: usize,
     load_s: f64,
@@ -136,6 +137,18 @@ fn compare(py: &Path, name: &str, map_arg: &str, map: &CostMap, seed: u64) -> Co
         ..Counts::default()
     };
     assert_eq!(got["edges"].as_u64(), Some(lattice.num_edges() as u64));
+    let edges: Vec<[u64; 3]> = (0..lattice.num_vertices() as u32)
+        .flat_map(|v| {
+            lattice
+                .out_edges(v)
+                .map(move |(_, t, l)| [v as u64, t as u64, l as u64])
+        })
+        .collect();
+    assert!(
+        got["out"] == json!(edges),
+        "{name}: Python's edges differ from the Rust lattice's"
+    );
+    counts.edges = edges.len();
     let times: Vec<u64> = lattice.times().iter().map(|t| t.to_bits()).collect();
     assert_eq!(got["times_bits"], json!(times), "{name}: travel times");
     let feet = got["footprints"].as_array().expect("footprints");
@@ -201,8 +214,8 @@ fn compare(py: &Path, name: &str, map_arg: &str, map: &CostMap, seed: u64) -> Co
     }
     let _ = std::fs::remove_dir_all(&dir);
     eprintln!(
-        "{name}: {} tasks compared vertex for vertex and cost bit for bit ({} unreachable), {} footprints with {} cells bit for bit; Python loaded the file in {:.3} s",
-        counts.tasks, counts.unreachable, counts.footprints, counts.footprint_cells, counts.load_s
+        "{name}: {} tasks compared vertex for vertex and cost bit for bit ({} unreachable), {} edges, {} footprints with {} cells bit for bit; Python loaded the file in {:.3} s",
+        counts.tasks, counts.unreachable, counts.edges, counts.footprints, counts.footprint_cells, counts.load_s
     );
     counts
 }
