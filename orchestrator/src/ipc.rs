@@ -480,6 +480,8 @@ fn write_user_lattice(
     planner::LatticeFile::new(map, lattice, &config.map, config.downsample)
         .write(&path)
         .with_context(|| "writing the lattice file of the user command".to_string())?;
+    // Absolute, so a user that changes its working directory still finds it.
+    let path = std::path::absolute(&path).unwrap_or(path);
     Ok((path, temp))
 }
 
