@@ -3,8 +3,11 @@
 //! plugs into the orchestrator (`orchestrator run --user-cmd "via_point_user"`).
 //!
 //! ```text
-//! via_point_user --run-id ID --map MAP --downsample N --seed S [--constraints 25] [--lattice FILE]
+//! via_point_user --run-id ID --map MAP --downsample N --seed S [--lattice FILE] [--constraints 25]
 //! ```
+//!
+//! With `--lattice` (the orchestrator appends it) the map and lattice come from the run's
+//! lattice file (`planner::LatticeFile`), else from `--map` and `--downsample`.
 //!
 //! Its hidden preferences are built by `user_sim::session::hidden_preferences`, as `user_sim`
 //! builds them (the map's constraint library with `user_sim::session::LIBRARY_SEED`,
@@ -60,12 +63,12 @@ struct Cli {
     /// The trial seed (hidden weights).
     #[arg(long)]
     seed: u64,
+    /// The run's lattice file (appended by the orchestrator); without it, `--map` is loaded.
+    #[arg(long)]
+    lattice: Option<std::path::PathBuf>,
     /// Areas drawn from the constraint library of 60.
     #[arg(long, default_value_t = 25)]
     constraints: usize,
-    /// A lattice file the orchestrator may append; this user builds its lattice itself.
-    #[arg(long, value_name = "FILE")]
-    lattice: Option<std::path::PathBuf>,
 }
 
 /// The via-point user: hidden preferences, a planner under them, a scorer.
@@ -228,14 +231,16 @@ impl UserModel for ViaPointUser {
 
 fn build(cli: &Cli) -> anyhow::Result<(RunId, ViaPointUser)> {
     let run = RunId::new(&cli.run_id).context("--run-id")?;
-    if let Some(file) = &cli.lattice {
-        tracing::debug!(
-            "--lattice {}: not used, the lattice is built from --map",
-            file.display()
-        );
-    }
-    let map = CostMap::load(&cli.map, cli.downsample).context("--map / --downsample")?;
-    let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+    let (map, lattice) = match &cli.lattice {
+        Some(path) => planner::LatticeFile::read(path)
+            .and_then(|f| f.lattice(path))
+            .context("--lattice")?,
+        None => {
+            let map = CostMap::load(&cli.map, cli.downsample).context("--map / --downsample")?;
+            let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+            (map, lattice)
+        }
+    };
     let source = Source::Library {
         count: cli.constraints,
     };
