@@ -46,6 +46,10 @@ pub struct UserArgs {
     /// Hidden cell weights from a weight grid file instead of the constraint library.
     #[arg(long, value_name = "FILE")]
     pub preferences: Option<PathBuf>,
+    /// The run's lattice file (the orchestrator appends it to a `--user-cmd` user's arguments):
+    /// the map and the lattice come from it instead of from `--map` and `--downsample`.
+    #[arg(long, value_name = "FILE")]
+    pub lattice: Option<PathBuf>,
 }
 
 /// Why [`setup`] failed: the flag or file concerned and the error (every one is bad input).
@@ -78,11 +82,19 @@ pub fn setup(args: &UserArgs) -> Result<(RunId, SimulatedUser), SetupError> {
             "expected a whole number of at least 1".into(),
         )));
     }
-    let map = CostMap::load(&args.map, args.downsample).map_err(at(format!(
-        "--map {} --downsample {}",
-        args.map, args.downsample
-    )))?;
-    let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+    let (map, lattice) = match &args.lattice {
+        Some(path) => planner::LatticeFile::read(path)
+            .and_then(|f| f.lattice(path))
+            .map_err(at(format!("--lattice {}", path.display())))?,
+        None => {
+            let map = CostMap::load(&args.map, args.downsample).map_err(at(format!(
+                "--map {} --downsample {}",
+                args.map, args.downsample
+            )))?;
+            let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+            (map, lattice)
+        }
+    };
     let (source, what) = match &args.preferences {
         Some(path) => (
             Source::GridFile(path),

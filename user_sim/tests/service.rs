@@ -25,6 +25,7 @@ fn args(kind: UserKind, seed: u64) -> UserArgs {
         kind,
         constraints: 25,
         preferences: None,
+        lattice: None,
     }
 }
 
