@@ -9,6 +9,34 @@ use lfc_shared::messages;
 use lfc_shared::protocol::{PayloadReader, Section, MAX_SECTIONS};
 use proptest::prelude::*;
 
+fn key() -> orchestrator::results::TrialKey {
+    orchestrator::results::TrialKey {
+        experiment: "fuzz".into(),
+        arm: "a".into(),
+        trial: 0,
+    }
+}
+
+/// The bytes of a real saved state: a fresh trial on campus with its first record.
+fn real_state_bytes() -> &'static [u8] {
+    static BYTES: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    BYTES.get_or_init(|| {
+        let config = orchestrator::config::TrialConfig {
+            train: 2,
+            test: 2,
+            ..Default::default()
+        };
+        let world = orchestrator::runner::World::load(&config).unwrap();
+        let mut state =
+            orchestrator::runner::start_state(&world, &config, &key(), None, false).unwrap();
+        orchestrator::runner::run_in_process(&world, &mut state, &key(), None).unwrap();
+        let d = dir().join(format!("real{}", rand_name()));
+        let out = orchestrator::results::OutDir::create(&d).unwrap();
+        out.save_state(&key(), &state).unwrap();
+        std::fs::read(out.state_path(&key())).unwrap()
+    })
+}
+
 fn config() -> ProptestConfig {
     // 2,000 cases per target by default (PROPTEST_CASES overrides)
     let cases = std::env::var("PROPTEST_CASES")
@@ -88,11 +116,45 @@ proptest! {
     }
 
     #[test]
-    fn resume_file_never_panics(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
+    fn resume_file_is_refused_naming_it_or_read_exactly(
+        random in proptest::collection::vec(any::<u8>(), 0..400),
+        flips in proptest::collection::vec((any::<usize>(), any::<u8>()), 0..4),
+        damaged_real in any::<bool>(),
+    ) {
+        // Random bytes, or a real state file with a few bytes changed (which often still
+        // decodes: then it must be a state that saves and reads back as itself).
+        let bytes = if damaged_real {
+            let mut b = real_state_bytes().to_vec();
+            for (at, v) in flips {
+                let i = at % b.len();
+                b[i] = v;
+            }
+            b
+        } else {
+            random
+        };
         let path = dir().join(format!("state{}.bin", rand_name()));
-        std::fs::write(&path, bytes).unwrap();
-        let r = orchestrator::results::load_state_file(&path);
-        prop_assert!(r.is_err() || r.is_ok());
+        std::fs::write(&path, &bytes).unwrap();
+        match orchestrator::results::load_state_file(&path) {
+            Err(e) => {
+                let text = format!("{e:#}");
+                prop_assert!(text.contains(&path.display().to_string()), "{text}");
+            }
+            Ok(state) => {
+                // Saved again and read back, it saves to the same bytes (compared as bytes,
+                // so a damaged weight that became NaN still compares).
+                let again = dir().join(format!("again{}", rand_name()));
+                let out = orchestrator::results::OutDir::create(&again).unwrap();
+                out.save_state(&key(), &state).unwrap();
+                let first = std::fs::read(out.state_path(&key())).unwrap();
+                let read = orchestrator::results::load_state_file(&out.state_path(&key())).unwrap();
+                out.save_state(&key(), &read).unwrap();
+                let second = std::fs::read(out.state_path(&key())).unwrap();
+                prop_assert_eq!(first, second);
+                drop(out);
+                let _ = std::fs::remove_dir_all(&again);
+            }
+        }
         let _ = std::fs::remove_file(&path);
     }
 
