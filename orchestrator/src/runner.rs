@@ -138,7 +138,34 @@ pub fn save(world: &World, out: Option<&OutDir>, key: &TrialKey, state: &TrialSt
     if have < state.records.len() {
         out.append_records(key, &state.records[have..])?;
     }
+    pause_point(out, key, state);
     Ok(())
+}
+
+/// The variable of the test-only pause point: `LFC_PAUSE_AFTER_ITERATION=k`.
+pub const PAUSE_ENV: &str = "LFC_PAUSE_AFTER_ITERATION";
+
+/// A test's hook to act between two iterations (kill a child after iteration `k`, say) without
+/// watching the clock: with [`PAUSE_ENV`] set to `k`, once iteration `k` of a trial is saved
+/// the run writes `<out>/paused-<stem>` and waits (up to a minute) until that file is removed.
+fn pause_point(out: &OutDir, key: &TrialKey, state: &TrialState) {
+    let Some(k) = std::env::var(PAUSE_ENV)
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+    else {
+        return;
+    };
+    if state.records.last().map(|r| r.iteration) != Some(k) {
+        return;
+    }
+    let marker = out.root().join(format!("paused-{}", key.stem()));
+    if std::fs::write(&marker, k.to_string()).is_err() {
+        return;
+    }
+    let started = std::time::Instant::now();
+    while marker.exists() && started.elapsed() < std::time::Duration::from_secs(60) {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
 }
 
 /// A fresh state for `config`, or the saved one when resuming.

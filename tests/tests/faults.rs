@@ -193,7 +193,6 @@ const TRIAL: [&str; 8] = [
 
 #[test]
 fn a_killed_child_stops_the_run_with_exit_3_and_resume_finishes_it_exactly() {
-    let mut exercised = 0;
     for victim in ["planner", "learner", "user_sim"] {
         let reference = temp(&format!("ref-{victim}"));
         let (code, err) = run(&[
@@ -204,31 +203,37 @@ fn a_killed_child_stops_the_run_with_exit_3_and_resume_finishes_it_exactly() {
         .concat());
         assert_eq!(code, 0, "{err}");
         let dir = temp(&format!("killed-{victim}"));
+        // The run pauses once iteration 4 is saved; the kill lands there, every time.
         let mut child = orchestrator()
             .args(["--quiet", "run", "--out", dir.to_str().unwrap()])
             .args(TRIAL)
             .args(EVERY)
+            .env(orchestrator::runner::PAUSE_ENV, "4")
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
-        wait_for_state(&dir, 4, &mut child);
+        let marker = dir.join("paused-run-run-0");
+        let waited = Instant::now();
+        while !marker.exists() {
+            if let Ok(Some(st)) = child.try_wait() {
+                panic!("{victim}: the orchestrator exited before the pause point: {st}");
+            }
+            assert!(waited.elapsed() < Duration::from_secs(60), "never paused");
+            std::thread::sleep(Duration::from_millis(2));
+        }
         let kids = children_of(child.id());
         let Some(&(pid, _)) = kids.iter().find(|(_, name)| name == victim) else {
-            // the trial finished before we could kill: too fast a machine; try again bigger
             let _ = child.kill();
             panic!("no {victim} among {kids:?}");
         };
         // SAFETY: a signal to a process we started (a grandchild).
         unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+        std::fs::remove_file(&marker).unwrap();
         let t = Instant::now();
         let out = child.wait_with_output().unwrap();
         let took = t.elapsed();
         let err = String::from_utf8_lossy(&out.stderr);
-        if out.status.code() == Some(0) {
-            // killed after the last request: nothing to check for this victim
-            continue;
-        }
         assert_eq!(out.status.code(), Some(3), "{victim}: {err}");
         assert!(
             took < Duration::from_secs(5),
@@ -300,12 +305,7 @@ fn a_killed_child_stops_the_run_with_exit_3_and_resume_finishes_it_exactly() {
                 "resumed after killing {victim}: {name} differs"
             );
         }
-        exercised += 1;
     }
-    assert!(
-        exercised >= 2,
-        "only {exercised} of 3 kills landed before the trial ended"
-    );
 }
 
 #[test]
