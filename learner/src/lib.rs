@@ -17,8 +17,6 @@
 //!
 //! [`kkt`] checks any candidate answer independently.
 
-#![warn(missing_docs)]
-
 pub mod clarabel_qp;
 mod dense;
 pub mod dual;

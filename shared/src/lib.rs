@@ -7,8 +7,6 @@
 //! Read `docs/USER_PROTOCOL.md` (byte layouts) and the module docs before writing a peer in
 //! another language.
 
-#![warn(missing_docs)]
-
 pub mod features;
 pub mod messages;
 pub mod naming;

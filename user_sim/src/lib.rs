@@ -8,8 +8,6 @@
 //! paths under the hidden weights. The hidden weights never leave this crate except inside a
 //! [`HiddenPreferences`] value; the `user_sim` process sends only paths and relative errors.
 
-#![warn(missing_docs)]
-
 pub mod constraints;
 pub mod error;
 pub mod grid;
