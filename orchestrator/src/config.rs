@@ -20,8 +20,8 @@ pub const DEFAULT_SAVE_WEIGHTS: SaveWeights = SaveWeights::Final;
 /// Which user answers the corrections.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum UserSpec {
-    /// The built-in simulated user of this kind (`optimal` or `uniform`).
-    Simulated(String),
+    /// The built-in simulated user of this kind.
+    Simulated(user_sim::UserKind),
     /// Any user process, by its command line (the documented arguments are appended).
     Command(String),
 }
@@ -73,7 +73,7 @@ impl Default for TrialConfig {
             lambda: learner::DEFAULT_LAMBDA,
             margin: learner::DEFAULT_MARGIN,
             method: learner::Method::default(),
-            user: UserSpec::Simulated("optimal".into()),
+            user: UserSpec::Simulated(user_sim::UserKind::Optimal),
             preferences: None,
             seed: 1,
             timeout_s: 30.0,
@@ -120,11 +120,6 @@ impl TrialConfig {
                 ))
             }
             _ => {}
-        }
-        if let UserSpec::Simulated(kind) = &self.user {
-            if !["optimal", "uniform"].contains(&kind.as_str()) {
-                return bad(format!("--user {kind}: expected optimal or uniform"));
-            }
         }
         if self.downsample == 0 {
             return bad("--downsample 0: expected a whole number of at least 1".into());

@@ -98,7 +98,7 @@ fn arm(
 /// The experiments of a preset (`exp1`, `exp2`, `exp3` or `all`) on top of `base` (map,
 /// iterations, test tasks, constraints, ε and timeouts come from it).
 pub fn preset(name: &str, base: &TrialConfig) -> Result<Vec<Experiment>> {
-    let optimal = UserSpec::Simulated("optimal".into());
+    let optimal = UserSpec::Simulated(user_sim::UserKind::Optimal);
     let exp1 = Experiment {
         name: "exp1".into(),
         title: "generalisation: λ = 0, 0.5, 0.99 (optimal user, 5 training tasks)".into(),
@@ -163,12 +163,12 @@ pub fn preset(name: &str, base: &TrialConfig) -> Result<Vec<Experiment>> {
         title: "user types: optimal vs uniform (λ = 0.5, 10 training tasks)".into(),
         arms: [
             (
-                "optimal",
+                user_sim::UserKind::Optimal,
                 "0.01 / 0.02, 42 % at train 0",
                 (Some(0.01), Some(0.02)),
             ),
             (
-                "uniform",
+                user_sim::UserKind::Uniform,
                 "0.02 / 0.03, 31 % at train 0",
                 (Some(0.02), Some(0.03)),
             ),
@@ -176,13 +176,13 @@ pub fn preset(name: &str, base: &TrialConfig) -> Result<Vec<Experiment>> {
         .into_iter()
         .map(|(kind, paper, medians)| {
             arm(
-                kind,
+                kind.name(),
                 base,
                 |c| {
                     c.method = learner::Method::Dual;
                     c.lambda = 0.5;
                     c.train = 10;
-                    c.user = UserSpec::Simulated(kind.into());
+                    c.user = UserSpec::Simulated(kind);
                 },
                 paper,
                 medians,

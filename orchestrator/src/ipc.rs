@@ -621,7 +621,7 @@ impl Children {
                 let mut cmd = Command::new(find_binary("user_sim")?);
                 cmd.args(&user_args).args([
                     "--kind".into(),
-                    kind.clone(),
+                    kind.to_string(),
                     "--constraints".into(),
                     config.constraints.to_string(),
                 ]);

@@ -54,7 +54,7 @@ pub fn run_in_process(
     let mut learner =
         LocalLearner::new(config.method, world.shape(), config.lambda, config.margin)?;
     let kind = match &config.user {
-        UserSpec::Simulated(k) => k.parse().map_err(input)?,
+        UserSpec::Simulated(k) => *k,
         UserSpec::Command(_) => {
             return Err(input(
                 "an in-process trial needs a simulated user, not --user-cmd",

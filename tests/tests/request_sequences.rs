@@ -7,7 +7,6 @@
 //! Found as: a PLAN with the wrong number of cell weights, then HELLO, made the planner panic.
 
 use std::cell::RefCell;
-use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
@@ -583,18 +582,9 @@ fn user_sim_answers_valid_requests_alike_whatever_came_before() {
     check_sequences(&start, &valid, cases());
 }
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("the tests crate lies in the workspace")
-        .to_path_buf()
-}
-
 #[test]
 fn python_user_answers_valid_requests_alike_whatever_came_before() {
-    let py = std::env::var_os("LFC_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root().join("python/.venv/bin/python"));
+    let py = lfc_tests::venv_python();
     if !py.exists() {
         assert!(
             std::env::var("CI").as_deref() != Ok("true"),
@@ -622,7 +612,7 @@ fn python_user_answers_valid_requests_alike_whatever_came_before() {
             lfc_shared::USER,
             |run| {
                 let mut cmd = Command::new(&py);
-                cmd.arg(root().join("python/examples/lazy_user.py"))
+                cmd.arg(lfc_tests::workspace_root().join("python/examples/lazy_user.py"))
                     .arg("--weights")
                     .arg(&weights)
                     .args([

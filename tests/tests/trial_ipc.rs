@@ -6,13 +6,13 @@ use orchestrator::results::{OutDir, TrialKey};
 use orchestrator::runner::{run_in_process, run_over_ipc, start_state, World};
 use planner::{Lattice, Planner, PrimitiveSet};
 
-fn small(method: learner::Method, user: &str, seed: u64) -> TrialConfig {
+fn small(method: learner::Method, user: user_sim::UserKind, seed: u64) -> TrialConfig {
     TrialConfig {
         iterations: 6,
         train: 4,
         test: 4,
         method,
-        user: UserSpec::Simulated(user.into()),
+        user: UserSpec::Simulated(user),
         seed,
         ..TrialConfig::default()
     }
@@ -33,7 +33,7 @@ fn small_trials_over_ipc_satisfy_every_correction() {
         .iter()
         .enumerate()
     {
-        for user in ["optimal", "uniform"] {
+        for user in [user_sim::UserKind::Optimal, user_sim::UserKind::Uniform] {
             let config = small(method, user, 10 + i as u64);
             let world = World::load(&config).unwrap();
             let mut state = start_state(&world, &config, &key(), None, false).unwrap();
@@ -78,7 +78,7 @@ fn small_trials_over_ipc_satisfy_every_correction() {
 
 #[test]
 fn ipc_and_in_process_trials_agree_and_resume_continues_exactly() {
-    let config = small(learner::Method::Dual, "uniform", 3);
+    let config = small(learner::Method::Dual, user_sim::UserKind::Uniform, 3);
     let world = World::load(&config).unwrap();
     let mut a = start_state(&world, &config, &key(), None, false).unwrap();
     run_in_process(&world, &mut a, &key(), None).unwrap();

@@ -65,7 +65,7 @@ pub fn python_user_rows(opts: &Options) -> Result<Vec<Row>> {
         ),
         (
             "Rust user_sim",
-            UserSpec::Simulated("optimal".into()),
+            UserSpec::Simulated(user_sim::UserKind::Optimal),
             Some(weights.display().to_string()),
         ),
     ] {

@@ -47,9 +47,9 @@ pub struct RunArgs {
     /// `naive` (eq. 13).
     #[arg(long, value_enum, default_value_t = learner::Method::default())]
     pub method: learner::Method,
-    /// The built-in simulated user: `optimal` or `uniform`.
-    #[arg(long, default_value = "optimal")]
-    pub user: String,
+    /// The built-in simulated user.
+    #[arg(long, value_enum, default_value_t = user_sim::UserKind::Optimal)]
+    pub user: user_sim::UserKind,
     /// Any other user process, by its command line; `--run-id ID --map MAP --downsample N
     /// --seed S` are appended.
     #[arg(long)]
@@ -104,7 +104,7 @@ impl RunArgs {
             method: self.method,
             user: match &self.user_cmd {
                 Some(c) => UserSpec::Command(c.clone()),
-                None => UserSpec::Simulated(self.user.clone()),
+                None => UserSpec::Simulated(self.user),
             },
             preferences: self.preferences.clone(),
             seed: self.seed,
