@@ -274,8 +274,15 @@ fn steps(valid: usize) -> impl Strategy<Value = Vec<Step>> {
 }
 
 /// Runs random sequences against one server: each valid request must get the answer it gets
-/// alone from a fresh server; nothing may go unanswered.
-fn check_sequences(start: &dyn Fn() -> Served, valid: &[Request], cases: u32) {
+/// alone from a fresh server; nothing may go unanswered. `only_damaged`, if given, is a request
+/// that changes the server's state when valid (the learner's UPDATE): it is only ever sent
+/// damaged, up to five times before each sequence, and must leave nothing behind.
+fn check_sequences(
+    start: &dyn Fn() -> Served,
+    valid: &[Request],
+    only_damaged: Option<&Request>,
+    cases: u32,
+) {
     let alone: Vec<Answer> = valid.iter().map(|r| start().send(r)).collect();
     assert!(
         alone.iter().all(|a| matches!(a, Answer::Ok { .. })),
@@ -287,8 +294,20 @@ fn check_sequences(start: &dyn Fn() -> Served, valid: &[Request], cases: u32) {
         failure_persistence: None,
         ..Config::default()
     });
-    let result = runner.run(&steps(valid.len()), |seq| {
+    let strategy = (steps(valid.len()), prop::collection::vec(damages(), 0..6));
+    let result = runner.run(&strategy, |(seq, before)| {
         let mut s = served.borrow_mut();
+        let send_damaged = |s: &mut Served, r: &Request, d: Damage| {
+            let bad = damage(r, d);
+            if bad != *r {
+                let _ = s.send(&bad);
+            }
+        };
+        if let Some(r) = only_damaged {
+            for d in before {
+                send_damaged(&mut s, r, d);
+            }
+        }
         for step in seq {
             match step {
                 Step::Hello => s.hello(),
@@ -296,13 +315,7 @@ fn check_sequences(start: &dyn Fn() -> Served, valid: &[Request], cases: u32) {
                     let got = s.send(&valid[i]);
                     prop_assert_eq!(&got, &alone[i], "valid request {} in a sequence", i);
                 }
-                Step::Damaged(i, d) => {
-                    let bad = damage(&valid[i], d);
-                    if bad == valid[i] {
-                        continue;
-                    }
-                    let _ = s.send(&bad);
-                }
+                Step::Damaged(i, d) => send_damaged(&mut s, &valid[i], d),
             }
         }
         // and HELLO after whatever came last
@@ -390,7 +403,7 @@ fn planner_answers_valid_requests_alike_whatever_came_before() {
             false,
         )
     };
-    check_sequences(&start, &valid, cases());
+    check_sequences(&start, &valid, None, cases());
 }
 
 /// Pairs of features with a correction the hidden `(w, u)` prefers (a feasible set of rows).
@@ -476,46 +489,8 @@ fn learner_answers_valid_requests_alike_whatever_came_before() {
             false,
         )
     };
-    let mut with_updates = valid.clone();
-    with_updates.push(update_request(&all[0].0, &all[0].1, all[0].2));
-    // The UPDATE is only ever sent damaged: as index 3 it is never a `Step::Valid` target.
-    let alone: Vec<Answer> = valid.iter().map(|r| start().send(r)).collect();
-    let served = RefCell::new(start());
-    let mut runner = TestRunner::new(Config {
-        cases: cases(),
-        failure_persistence: None,
-        ..Config::default()
-    });
-    let strategy = (steps(valid.len()), prop::collection::vec(damages(), 0..6));
-    let result = runner.run(&strategy, |(seq, updates)| {
-        let mut s = served.borrow_mut();
-        for d in updates {
-            let bad = damage(&with_updates[3], d);
-            if bad != with_updates[3] {
-                let _ = s.send(&bad);
-            }
-        }
-        for step in seq {
-            match step {
-                Step::Hello => s.hello(),
-                Step::Valid(i) => {
-                    let got = s.send(&valid[i]);
-                    prop_assert_eq!(&got, &alone[i], "valid request {} in a sequence", i);
-                }
-                Step::Damaged(i, d) => {
-                    let bad = damage(&valid[i], d);
-                    if bad != valid[i] {
-                        let _ = s.send(&bad);
-                    }
-                }
-            }
-        }
-        s.hello();
-        Ok(())
-    });
-    if let Err(e) = result {
-        panic!("{e}");
-    }
+    let update = update_request(&all[0].0, &all[0].1, all[0].2);
+    check_sequences(&start, &valid, Some(&update), cases());
 }
 
 fn user_requests(planner: &mut Planner, n: usize, m: usize) -> Vec<Request> {
@@ -579,7 +554,7 @@ fn user_sim_answers_valid_requests_alike_whatever_came_before() {
             false,
         )
     };
-    check_sequences(&start, &valid, cases());
+    check_sequences(&start, &valid, None, cases());
 }
 
 #[test]
@@ -633,5 +608,5 @@ fn python_user_answers_valid_requests_alike_whatever_came_before() {
         )
     };
     // Python's answers are slower: fewer sequences.
-    check_sequences(&start, &valid, cases().div_ceil(3));
+    check_sequences(&start, &valid, None, cases().div_ceil(3));
 }
