@@ -13,23 +13,8 @@ use orchestrator::config::TrialConfig;
 use orchestrator::ipc::{find_binary, Children};
 use orchestrator::ports::{LearnerPort, PlannerPort};
 use planner::{draw_tasks, CostMap, Lattice, Planner, PrimitiveSet};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-
-fn random_weights(rng: &mut ChaCha8Rng, n: usize, m: usize) -> (Vec<f64>, Vec<f64>) {
-    (
-        (0..n)
-            .map(|_| {
-                if rng.random_bool(0.1) {
-                    0.0
-                } else {
-                    rng.random_range(0.2..4.0)
-                }
-            })
-            .collect(),
-        (0..m).map(|_| rng.random_range(1.0..4.0)).collect(),
-    )
-}
 
 #[test]
 fn plan_and_update_over_ipc_equal_in_process() {
@@ -42,7 +27,7 @@ fn plan_and_update_over_ipc_equal_in_process() {
     let run = children.run.clone();
     let mut rng = ChaCha8Rng::seed_from_u64(99);
     let tasks = draw_tasks(&mut local, &mut rng, 100, &[]).unwrap();
-    let (w, u) = random_weights(&mut rng, n, m);
+    let (w, u) = lfc_tests::random_weights(&mut rng, n, m);
     let remote = children.planner.plan(&w, &u, &tasks).unwrap();
     assert_eq!(remote.len(), 100);
     for (t, r) in tasks.iter().zip(&remote) {

@@ -51,18 +51,7 @@ fn weights(set: usize, rng: &mut ChaCha8Rng, n: usize, m: usize) -> (Vec<f64>, V
             (0..n).map(|_| rng.random_range(0..2) as f64).collect(),
             vec![0.0; m],
         ),
-        _ => (
-            (0..n)
-                .map(|_| {
-                    if rng.random_bool(0.1) {
-                        0.0
-                    } else {
-                        rng.random_range(0.2..4.0)
-                    }
-                })
-                .collect(),
-            (0..m).map(|_| rng.random_range(1.0..4.0)).collect(),
-        ),
+        _ => lfc_tests::random_weights(rng, n, m),
     }
 }
 
