@@ -618,7 +618,7 @@ impl WeightUpdate for DualActiveSet {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use planner::features::PathFeatures;
+    use planner::PathFeatures;
 
     #[test]
     fn single_row_closed_form() {

@@ -10,30 +10,37 @@
 //!
 //! Three interchangeable [`WeightUpdate`] implementations, chosen by [`Method`]:
 //! - [`Method::Dual`] (default): an exact dual active-set method (Goldfarb–Idnani) that factors
-//!   the Hessian once per trial ([`dual`]);
+//!   the Hessian once per trial ([`DualActiveSet`]);
 //! - [`Method::Clarabel`]: the Clarabel interior-point solver, polished to the exact optimum on
-//!   its active set (the reference, [`clarabel_qp`]);
-//! - [`Method::Naive`]: the paper's naive baseline, eq. (13) ([`naive`]).
+//!   its active set (the reference, `clarabel_qp`);
+//! - [`Method::Naive`]: the paper's naive baseline, eq. (13) ([`Naive`]).
 //!
 //! [`kkt`] checks any candidate answer independently.
 
-pub mod clarabel_qp;
+mod clarabel_qp;
 mod dense;
-pub mod dual;
-pub mod error;
+mod dual;
+mod error;
 pub mod kkt;
-pub mod naive;
-pub mod problem;
-pub mod service;
+mod naive;
+mod problem;
+mod service;
 mod sparse_chol;
 
 use std::fmt;
 use std::str::FromStr;
 use std::time::Duration;
 
+pub use clarabel_qp::ClarabelQp;
+pub use dual::DualActiveSet;
 pub use error::LearnError;
-pub use planner::features::PathFeatures;
-pub use problem::{Correction, Margin, QpShape, DEFAULT_EPSILON, DEFAULT_LAMBDA, DEFAULT_MARGIN};
+pub use naive::Naive;
+pub use planner::PathFeatures;
+pub use problem::{
+    objective, roughness, Correction, Margin, QpShape, DEFAULT_EPSILON, DEFAULT_LAMBDA,
+    DEFAULT_MARGIN,
+};
+pub use service::LearnerService;
 
 /// Which algorithm updates the weights (`--method`; in configurations `"dual"`, `"clarabel"`,
 /// `"naive"`).

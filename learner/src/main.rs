@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context, Result};
 use clap::Parser;
-use learner::service::LearnerService;
+use learner::LearnerService;
 use learner::{Margin, Method, QpShape};
 use lfc_shared::{RunId, LEARNER};
 use planner::{CostMap, PrimitiveSet};
@@ -62,11 +62,11 @@ fn setup(args: Args) -> Result<(RunId, Method, LearnerService)> {
 /// Exit codes and signals: `lfc_shared::process` (0 clean, also after SIGTERM / SIGINT; 1
 /// iceoryx2 failure; 2 bad input).
 fn main() -> ExitCode {
-    lfc_shared::process::child_main(
+    lfc_shared::child_main(
         "learner",
         setup,
         |(run, method, mut handler), should_stop| {
-            lfc_shared::process::serve_until_done(
+            lfc_shared::serve_until_done(
                 &run,
                 LEARNER,
                 format!("learner {method} {}", env!("CARGO_PKG_VERSION")),

@@ -39,7 +39,7 @@ impl Naive {
 
     /// Applies eq. (13) for one (already validated) correction to `w`.
     fn apply(w: &mut [f64], c: &Correction) {
-        let crossed = |f: &planner::features::PathFeatures| -> BTreeSet<usize> {
+        let crossed = |f: &planner::PathFeatures| -> BTreeSet<usize> {
             f.env
                 .iter()
                 .filter(|&&(_, len)| len > 0.0)

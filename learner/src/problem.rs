@@ -14,7 +14,7 @@
 //! `d = x − 1`, where the linear term vanishes: minimise `½ dᵀHd` subject to `g_k·d ≤ b_k` with
 //! `b_k = −ε_k − g_k·1`, `d_w ≥ −1`, `d_u ≥ 0`.
 
-use planner::features::PathFeatures;
+use planner::PathFeatures;
 
 use crate::LearnError;
 

@@ -3,8 +3,8 @@
 //! factorisation) between requests.
 
 use lfc_shared::messages::{self, features::read_features};
-use lfc_shared::protocol::{ErrorCode, PayloadReader, PayloadWriter, RequestHeader, RequestKind};
-use lfc_shared::rpc::{Handler, Reply, ServiceError};
+use lfc_shared::{ErrorCode, PayloadReader, PayloadWriter, RequestHeader, RequestKind};
+use lfc_shared::{Handler, Reply, ServiceError};
 
 use crate::{Correction, LearnError, Margin, Update, WeightUpdate};
 

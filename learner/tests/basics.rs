@@ -4,7 +4,7 @@
 mod common;
 
 use common::{max_abs_diff, worst_row, Scenario, DEFAULT};
-use learner::problem::roughness;
+use learner::roughness;
 use learner::{kkt, new_update, Correction, LearnError, Method, PathFeatures, QpShape};
 
 const ALL: [Method; 3] = [Method::Dual, Method::Clarabel, Method::Naive];

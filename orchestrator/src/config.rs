@@ -86,10 +86,10 @@ impl Default for TrialConfig {
 impl TrialConfig {
     /// Where a simulated user's hidden cell weights come from: the weight grid of
     /// `--preferences`, else `--constraints` areas of the map's constraint library.
-    pub fn preference_source(&self) -> user_sim::session::Source<'_> {
+    pub fn preference_source(&self) -> user_sim::Source<'_> {
         match &self.preferences {
-            Some(p) => user_sim::session::Source::GridFile(std::path::Path::new(p)),
-            None => user_sim::session::Source::Library {
+            Some(p) => user_sim::Source::GridFile(std::path::Path::new(p)),
+            None => user_sim::Source::Library {
                 count: self.constraints,
             },
         }

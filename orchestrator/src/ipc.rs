@@ -62,7 +62,7 @@ fn death_text(dead: &lfc_shared::SuperviseError) -> String {
         lfc_shared::SuperviseError::Exited { signal, .. } => *signal,
         _ => None,
     };
-    match lfc_shared::shm::explain_signal(signal) {
+    match lfc_shared::explain_signal(signal) {
         Some(why) => format!("{dead}: {why}"),
         None => dead.to_string(),
     }
@@ -410,7 +410,7 @@ pub struct Children {
     pub user: IpcUser,
     /// The user's services, created before the user was started (a peer in another language
     /// opens them rather than creating them; see docs/USER_PROTOCOL.md).
-    user_services: Option<lfc_shared::rpc::PreparedService>,
+    user_services: Option<lfc_shared::PreparedService>,
     /// The lattice file given to a user command as `--lattice PATH`, when it is a temporary
     /// one (no results folder): removed when the children are dropped.
     _temp_lattice: Option<TempFile>,
@@ -590,7 +590,7 @@ impl Children {
     ) -> Result<Self> {
         let report = cleanup_dead_nodes(&run, Duration::from_secs(1));
         tracing::debug!("dead-node cleanup before start: {report:?}");
-        lfc_shared::shm::check_room(cells).map_err(ProcessError)?;
+        lfc_shared::check_room(cells).map_err(ProcessError)?;
         let timeout = Duration::from_secs_f64(config.timeout_s);
         let base = base_args(&run, config);
 
@@ -642,7 +642,7 @@ impl Children {
                 (format!("user process `{}`", short_command(&words)), cmd)
             }
         };
-        let user_services = lfc_shared::rpc::prepare_service(&run, USER)
+        let user_services = lfc_shared::prepare_service(&run, USER)
             .with_context(|| format!("creating the user services of run {run}"))?;
         let user = Peer::start(&name, cmd, &run, USER, timeout)?;
         Ok(Self {

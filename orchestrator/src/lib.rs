@@ -1,18 +1,29 @@
 //! The orchestrator: runs the paper's Algorithm 1 over the planner, learner and user processes,
 //! the paper's experiments, and the benchmarks; and the user-facing commands around them.
 
-pub mod bench;
+mod bench;
 pub mod commands;
-pub mod config;
-pub mod exit;
-pub mod experiment;
-pub mod figures;
-pub mod ipc;
-pub mod local;
-pub mod output;
-pub mod ports;
-pub mod results;
-pub mod runner;
-pub mod stats;
-pub mod trial;
-pub mod weights;
+mod config;
+mod exit;
+mod experiment;
+mod figures;
+mod ipc;
+mod local;
+mod output;
+mod ports;
+mod results;
+mod runner;
+mod stats;
+mod trial;
+mod weights;
+
+pub use config::{TrialConfig, UserSpec};
+pub use exit::{report, ProcessError, EXIT_INPUT, EXIT_PROCESS};
+pub use experiment::{preset, run_experiment, summarise, RunOptions};
+pub use figures::DEFAULT_FONT;
+pub use ipc::{find_binary, Children};
+pub use ports::{LearnerPort, PlannerPort};
+pub use results::{load_state_file, OutDir, TrialKey};
+pub use runner::{run_in_process, run_over_ipc, start_state, World, PAUSE_ENV};
+pub use trial::{AnswerKind, Event, TrialState};
+pub use weights::{motion_order_right, pearson, MotionWeightsFile};

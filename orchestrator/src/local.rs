@@ -145,13 +145,13 @@ impl LearnerPort for LocalLearner {
 
 /// A simulated user as a port.
 pub struct LocalUser {
-    session: user_sim::session::Session,
+    session: user_sim::Session,
     compute_ms: f64,
 }
 
 impl LocalUser {
     /// Wrap a simulated user.
-    pub fn new(session: user_sim::session::Session) -> Self {
+    pub fn new(session: user_sim::Session) -> Self {
         Self {
             session,
             compute_ms: 0.0,

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use orchestrator::commands;
-use orchestrator::exit::report;
+use orchestrator::report;
 
 /// Learning user preferences from corrections on state lattices.
 #[derive(Debug, Parser)]
@@ -68,7 +68,7 @@ fn parse_cli() -> Result<Cli, ExitCode> {
             .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
             .collect();
         let _ = writeln!(std::io::stderr(), "{}", line.join(" "));
-        ExitCode::from(orchestrator::exit::EXIT_INPUT)
+        ExitCode::from(orchestrator::EXIT_INPUT)
     })
 }
 
@@ -83,12 +83,12 @@ fn main() -> ExitCode {
         (false, 1) => "debug",
         _ => "trace",
     };
-    if cli.verbose > 0 && std::env::var_os(lfc_shared::process::LOG_ENV).is_none() {
+    if cli.verbose > 0 && std::env::var_os(lfc_shared::LOG_ENV).is_none() {
         // Children inherit the environment: with -v they log at the same level. Nothing else
         // runs yet, so setting it here races with no other thread.
-        std::env::set_var(lfc_shared::process::LOG_ENV, level);
+        std::env::set_var(lfc_shared::LOG_ENV, level);
     }
-    lfc_shared::process::init_logging(level);
+    lfc_shared::init_logging(level);
     // With no subcommand: a full default trial on the embedded campus map.
     let command = cli
         .command
@@ -99,7 +99,7 @@ fn main() -> ExitCode {
     ) {
         // A write into a full /dev/shm raises SIGBUS: end with a line saying so, not a bare
         // "Bus error" (the state of every finished iteration is on disk already).
-        lfc_shared::shm::report_own_sigbus(i32::from(orchestrator::exit::EXIT_PROCESS));
+        lfc_shared::report_own_sigbus(i32::from(orchestrator::EXIT_PROCESS));
         // An orchestrator that was killed leaves its run's files behind: remove them now.
         for run in lfc_shared::cleanup_stale_runs() {
             tracing::info!("removed the leftover iceoryx2 files of the dead run {run}");

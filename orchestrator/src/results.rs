@@ -216,7 +216,7 @@ impl OutDir {
     }
 
     /// The file the user's answers of a trial are written to, one JSON object a line
-    /// ([`crate::trial::RecordedAnswer`]).
+    /// (`crate::trial::RecordedAnswer`).
     pub fn answers_path(&self, key: &TrialKey) -> PathBuf {
         self.root
             .join("answers")

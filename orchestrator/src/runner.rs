@@ -61,7 +61,7 @@ pub fn run_in_process(
             ))
         }
     };
-    let session = user_sim::session::Session::new(
+    let session = user_sim::Session::new(
         &world.map,
         &world.lattice,
         kind,

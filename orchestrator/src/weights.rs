@@ -132,7 +132,7 @@ pub fn pearson(x: &[f64], y: &[f64]) -> Option<f64> {
 }
 
 /// The order rule: every left turn's weight is above every right turn's, and every right turn's
-/// above every straight primitive's (each by more than [`ORDER_MARGIN`]). The hidden weights
+/// above every straight primitive's (each by more than `ORDER_MARGIN`). The hidden weights
 /// (left 4, right 1.5, straight 1) satisfy it; ties (an untouched right turn left at the prior
 /// 1, the weight of straight) do not. `None` when the set lacks one of the three classes.
 pub fn motion_order_right(primitives: &PrimitiveSet, u: &[f64]) -> Option<bool> {
@@ -218,7 +218,7 @@ pub fn hidden_of(world: &World, config: &TrialConfig) -> Result<Option<HiddenPre
     let UserSpec::Simulated(_) = &config.user else {
         return Ok(None);
     };
-    user_sim::session::hidden_preferences(
+    user_sim::hidden_preferences(
         &world.map,
         world.lattice.primitives(),
         config.preference_source(),
@@ -237,7 +237,7 @@ fn write_pair(
     file: &MotionWeightsFile,
     w: &[f64],
 ) -> Result<()> {
-    let grid = user_sim::grid::format_grid(w, world.map.width())
+    let grid = user_sim::format_grid(w, world.map.width())
         .context("formatting cell weights as a weight grid")?;
     out.write_text(&stem.with_extension("csv"), &grid)?;
     let json = serde_json::to_string_pretty(file)?;
@@ -284,7 +284,7 @@ pub fn finish_trial(
     let learned = MotionWeightsFile::new("learned", k, primitives, &state.u);
     write_pair(out, world, dir.join("learned_weights"), &learned, &state.w)?;
     let lengths = path_lengths(state, state.w.len());
-    let grid = user_sim::grid::format_grid(&lengths, world.map.width())
+    let grid = user_sim::format_grid(&lengths, world.map.width())
         .context("formatting path lengths as a weight grid")?;
     out.write_text(&dir.join("path_lengths.csv"), &grid)?;
     if let Some(h) = &hidden {

@@ -80,7 +80,7 @@ impl Lattice {
 
     /// Build the lattice of `map` from footprints given per (heading, primitive), in the order
     /// `footprints[heading * |B| + l]` (as [`Lattice::footprint`] returns them): what a lattice
-    /// file ([`crate::lattice_file`]) holds. [`Lattice::build`] computes them from the
+    /// file (`crate::lattice_file`) holds. [`Lattice::build`] computes them from the
     /// primitives' swept paths and then calls this. The caller guarantees
     /// `footprints.len() == 4 × |B|`.
     pub fn with_footprints(

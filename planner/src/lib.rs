@@ -1,28 +1,32 @@
 //! Cost maps, the state lattice and shortest paths under learned weights.
 //!
 //! This crate is the planning core of the project (paper §II, SPEC §2–4): it loads maps
-//! ([`map`]), builds the state lattice of a motion-primitive set over them ([`primitive`],
-//! [`lattice`]), and plans the cheapest path for edge costs `c(e) = Σ_j w_j φ_j(e) + u_l t_l`
-//! ([`search`]), returning each path with its features ([`features`]). The `planner` binary
+//! ([`CostMap`], [`load_grid`]), builds the state lattice of a motion-primitive set over them ([`PrimitiveSet`],
+//! [`Lattice`]), and plans the cheapest path for edge costs `c(e) = Σ_j w_j φ_j(e) + u_l t_l`
+//! ([`Planner`]), returning each path with its features ([`PathFeatures`]). The `planner` binary
 //! serves it over IPC.
 
-pub mod features;
-pub mod lattice;
-pub mod lattice_file;
-pub mod map;
-pub mod movingai;
+mod features;
+mod lattice;
+mod lattice_file;
+mod map;
+mod movingai;
 mod open_list;
-pub mod pgm;
-pub mod primitive;
-pub mod ros;
-pub mod search;
-pub mod service;
-pub mod tasks;
+mod pgm;
+mod primitive;
+mod ros;
+mod search;
+mod service;
+mod tasks;
 
 pub use features::PathFeatures;
-pub use lattice::{Lattice, PathError, Pose, VertexId, HEADINGS};
+pub use lattice::{merge_cells, Lattice, PathError, Pose, VertexId, HEADINGS, HEADING_STEP};
 pub use lattice_file::{LatticeFile, LatticeFileError, LATTICE_FORMAT, LATTICE_VERSION};
-pub use map::{CostMap, MapError};
+pub use map::{load_grid, CostMap, MapError, Occupancy, OccupancyGrid, CAMPUS_MAP, CAMPUS_NAME};
+pub use movingai::parse as parse_movingai;
+pub use pgm::{parse as parse_pgm, GreyImage};
 pub use primitive::{Primitive, PrimitiveSet, Turn};
+pub use ros::{load as load_ros_map, RosMap};
 pub use search::{check_weights, Plan, PlanError, Planner};
-pub use tasks::{draw_tasks, Task};
+pub use service::PlannerService;
+pub use tasks::{draw_tasks, Task, TaskError};

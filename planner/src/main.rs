@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::Parser;
 use lfc_shared::{RunId, PLANNER};
-use planner::service::PlannerService;
+use planner::PlannerService;
 use planner::{CostMap, Lattice, Planner, PrimitiveSet};
 
 /// Serve the lattice planner of a map to the orchestrator of run `--run-id`.
@@ -35,8 +35,8 @@ fn setup(args: Args) -> Result<(RunId, PlannerService)> {
 /// Exit codes and signals: `lfc_shared::process` (0 clean, also after SIGTERM / SIGINT; 1
 /// iceoryx2 failure; 2 bad input).
 fn main() -> ExitCode {
-    lfc_shared::process::child_main("planner", setup, |(run, mut handler), should_stop| {
-        lfc_shared::process::serve_until_done(
+    lfc_shared::child_main("planner", setup, |(run, mut handler), should_stop| {
+        lfc_shared::serve_until_done(
             &run,
             PLANNER,
             format!("planner {}", env!("CARGO_PKG_VERSION")),

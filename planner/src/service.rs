@@ -4,8 +4,8 @@
 use std::time::Instant;
 
 use lfc_shared::messages::{self, WirePath};
-use lfc_shared::protocol::{PayloadReader, PayloadWriter, RequestHeader, RequestKind};
-use lfc_shared::rpc::{Handler, Reply, ServiceError};
+use lfc_shared::{Handler, Reply, ServiceError};
+use lfc_shared::{PayloadReader, PayloadWriter, RequestHeader, RequestKind};
 
 use crate::search::{check_weights, Planner};
 use crate::tasks::Task;

@@ -1,8 +1,8 @@
 //! Lattice geometry: φ sums to the primitive length, mirroring, end poses, edge existence.
 
-use planner::lattice::{Lattice, HEADINGS, HEADING_STEP};
-use planner::map::CostMap;
-use planner::primitive::{PrimitiveSet, Turn};
+use planner::CostMap;
+use planner::{Lattice, HEADINGS, HEADING_STEP};
+use planner::{PrimitiveSet, Turn};
 
 #[test]
 fn footprints_sum_to_primitive_length_at_every_heading() {

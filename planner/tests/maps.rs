@@ -4,7 +4,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use planner::map::{load_grid, CostMap};
+use planner::{load_grid, CostMap};
 
 fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("lfc-map-tests-{}", std::process::id()));

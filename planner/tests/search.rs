@@ -3,11 +3,11 @@
 
 mod common;
 
-use planner::lattice::{Lattice, PathError};
-use planner::map::CostMap;
-use planner::primitive::PrimitiveSet;
-use planner::search::{PlanError, Planner};
-use planner::tasks::draw_tasks;
+use planner::draw_tasks;
+use planner::CostMap;
+use planner::PrimitiveSet;
+use planner::{Lattice, PathError};
+use planner::{PlanError, Planner};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

@@ -1,29 +1,36 @@
-//! Shared pieces of the lfc processes: the language-neutral wire format ([`protocol`]), run ids,
-//! service names and file cleanup ([`naming`]), a request-response client/server over iceoryx2
-//! shared memory ([`rpc`]), a user's trait and serve loop ([`user`]), a child process's life
-//! (signals, exit codes, errors: [`process`]) and supervision of child processes
-//! ([`supervise`]).
+//! Shared pieces of the lfc processes: the language-neutral wire format ([`RequestHeader`],
+//! [`Layout`], [`PayloadWriter`], [`PayloadReader`]) and one codec per message ([`messages`]);
+//! run ids, service names and file cleanup ([`RunId`], [`service_name`], [`cleanup_run`]); a
+//! request-response client and server over iceoryx2 shared memory ([`Client`], [`Server`]); a
+//! user's trait and serve loop ([`UserModel`], [`serve_user`]); a child process's life (signals,
+//! exit codes, errors: [`child_main`]) and supervision of child processes ([`ChildProcess`],
+//! [`parent_watch`]).
 //!
 //! Read `docs/USER_PROTOCOL.md` (byte layouts) and the module docs before writing a peer in
 //! another language.
 
-pub mod features;
+mod features;
 pub mod messages;
-pub mod naming;
-pub mod process;
-pub mod protocol;
-pub mod rpc;
-pub mod shm;
-pub mod supervise;
+mod naming;
+mod process;
+mod protocol;
+mod rpc;
+mod shm;
+mod supervise;
 #[cfg(feature = "testkit")]
 pub mod testkit;
 #[cfg(feature = "transport-bench")]
 pub mod transport_bench;
-pub mod user;
+mod user;
 
+pub use features::PathFeatures;
 pub use naming::{
-    cleanup_run, cleanup_stale_runs, run_config, run_files, service_name, NamingError, RunId,
-    LEARNER, PLANNER, USER,
+    cleanup_run, cleanup_stale_runs, iceoryx_root, request_event_name, response_event_name,
+    run_config, run_files, service_name, NamingError, RunId, LEARNER, PLANNER, USER,
+};
+pub use process::{
+    child_main, init_logging, request_stop, serve_until_done, should_stop, stop_requested, Exit,
+    LOG_ENV,
 };
 pub use protocol::{
     ErrorCode, Layout, PayloadReader, PayloadWriter, ProtocolError, RequestHeader, RequestKind,
@@ -31,12 +38,17 @@ pub use protocol::{
 };
 pub use rpc::{
     prepare_service, wait_ready, Client, Handler, PreparedService, Reply, Response, RpcError,
-    Server, ServiceError, StopReason,
+    Server, ServiceError, StopReason, EVENT_DATA, EVENT_DEAD, EVENT_DROPPED, EVENT_ID_MAX,
 };
+pub use shm::{check_room, explain_signal, report_own_sigbus};
 pub use supervise::{
-    cleanup_dead_nodes, parent_watch, ChildProcess, CleanupReport, ParentWatch, SuperviseError,
+    cleanup_dead_nodes, describe_status, parent_watch, ChildProcess, CleanupReport, ParentWatch,
+    SuperviseError, PARENT_PID_ENV,
 };
-pub use user::{serve_user, serve_user_until, Answer, CorrectRequest, Limits, UserModel};
+pub use user::{
+    answer_in_process, serve_user, serve_user_until, Answer, CorrectRequest, InProcessResponse,
+    Limits, UserHandler, UserModel,
+};
 
 /// One error type for callers that mix the modules; every variant's text names the service or
 /// process concerned.

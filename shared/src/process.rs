@@ -118,7 +118,7 @@ pub fn install_signal_handlers() {
     });
 }
 
-/// True once SIGTERM or SIGINT arrived (after [`install_signal_handlers`]) or
+/// True once SIGTERM or SIGINT arrived (after `install_signal_handlers`) or
 /// [`request_stop`] was called.
 pub fn stop_requested() -> bool {
     STOP.load(Ordering::SeqCst)

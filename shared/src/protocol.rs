@@ -344,7 +344,7 @@ impl ProtocolError {
 /// Sections are placed in the order they are added, each at a word boundary.
 ///
 /// ```
-/// use lfc_shared::protocol::Layout;
+/// use lfc_shared::Layout;
 /// let layout = Layout::new().f64(0, 3).u32(1, 5);
 /// assert_eq!(layout.total_words(), 3 + 3);
 /// assert_eq!(layout.sections()[1].offset, 3);

@@ -565,7 +565,7 @@ impl Server {
     }
 
     /// Serves requests until a SHUTDOWN request (answered first), until `should_stop()`
-    /// returns true (checked every [`SERVE_TICK`] and after each request), or until the client's
+    /// returns true (checked every `SERVE_TICK` and after each request), or until the client's
     /// process is found dead. Blocks on a WaitSet (listener + interval); no busy polling.
     /// HELLO and SHUTDOWN are answered by the server itself.
     pub fn serve(
@@ -898,7 +898,7 @@ impl Client {
     ///
     /// The payload is laid out by `layout` and written in place into the loaned shared memory by
     /// `fill` (which must write every section). Waits on the response listener in slices of at
-    /// most [`CALL_SLICE`], calling `liveness()` between slices; fails with
+    /// most `CALL_SLICE`, calling `liveness()` between slices; fails with
     /// [`RpcError::Timeout`] after `timeout`, [`RpcError::Disconnected`] if the server goes
     /// away, [`RpcError::Remote`] if it answers with an error status.
     pub fn call<F>(

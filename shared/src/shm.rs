@@ -44,7 +44,7 @@ fn mib_text(bytes: u64) -> String {
     format!("{:.1}", bytes as f64 / (1u64 << 20) as f64)
 }
 
-/// `Err` with [`full_message`] and what the trial needs when `/dev/shm` has less free than a
+/// `Err` with `full_message` and what the trial needs when `/dev/shm` has less free than a
 /// trial on `cells` cells needs; `Ok` when there is room or the space cannot be read.
 pub fn check_room(cells: usize) -> Result<(), String> {
     let need = trial_needs(cells);

@@ -10,8 +10,8 @@
 //! or when the parent is gone.
 //!
 //! ```no_run
-//! use lfc_shared::user::{serve_user, Answer, CorrectRequest, UserModel};
-//! use lfc_shared::rpc::ServiceError;
+//! use lfc_shared::{serve_user, Answer, CorrectRequest, UserModel};
+//! use lfc_shared::ServiceError;
 //!
 //! /// Accepts every path.
 //! struct Agreeable;
@@ -337,14 +337,14 @@ pub fn answer_in_process(
 
 /// Serves `model` as the user of `run` until SHUTDOWN, SIGTERM / SIGINT, the client's death or
 /// the parent's ([`ParentWatch`]), then releases the run's ports and node; returns why it
-/// stopped. Installs the signal handlers of [`crate::process`].
+/// stopped. Installs the signal handlers of `crate::process`.
 pub fn serve_user(run: &RunId, model: &mut dyn UserModel) -> Result<StopReason, RpcError> {
     let mut should_stop = crate::process::should_stop(ParentWatch::new());
     serve_user_until(run, model, &mut should_stop)
 }
 
 /// [`serve_user`] with an explicit `should_stop` check (checked every
-/// [`crate::rpc::SERVE_TICK`] and after each request), e.g. the one
+/// `crate::rpc::SERVE_TICK` and after each request), e.g. the one
 /// [`crate::process::child_main`] passes.
 pub fn serve_user_until(
     run: &RunId,

@@ -2,7 +2,7 @@
 
 use std::mem::{align_of, offset_of, size_of};
 
-use lfc_shared::protocol::*;
+use lfc_shared::*;
 
 #[test]
 fn section_layout() {

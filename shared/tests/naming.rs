@@ -2,7 +2,7 @@
 
 use std::collections::HashSet;
 
-use lfc_shared::naming::*;
+use lfc_shared::*;
 
 #[test]
 fn run_id_validation() {

@@ -8,11 +8,11 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use common::{always_alive, assert_clean};
-use lfc_shared::protocol::Layout;
-use lfc_shared::rpc::{Client, RpcError, Server, StopReason};
-use lfc_shared::supervise::{cleanup_dead_nodes, ChildProcess, SuperviseError};
 use lfc_shared::testkit::{EchoHandler, ECHO, SLEEP};
+use lfc_shared::Layout;
+use lfc_shared::{cleanup_dead_nodes, ChildProcess, SuperviseError};
 use lfc_shared::{wait_ready, RunId};
+use lfc_shared::{Client, RpcError, Server, StopReason};
 
 const T: Duration = Duration::from_secs(10);
 const BIN: &str = env!("CARGO_BIN_EXE_lfc-echo-server");
@@ -199,10 +199,7 @@ fn server_stops_when_its_client_dies() {
         killed_at.elapsed()
     );
     let st = client_proc.kill().unwrap();
-    assert_eq!(
-        lfc_shared::supervise::describe_status(&st),
-        "signal 9 (SIGKILL)"
-    );
+    assert_eq!(lfc_shared::describe_status(&st), "signal 9 (SIGKILL)");
     drop(server);
     assert_clean(&run);
 }

@@ -6,9 +6,9 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::{always_alive, assert_clean, echo_server_thread};
-use lfc_shared::protocol::{ErrorCode, Layout, RequestKind};
-use lfc_shared::rpc::{Client, RpcError, StopReason};
 use lfc_shared::testkit::{ECHO, FAIL, FAIL_MESSAGE, SUM};
+use lfc_shared::{Client, RpcError, StopReason};
+use lfc_shared::{ErrorCode, Layout, RequestKind};
 
 const T: Duration = Duration::from_secs(10);
 
@@ -129,9 +129,7 @@ fn handler_error_arrives_and_server_goes_on() {
 #[test]
 fn malformed_and_bad_version_headers_from_a_foreign_client() {
     use iceoryx2::prelude::*;
-    use lfc_shared::protocol::{
-        RequestHeader, ResponseHeader, Section, MAX_SECTIONS, PROTOCOL_VERSION,
-    };
+    use lfc_shared::{RequestHeader, ResponseHeader, Section, MAX_SECTIONS, PROTOCOL_VERSION};
 
     let (run, _guard) = common::fresh_run();
     let server = echo_server_thread(&run, "echo");

@@ -8,10 +8,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use lfc_shared::supervise::ChildProcess;
 use lfc_shared::testkit::process_gone;
+use lfc_shared::ChildProcess;
 use lfc_shared::{run_files, Client, RunId, LEARNER, PLANNER, USER};
-use orchestrator::ipc::find_binary;
+use orchestrator::find_binary;
 
 const T: Duration = Duration::from_secs(30);
 
@@ -166,8 +166,7 @@ fn a_rust_user_behind_a_wrapper_that_forks_serves_a_trial() {
         .expect("orchestrator run");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "the wrapped user_sim's trial: {err}");
-    let state = orchestrator::results::load_state_file(&dir.join("out/state/run-run-0.bin"))
-        .expect("state");
+    let state = orchestrator::load_state_file(&dir.join("out/state/run-run-0.bin")).expect("state");
     assert!(state.finished());
     assert_eq!(state.answers.len(), 3);
     assert!(

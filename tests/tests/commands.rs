@@ -5,9 +5,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use orchestrator::ipc::find_binary;
-use orchestrator::results::load_state_file;
-use orchestrator::trial::{AnswerKind, Event, TrialState};
+use orchestrator::find_binary;
+use orchestrator::load_state_file;
+use orchestrator::{AnswerKind, Event, TrialState};
 use planner::CostMap;
 
 fn temp(name: &str) -> PathBuf {

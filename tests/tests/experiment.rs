@@ -1,10 +1,10 @@
 //! Experiments are reproducible (the same numbers with one or two trials at a time), figures are
 //! drawn from saved results, and a user process given by command line runs a whole trial.
 
-use orchestrator::config::{TrialConfig, UserSpec};
-use orchestrator::experiment::{preset, run_experiment, summarise, RunOptions};
-use orchestrator::results::OutDir;
-use orchestrator::runner::{run_over_ipc, start_state, World};
+use orchestrator::OutDir;
+use orchestrator::{preset, run_experiment, summarise, RunOptions};
+use orchestrator::{run_over_ipc, start_state, World};
+use orchestrator::{TrialConfig, UserSpec};
 
 fn base() -> TrialConfig {
     TrialConfig {
@@ -98,7 +98,7 @@ fn one_or_two_jobs_give_the_same_numbers() {
 
 #[test]
 fn figures_are_drawn_from_saved_results() {
-    if !std::path::Path::new(orchestrator::figures::DEFAULT_FONT).exists()
+    if !std::path::Path::new(orchestrator::DEFAULT_FONT).exists()
         && std::env::var_os("LFC_FONT").is_none()
     {
         assert_ne!(
@@ -173,7 +173,7 @@ fn the_via_point_example_user_runs_a_whole_trial_by_command_line() {
         ..TrialConfig::default()
     };
     let world = World::load(&config).unwrap();
-    let key = orchestrator::results::TrialKey {
+    let key = orchestrator::TrialKey {
         experiment: "t".into(),
         arm: "via".into(),
         trial: 0,
@@ -185,7 +185,7 @@ fn the_via_point_example_user_runs_a_whole_trial_by_command_line() {
         state
             .records
             .iter()
-            .all(|r| r.event != orchestrator::trial::Event::Rejected),
+            .all(|r| r.event != orchestrator::Event::Rejected),
         "{:?}",
         state.records
     );

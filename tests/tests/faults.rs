@@ -6,7 +6,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use lfc_shared::testkit::process_gone;
-use orchestrator::ipc::find_binary;
+use orchestrator::find_binary;
 
 fn orchestrator() -> Command {
     Command::new(find_binary("orchestrator").expect("orchestrator binary"))
@@ -208,7 +208,7 @@ fn a_killed_child_stops_the_run_with_exit_3_and_resume_finishes_it_exactly() {
             .args(["--quiet", "run", "--out", dir.to_str().unwrap()])
             .args(TRIAL)
             .args(EVERY)
-            .env(orchestrator::runner::PAUSE_ENV, "4")
+            .env(orchestrator::PAUSE_ENV, "4")
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
@@ -519,7 +519,7 @@ fn a_correction_no_weights_can_explain_keeps_the_weights_and_the_run_goes_on() {
         "{infeasible:?}"
     );
     // the weights never moved: every update was infeasible, so the state holds the prior
-    let state = orchestrator::results::load_state_file(&dir.join("state/run-run-0.bin")).unwrap();
+    let state = orchestrator::load_state_file(&dir.join("state/run-run-0.bin")).unwrap();
     assert!(state.pairs.is_empty());
     assert!(state.w.iter().all(|&x| x == 1.0) && state.u.iter().all(|&x| x == 1.0));
     // no hidden truth: no errors are reported
@@ -636,7 +636,7 @@ fn a_full_dev_shm_is_named_with_its_free_space_and_the_state_is_kept() {
         "{err}"
     );
     assert!(!err.contains("panicked"), "{err}");
-    let state = orchestrator::results::load_state_file(&dir.join("state/run-run-0.bin"))
+    let state = orchestrator::load_state_file(&dir.join("state/run-run-0.bin"))
         .expect("the state of the prior's iteration is kept");
     assert_eq!(state.records.len(), 1);
 }

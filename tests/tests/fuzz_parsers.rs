@@ -6,11 +6,11 @@
 use std::path::Path;
 
 use lfc_shared::messages;
-use lfc_shared::protocol::{PayloadReader, Section, MAX_SECTIONS};
+use lfc_shared::{PayloadReader, Section, MAX_SECTIONS};
 use proptest::prelude::*;
 
-fn key() -> orchestrator::results::TrialKey {
-    orchestrator::results::TrialKey {
+fn key() -> orchestrator::TrialKey {
+    orchestrator::TrialKey {
         experiment: "fuzz".into(),
         arm: "a".into(),
         trial: 0,
@@ -21,17 +21,16 @@ fn key() -> orchestrator::results::TrialKey {
 fn real_state_bytes() -> &'static [u8] {
     static BYTES: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
     BYTES.get_or_init(|| {
-        let config = orchestrator::config::TrialConfig {
+        let config = orchestrator::TrialConfig {
             train: 2,
             test: 2,
             ..Default::default()
         };
-        let world = orchestrator::runner::World::load(&config).unwrap();
-        let mut state =
-            orchestrator::runner::start_state(&world, &config, &key(), None, false).unwrap();
-        orchestrator::runner::run_in_process(&world, &mut state, &key(), None).unwrap();
+        let world = orchestrator::World::load(&config).unwrap();
+        let mut state = orchestrator::start_state(&world, &config, &key(), None, false).unwrap();
+        orchestrator::run_in_process(&world, &mut state, &key(), None).unwrap();
         let d = dir().join(format!("real{}", rand_name()));
-        let out = orchestrator::results::OutDir::create(&d).unwrap();
+        let out = orchestrator::OutDir::create(&d).unwrap();
         out.save_state(&key(), &state).unwrap();
         std::fs::read(out.state_path(&key())).unwrap()
     })
@@ -82,12 +81,12 @@ proptest! {
 
     #[test]
     fn movingai_never_panics(text in map_text()) {
-        let _ = planner::movingai::parse(&text, Path::new("fuzz.map"));
+        let _ = planner::parse_movingai(&text, Path::new("fuzz.map"));
     }
 
     #[test]
     fn movingai_random_text_never_panics(text in "\\PC{0,200}") {
-        let _ = planner::movingai::parse(&text, Path::new("fuzz.map"));
+        let _ = planner::parse_movingai(&text, Path::new("fuzz.map"));
     }
 
     #[test]
@@ -99,7 +98,7 @@ proptest! {
         let mut bytes = magic;
         bytes.extend_from_slice(header.as_bytes());
         bytes.extend_from_slice(&body);
-        let _ = planner::pgm::parse(&bytes, Path::new("fuzz.pgm"));
+        let _ = planner::parse_pgm(&bytes, Path::new("fuzz.pgm"));
     }
 
     #[test]
@@ -111,7 +110,7 @@ proptest! {
         let path = d.join(format!("f{}.yaml", rand_name()));
         std::fs::write(&path, yaml).unwrap();
         std::fs::write(d.join("a.pgm"), pgm).unwrap();
-        let _ = planner::ros::load(&path);
+        let _ = planner::load_ros_map(&path);
         let _ = std::fs::remove_file(&path);
     }
 
@@ -135,7 +134,7 @@ proptest! {
         };
         let path = dir().join(format!("state{}.bin", rand_name()));
         std::fs::write(&path, &bytes).unwrap();
-        match orchestrator::results::load_state_file(&path) {
+        match orchestrator::load_state_file(&path) {
             Err(e) => {
                 let text = format!("{e:#}");
                 prop_assert!(text.contains(&path.display().to_string()), "{text}");
@@ -144,10 +143,10 @@ proptest! {
                 // Saved again and read back, it saves to the same bytes (compared as bytes,
                 // so a damaged weight that became NaN still compares).
                 let again = dir().join(format!("again{}", rand_name()));
-                let out = orchestrator::results::OutDir::create(&again).unwrap();
+                let out = orchestrator::OutDir::create(&again).unwrap();
                 out.save_state(&key(), &state).unwrap();
                 let first = std::fs::read(out.state_path(&key())).unwrap();
-                let read = orchestrator::results::load_state_file(&out.state_path(&key())).unwrap();
+                let read = orchestrator::load_state_file(&out.state_path(&key())).unwrap();
                 out.save_state(&key(), &read).unwrap();
                 let second = std::fs::read(out.state_path(&key())).unwrap();
                 prop_assert_eq!(first, second);

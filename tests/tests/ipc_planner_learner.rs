@@ -9,9 +9,9 @@ use lfc_shared::messages;
 use lfc_shared::{
     cleanup_run, run_files, ChildProcess, Client, ErrorCode, RequestKind, RpcError, RunId,
 };
-use orchestrator::config::TrialConfig;
-use orchestrator::ipc::{find_binary, Children};
-use orchestrator::ports::{LearnerPort, PlannerPort};
+use orchestrator::TrialConfig;
+use orchestrator::{find_binary, Children};
+use orchestrator::{LearnerPort, PlannerPort};
 use planner::{draw_tasks, CostMap, Lattice, Planner, PrimitiveSet};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

@@ -11,7 +11,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use orchestrator::ipc::find_binary;
+use orchestrator::find_binary;
 use planner::{draw_tasks, CostMap, Lattice, Planner, PrimitiveSet};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -274,10 +274,12 @@ fn a_user_command_is_given_the_runs_lattice_file() {
 
     // A trial with no results folder: a temporary file named by the run id, gone with the
     // children.
-    let mut config = orchestrator::config::TrialConfig::default();
-    config.user = orchestrator::config::UserSpec::Command(user);
+    let config = orchestrator::TrialConfig {
+        user: orchestrator::UserSpec::Command(user),
+        ..Default::default()
+    };
     let mut children =
-        orchestrator::ipc::Children::start(&config, lattice.cells(), lattice.primitives().len())
+        orchestrator::Children::start(&config, lattice.cells(), lattice.primitives().len())
             .expect("children start");
     let temp = std::env::temp_dir().join(format!("lfc-{}-lattice.json", children.run));
     assert_eq!(

@@ -11,11 +11,11 @@ use std::time::{Duration, Instant};
 
 use lfc_shared::messages::correct;
 use lfc_shared::{
-    rpc::prepare_service, run_files, ChildProcess, Client, ErrorCode, RequestKind, RpcError, RunId,
+    prepare_service, run_files, ChildProcess, Client, ErrorCode, RequestKind, RpcError, RunId,
 };
-use orchestrator::ipc::find_binary;
-use orchestrator::results::load_state_file;
-use orchestrator::trial::{AnswerKind, TrialState};
+use orchestrator::find_binary;
+use orchestrator::load_state_file;
+use orchestrator::{AnswerKind, TrialState};
 use planner::{CostMap, Lattice, Planner, PrimitiveSet, VertexId};
 use user_sim::{HiddenPreferences, MotionPreferences};
 
@@ -81,11 +81,7 @@ fn files_of_runs_of(pid: u32) -> Vec<PathBuf> {
     let mut out = Vec::new();
     walk(Path::new("/dev/shm"), &prefix, &mut out);
     let config = iceoryx2::config::Config::default();
-    walk(
-        &lfc_shared::naming::iceoryx_root(&config),
-        &prefix,
-        &mut out,
-    );
+    walk(&lfc_shared::iceoryx_root(&config), &prefix, &mut out);
     out
 }
 
@@ -232,7 +228,7 @@ fn replay_user_replays_a_recorded_session_exactly() {
         dir.join("lazy/answers/run-run-0.jsonl").display()
     );
     let (replayed, pid) = run_with_user(&dir.join("replay"), seed, k, &replay);
-    let events = |s: &TrialState| -> Vec<(orchestrator::trial::Event, Option<usize>)> {
+    let events = |s: &TrialState| -> Vec<(orchestrator::Event, Option<usize>)> {
         s.records.iter().map(|r| (r.event, r.task)).collect()
     };
     assert_eq!(events(&replayed), events(&recorded));

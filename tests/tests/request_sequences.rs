@@ -12,9 +12,9 @@ use std::time::Duration;
 
 use lfc_shared::messages;
 use lfc_shared::{
-    cleanup_run, rpc::prepare_service, ChildProcess, Client, Layout, RequestKind, RpcError, RunId,
+    cleanup_run, prepare_service, ChildProcess, Client, Layout, RequestKind, RpcError, RunId,
 };
-use orchestrator::ipc::find_binary;
+use orchestrator::find_binary;
 use planner::{CostMap, Lattice, PathFeatures, Planner, PrimitiveSet, VertexId};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
@@ -74,7 +74,7 @@ struct Served {
     run: RunId,
     child: ChildProcess,
     client: Option<Client>,
-    prepared: Option<lfc_shared::rpc::PreparedService>,
+    prepared: Option<lfc_shared::PreparedService>,
 }
 
 impl Served {

@@ -6,10 +6,10 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use orchestrator::ipc::find_binary;
-use orchestrator::results::load_state_file;
-use orchestrator::trial::TrialState;
-use orchestrator::weights::{motion_order_right, pearson, MotionWeightsFile};
+use orchestrator::find_binary;
+use orchestrator::load_state_file;
+use orchestrator::TrialState;
+use orchestrator::{motion_order_right, pearson, MotionWeightsFile};
 use planner::{CostMap, PrimitiveSet};
 use serde_json::Value;
 
@@ -69,8 +69,7 @@ fn motion(path: &Path) -> MotionWeightsFile {
 
 fn grid(path: &Path) -> Vec<f64> {
     let map = CostMap::load("campus", 1).expect("campus");
-    user_sim::grid::read_grid_file(path, map.width(), map.height())
-        .unwrap_or_else(|e| panic!("{e}"))
+    user_sim::read_grid_file(path, map.width(), map.height()).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn bits(v: &[f64]) -> Vec<u64> {

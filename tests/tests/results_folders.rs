@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use orchestrator::ipc::find_binary;
+use orchestrator::find_binary;
 
 fn orchestrator() -> Command {
     Command::new(find_binary("orchestrator").expect("orchestrator binary"))

@@ -2,9 +2,9 @@
 
 use std::time::{Duration, Instant};
 
-use orchestrator::config::TrialConfig;
-use orchestrator::ipc::Children;
-use orchestrator::ports::PlannerPort;
+use orchestrator::Children;
+use orchestrator::PlannerPort;
+use orchestrator::TrialConfig;
 use planner::{draw_tasks, CostMap, Lattice, Planner, PrimitiveSet};
 use rand::SeedableRng;
 
@@ -33,8 +33,7 @@ fn a_killed_planner_is_reported_within_two_seconds_with_its_signal() {
         "{text}"
     );
     assert!(
-        err.chain()
-            .any(|c| c.is::<orchestrator::exit::ProcessError>()),
+        err.chain().any(|c| c.is::<orchestrator::ProcessError>()),
         "exit code 3 expected: {text}"
     );
     drop(children);

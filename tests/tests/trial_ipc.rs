@@ -1,9 +1,9 @@
 //! Small full trials over the real processes, with every method and both user kinds; and a
 //! resumed trial ends exactly where an uninterrupted one does.
 
-use orchestrator::config::{TrialConfig, UserSpec};
-use orchestrator::results::{OutDir, TrialKey};
-use orchestrator::runner::{run_in_process, run_over_ipc, start_state, World};
+use orchestrator::{run_in_process, run_over_ipc, start_state, World};
+use orchestrator::{OutDir, TrialKey};
+use orchestrator::{TrialConfig, UserSpec};
 use planner::{Lattice, Planner, PrimitiveSet};
 
 fn small(method: learner::Method, user: user_sim::UserKind, seed: u64) -> TrialConfig {
@@ -91,7 +91,7 @@ fn ipc_and_in_process_trials_agree_and_resume_continues_exactly() {
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f64::max);
     assert!(diff < 1e-9, "in-process and IPC weights differ by {diff}");
-    let errors = |s: &orchestrator::trial::TrialState| {
+    let errors = |s: &orchestrator::TrialState| {
         s.records
             .iter()
             .map(|r| (r.train_error, r.test_error))

@@ -9,8 +9,8 @@
 //! With `--lattice` (the orchestrator appends it) the map and lattice come from the run's
 //! lattice file (`planner::LatticeFile`), else from `--map` and `--downsample`.
 //!
-//! Its hidden preferences are built by `user_sim::session::hidden_preferences`, as `user_sim`
-//! builds them (the map's constraint library with `user_sim::session::LIBRARY_SEED`,
+//! Its hidden preferences are built by `user_sim::hidden_preferences`, as `user_sim`
+//! builds them (the map's constraint library with `user_sim::LIBRARY_SEED`,
 //! `--constraints` areas drawn with `--seed`, the default motion preferences), so the same seed
 //! gives the same hidden weights.
 //!
@@ -26,19 +26,19 @@
 //!
 //! SCORE is answered with the relative errors under the hidden weights (`user_sim::Scorer`).
 //! Everything else (the services, HELLO and SHUTDOWN, decoding and checking requests, signals,
-//! the parent watch, exit codes) is `lfc_shared::user::UserModel`'s serve loop and
-//! `lfc_shared::process::child_main`. Build it with `cargo build --release -p user_sim
+//! the parent watch, exit codes) is `lfc_shared::UserModel`'s serve loop and
+//! `lfc_shared::child_main`. Build it with `cargo build --release -p user_sim
 //! --examples`; it lands in `target/release/examples/`.
 
 use std::process::ExitCode;
 
 use anyhow::Context as _;
 use clap::Parser;
-use lfc_shared::rpc::ServiceError;
-use lfc_shared::user::{serve_user_until, Answer, CorrectRequest, Limits, UserModel};
 use lfc_shared::RunId;
+use lfc_shared::ServiceError;
+use lfc_shared::{serve_user_until, Answer, CorrectRequest, Limits, UserModel};
 use planner::{CostMap, Lattice, Planner, PrimitiveSet, Task, VertexId};
-use user_sim::session::{hidden_preferences, Source};
+use user_sim::{hidden_preferences, Source};
 use user_sim::{HiddenPreferences, Scorer, OPTIMALITY_TOLERANCE};
 
 /// Edges in the window that measures the worst stretch of a presented path.
@@ -259,7 +259,7 @@ fn build(cli: &Cli) -> anyhow::Result<(RunId, ViaPointUser)> {
 }
 
 fn main() -> ExitCode {
-    lfc_shared::process::child_main(
+    lfc_shared::child_main(
         "via_point_user",
         |cli: Cli| build(&cli),
         |(run, mut user), stop| serve_user_until(&run, &mut user, stop).context("serving"),

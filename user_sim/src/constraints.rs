@@ -199,7 +199,7 @@ pub struct ConstraintLibrary {
 }
 
 impl ConstraintLibrary {
-    /// Generate `count` areas on `map` from `seed` by the rules in the [module docs](self).
+    /// Generate `count` areas on `map` from `seed` by the rules written at the top of `user_sim/src/constraints.rs` (SPEC §5).
     pub fn generate(map: &CostMap, seed: u64, count: usize) -> Result<Self, UserError> {
         let (w, h) = (map.width(), map.height());
         if w < MIN_SIDE || h < MIN_SIDE {

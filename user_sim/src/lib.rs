@@ -2,30 +2,35 @@
 //!
 //! A simulated user holds hidden weights `(w*, u*)` ([`HiddenPreferences`]): cell weights made of
 //! penalty and reward areas drawn from a [`ConstraintLibrary`] (or read from a weight grid file,
-//! [`grid`], or from ROS keepout and speed masks, [`masks`]) and motion weights by turn direction
+//! [`read_grid_file`], or from ROS keepout and speed masks, [`mask_weights`]) and motion weights by turn direction
 //! ([`MotionPreferences`]). Shown a path, it accepts it or corrects it as Assumption 1 asks
-//! ([`user`]: [`OptimalUser`], [`UniformUser`]); the [`Scorer`] measures the relative error of
+//! ([`OptimalUser`], [`UniformUser`]); the [`Scorer`] measures the relative error of
 //! paths under the hidden weights. The hidden weights never leave this crate except inside a
 //! [`HiddenPreferences`] value; the `user_sim` process sends only paths and relative errors.
 
-pub mod constraints;
-pub mod error;
-pub mod grid;
-pub mod masks;
-pub mod motion;
+mod constraints;
+mod error;
+mod grid;
+mod masks;
+mod motion;
 mod oracle;
-pub mod preferences;
-pub mod score;
-pub mod service;
-pub mod session;
-pub mod user;
+mod preferences;
+mod score;
+mod service;
+mod session;
+mod user;
 
-pub use constraints::{hidden_cell_weights, Area, AreaKind, ConstraintLibrary};
+pub use constraints::{
+    clearance, hidden_cell_weights, Area, AreaKind, ConstraintLibrary, LIBRARY_SIZE, MAX_SIDE,
+    MIN_SIDE, TRIAL_AREAS, W_MAX,
+};
 pub use error::UserError;
+pub use grid::{format_grid, parse_grid, read_grid_file, write_grid_file};
+pub use masks::{keepout_weights, mask_weights, speed_weights, KEEPOUT_WEIGHT};
 pub use motion::MotionPreferences;
 pub use oracle::OPTIMALITY_TOLERANCE;
 pub use preferences::HiddenPreferences;
 pub use score::Scorer;
-pub use service::{SimulatedUser, UserArgs};
-pub use session::UserKind;
+pub use service::{setup, SetupError, SimulatedUser, UserArgs};
+pub use session::{hidden_preferences, Session, Source, UserKind, LIBRARY_SEED};
 pub use user::{Answer, OptimalUser, UniformUser, User, MAX_DRAWS};

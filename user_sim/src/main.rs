@@ -8,7 +8,7 @@
 //! It loads the map and builds the lattice itself, draws its hidden preferences (SPEC §5) from
 //! the map's constraint library with the seed (or reads a weight grid file), and serves the user
 //! service `lfc/<run-id>/user` (protocol in `docs/USER_PROTOCOL.md`) with
-//! [`user_sim::SimulatedUser`] on `lfc_shared::user::serve_user_until`, the one serve loop of
+//! [`user_sim::SimulatedUser`] on `lfc_shared::serve_user_until`, the one serve loop of
 //! every Rust user. A bad request gets an error response and the server keeps serving.
 //!
 //! Exit codes and signals as every child process (`lfc_shared::process`): 0 after SHUTDOWN,
@@ -19,9 +19,9 @@
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use lfc_shared::process::child_main;
-use lfc_shared::user::serve_user_until;
-use user_sim::service::{setup, UserArgs};
+use lfc_shared::child_main;
+use lfc_shared::serve_user_until;
+use user_sim::{setup, UserArgs};
 
 fn main() -> ExitCode {
     child_main(

@@ -1,10 +1,10 @@
 //! Hidden cell weights from ROS costmap-filter masks (Nav2 keepout and speed masks).
 //!
 //! A mask is a map_server YAML + image of the same pixel size as the map. Every mask pixel has
-//! an occupancy probability `p ∈ [0, 1]` (as [`planner::ros::load`] reads it: `p = 1 − v/255`
+//! an occupancy probability `p ∈ [0, 1]` (as [`planner::load_ros_map`] reads it: `p = 1 − v/255`
 //! for `negate: 0`, so black is 1 and white 0). For each cost cell the pixels of its
 //! `factor × factor` block are averaged — the same blocks as
-//! [`planner::map::OccupancyGrid::downsample`]; blocks cut short at the right and bottom edges
+//! [`planner::OccupancyGrid::downsample`]; blocks cut short at the right and bottom edges
 //! count only the pixels they have; pixels of unknown occupancy (raw mode) are left out.
 //!
 //! # Mapping
@@ -23,7 +23,7 @@
 
 use std::path::Path;
 
-use planner::{ros, CostMap};
+use planner::{load_ros_map, CostMap};
 
 use crate::constraints::W_MAX;
 use crate::error::UserError;
@@ -46,7 +46,7 @@ fn block_means(
     factor: usize,
     value: impl Fn(f64) -> Option<f64>,
 ) -> Result<Vec<f64>, UserError> {
-    let mask = ros::load(path)?;
+    let mask = load_ros_map(path)?;
     let (pw, ph) = (mask.grid.width, mask.grid.height);
     if pw.div_ceil(factor) != map.width() || ph.div_ceil(factor) != map.height() {
         return Err(UserError::File {
@@ -83,7 +83,7 @@ fn block_means(
         .collect())
 }
 
-/// Cell weights of a keepout mask on `map` (downsampled by `factor`), see the [module docs](self).
+/// Cell weights of a keepout mask on `map` (downsampled by `factor`), as the top of `user_sim/src/masks.rs` describes.
 pub fn keepout_weights(path: &Path, map: &CostMap, factor: usize) -> Result<Vec<f64>, UserError> {
     check_factor(factor)?;
     let mean = block_means(path, map, factor, Some)?;
@@ -99,7 +99,7 @@ pub fn keepout_weights(path: &Path, map: &CostMap, factor: usize) -> Result<Vec<
         .collect())
 }
 
-/// Cell weights of a speed mask on `map` (downsampled by `factor`), see the [module docs](self).
+/// Cell weights of a speed mask on `map` (downsampled by `factor`), as the top of `user_sim/src/masks.rs` describes.
 pub fn speed_weights(path: &Path, map: &CostMap, factor: usize) -> Result<Vec<f64>, UserError> {
     check_factor(factor)?;
     let mean = block_means(path, map, factor, |p| {

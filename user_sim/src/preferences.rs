@@ -79,14 +79,14 @@ impl HiddenPreferences {
         Self::from_areas(map, &areas, u)
     }
 
-    /// `w*` from a weight grid file for `map` (format in [`crate::grid`]), with motion weights `u`.
+    /// `w*` from a weight grid file for `map` (format in `crate::grid`), with motion weights `u`.
     pub fn from_grid_file(path: &Path, map: &CostMap, u: Vec<f64>) -> Result<Self, UserError> {
         let w = grid::read_grid_file(path, map.width(), map.height())?;
         Self::new(w, u)
     }
 
     /// `w*` from ROS masks of the map that `map` was downsampled from by `factor` (mapping in
-    /// [`crate::masks`]: keepout → weight 10 where a cell is mostly keep-out, speed zones → mild
+    /// `crate::masks`: keepout → weight 10 where a cell is mostly keep-out, speed zones → mild
     /// penalties `1 + 3 s̄`), with motion weights `u`.
     pub fn from_ros_masks(
         map: &CostMap,

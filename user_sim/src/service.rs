@@ -1,5 +1,5 @@
 //! The simulated user as a [`UserModel`]: what the `user_sim` process serves, testable in
-//! process (see `lfc_shared::user::answer_in_process`).
+//! process (see `lfc_shared::answer_in_process`).
 //!
 //! Its arguments ([`UserArgs`]) are what the orchestrator appends to any user command
 //! (`--run-id --map --downsample --seed`) plus `--kind`, `--constraints` and `--preferences`;
@@ -8,8 +8,8 @@
 
 use std::path::PathBuf;
 
-use lfc_shared::rpc::ServiceError;
-use lfc_shared::user::{Answer, CorrectRequest, Limits, UserModel};
+use lfc_shared::ServiceError;
+use lfc_shared::{Answer, CorrectRequest, Limits, UserModel};
 use lfc_shared::{ErrorCode, RunId};
 use planner::{CostMap, Lattice, PlanError, PrimitiveSet, Task};
 

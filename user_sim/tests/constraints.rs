@@ -5,11 +5,11 @@ mod common;
 use planner::CostMap;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use user_sim::constraints::{
+use user_sim::UserError;
+use user_sim::{
     clearance, hidden_cell_weights, Area, AreaKind, ConstraintLibrary, LIBRARY_SIZE, MAX_SIDE,
     MIN_SIDE, TRIAL_AREAS, W_MAX,
 };
-use user_sim::UserError;
 
 /// Clearance by brute force: chessboard distance to the nearest obstacle or outside cell.
 fn brute_clearance(map: &CostMap) -> Vec<u32> {

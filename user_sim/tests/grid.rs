@@ -5,7 +5,7 @@ mod common;
 use std::path::Path;
 
 use planner::CostMap;
-use user_sim::grid::{format_grid, parse_grid, read_grid_file, write_grid_file};
+use user_sim::{format_grid, parse_grid, read_grid_file, write_grid_file};
 use user_sim::{HiddenPreferences, MotionPreferences, UserError};
 
 #[test]

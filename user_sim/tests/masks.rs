@@ -3,7 +3,7 @@
 mod common;
 
 use planner::CostMap;
-use user_sim::masks::{keepout_weights, mask_weights, speed_weights, KEEPOUT_WEIGHT};
+use user_sim::{keepout_weights, mask_weights, speed_weights, KEEPOUT_WEIGHT};
 use user_sim::{HiddenPreferences, MotionPreferences, UserError};
 
 #[test]

@@ -11,14 +11,14 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use lfc_shared::messages::{correct, score};
-use lfc_shared::rpc::{Client, RpcError};
-use lfc_shared::supervise::ChildProcess;
+use lfc_shared::ChildProcess;
 use lfc_shared::{cleanup_run, run_files, wait_ready, ErrorCode, Layout, RequestKind, RunId};
+use lfc_shared::{Client, RpcError};
 use planner::{draw_tasks, CostMap, Lattice, Planner, PrimitiveSet, Task, VertexId};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use user_sim::session::{Kind, Session, Source, LIBRARY_SEED};
 use user_sim::{Answer, ConstraintLibrary, HiddenPreferences, MotionPreferences};
+use user_sim::{Session, Source, UserKind as Kind, LIBRARY_SEED};
 
 const T: Duration = Duration::from_secs(30);
 const BIN: &str = env!("CARGO_BIN_EXE_user_sim");
@@ -613,7 +613,7 @@ fn hidden_weights_from_a_preferences_file() {
     let dir = std::env::temp_dir().join(format!("user_sim-process-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let file = dir.join("weights.grid");
-    user_sim::grid::write_grid_file(&file, &w, map.width()).expect("write grid");
+    user_sim::write_grid_file(&file, &w, map.width()).expect("write grid");
     let u = MotionPreferences::default().weights(lattice.primitives());
     let hidden = HiddenPreferences::new(w, u).expect("hidden");
     let session =
@@ -787,7 +787,7 @@ fn stops_when_the_parent_is_gone() {
         .arg(format!(
             "'{BIN}' {args} >/dev/null 2>&1 </dev/null & echo $!; sleep 2"
         ))
-        .env_remove(lfc_shared::supervise::PARENT_PID_ENV)
+        .env_remove(lfc_shared::PARENT_PID_ENV)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .spawn()

@@ -6,12 +6,12 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::mem::{align_of, offset_of, size_of, size_of_val};
 
 use lfc_shared::messages::{correct, features, plan, reset, score, update};
-use lfc_shared::protocol::{
+use lfc_shared::RunId;
+use lfc_shared::{
     ErrorCode, RequestHeader, RequestKind, ResponseHeader, Section, SectionType, MAX_SECTIONS,
     MESSAGE_CAPACITY, PROTOCOL_VERSION,
 };
-use lfc_shared::rpc::{EVENT_DATA, EVENT_DEAD, EVENT_DROPPED, EVENT_ID_MAX};
-use lfc_shared::RunId;
+use lfc_shared::{EVENT_DATA, EVENT_DEAD, EVENT_DROPPED, EVENT_ID_MAX};
 
 const DOC: &str = include_str!("../../docs/USER_PROTOCOL.md");
 
@@ -563,8 +563,8 @@ fn service_names_prefix_and_arguments() {
     let generic = |s: String| s.replace(id, "<run-id>");
     for name in [
         lfc_shared::service_name(&run, lfc_shared::USER),
-        lfc_shared::naming::request_event_name(&run, lfc_shared::USER),
-        lfc_shared::naming::response_event_name(&run, lfc_shared::USER),
+        lfc_shared::request_event_name(&run, lfc_shared::USER),
+        lfc_shared::response_event_name(&run, lfc_shared::USER),
     ] {
         let name = generic(name.expect("service name"));
         assert!(
@@ -582,7 +582,7 @@ fn service_names_prefix_and_arguments() {
     );
     assert!(DOC.contains("--run-id ID --map MAP --downsample N --seed S"));
     assert!(DOC.contains("orchestrator run --user-cmd"));
-    assert!(DOC.contains(&format!("`{}`", lfc_shared::supervise::PARENT_PID_ENV)));
+    assert!(DOC.contains(&format!("`{}`", lfc_shared::PARENT_PID_ENV)));
     // The Rust example the doc points to exists.
     assert!(std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("examples/via_point_user.rs")

@@ -1,20 +1,20 @@
 //! The simulated user's handler in process, without any transport: the same decoding and
-//! validation (`lfc_shared::user::UserHandler`) and the same model ([`SimulatedUser`]) the
+//! validation (`lfc_shared::UserHandler`) and the same model ([`SimulatedUser`]) the
 //! `user_sim` process serves. Good requests are answered as the in-process [`Session`] answers
 //! them; bad ones get the documented status codes; random and damaged CORRECT and SCORE payloads
 //! (a property test, 2,000 cases per target, `PROPTEST_CASES` overrides) never make it panic.
 
 use lfc_shared::messages::{correct, score};
-use lfc_shared::protocol::{Layout, PayloadWriter, RequestHeader, Section, MAX_SECTIONS};
-use lfc_shared::user::{answer_in_process, Answer, UserHandler, UserModel};
+use lfc_shared::{answer_in_process, Answer, UserHandler, UserModel};
 use lfc_shared::{ErrorCode, RequestKind, ServiceError};
+use lfc_shared::{Layout, PayloadWriter, RequestHeader, Section, MAX_SECTIONS};
 use planner::{draw_tasks, Lattice, Planner, Task, VertexId};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use user_sim::service::{setup, SimulatedUser, UserArgs};
-use user_sim::session::{Session, Source, UserKind};
+use user_sim::{setup, SimulatedUser, UserArgs};
+use user_sim::{Session, Source, UserKind};
 
 fn args(kind: UserKind, seed: u64) -> UserArgs {
     UserArgs {
@@ -294,10 +294,7 @@ fn a_model_without_score_answers_unsupported() {
         fn hello(&self) -> String {
             "accepting".into()
         }
-        fn correct(
-            &mut self,
-            _: &lfc_shared::user::CorrectRequest<'_>,
-        ) -> Result<Answer, ServiceError> {
+        fn correct(&mut self, _: &lfc_shared::CorrectRequest<'_>) -> Result<Answer, ServiceError> {
             Ok(Answer::Accept)
         }
     }
@@ -345,7 +342,7 @@ const CODES: [u32; 8] = [
 /// CORRECT or SCORE answer for the request.
 fn check(
     header: &RequestHeader,
-    r: Result<lfc_shared::user::InProcessResponse, ServiceError>,
+    r: Result<lfc_shared::InProcessResponse, ServiceError>,
 ) -> Result<(), TestCaseError> {
     match r {
         Err(e) => prop_assert!(CODES.contains(&e.code), "code {} ({e})", e.code),

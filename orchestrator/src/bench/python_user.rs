@@ -36,7 +36,7 @@ pub fn python_user_rows(opts: &Options) -> Result<Vec<Row>> {
     let weights = opts.out.join("python_user_weights.csv");
     let hidden = crate::weights::hidden_of(&world, &config)?
         .context("the default trial's simulated user has hidden weights")?;
-    user_sim::grid::write_grid_file(&weights, hidden.w(), world.map.width())
+    user_sim::write_grid_file(&weights, hidden.w(), world.map.width())
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut planner =
         crate::local::LocalPlanner::new(Planner::shared(std::sync::Arc::clone(&world.lattice)));

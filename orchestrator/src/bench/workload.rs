@@ -58,7 +58,7 @@ pub(super) fn synthetic_rows(
             };
             let mut q = cells((y + 2).min(h - 1));
             q.push((((y + 1).min(h - 1) * w + x0) as u32, 1.0));
-            let q = planner::lattice::merge_cells(q);
+            let q = planner::merge_cells(q);
             let mut motion_p = vec![0.0; 7];
             motion_p[0] = len as f64;
             let mut motion_q = motion_p.clone();

@@ -1,4 +1,4 @@
-//! `orchestrator bench`: parse the options, run the benchmarks ([`crate::bench`]).
+//! `orchestrator bench`: parse the options, run the benchmarks (`crate::bench`).
 
 use std::path::PathBuf;
 

@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use planner::{CostMap, PrimitiveSet};
-use user_sim::motion::MotionPreferences;
-use user_sim::session::{hidden_preferences, Source};
+use user_sim::MotionPreferences;
+use user_sim::{hidden_preferences, Source};
 
 use crate::exit::input;
 
@@ -43,7 +43,7 @@ pub fn hidden_cell_weights(map: &CostMap, seed: u64, constraints: usize) -> Resu
 pub fn run(args: &PreferencesArgs) -> Result<()> {
     let map = super::map::load_map(&args.map, args.downsample)?;
     let w = hidden_cell_weights(&map, args.seed, args.constraints)?;
-    user_sim::grid::write_grid_file(&args.out, &w, map.width())
+    user_sim::write_grid_file(&args.out, &w, map.width())
         .map_err(|e| input(format!("--out: {e}")))?;
     let m = MotionPreferences::default();
     crate::outln!(

@@ -11,10 +11,10 @@
 
 use std::time::Duration;
 
-use lfc_shared::rpc::{Client, Server, StopReason};
-use lfc_shared::supervise::{ChildProcess, ParentWatch};
 use lfc_shared::testkit::EchoHandler;
 use lfc_shared::RunId;
+use lfc_shared::{ChildProcess, ParentWatch};
+use lfc_shared::{Client, Server, StopReason};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();

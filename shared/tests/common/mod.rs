@@ -5,9 +5,9 @@ use std::sync::mpsc;
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use lfc_shared::rpc::{RpcError, Server, StopReason};
 use lfc_shared::testkit::EchoHandler;
 use lfc_shared::{cleanup_run, run_files, RunId};
+use lfc_shared::{RpcError, Server, StopReason};
 
 /// Removes the run's files when dropped, also when a test panics.
 pub struct RunGuard(pub RunId);

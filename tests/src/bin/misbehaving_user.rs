@@ -20,7 +20,7 @@
 
 //!
 //! The modes that answer well-formed but wrong corrections go through
-//! `lfc_shared::user::UserModel` as any Rust user does; `no-section` (a header that says
+//! `lfc_shared::UserModel` as any Rust user does; `no-section` (a header that says
 //! "corrected" with no section) wraps the model's handler, and `bad-version` is a raw iceoryx2
 //! server: those messages cannot be written through the trait. Unknown flags (`--lattice FILE`)
 //! are ignored.
@@ -28,10 +28,10 @@
 use std::process::ExitCode;
 
 use lfc_shared::messages::correct;
-use lfc_shared::protocol::{ErrorCode, PayloadReader, PayloadWriter, RequestHeader, RequestKind};
-use lfc_shared::rpc::{Handler, Reply, ServiceError};
-use lfc_shared::user::{Answer, CorrectRequest, UserHandler, UserModel};
 use lfc_shared::{parent_watch, RunId, Server, USER};
+use lfc_shared::{Answer, CorrectRequest, UserHandler, UserModel};
+use lfc_shared::{ErrorCode, PayloadReader, PayloadWriter, RequestHeader, RequestKind};
+use lfc_shared::{Handler, Reply, ServiceError};
 use planner::{CostMap, Lattice, Planner, PrimitiveSet};
 
 /// How the user misbehaves.
@@ -294,7 +294,7 @@ fn main() -> ExitCode {
             })
             .map(|_| ())
             .map_err(Into::into),
-        _ => lfc_shared::user::serve_user_until(&run, &mut model, &mut gone)
+        _ => lfc_shared::serve_user_until(&run, &mut model, &mut gone)
             .map(|_| ())
             .map_err(Into::into),
     };
@@ -315,7 +315,7 @@ fn raw_bad_version(
     gone: &mut dyn FnMut() -> bool,
 ) -> Result<(), Box<dyn std::error::Error>> {
     use iceoryx2::prelude::*;
-    use lfc_shared::protocol::ResponseHeader;
+    use lfc_shared::ResponseHeader;
     let _prepared = lfc_shared::prepare_service(run, USER)?;
     let node = NodeBuilder::new()
         .config(&run.config())
@@ -328,8 +328,8 @@ fn raw_bad_version(
         .request_user_header::<RequestHeader>()
         .response_user_header::<ResponseHeader>()
         .open()?;
-    let req_name = lfc_shared::naming::request_event_name(run, USER)?;
-    let resp_name = lfc_shared::naming::response_event_name(run, USER)?;
+    let req_name = lfc_shared::request_event_name(run, USER)?;
+    let resp_name = lfc_shared::response_event_name(run, USER)?;
     let req = node
         .service_builder(&req_name.as_str().try_into()?)
         .event()
