@@ -113,6 +113,19 @@ pub fn process_gone(pid: u32) -> bool {
     }
 }
 
+/// Asserts that every file of `run` is gone but iceoryx2's per-domain node counter
+/// (`…global_mgmt`, persistent by design), then removes that with [`crate::cleanup_run`]:
+/// what a cleanly ended run leaves behind.
+pub fn assert_released(run: &crate::RunId) {
+    let left: Vec<std::path::PathBuf> = crate::run_files(run)
+        .into_iter()
+        .filter(|p| !p.to_string_lossy().ends_with(".global_mgmt"))
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+    crate::cleanup_run(run).expect("cleanup");
+    assert!(crate::run_files(run).is_empty());
+}
+
 /// A real map in `../shared/maps/` beside the checkout (data from other projects, never copied
 /// into the repository), or `None` with a message when that folder is absent. Under `CI=true`
 /// a missing map panics, so CI cannot pass by skipping.

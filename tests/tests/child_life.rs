@@ -8,24 +8,13 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use lfc_shared::testkit::assert_released;
 use lfc_shared::testkit::process_gone;
 use lfc_shared::ChildProcess;
 use lfc_shared::{run_files, Client, RunId, LEARNER, PLANNER, USER};
 use orchestrator::find_binary;
 
 const T: Duration = Duration::from_secs(30);
-
-/// Every file of `run` is gone but iceoryx2's per-domain node counter (`…global_mgmt`,
-/// persistent by design), which `cleanup_run` then removes.
-fn assert_released(run: &RunId) {
-    let left: Vec<PathBuf> = run_files(run)
-        .into_iter()
-        .filter(|p| !p.to_string_lossy().ends_with(".global_mgmt"))
-        .collect();
-    assert!(left.is_empty(), "left behind: {left:?}");
-    lfc_shared::cleanup_run(run).expect("cleanup");
-    assert!(run_files(run).is_empty());
-}
 
 fn base(run: &RunId) -> Vec<String> {
     [

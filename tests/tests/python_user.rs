@@ -10,9 +10,8 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use lfc_shared::messages::correct;
-use lfc_shared::{
-    prepare_service, run_files, ChildProcess, Client, ErrorCode, RequestKind, RpcError, RunId,
-};
+use lfc_shared::testkit::assert_released;
+use lfc_shared::{prepare_service, ChildProcess, Client, ErrorCode, RequestKind, RpcError, RunId};
 use orchestrator::find_binary;
 use orchestrator::load_state_file;
 use orchestrator::{AnswerKind, TrialState};
@@ -241,20 +240,6 @@ fn replay_user_replays_a_recorded_session_exactly() {
         "the replay user has no hidden truth"
     );
     assert!(files_of_runs_of(pid).is_empty());
-}
-
-/// Every file of `run` is gone once its nodes are, with no `cleanup_run`: the Python user
-/// released its own ports, services and node. Only iceoryx2's per-domain node counter
-/// (`…node.<version>.global_mgmt`, persistent by design, left by a Rust node just the same)
-/// stays until the orchestrator's `cleanup_run` removes it.
-fn assert_released(run: &RunId) {
-    let left: Vec<PathBuf> = run_files(run)
-        .into_iter()
-        .filter(|p| !p.to_string_lossy().ends_with(".global_mgmt"))
-        .collect();
-    assert!(left.is_empty(), "left behind: {left:?}");
-    lfc_shared::cleanup_run(run).expect("cleanup");
-    assert!(run_files(run).is_empty());
 }
 
 /// A lazy user of `run` started by hand, and a client connected to it.
