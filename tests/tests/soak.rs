@@ -189,4 +189,6 @@ fn a_thousand_trials_and_eight_parallel_runs_leak_nothing() {
         t.elapsed().as_secs_f64()
     );
     assert_eq!(left, 0, "parallel runs left files in /dev/shm");
+    // 1,000 trials' results are about 100 MB: a passing run does not keep them.
+    let _ = std::fs::remove_dir_all(&dir);
 }
