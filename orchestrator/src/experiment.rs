@@ -1,6 +1,8 @@
-//! The paper's three experiments (SPEC §9): their arms, many trials in parallel, and the
-//! table of final errors beside the paper's numbers.
+//! Experiments: their arms (the paper's three, SPEC §9, are the files of
+//! `crate::experiment_file`), many trials in parallel, and the table of final errors beside the
+//! paper's numbers.
 
+use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -8,7 +10,8 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use serde::Serialize;
 
-use crate::config::{TrialConfig, UserSpec};
+use crate::config::TrialConfig;
+use crate::exit::InputError;
 use crate::results::{OutDir, TrialKey};
 use crate::runner::{run_in_process, run_over_ipc, start_state, World};
 use crate::stats::median_quartiles;
@@ -18,8 +21,10 @@ use crate::weights::{arm_figures, finish_trial, Comparison};
 /// What an experiment keeps of a finished trial for its summary: the errors per iteration and
 /// how the learned weights compare with the hidden ones. Not the whole state (its weights and
 /// corrections are on disk): an experiment of 1,000 trials keeps a few hundred bytes a trial.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct FinishedTrial {
+    /// Trial number within its arm.
+    pub trial: usize,
     /// The trial's seed.
     pub seed: u64,
     /// Training error after each iteration `0..=K` (`None` where it was not measured).
@@ -31,9 +36,10 @@ pub struct FinishedTrial {
 }
 
 impl FinishedTrial {
-    /// What the summary needs of `state`.
-    pub fn of(state: &TrialState, comparison: Comparison) -> Self {
+    /// What the summary needs of `state`, trial number `trial` of its arm.
+    pub fn of(trial: usize, state: &TrialState, comparison: Comparison) -> Self {
         Self {
+            trial,
             seed: state.config.seed,
             train_errors: state.records.iter().map(|r| r.train_error).collect(),
             test_errors: state.records.iter().map(|r| r.test_error).collect(),
@@ -70,138 +76,14 @@ pub struct Arm {
 /// An experiment: its arms, all run on the same trial seeds (paired comparison).
 #[derive(Debug, Clone)]
 pub struct Experiment {
-    /// `exp1`, `exp2` or `exp3`.
+    /// Its name (`exp1` …; file names and CSV rows carry it).
     pub name: String,
     /// What it compares.
     pub title: String,
+    /// Trials per arm.
+    pub trials: usize,
     /// The arms.
     pub arms: Vec<Arm>,
-}
-
-fn arm(
-    name: &str,
-    base: &TrialConfig,
-    f: impl FnOnce(&mut TrialConfig),
-    paper: &str,
-    medians: (Option<f64>, Option<f64>),
-) -> Arm {
-    let mut config = base.clone();
-    f(&mut config);
-    Arm {
-        name: name.into(),
-        config,
-        paper: paper.into(),
-        paper_medians: medians,
-    }
-}
-
-/// The experiments of a preset (`exp1`, `exp2`, `exp3` or `all`) on top of `base` (map,
-/// iterations, test tasks, constraints, ε and timeouts come from it).
-pub fn preset(name: &str, base: &TrialConfig) -> Result<Vec<Experiment>> {
-    let optimal = UserSpec::Simulated(user_sim::UserKind::Optimal);
-    let exp1 = Experiment {
-        name: "exp1".into(),
-        title: "generalisation: λ = 0, 0.5, 0.99 (optimal user, 5 training tasks)".into(),
-        arms: [
-            (0.0, "lambda0", "train 0.09", (Some(0.09), None)),
-            (0.5, "lambda0.5", "train 0.01", (Some(0.01), None)),
-            (
-                0.99,
-                "lambda0.99",
-                "worse than λ = 0.5 on both",
-                (None, None),
-            ),
-        ]
-        .into_iter()
-        .map(|(l, n, p, m)| {
-            arm(
-                n,
-                base,
-                |c| {
-                    c.lambda = l;
-                    c.train = 5;
-                    c.method = learner::Method::Dual;
-                    c.user = optimal.clone();
-                },
-                p,
-                m,
-            )
-        })
-        .collect(),
-    };
-    let exp2 = Experiment {
-        name: "exp2".into(),
-        title: "naive baseline vs the QP (λ = 0.5, optimal user, 10 training tasks)".into(),
-        arms: vec![
-            arm(
-                "naive",
-                base,
-                |c| {
-                    c.method = learner::Method::Naive;
-                    c.train = 10;
-                    c.user = optimal.clone();
-                },
-                "0.19 / 0.41",
-                (Some(0.19), Some(0.41)),
-            ),
-            arm(
-                "qp",
-                base,
-                |c| {
-                    c.method = learner::Method::Dual;
-                    c.lambda = 0.5;
-                    c.train = 10;
-                    c.user = optimal.clone();
-                },
-                "0.06 / 0.07",
-                (Some(0.06), Some(0.07)),
-            ),
-        ],
-    };
-    let exp3 = Experiment {
-        name: "exp3".into(),
-        title: "user types: optimal vs uniform (λ = 0.5, 10 training tasks)".into(),
-        arms: [
-            (
-                user_sim::UserKind::Optimal,
-                "0.01 / 0.02, 42 % at train 0",
-                (Some(0.01), Some(0.02)),
-            ),
-            (
-                user_sim::UserKind::Uniform,
-                "0.02 / 0.03, 31 % at train 0",
-                (Some(0.02), Some(0.03)),
-            ),
-        ]
-        .into_iter()
-        .map(|(kind, paper, medians)| {
-            arm(
-                kind.name(),
-                base,
-                |c| {
-                    c.method = learner::Method::Dual;
-                    c.lambda = 0.5;
-                    c.train = 10;
-                    c.user = UserSpec::Simulated(kind);
-                },
-                paper,
-                medians,
-            )
-        })
-        .collect(),
-    };
-    Ok(match name {
-        "exp1" => vec![exp1],
-        "exp2" => vec![exp2],
-        "exp3" => vec![exp3],
-        "all" => vec![exp1, exp2, exp3],
-        other => {
-            return Err(crate::exit::InputError(format!(
-                "--preset {other}: expected exp1, exp2, exp3 or all"
-            ))
-            .into())
-        }
-    })
 }
 
 /// The summary of one arm over its trials.
@@ -305,9 +187,8 @@ pub fn summarise(experiment: &str, arm: &Arm, trials: &[FinishedTrial]) -> ArmSu
         cell_weight_correlation_median: correlation_median,
         trial_weights: trials
             .iter()
-            .enumerate()
-            .map(|(i, t)| TrialWeights {
-                trial: i,
+            .map(|t| TrialWeights {
+                trial: t.trial,
                 seed: t.seed,
                 comparison: t.comparison.clone(),
             })
@@ -318,31 +199,75 @@ pub fn summarise(experiment: &str, arm: &Arm, trials: &[FinishedTrial]) -> ArmSu
 /// How the trials of an experiment run.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
-    /// Trials per arm.
-    pub trials: usize,
     /// Trials run at the same time.
     pub jobs: usize,
-    /// Seed of trial 0; trial t uses `seed + t` (the same in every arm).
-    pub seed: u64,
+    /// Only these (arm, trial) pairs (a shard's share, `crate::shard`); `None`: every pair.
+    pub only: Option<Vec<(usize, usize)>>,
     /// Call the parts in this process instead of as processes.
     pub in_process: bool,
-    /// Continue saved trials instead of starting over.
+    /// Continue saved trials instead of starting over; a trial with a record
+    /// (`trials/<stem>.json`) is not run again.
     pub resume: bool,
     /// Print a progress line per finished trial.
     pub progress: bool,
 }
 
-/// Run every arm's trials of `exp` (in parallel), saving as they go and writing each trial's
-/// weight files when it ends; the finished trials per arm, in trial order.
+/// The key of trial `t` of arm `a` of `exp`.
+pub fn trial_key(exp: &Experiment, a: usize, t: usize) -> TrialKey {
+    TrialKey {
+        experiment: exp.name.clone(),
+        arm: exp.arms[a].name.clone(),
+        trial: t,
+    }
+}
+
+/// The configuration of trial `t` of an arm: the arm's, with seed `seed + t` (trial `t` has the
+/// same seed in every arm).
+pub fn trial_config(arm: &Arm, t: usize) -> TrialConfig {
+    let mut config = arm.config.clone();
+    config.seed = arm.config.seed + t as u64;
+    config
+}
+
+/// The record of a finished trial in `out`, if it has one; a damaged one is bad input naming it.
+pub fn load_record(out: &Path, key: &TrialKey) -> Result<Option<FinishedTrial>> {
+    let path = out.join(OutDir::record_path(key));
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let record: FinishedTrial = serde_json::from_str(&text).map_err(|e| {
+        InputError(format!(
+            "{}: not a finished trial's record ({e})",
+            path.display()
+        ))
+    })?;
+    Ok(Some(record))
+}
+
+/// Run every arm's trials of `exp` (or those of `opts.only`), in parallel, saving as they go and
+/// writing each trial's weight files and record when it ends; the finished trials per arm, in
+/// trial order.
 pub fn run_experiment(
     exp: &Experiment,
-    world: &World,
     out: &OutDir,
     opts: &RunOptions,
 ) -> Result<Vec<Vec<FinishedTrial>>> {
-    let jobs: Vec<(usize, usize)> = (0..exp.arms.len())
-        .flat_map(|a| (0..opts.trials).map(move |t| (a, t)))
-        .collect();
+    let jobs: Vec<(usize, usize)> = match &opts.only {
+        Some(pairs) => pairs.clone(),
+        None => (0..exp.arms.len())
+            .flat_map(|a| (0..exp.trials).map(move |t| (a, t)))
+            .collect(),
+    };
+    let mut worlds = Vec::new();
+    for (a, arm) in exp.arms.iter().enumerate() {
+        worlds.push(if jobs.iter().any(|&(b, _)| b == a) {
+            Some(World::load(&arm.config).with_context(|| format!("arm {}", arm.name))?)
+        } else {
+            None
+        });
+    }
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<FinishedTrial>>> = Mutex::new(vec![None; jobs.len()]);
@@ -369,16 +294,21 @@ pub fn run_experiment(
                 let i = next.fetch_add(1, Ordering::SeqCst);
                 let Some(&(a, t)) = jobs.get(i) else { return };
                 let arm = &exp.arms[a];
-                let key = TrialKey {
-                    experiment: exp.name.clone(),
-                    arm: arm.name.clone(),
-                    trial: t,
-                };
-                let mut config = arm.config.clone();
-                config.seed = opts.seed + t as u64;
+                let key = trial_key(exp, a, t);
+                let config = trial_config(arm, t);
                 let outcome = (|| -> Result<FinishedTrial> {
+                    if opts.resume {
+                        if let Some(record) = load_record(out.root(), &key)? {
+                            return Ok(record);
+                        }
+                    }
+                    let world = worlds[a].as_ref().context("the arm's map was not loaded")?;
                     let mut state = start_state(world, &config, &key, Some(out), opts.resume)?;
-                    if !state.finished() {
+                    if state.finished() {
+                        // Saved whole but not recorded (ended between the two): make sure every
+                        // row of it is in iterations.csv.
+                        crate::runner::save(world, Some(out), &key, &state)?;
+                    } else {
                         if opts.in_process {
                             run_in_process(world, &mut state, &key, Some(out))?;
                         } else {
@@ -386,7 +316,9 @@ pub fn run_experiment(
                         }
                     }
                     let comparison = finish_trial(world, &state, &key, Some(out))?;
-                    Ok(FinishedTrial::of(&state, comparison))
+                    let record = FinishedTrial::of(t, &state, comparison);
+                    out.write_json(&OutDir::record_path(&key).to_string_lossy(), &record)?;
+                    Ok(record)
                 })();
                 match outcome {
                     Ok(trial) => {
@@ -428,6 +360,9 @@ pub fn run_experiment(
     let mut per_arm: Vec<Vec<FinishedTrial>> = vec![Vec::new(); exp.arms.len()];
     for ((a, _), s) in jobs.iter().zip(flat) {
         per_arm[*a].push(s.context("a trial finished without a result")?);
+    }
+    for trials in &mut per_arm {
+        trials.sort_by_key(|t| t.trial);
     }
     Ok(per_arm)
 }

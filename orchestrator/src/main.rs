@@ -36,8 +36,13 @@ enum Command {
     Plan(commands::plan::PlanArgs),
     /// Run one trial of Algorithm 1 over the planner, learner and user processes.
     Run(Box<commands::run::RunArgs>),
-    /// Run the paper's experiments (SPEC §9): their arms, many trials in parallel, a table each.
+    /// Run experiments from a file or the paper's (SPEC §9): their arms, many trials in
+    /// parallel, a table each; a shard of one; or its shards as a Slurm array job.
     Experiment(Box<commands::experiment::ExperimentArgs>),
+    /// Combine shard folders into what one unsharded experiment writes.
+    Merge(commands::merge::MergeArgs),
+    /// Show an experiment's shards: done, running, stopped or missing.
+    Status(commands::merge::StatusArgs),
     /// Write a simulated user's hidden cell weights as a weight grid file.
     Preferences(commands::preferences::PreferencesArgs),
     /// Draw (or redraw) the figures of a results folder.
@@ -51,7 +56,24 @@ enum Command {
 /// version print as clap prints them.
 fn parse_cli() -> Result<Cli, ExitCode> {
     use clap::error::ErrorKind;
-    Cli::try_parse().map_err(|e| {
+    use clap::{CommandFactory, FromArgMatches};
+    let parsed = Cli::command().try_get_matches().and_then(|m| {
+        let mut cli = Cli::from_arg_matches(&m)?;
+        // An experiment's options given on the command line override its file's shared ones.
+        if let (Some(Command::Experiment(args)), Some(("experiment", sub))) =
+            (&mut cli.command, m.subcommand())
+        {
+            args.given = sub
+                .ids()
+                .filter(|id| {
+                    sub.value_source(id.as_str()) == Some(clap::parser::ValueSource::CommandLine)
+                })
+                .map(|id| id.as_str().to_string())
+                .collect();
+        }
+        Ok(cli)
+    });
+    parsed.map_err(|e| {
         if matches!(
             e.kind(),
             ErrorKind::DisplayHelp
@@ -110,6 +132,8 @@ fn main() -> ExitCode {
         Command::Plan(a) => commands::plan::run(a),
         Command::Run(a) => commands::run::run(a),
         Command::Experiment(a) => commands::experiment::run(a),
+        Command::Merge(a) => commands::merge::run(a),
+        Command::Status(a) => commands::merge::status(a),
         Command::Plot(a) => commands::plot::run(a),
         Command::Preferences(a) => commands::preferences::run(a),
         Command::Bench(a) => commands::bench::run(a),

@@ -85,7 +85,7 @@ pub const RESULT_FILES: &[&str] = &[
 ];
 
 /// The folders of results a run writes.
-pub const RESULT_DIRS: &[&str] = &["state", "answers", "weights"];
+pub const RESULT_DIRS: &[&str] = &["state", "answers", "weights", "trials"];
 
 /// Name stems of the figures a run draws (`.png` and `.svg`); `curves_*` per experiment.
 const FIGURE_STEMS: &[&str] = &["curves_", "map_weights"];
@@ -185,6 +185,13 @@ impl OutDir {
     /// (`weights/<experiment>-<arm>-<trial>`; `docs/RESULTS.md`).
     pub fn weights_dir(key: &TrialKey) -> PathBuf {
         Path::new("weights").join(key.stem())
+    }
+
+    /// The record of an experiment's finished trial, relative to the results folder
+    /// (`trials/<stem>.json`: its errors per iteration and its weights' comparison; what
+    /// `experiment --resume` and `merge` read instead of running it again).
+    pub fn record_path(key: &TrialKey) -> PathBuf {
+        Path::new("trials").join(format!("{}.json", key.stem()))
     }
 
     /// Append records to `iterations.csv` (with the header if the file is new) and flush.

@@ -60,3 +60,91 @@ pub fn random_weights(
         (0..m).map(|_| rng.random_range(1.0..4.0)).collect(),
     )
 }
+
+/// The columns of `iterations.csv` that are measured times (they differ between any two runs).
+const TIMING_COLUMNS: &[&str] = &["solver_ms", "planner_ms", "user_ms", "ipc_ms", "total_ms"];
+
+/// The rows of `dir/iterations.csv` without the timing columns, in file order (header first).
+pub fn rows_without_times(dir: &Path) -> Vec<String> {
+    let path = dir.join("iterations.csv");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let keep: Vec<usize> = (0..header.len())
+        .filter(|&i| !TIMING_COLUMNS.contains(&header[i]))
+        .collect();
+    std::iter::once(text.lines().next().unwrap_or_default())
+        .chain(lines)
+        .map(|l| {
+            // The last column (`detail`) is quoted and may hold commas.
+            let fields: Vec<&str> = l.splitn(header.len(), ',').collect();
+            keep.iter()
+                .map(|&i| fields.get(i).copied().unwrap_or_default())
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect()
+}
+
+/// What a results folder's figures are, for comparing two: `summary.json`'s `arms` (per arm the
+/// medians, quartiles, curves and every trial's weight comparison).
+pub fn summary_arms(dir: &Path) -> serde_json::Value {
+    let path = dir.join("summary.json");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let v: serde_json::Value =
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    v["arms"].clone()
+}
+
+/// Assert that the folder `merged` holds what the unsharded run in `whole` (one trial at a time,
+/// `--jobs 1`) wrote: the same `summary.json` arms, the same `iterations.csv` rows in the same
+/// order (but for the measured times), the same plan in `config.json`, the same trial records
+/// byte for byte and the same state, answer and weight files.
+pub fn assert_merged_equals_whole(merged: &Path, whole: &Path) {
+    assert_eq!(
+        summary_arms(merged),
+        summary_arms(whole),
+        "summary.json arms"
+    );
+    let m = rows_without_times(merged);
+    assert!(m.len() > 1, "no rows in {}", merged.display());
+    assert_eq!(m, rows_without_times(whole), "iterations.csv rows");
+    let plan = |d: &Path| -> serde_json::Value {
+        let text = std::fs::read_to_string(d.join("config.json")).unwrap_or_default();
+        serde_json::from_str::<serde_json::Value>(&text).unwrap_or_default()["experiments"].clone()
+    };
+    assert_eq!(plan(merged), plan(whole), "config.json experiments");
+    assert!(!plan(merged).is_null(), "a plan in config.json");
+    for sub in ["trials", "state", "answers", "weights"] {
+        assert_eq!(
+            files_under(&merged.join(sub)),
+            files_under(&whole.join(sub)),
+            "files under {sub}/"
+        );
+    }
+    for f in files_under(&merged.join("trials")) {
+        let read = |d: &Path| std::fs::read(d.join("trials").join(&f)).unwrap_or_default();
+        assert_eq!(read(merged), read(whole), "trials/{f}");
+    }
+}
+
+/// The files under `dir`, relative to it, sorted.
+pub fn files_under(dir: &Path) -> Vec<String> {
+    fn walk(root: &Path, dir: &Path, out: &mut Vec<String>) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else if let Ok(rel) = p.strip_prefix(root) {
+                out.push(rel.display().to_string());
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(dir, dir, &mut out);
+    out.sort();
+    out
+}

@@ -1,18 +1,25 @@
 //! Experiments are reproducible (the same numbers with one or two trials at a time), figures are
 //! drawn from saved results, and a user process given by command line runs a whole trial.
 
+<<<<<<< HEAD
 use orchestrator::OutDir;
 use orchestrator::{preset, run_experiment, summarise, RunOptions};
 use orchestrator::{run_over_ipc, start_state, World};
 use orchestrator::{TrialConfig, UserSpec};
+=======
+use orchestrator::config::{TrialConfig, UserSpec};
+use orchestrator::experiment::{run_experiment, summarise, Experiment, RunOptions};
+use orchestrator::experiment_file::preset as preset_with;
+use orchestrator::results::OutDir;
+use orchestrator::runner::{run_over_ipc, start_state, World};
+>>>>>>> 4ee27a2 (Experiments from YAML files (experiments/exp1-3.yaml are the presets, embedded), shards (--shard I/N), merge, status, --resume of missing trials only, and --slurm array + merge jobs)
 
-fn base() -> TrialConfig {
-    TrialConfig {
-        iterations: 4,
-        test: 4,
-        seed: 21,
-        ..TrialConfig::default()
-    }
+/// A preset with the shared options these tests use (K = 4, 4 test tasks, trial 0's seed 21).
+fn preset(name: &str, trials: usize) -> Experiment {
+    let given = serde_yaml_ng::from_str("{iterations: 4, test: 4, seed: 21}").unwrap();
+    let mut exp = preset_with(name, &given).unwrap().remove(0);
+    exp.trials = trials;
+    exp
 }
 
 fn temp(name: &str) -> std::path::PathBuf {
@@ -23,9 +30,7 @@ fn temp(name: &str) -> std::path::PathBuf {
 
 #[test]
 fn one_or_two_jobs_give_the_same_numbers() {
-    let base = base();
-    let world = World::load(&base).unwrap();
-    let mut exp = preset("exp2", &base).unwrap().remove(0);
+    let mut exp = preset("exp2", 3);
     for arm in &mut exp.arms {
         arm.config.train = 3;
     }
@@ -34,14 +39,13 @@ fn one_or_two_jobs_give_the_same_numbers() {
         let dir = temp(&format!("jobs{jobs}"));
         let out = OutDir::create(&dir).unwrap();
         let opts = RunOptions {
-            trials: 3,
             jobs,
-            seed: base.seed,
+            only: None,
             in_process: false,
             resume: false,
             progress: false,
         };
-        let states = run_experiment(&exp, &world, &out, &opts).unwrap();
+        let states = run_experiment(&exp, &out, &opts).unwrap();
         let s: Vec<_> = exp
             .arms
             .iter()
@@ -109,20 +113,17 @@ fn figures_are_drawn_from_saved_results() {
         eprintln!("skipping: no font for figures");
         return;
     }
-    let base = base();
-    let world = World::load(&base).unwrap();
-    let exp = preset("exp3", &base).unwrap().remove(0);
+    let exp = preset("exp3", 2);
     let dir = temp("figures");
     let out = OutDir::create(&dir).unwrap();
     let opts = RunOptions {
-        trials: 2,
         jobs: 2,
-        seed: base.seed,
+        only: None,
         in_process: true,
         resume: false,
         progress: false,
     };
-    let states = run_experiment(&exp, &world, &out, &opts).unwrap();
+    let states = run_experiment(&exp, &out, &opts).unwrap();
     let arms: Vec<_> = exp
         .arms
         .iter()

@@ -1,99 +1,159 @@
-//! `orchestrator experiment`: the paper's experiments with their arms and many trials.
+//! `orchestrator experiment`: experiments from a file or a preset, with their arms and many
+//! trials; a shard of one (`--shard I/N`); or a Slurm array job of its shards (`--slurm`).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Result;
 use serde_json::json;
 
 use crate::commands::run::RunArgs;
-use crate::experiment::{preset, run_experiment, summarise, ArmSummary, RunOptions};
+use crate::exit::InputError;
+use crate::experiment::{run_experiment, summarise, ArmSummary, Experiment, RunOptions};
+use crate::experiment_file;
+use crate::plan::{check_resumable, Plan};
 use crate::results::{fresh_out_dir, OutDir, DEFAULT_OUT_PARENT};
-use crate::runner::World;
+use crate::shard::{share, Shard};
 
 /// Options of `orchestrator experiment`.
 #[derive(Debug, clap::Args)]
 pub struct ExperimentArgs {
-    /// `exp1` (λ), `exp2` (naive vs QP), `exp3` (user types) or `all`.
-    #[arg(long, default_value = "all")]
-    pub preset: String,
-    /// Trials per arm.
-    #[arg(long, default_value_t = 24)]
-    pub trials: usize,
+    /// The paper's experiments shipped in `experiments/`: `exp1` (λ), `exp2` (naive vs QP),
+    /// `exp3` (user types) or `all` [default: all, without --config].
+    #[arg(long, conflicts_with = "config")]
+    pub preset: Option<String>,
+    /// An experiment file (YAML; `docs/EXPERIMENTS.md`): name, trials, shared options of `run`,
+    /// arms of overrides or a sweep.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Trials per arm [default: the file's `trials`, else 24].
+    #[arg(long)]
+    pub trials: Option<usize>,
     /// Trials run at the same time (each with its own processes and run id).
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
-    /// Continue the saved trials in `--out` instead of starting over.
+    /// Continue the saved trials in `--out`: only trials without a record run (a shard's folder
+    /// too; with --slurm, the array is submitted again and its tasks continue their shards).
     #[arg(long)]
     pub resume: bool,
-    /// Shared settings (map, iterations, test tasks, constraints, ε, seed of trial 0, timeout,
-    /// `--in-process`, `--out`); each arm sets its own λ, method, user and training tasks.
+    /// Run only shard I of N: a fixed share of the (arm, trial) pairs, into its own folder;
+    /// `orchestrator merge` combines the shards' folders.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<Shard>,
+    /// Slurm: submit the shards as an array job and their merge as a job after it.
+    #[command(flatten)]
+    pub slurm: crate::slurm::SlurmArgs,
+    /// The ids of the flags given on the command line (filled in by `main`): they override the
+    /// file's shared options; the arms' own options override them.
+    #[arg(skip)]
+    pub given: Vec<String>,
+    /// Options of `run` shared by every arm (map, iterations, test tasks, constraints, ε, seed of
+    /// trial 0, timeout, `--in-process`, `--out`, …); a file's or a preset's arms set their own
+    /// on top (for the presets: λ, method, user and training tasks).
     #[command(flatten)]
     pub base: RunArgs,
 }
 
-/// Run the experiments and print their tables.
+/// The experiments `args` name, with `--trials` applied.
+pub fn experiments_of(args: &ExperimentArgs) -> Result<Vec<Experiment>, InputError> {
+    let given = experiment_file::given_options(&args.base, &args.given);
+    let mut experiments = match &args.config {
+        Some(path) => vec![experiment_file::load(path, &given)?],
+        None => experiment_file::preset(args.preset.as_deref().unwrap_or("all"), &given)?,
+    };
+    let mut names = std::collections::HashSet::new();
+    for exp in &mut experiments {
+        if let Some(t) = args.trials {
+            exp.trials = t;
+        }
+        if !names.insert(exp.name.clone()) {
+            return Err(InputError(format!(
+                "two experiments are named {}",
+                exp.name
+            )));
+        }
+    }
+    Ok(experiments)
+}
+
+/// Where the experiments came from, for `config.json`.
+pub fn source_of(args: &ExperimentArgs) -> String {
+    match &args.config {
+        Some(p) => p.display().to_string(),
+        None => format!("preset {}", args.preset.as_deref().unwrap_or("all")),
+    }
+}
+
+/// Run the experiments (or a shard of them) and print their tables.
 pub fn run(args: &ExperimentArgs) -> Result<()> {
-    if args.trials == 0 {
-        return Err(crate::exit::InputError("--trials 0: expected at least 1 trial".into()).into());
+    if args.trials == Some(0) {
+        return Err(InputError("--trials 0: expected at least 1 trial".into()).into());
     }
     if args.jobs == 0 {
-        return Err(crate::exit::InputError("--jobs 0: expected at least 1".into()).into());
+        return Err(InputError("--jobs 0: expected at least 1".into()).into());
     }
-    let base = args.base.config();
-    base.validate()?;
-    let experiments = preset(&args.preset, &base)?;
+    let experiments = experiments_of(args)?;
+    if args.slurm.slurm {
+        return crate::slurm::submit(args, &experiments);
+    }
+    if args.slurm.dry_run {
+        return Err(InputError("--dry-run: only with --slurm".into()).into());
+    }
+    let shares = share(&experiments, args.shard);
+    let plan = Plan::of(&experiments);
     let out = match (&args.base.out, args.resume) {
         (Some(dir), true) => OutDir::create(dir)?,
         (Some(dir), false) => OutDir::create_new(dir, args.base.overwrite)?,
         (None, true) => {
-            return Err(crate::exit::InputError(
+            return Err(InputError(
                 "--resume: give the folder of the experiment to continue with --out DIR".into(),
             )
             .into())
         }
-        (None, false) => OutDir::create_new(
-            &fresh_out_dir(Path::new(DEFAULT_OUT_PARENT), "experiment")?,
-            false,
-        )?,
+        (None, false) => {
+            let stem = match args.shard {
+                Some(s) => format!("experiment-shard-{}-of-{}", s.index, s.count),
+                None => "experiment".into(),
+            };
+            OutDir::create_new(&fresh_out_dir(Path::new(DEFAULT_OUT_PARENT), &stem)?, false)?
+        }
     };
-    let world = World::load(&base)?;
+    if args.resume {
+        check_resumable(out.root(), &plan, args.shard)?;
+    }
     out.write_json(
         "config.json",
         &json!({
-            "preset": args.preset,
-            "trials": args.trials,
+            "source": source_of(args),
+            "shard": args.shard,
             "jobs": args.jobs,
-            "seed_of_trial_0": base.seed,
-            "base": base,
-            "arms": experiments.iter().map(|e| json!({
-                "experiment": e.name,
-                "title": e.title,
-                "arms": e.arms.iter().map(|a| json!({"arm": a.name, "config": a.config})).collect::<Vec<_>>(),
-            })).collect::<Vec<_>>(),
+            "experiments": plan,
             "orchestrator_version": env!("CARGO_PKG_VERSION"),
             "transport": if args.base.in_process { "in-process" } else { "iceoryx2" },
         }),
     )?;
-    let opts = RunOptions {
-        trials: args.trials,
-        jobs: args.jobs,
-        seed: base.seed,
-        in_process: args.base.in_process,
-        resume: args.resume,
-        progress: true,
-    };
     let mut all: Vec<ArmSummary> = Vec::new();
     let mut walls = Vec::new();
     let started = Instant::now();
-    for exp in &experiments {
+    for (exp, pairs) in experiments.iter().zip(shares) {
+        if pairs.is_empty() {
+            continue;
+        }
+        let opts = RunOptions {
+            jobs: args.jobs,
+            only: args.shard.map(|_| pairs),
+            in_process: args.base.in_process,
+            resume: args.resume,
+            progress: true,
+        };
         let t = Instant::now();
-        let trials = run_experiment(exp, &world, &out, &opts)?;
+        let trials = run_experiment(exp, &out, &opts)?;
         let wall = t.elapsed().as_secs_f64();
         let summaries: Vec<ArmSummary> = exp
             .arms
             .iter()
             .zip(&trials)
+            .filter(|(_, s)| !s.is_empty())
             .map(|(arm, s)| summarise(&exp.name, arm, s))
             .collect();
         walls.push(json!({"experiment": exp.name, "wall_s": wall}));
@@ -112,6 +172,11 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
         started.elapsed().as_secs_f64(),
         out.root().display()
     )?;
+    if let Some(s) = args.shard {
+        crate::outln!(
+            "this is shard {s}: `orchestrator merge` its folder with the other shards' for the whole experiment"
+        )?;
+    }
     Ok(())
 }
 

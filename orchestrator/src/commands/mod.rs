@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod experiment;
 pub mod map;
+pub mod merge;
 pub mod plan;
 pub mod plot;
 pub mod preferences;

@@ -102,7 +102,7 @@ pub fn draw_all(dir: &Path) -> Result<Vec<PathBuf>> {
             paper_medians: (None, None),
         };
         // The curves need only the state (the weights' comparison is in `summary.json`).
-        let trial = FinishedTrial::of(state, Comparison::default());
+        let trial = FinishedTrial::of(0, state, Comparison::default());
         let s = summarise("run", &arm, std::slice::from_ref(&trial));
         files.extend(learning_curves(dir, "curves_run", "run", &[&s])?);
     }

@@ -12,8 +12,13 @@ use crate::runner::{run_in_process, run_over_ipc, start_state, World};
 use crate::trial::TrialState;
 use crate::weights::{finish_trial, Comparison};
 
-/// Options of `orchestrator run`.
-#[derive(Debug, Clone, clap::Args)]
+/// Options of `orchestrator run`. They are also what an experiment file's `options` and each
+/// arm's `options` set (`crate::experiment_file`): serde reads them by their flag names
+/// (`epsilon-relative: 0.1`), every field not given keeps its flag's default, and an unknown key
+/// is refused naming the keys there are. Where a run's folder is (`out`, `overwrite`, `resume`)
+/// and how it runs (`in-process`) are not a trial's options and are given on the command line.
+#[derive(Debug, Clone, clap::Args, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RunArgs {
     /// `campus`, a Moving AI `.map` file or a ROS map_server `.yaml` file.
     #[arg(long, default_value = "campus")]
@@ -74,16 +79,32 @@ pub struct RunArgs {
     /// Folder for results [default: a new `out/run-<UTC date>-<time>` (`out/experiment-…`
     /// for `experiment`), with `out/latest` pointing at it].
     #[arg(long)]
+    #[serde(skip)]
     pub out: Option<PathBuf>,
     /// Replace the results in `--out` if it holds some (without it, such a folder is refused).
     #[arg(long)]
+    #[serde(skip)]
     pub overwrite: bool,
     /// Continue the interrupted run saved in this folder (its saved configuration is used).
     #[arg(long)]
+    #[serde(skip)]
     pub resume: Option<PathBuf>,
     /// Call planner, learner and user in this process instead of as processes.
     #[arg(long)]
+    #[serde(skip)]
     pub in_process: bool,
+}
+
+impl Default for RunArgs {
+    /// Every flag at its default: what `orchestrator run` alone runs.
+    fn default() -> Self {
+        use clap::{Args, FromArgMatches};
+        let command = RunArgs::augment_args(clap::Command::new("run"));
+        command
+            .try_get_matches_from(["run"])
+            .and_then(|m| RunArgs::from_arg_matches(&m))
+            .expect("every flag of `run` has a default")
+    }
 }
 
 impl RunArgs {

@@ -1,0 +1,312 @@
+//! Slurm: an experiment as an array job, one shard per task, and a merge job that runs after
+//! every task succeeded (`--dependency=afterok`). The scripts assume a shared filesystem: the
+//! orchestrator's binaries, the experiment file and the results folder are at the same paths on
+//! every node, and the tasks start in the folder `--slurm` was given in.
+//!
+//! Layout of the results folder `DIR`: `DIR/slurm/array.sh`, `merge.sh`, the tasks' logs
+//! (`task-<id>.out`, `merge.out`), `jobs.json` (the job ids); `DIR/shards/shard-<I>` (one shard's
+//! results each); and the merged results at the top of `DIR`, as one unsharded run writes them.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+
+use crate::commands::experiment::ExperimentArgs;
+use crate::exit::InputError;
+use crate::experiment::Experiment;
+use crate::results::{fresh_out_dir, DEFAULT_OUT_PARENT};
+use crate::shard::all_pairs;
+
+/// The Slurm options of `orchestrator experiment`.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct SlurmArgs {
+    /// Write an array-job script (one shard per task) and a merge job after it, and submit both
+    /// with `sbatch` (a shared filesystem is assumed).
+    #[arg(long, conflicts_with = "shard")]
+    pub slurm: bool,
+    /// Slurm partition of both jobs [default: the cluster's default].
+    #[arg(long, requires = "slurm")]
+    pub partition: Option<String>,
+    /// At most K array tasks running at once (`--array=…%K`).
+    #[arg(long, value_name = "K", requires = "slurm")]
+    pub array_max: Option<usize>,
+    /// Shards, i.e. array tasks (each runs `--jobs` trials at a time on as many CPUs).
+    #[arg(long, value_name = "N", default_value_t = 4, requires = "slurm")]
+    pub shards: usize,
+    /// Only write the scripts (and print how to submit them).
+    #[arg(long)]
+    pub dry_run: bool,
+}
+
+/// The job ids of a submitted experiment (`DIR/slurm/jobs.json`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Jobs {
+    /// The array job.
+    pub array_job: String,
+    /// The merge job.
+    pub merge_job: String,
+    /// Shards (array tasks).
+    pub shards: usize,
+}
+
+/// The folder of the scripts, logs and job ids.
+pub const SLURM_DIR: &str = "slurm";
+/// The folder of the shards' folders.
+pub const SHARDS_DIR: &str = "shards";
+
+/// The folder of shard `i` (from 1) of a Slurm experiment in `dir`.
+pub fn shard_dir(dir: &Path, i: usize) -> PathBuf {
+    dir.join(SHARDS_DIR).join(format!("shard-{i}"))
+}
+
+/// Read `DIR/slurm/jobs.json`, if the folder holds a submitted experiment.
+pub fn read_jobs(dir: &Path) -> Option<Jobs> {
+    let text = std::fs::read_to_string(dir.join(SLURM_DIR).join("jobs.json")).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// Where `program` is on the PATH.
+pub fn on_path(program: &str) -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path)
+        .map(|d| d.join(program))
+        .find(|p| p.is_file())
+}
+
+/// Write the scripts of `experiments` (as `args` gives them) and, unless `--dry-run`, submit
+/// them; print the job ids and how to follow them.
+pub fn submit(args: &ExperimentArgs, experiments: &[Experiment]) -> Result<()> {
+    let s = &args.slurm;
+    let pairs = all_pairs(experiments).len();
+    if s.shards == 0 || s.shards > pairs {
+        return Err(InputError(format!(
+            "--shards {}: expected 1 to {pairs} (the experiment's (arm, trial) pairs)",
+            s.shards
+        ))
+        .into());
+    }
+    if s.array_max == Some(0) {
+        return Err(InputError("--array-max 0: expected at least 1".into()).into());
+    }
+    let sbatch = if s.dry_run {
+        None
+    } else {
+        Some(on_path("sbatch").ok_or_else(|| {
+            InputError(
+                "--slurm: `sbatch` is not on the PATH (install Slurm's client commands, or give --dry-run to only write the scripts)".into(),
+            )
+        })?)
+    };
+    let dir = match &args.base.out {
+        Some(d) => d.clone(),
+        None => fresh_out_dir(Path::new(DEFAULT_OUT_PARENT), "slurm")?,
+    };
+    let old = read_jobs(&dir);
+    if !args.resume && (dir.join(SLURM_DIR).exists() || dir.join(SHARDS_DIR).exists()) {
+        return Err(InputError(format!(
+            "{} holds an experiment submitted to Slurm already: `--resume` submits its unfinished shards again, or give another --out",
+            dir.display()
+        ))
+        .into());
+    }
+    let scripts = dir.join(SLURM_DIR);
+    std::fs::create_dir_all(&scripts).with_context(|| format!("creating {}", scripts.display()))?;
+    let dir = dir
+        .canonicalize()
+        .with_context(|| format!("resolving {}", dir.display()))?;
+    let scripts = dir.join(SLURM_DIR);
+    let cwd = std::env::current_dir().context("the working directory")?;
+    let exe = std::env::current_exe().context("the orchestrator's own path")?;
+
+    // The experiment as the tasks run it: a copy of the file (a later edit of it does not change
+    // a submitted experiment), or the preset, and every other flag as given.
+    let mut forwarded = forwarded_args();
+    if let Some(file) = &args.config {
+        let copy = scripts.join("experiment.yaml");
+        std::fs::copy(file, &copy)
+            .map_err(|e| InputError(format!("--config {}: cannot copy it: {e}", file.display())))?;
+        forwarded.push("--config".into());
+        forwarded.push(copy.display().to_string());
+    }
+    let n = s.shards;
+    let cpus = args.jobs;
+    let mut head = vec![
+        "#!/bin/bash".to_string(),
+        format!("# Array job of `orchestrator experiment`: task i runs shard i+1 of {n} into {}/shard-<i+1>.", dir.join(SHARDS_DIR).display()),
+        "# It assumes a shared filesystem: the binaries, the experiment and the results folder are at".into(),
+        "# the same paths on every node. Submitted again (`experiment … --slurm --resume`), each task".into(),
+        "# continues its shard: only trials without a record run.".into(),
+        format!("#SBATCH --job-name=lfc-{}", job_name(experiments)),
+        format!("#SBATCH --array=0-{}{}", n - 1, s.array_max.map(|k| format!("%{k}")).unwrap_or_default()),
+        format!("#SBATCH --cpus-per-task={cpus}"),
+        format!("#SBATCH --output={}/task-%a.out", scripts.display()),
+    ];
+    if let Some(p) = &s.partition {
+        head.push(format!("#SBATCH --partition={p}"));
+    }
+    let array = format!(
+        "{}\nset -euo pipefail\ncd {}\n: \"${{SLURM_ARRAY_TASK_ID:?submit this script with sbatch, as an array job}}\"\n# The shard count is the one the experiment was split into (SLURM_ARRAY_TASK_COUNT when the\n# whole array runs; a task submitted again on its own still runs its own shard of {n}).\nN={n}\nif [ \"${{SLURM_ARRAY_TASK_COUNT:-$N}}\" != \"$N\" ]; then echo \"note: SLURM_ARRAY_TASK_COUNT is ${{SLURM_ARRAY_TASK_COUNT}}; running shard $((SLURM_ARRAY_TASK_ID + 1)) of $N\" >&2; fi\nI=$((SLURM_ARRAY_TASK_ID + 1))\nexec {} {} --shard \"$I/$N\" --out {}/shard-\"$I\" --resume\n",
+        head.join("\n"),
+        quote(&cwd.display().to_string()),
+        quote(&exe.display().to_string()),
+        forwarded.iter().map(|a| quote(a)).collect::<Vec<_>>().join(" "),
+        quote(&dir.join(SHARDS_DIR).display().to_string()),
+    );
+    let shard_dirs: Vec<String> = (1..=n)
+        .map(|i| quote(&shard_dir(&dir, i).display().to_string()))
+        .collect();
+    let mut merge_head = vec![
+        "#!/bin/bash".to_string(),
+        format!("# Merge job: after every task of the array succeeded, the {n} shards into {} (shared filesystem assumed).", dir.display()),
+        format!("#SBATCH --job-name=lfc-{}-merge", job_name(experiments)),
+        "#SBATCH --cpus-per-task=1".into(),
+        format!("#SBATCH --output={}/merge.out", scripts.display()),
+    ];
+    if let Some(p) = &s.partition {
+        merge_head.push(format!("#SBATCH --partition={p}"));
+    }
+    let merge = format!(
+        "{}\nset -euo pipefail\ncd {}\nexec {} merge {} --out {} --overwrite\n",
+        merge_head.join("\n"),
+        quote(&cwd.display().to_string()),
+        quote(&exe.display().to_string()),
+        shard_dirs.join(" "),
+        quote(&dir.display().to_string()),
+    );
+    let array_path = scripts.join("array.sh");
+    let merge_path = scripts.join("merge.sh");
+    write_script(&array_path, &array)?;
+    write_script(&merge_path, &merge)?;
+    crate::outln!(
+        "wrote {} and {}",
+        array_path.display(),
+        merge_path.display()
+    )?;
+    let Some(sbatch) = sbatch else {
+        crate::outln!(
+            "--dry-run: submit them with\n  ID=$(sbatch --parsable {})\n  sbatch --parsable --dependency=afterok:${{ID%%;*}} {}",
+            array_path.display(),
+            merge_path.display()
+        )?;
+        return Ok(());
+    };
+    if let Some(old) = &old {
+        // The merge job of the earlier submission waits on an array that failed: it never runs.
+        if let Some(scancel) = on_path("scancel") {
+            let _ = Command::new(scancel).arg(&old.merge_job).status();
+        }
+    }
+    let array_job = run_sbatch(&sbatch, &[array_path.display().to_string()])?;
+    let merge_job = run_sbatch(
+        &sbatch,
+        &[
+            format!("--dependency=afterok:{array_job}"),
+            merge_path.display().to_string(),
+        ],
+    )?;
+    let jobs = Jobs {
+        array_job: array_job.clone(),
+        merge_job: merge_job.clone(),
+        shards: n,
+    };
+    std::fs::write(
+        scripts.join("jobs.json"),
+        serde_json::to_string_pretty(&jobs)?,
+    )
+    .with_context(|| format!("writing {}", scripts.join("jobs.json").display()))?;
+    crate::outln!(
+        "submitted the array job {array_job} ({n} shards) and the merge job {merge_job} (after every shard succeeded)\nfollow them with `orchestrator status {}` or `squeue -j {array_job},{merge_job}`; the merged results will be in {}",
+        dir.display(),
+        dir.display()
+    )?;
+    Ok(())
+}
+
+/// `sbatch --parsable ARGS`: the job id it prints.
+fn run_sbatch(sbatch: &Path, args: &[String]) -> Result<String> {
+    let out = Command::new(sbatch)
+        .arg("--parsable")
+        .args(args)
+        .output()
+        .with_context(|| format!("running {}", sbatch.display()))?;
+    if !out.status.success() {
+        anyhow::bail!(
+            "sbatch {} failed ({}): {}",
+            args.join(" "),
+            out.status,
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    // `--parsable` prints `id` or `id;cluster`.
+    let id = text
+        .trim()
+        .split(';')
+        .next()
+        .unwrap_or_default()
+        .to_string();
+    if id.is_empty() || !id.chars().all(|c| c.is_ascii_digit()) {
+        anyhow::bail!("sbatch printed no job id: {}", text.trim());
+    }
+    Ok(id)
+}
+
+/// The command line of this `experiment` invocation without what `--slurm` decides itself
+/// (`--slurm`, `--partition`, `--array-max`, `--shards`, `--dry-run`, `--out`, `--resume`,
+/// `--overwrite`, `--config`, `--shard`): every other flag reaches the tasks as given.
+fn forwarded_args() -> Vec<String> {
+    const WITH_VALUE: &[&str] = &[
+        "--partition",
+        "--array-max",
+        "--shards",
+        "--out",
+        "--config",
+        "--shard",
+    ];
+    const ALONE: &[&str] = &["--slurm", "--dry-run", "--resume", "--overwrite"];
+    let mut out = Vec::new();
+    let mut args = std::env::args().skip(1).peekable();
+    while let Some(a) = args.next() {
+        let name = a.split('=').next().unwrap_or_default();
+        if ALONE.contains(&a.as_str()) {
+            continue;
+        }
+        if WITH_VALUE.contains(&name) {
+            if !a.contains('=') {
+                args.next();
+            }
+            continue;
+        }
+        out.push(a);
+    }
+    out
+}
+
+/// A name for the jobs: the experiments' names.
+fn job_name(experiments: &[Experiment]) -> String {
+    experiments
+        .iter()
+        .map(|e| e.name.as_str())
+        .collect::<Vec<_>>()
+        .join("+")
+}
+
+/// `s` as one word of a POSIX shell.
+fn quote(s: &str) -> String {
+    if !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "/._-=+:,%".contains(c))
+    {
+        return s.to_string();
+    }
+    format!("'{}'", s.replace('\'', "'\\''"))
+}
+
+fn write_script(path: &Path, text: &str) -> Result<()> {
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+    std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o755))
+        .with_context(|| format!("making {} executable", path.display()))
+}

@@ -1,0 +1,521 @@
+//! Researchers' own experiments from a file, split into shards: the shards merged are exactly the
+//! unsharded run; merge refuses a missing or stopped shard naming the missing (arm, trial) pairs,
+//! and shards of another configuration; `--resume` runs only the missing trials; `status` tells
+//! done, running, stopped and missing; bad files and flags exit 2 naming the key and line.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use orchestrator::ipc::find_binary;
+
+fn orchestrator() -> Command {
+    Command::new(find_binary("orchestrator").expect("orchestrator binary"))
+}
+
+/// Run to completion; (exit code, stdout, stderr).
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = orchestrator()
+        .arg("--quiet")
+        .args(args)
+        .env_remove(orchestrator::runner::PAUSE_ENV)
+        .output()
+        .expect("run the orchestrator");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn ok(args: &[&str]) -> String {
+    let (code, out, err) = run(args);
+    assert_eq!(code, 0, "{args:?}:\n{err}");
+    out
+}
+
+fn input_error(args: &[&str], needles: &[&str]) -> String {
+    let (code, _, err) = run(args);
+    assert_eq!(code, 2, "{args:?}: exit {code}:\n{err}");
+    let last = err.lines().last().unwrap_or_default();
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(last.contains(n), "{args:?}: {last:?} does not say {n:?}");
+    }
+    last.to_string()
+}
+
+/// A small sweep: 2 arms (λ = 0, 0.5) × 3 trials, K = 3, 3 training and 3 test tasks.
+const SMALL: &str = "# a small sweep for the tests\nname: small\ntrials: 3\noptions:\n  iterations: 3\n  train: 3\n  test: 3\n  seed: 40\nsweep:\n  lambda: [0, 0.5]\n";
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).expect("write");
+    p
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+#[test]
+fn shards_merged_are_the_unsharded_run_and_merge_refuses_what_is_missing_or_other() {
+    let dir = lfc_tests::fresh_dir("shards", "merge");
+    let file = write(&dir, "small.yaml", SMALL);
+    let whole = dir.join("whole");
+    ok(&[
+        "experiment",
+        "--config",
+        s(&file),
+        "--jobs",
+        "1",
+        "--out",
+        s(&whole),
+    ]);
+    let shard = |i: usize| dir.join(format!("shard-{i}"));
+    for i in 1..=3 {
+        let spec = format!("{i}/3");
+        ok(&[
+            "experiment",
+            "--config",
+            s(&file),
+            "--shard",
+            &spec,
+            "--jobs",
+            "2",
+            "--out",
+            s(&shard(i)),
+        ]);
+        // a fixed share: 6 pairs, 2 each
+        assert_eq!(
+            lfc_tests::files_under(&shard(i).join("trials")).len(),
+            2,
+            "shard {i}"
+        );
+    }
+    let merged = dir.join("merged");
+    let out = ok(&[
+        "merge",
+        s(&shard(1)),
+        s(&shard(2)),
+        s(&shard(3)),
+        "--out",
+        s(&merged),
+    ]);
+    assert!(out.contains("merged 6 trials"), "{out}");
+    assert!(out.contains("lambda=0.5"), "the table is printed: {out}");
+    lfc_tests::assert_merged_equals_whole(&merged, &whole);
+
+    // A shard not given: refused, naming its pairs and the shard.
+    let e = input_error(
+        &[
+            "merge",
+            s(&shard(1)),
+            s(&shard(3)),
+            "--out",
+            s(&dir.join("m2")),
+        ],
+        &[
+            "2 of the 6",
+            "(small, lambda=0, trial 1)",
+            "(small, lambda=0.5, trial 1)",
+            "shard 2/3 not given",
+        ],
+    );
+    assert!(!e.contains("trial 0)"), "only the missing pairs: {e}");
+    // A shard of another configuration (K = 2): refused, naming both folders.
+    let other = write(
+        &dir,
+        "other.yaml",
+        &SMALL.replace("iterations: 3", "iterations: 2"),
+    );
+    let odd = dir.join("odd");
+    ok(&[
+        "experiment",
+        "--config",
+        s(&other),
+        "--shard",
+        "2/3",
+        "--out",
+        s(&odd),
+    ]);
+    input_error(
+        &[
+            "merge",
+            s(&shard(1)),
+            s(&odd),
+            s(&shard(3)),
+            "--out",
+            s(&dir.join("m3")),
+        ],
+        &[
+            "different experiment configurations",
+            "arm lambda=0",
+            "shard-1",
+            "odd",
+        ],
+    );
+    // The same folder twice, and the same shard twice.
+    input_error(
+        &[
+            "merge",
+            s(&shard(1)),
+            s(&shard(1)),
+            "--out",
+            s(&dir.join("m4")),
+        ],
+        &["given twice"],
+    );
+    let copy = dir.join("copy-of-1");
+    let copied = Command::new("cp")
+        .arg("-r")
+        .arg(shard(1))
+        .arg(&copy)
+        .status();
+    assert!(copied.is_ok_and(|s| s.success()));
+    input_error(
+        &["merge", s(&shard(1)), s(&copy), "--out", s(&dir.join("m4"))],
+        &["both shard 1/3"],
+    );
+    // Merging into one of the inputs.
+    input_error(
+        &["merge", s(&shard(1)), "--out", s(&shard(1)), "--overwrite"],
+        &["one of the folders"],
+    );
+    // Resuming a shard with another file is refused.
+    input_error(
+        &[
+            "experiment",
+            "--config",
+            s(&other),
+            "--shard",
+            "1/3",
+            "--out",
+            s(&shard(1)),
+            "--resume",
+        ],
+        &["differs", "arm lambda=0"],
+    );
+    input_error(
+        &[
+            "experiment",
+            "--config",
+            s(&file),
+            "--shard",
+            "2/3",
+            "--out",
+            s(&shard(1)),
+            "--resume",
+        ],
+        &["holds shard 1/3, not shard 2/3"],
+    );
+    let status = ok(&["status", s(&shard(2))]);
+    assert!(
+        status.contains("shard 2/3") && status.contains("done"),
+        "{status}"
+    );
+}
+
+/// Wait until a file named `paused-*` is in `dir`; its path.
+fn wait_for_pause(dir: &Path, child: &mut std::process::Child) -> PathBuf {
+    let started = Instant::now();
+    loop {
+        if let Ok(entries) = std::fs::read_dir(dir) {
+            if let Some(p) = entries.flatten().map(|e| e.path()).find(|p| {
+                p.file_name()
+                    .is_some_and(|n| n.to_string_lossy().starts_with("paused-"))
+            }) {
+                return p;
+            }
+        }
+        if let Ok(Some(st)) = child.try_wait() {
+            panic!("the shard ended before it paused: {st}");
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "no pause in {}",
+            dir.display()
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn a_killed_shard_leaves_merge_refusing_and_resume_runs_only_its_missing_trials() {
+    let dir = lfc_tests::fresh_dir("shards", "resume");
+    let file = write(&dir, "small.yaml", SMALL);
+    let whole = dir.join("whole");
+    ok(&[
+        "experiment",
+        "--config",
+        s(&file),
+        "--jobs",
+        "1",
+        "--out",
+        s(&whole),
+    ]);
+    let shard = |i: usize| dir.join(format!("shard-{i}"));
+    for i in [1, 3] {
+        let spec = format!("{i}/3");
+        ok(&[
+            "experiment",
+            "--config",
+            s(&file),
+            "--shard",
+            &spec,
+            "--out",
+            s(&shard(i)),
+        ]);
+    }
+    // Shard 2 pauses after the last iteration of each trial (saved, not yet recorded): its
+    // first trial is let go, the second killed there.
+    let mut child = orchestrator()
+        .args([
+            "--quiet",
+            "experiment",
+            "--config",
+            s(&file),
+            "--shard",
+            "2/3",
+            "--jobs",
+            "1",
+            "--out",
+            s(&shard(2)),
+        ])
+        .env(orchestrator::runner::PAUSE_ENV, "3")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start shard 2");
+    let first = wait_for_pause(&shard(2), &mut child);
+    let status = ok(&["status", s(&shard(2))]);
+    assert!(status.contains("running, 0 of 2"), "{status}");
+    std::fs::remove_file(&first).expect("let the first trial go");
+    let second = loop {
+        let p = wait_for_pause(&shard(2), &mut child);
+        if p != first {
+            break p;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    child.kill().expect("kill shard 2");
+    child.wait().expect("reap");
+    let _ = std::fs::remove_file(&second);
+    let records = lfc_tests::files_under(&shard(2).join("trials"));
+    assert_eq!(records.len(), 1, "{records:?}");
+    let record = shard(2).join("trials").join(&records[0]);
+    let written = std::fs::metadata(&record)
+        .and_then(|m| m.modified())
+        .expect("mtime");
+
+    let status = ok(&["status", s(&shard(2))]);
+    assert!(status.contains("stopped with 1 of 2"), "{status}");
+    let merged = dir.join("merged");
+    input_error(
+        &[
+            "merge",
+            s(&shard(1)),
+            s(&shard(2)),
+            s(&shard(3)),
+            "--out",
+            s(&merged),
+        ],
+        &[
+            "1 of the 6",
+            "shard 2/3",
+            "has 1 of its 2 trials finished",
+            "--resume",
+        ],
+    );
+    std::thread::sleep(Duration::from_millis(20));
+    ok(&[
+        "experiment",
+        "--config",
+        s(&file),
+        "--shard",
+        "2/3",
+        "--out",
+        s(&shard(2)),
+        "--resume",
+    ]);
+    assert_eq!(
+        std::fs::metadata(&record)
+            .and_then(|m| m.modified())
+            .expect("mtime"),
+        written,
+        "the finished trial is not run again"
+    );
+    ok(&[
+        "merge",
+        s(&shard(1)),
+        s(&shard(2)),
+        s(&shard(3)),
+        "--out",
+        s(&merged),
+    ]);
+    lfc_tests::assert_merged_equals_whole(&merged, &whole);
+    // A merged folder is not merged over without --overwrite.
+    input_error(
+        &[
+            "merge",
+            s(&shard(1)),
+            s(&shard(2)),
+            s(&shard(3)),
+            "--out",
+            s(&merged),
+        ],
+        &["holds the results", "--overwrite"],
+    );
+}
+
+#[test]
+fn bad_experiment_files_and_flags_exit_2_naming_what_is_wrong() {
+    let dir = lfc_tests::fresh_dir("shards", "bad");
+    let bad = |name: &str, text: &str| write(&dir, name, text);
+    let f = bad(
+        "key.yaml",
+        "name: x\narms:\n  - name: a\n    options:\n      lamda: 0.5\n",
+    );
+    input_error(
+        &["experiment", "--config", s(&f)],
+        &["key.yaml", "lamda", "line 5", "`lambda`"],
+    );
+    let f = bad(
+        "value.yaml",
+        "name: x\narms:\n  - name: a\n    options: {user: robot}\n",
+    );
+    input_error(
+        &["experiment", "--config", s(&f)],
+        &["robot", "line 4", "optimal", "uniform"],
+    );
+    let f = bad("dup.yaml", "name: x\narms: [{name: a}, {name: a}]\n");
+    input_error(&["experiment", "--config", s(&f)], &["`a` is given twice"]);
+    let f = bad("empty.yaml", "name: x\nsweep:\n  epsilon: []\n");
+    input_error(
+        &["experiment", "--config", s(&f)],
+        &["sweep.epsilon", "empty list", "line 3"],
+    );
+    input_error(
+        &["experiment", "--config", s(&dir.join("none.yaml"))],
+        &["none.yaml", "cannot read"],
+    );
+    for shard in ["0/2", "3/2", "a/b"] {
+        input_error(
+            &["experiment", "--preset", "exp1", "--shard", shard],
+            &["--shard", "I/N"],
+        );
+    }
+    input_error(
+        &["experiment", "--preset", "exp9"],
+        &["exp1, exp2, exp3 or all"],
+    );
+    let (code, _, err) = {
+        let out = orchestrator()
+            .args([
+                "--quiet",
+                "experiment",
+                "--preset",
+                "exp1",
+                "--slurm",
+                "--out",
+                s(&dir.join("s")),
+            ])
+            .env("PATH", "/nonexistent")
+            .output()
+            .expect("run");
+        (
+            out.status.code(),
+            (),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("`sbatch` is not on the PATH") && err.contains("--dry-run"),
+        "{err}"
+    );
+    input_error(&["status", s(&dir)], &["no experiment here"]);
+}
+
+#[test]
+fn a_dry_run_writes_an_array_job_of_shards_and_a_merge_after_it() {
+    let dir = lfc_tests::fresh_dir("shards", "dry");
+    let file = write(&dir, "small.yaml", SMALL);
+    let out = dir.join("cluster");
+    let text = ok(&[
+        "experiment",
+        "--config",
+        s(&file),
+        "--slurm",
+        "--dry-run",
+        "--shards",
+        "3",
+        "--array-max",
+        "2",
+        "--partition",
+        "short",
+        "--jobs",
+        "1",
+        "--iterations",
+        "2",
+        "--out",
+        s(&out),
+    ]);
+    assert!(text.contains("afterok"), "{text}");
+    let array = std::fs::read_to_string(out.join("slurm/array.sh")).expect("array.sh");
+    for needle in [
+        "#SBATCH --array=0-2%2",
+        "#SBATCH --partition=short",
+        "#SBATCH --cpus-per-task=1",
+        "SLURM_ARRAY_TASK_ID",
+        "SLURM_ARRAY_TASK_COUNT",
+        "--shard \"$I/$N\"",
+        "--resume",
+        "--iterations 2",
+        "shared filesystem",
+    ] {
+        assert!(
+            array.contains(needle),
+            "array.sh lacks {needle:?}:\n{array}"
+        );
+    }
+    let exec = array
+        .lines()
+        .find(|l| l.starts_with("exec "))
+        .unwrap_or_default();
+    assert!(
+        !exec.contains("--dry-run") && !exec.contains("--slurm") && !exec.contains("--shards"),
+        "{exec}"
+    );
+    // The tasks run a copy of the file: editing the original changes nothing submitted.
+    assert!(
+        array.contains(&format!(
+            "--config {}",
+            out.canonicalize()
+                .unwrap()
+                .join("slurm/experiment.yaml")
+                .display()
+        )),
+        "{array}"
+    );
+    let merge = std::fs::read_to_string(out.join("slurm/merge.sh")).expect("merge.sh");
+    assert!(
+        merge.contains(" merge ")
+            && merge.contains("shards/shard-3")
+            && merge.contains("--partition=short"),
+        "{merge}"
+    );
+    // Submitted already (scripts there): a second --slurm into it is refused without --resume.
+    input_error(
+        &[
+            "experiment",
+            "--config",
+            s(&file),
+            "--slurm",
+            "--dry-run",
+            "--out",
+            s(&out),
+        ],
+        &["submitted to Slurm already", "--resume"],
+    );
+}
