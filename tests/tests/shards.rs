@@ -519,3 +519,20 @@ fn a_dry_run_writes_an_array_job_of_shards_and_a_merge_after_it() {
         &["submitted to Slurm already", "--resume"],
     );
 }
+
+#[test]
+fn the_example_file_of_the_docs_is_a_valid_experiment() {
+    let path = lfc_tests::workspace_root().join("docs/EXPERIMENTS.md");
+    let text = std::fs::read_to_string(&path).expect("docs/EXPERIMENTS.md");
+    let yaml = text
+        .split("```yaml\n")
+        .nth(1)
+        .and_then(|t| t.split("```").next())
+        .expect("a yaml block");
+    let exp =
+        orchestrator::experiment_file::parse(yaml, "docs/EXPERIMENTS.md", &Default::default())
+            .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!((exp.arms.len(), exp.trials), (8, 40));
+    assert_eq!(exp.arms[0].name, "epsilon=0.3_lambda=0");
+    assert_eq!(exp.arms[0].config.downsample, 4);
+}

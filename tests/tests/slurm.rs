@@ -1,0 +1,278 @@
+//! A real Slurm: a one-node cluster (`scripts/slurm-one-node.sh`, Debian's slurm-wlm and munge)
+//! runs a small sharded experiment submitted with `experiment --slurm`: one array task is killed
+//! with `scancel`, which leaves the merge job waiting and `merge` refusing; `--slurm --resume`
+//! submits again, and the merged result equals the same experiment run unsharded.
+//!
+//! Without `sbatch` (or without root to start the cluster) the test skips with a message, except
+//! under `CI=true`, where that is a failure (`.ci/run` installs the packages).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use orchestrator::ipc::find_binary;
+
+fn orchestrator() -> Command {
+    Command::new(find_binary("orchestrator").expect("orchestrator binary"))
+}
+
+fn under_ci() -> bool {
+    std::env::var("CI").as_deref() == Ok("true")
+}
+
+fn skip(why: &str) {
+    assert!(!under_ci(), "CI=true: {why}");
+    eprintln!("skipping the Slurm test: {why}");
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+fn output(cmd: &str, args: &[&str]) -> String {
+    let out = Command::new(cmd)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("{cmd}: {e}"));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// The one-node cluster, stopped when the test ends if the test started it.
+struct Cluster {
+    script: PathBuf,
+    started: bool,
+}
+
+impl Drop for Cluster {
+    fn drop(&mut self) {
+        if self.started {
+            let _ = Command::new(&self.script).arg("stop").status();
+        }
+    }
+}
+
+fn cluster() -> Option<Cluster> {
+    let script = lfc_tests::workspace_root().join("scripts/slurm-one-node.sh");
+    if orchestrator::slurm::on_path("sbatch").is_none() {
+        skip("sbatch is not on the PATH (apt-get install slurm-wlm munge)");
+        return None;
+    }
+    let up = Command::new("sinfo")
+        .arg("-h")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if up {
+        return Some(Cluster {
+            script,
+            started: false,
+        });
+    }
+    // SAFETY: geteuid reads the process's effective user id; no memory is involved.
+    if unsafe { libc::geteuid() } != 0 {
+        skip("starting the one-node cluster needs root");
+        return None;
+    }
+    let status = Command::new(&script).arg("start").status();
+    assert!(
+        status.as_ref().is_ok_and(|s| s.success()),
+        "{} start: {status:?}",
+        script.display()
+    );
+    Some(Cluster {
+        script,
+        started: true,
+    })
+}
+
+/// The jobs `squeue` lists of `id` (array tasks as `id_task`), with their states.
+fn queued(ids: &str) -> String {
+    output("squeue", &["-h", "-j", ids, "-o", "%i %T %r"])
+        .trim()
+        .to_string()
+}
+
+fn wait_until(what: &str, limit: Duration, mut done: impl FnMut() -> bool) {
+    let started = Instant::now();
+    while !done() {
+        assert!(
+            started.elapsed() < limit,
+            "{what}: not within {limit:?}; squeue:\n{}",
+            output("squeue", &[])
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// Pause markers (`paused-<stem>`) in `dir`.
+fn markers(dir: &Path) -> Vec<PathBuf> {
+    std::fs::read_dir(dir)
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.path())
+                .filter(|p| {
+                    p.file_name()
+                        .is_some_and(|n| n.to_string_lossy().starts_with("paused-"))
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+fn jobs(dir: &Path) -> orchestrator::slurm::Jobs {
+    orchestrator::slurm::read_jobs(dir).expect("slurm/jobs.json")
+}
+
+/// Two arms (λ = 0, 0.5) × 2 trials, K = 3: four (arm, trial) pairs, two per shard.
+const SMALL: &str = "name: onslurm\ntrials: 2\noptions: {iterations: 3, train: 3, test: 3, seed: 60}\nsweep:\n  lambda: [0, 0.5]\n";
+
+#[test]
+fn a_sharded_experiment_on_slurm_survives_a_scancel_and_merges_to_the_unsharded_run() {
+    let Some(_cluster) = cluster() else { return };
+    let dir = lfc_tests::fresh_dir("slurm", "exp");
+    let file = dir.join("small.yaml");
+    std::fs::write(&file, SMALL).expect("write");
+    let whole = dir.join("whole");
+    let st = orchestrator()
+        .args([
+            "--quiet",
+            "experiment",
+            "--config",
+            s(&file),
+            "--jobs",
+            "1",
+            "--out",
+            s(&whole),
+        ])
+        .stdout(Stdio::null())
+        .status()
+        .expect("the unsharded run");
+    assert!(st.success());
+
+    let out = dir.join("cluster");
+    let submit = |resume: bool, pause: bool| {
+        let mut cmd = orchestrator();
+        cmd.args([
+            "--quiet",
+            "experiment",
+            "--config",
+            s(&file),
+            "--slurm",
+            "--shards",
+            "2",
+            "--jobs",
+            "1",
+            "--out",
+            s(&out),
+        ]);
+        if resume {
+            cmd.arg("--resume");
+        }
+        // sbatch hands the submitter's environment to the jobs: every trial then pauses after
+        // its last iteration, before its record is written, until the test lets it go.
+        if pause {
+            cmd.env(orchestrator::runner::PAUSE_ENV, "3");
+        } else {
+            cmd.env_remove(orchestrator::runner::PAUSE_ENV);
+        }
+        let o = cmd.output().expect("submit");
+        let text = String::from_utf8_lossy(&o.stdout).into_owned();
+        assert!(
+            o.status.success(),
+            "submit: {}\n{text}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(
+            text.contains("submitted the array job") && text.contains("orchestrator status"),
+            "{text}"
+        );
+    };
+    submit(false, true);
+    let first = jobs(&out);
+    let shard = |i: usize| orchestrator::slurm::shard_dir(&out, i);
+    // Shard 1 is let through; shard 2 is cancelled at its first pause.
+    let mut cancelled = false;
+    wait_until("the array to end", Duration::from_secs(180), || {
+        for m in markers(&shard(1)) {
+            let _ = std::fs::remove_file(m);
+        }
+        if !cancelled && !markers(&shard(2)).is_empty() {
+            let task = format!("{}_1", first.array_job);
+            let st = Command::new("scancel").arg(&task).status();
+            assert!(st.is_ok_and(|s| s.success()), "scancel {task}");
+            cancelled = true;
+        }
+        cancelled && queued(&first.array_job).is_empty()
+    });
+    for m in markers(&shard(2)) {
+        let _ = std::fs::remove_file(m);
+    }
+    // The merge job never runs after a failed array; merge by hand refuses, naming what is missing.
+    let q = queued(&first.merge_job);
+    assert!(q.is_empty() || q.contains("PENDING"), "merge job: {q}");
+    assert!(!out.join("summary.json").exists(), "nothing merged");
+    let o = orchestrator()
+        .args([
+            "--quiet",
+            "merge",
+            s(&shard(1)),
+            s(&shard(2)),
+            "--out",
+            s(&dir.join("m")),
+        ])
+        .output()
+        .expect("merge");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("2 of the 4")
+            && err.contains("(onslurm, lambda=0, trial 1)")
+            && err.contains("shard 2/2"),
+        "{err}"
+    );
+    let status = String::from_utf8_lossy(
+        &orchestrator()
+            .args(["status", s(&out)])
+            .output()
+            .expect("status")
+            .stdout,
+    )
+    .into_owned();
+    assert!(
+        status.contains("1 done")
+            && status.contains("1 stopped")
+            && status.contains("merged: not yet"),
+        "{status}"
+    );
+
+    // Submitted again: the tasks continue their shards, and the merge runs.
+    submit(true, false);
+    let second = jobs(&out);
+    assert_ne!(second.array_job, first.array_job);
+    wait_until("the merge", Duration::from_secs(180), || {
+        queued(&format!("{},{}", second.array_job, second.merge_job)).is_empty()
+    });
+    assert!(
+        queued(&first.merge_job).is_empty(),
+        "the stale merge job is cancelled"
+    );
+    let log = std::fs::read_to_string(out.join("slurm/merge.out")).unwrap_or_default();
+    assert!(
+        out.join("summary.json").exists(),
+        "merged; merge.out:\n{log}"
+    );
+    lfc_tests::assert_merged_equals_whole(&out, &whole);
+    let status = String::from_utf8_lossy(
+        &orchestrator()
+            .args(["status", s(&out)])
+            .output()
+            .expect("status")
+            .stdout,
+    )
+    .into_owned();
+    assert!(
+        status.contains("2 done") && status.contains("merged: yes"),
+        "{status}"
+    );
+}
