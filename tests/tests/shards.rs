@@ -536,3 +536,42 @@ fn the_example_file_of_the_docs_is_a_valid_experiment() {
     assert_eq!(exp.arms[0].name, "epsilon=0.3_lambda=0");
     assert_eq!(exp.arms[0].config.downsample, 4);
 }
+
+#[test]
+fn flags_given_override_the_files_shared_options_and_arms_override_flags() {
+    let dir = lfc_tests::fresh_dir("shards", "layers");
+    let file = write(
+        &dir,
+        "layers.yaml",
+        "name: layers\ntrials: 1\noptions: {iterations: 3, train: 3, test: 1, lambda: 0.2}\narms:\n  - {name: own, options: {train: 2}}\n  - {name: shared}\n",
+    );
+    let out = dir.join("out");
+    ok(&[
+        "experiment",
+        "--config",
+        s(&file),
+        "--iterations",
+        "1",
+        "--train",
+        "4",
+        "--in-process",
+        "--out",
+        s(&out),
+    ]);
+    let text = std::fs::read_to_string(out.join("config.json")).expect("config.json");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let arm = |i: usize| v["experiments"][0]["arms"][i]["config"].clone();
+    // --iterations and --train given: over the file's; the arm's train over --train; λ untouched.
+    assert_eq!(
+        (arm(0)["iterations"].as_u64(), arm(0)["train"].as_u64()),
+        (Some(1), Some(2))
+    );
+    assert_eq!(
+        (arm(1)["iterations"].as_u64(), arm(1)["train"].as_u64()),
+        (Some(1), Some(4))
+    );
+    assert_eq!(
+        (arm(1)["test"].as_u64(), arm(1)["lambda"].as_f64()),
+        (Some(1), Some(0.2))
+    );
+}

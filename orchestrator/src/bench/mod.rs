@@ -77,6 +77,15 @@ pub fn run(opts: &Options) -> Result<()> {
             "paper reproduction: 3 experiments, 168 trials, --jobs 2",
             &[started.elapsed()],
         ));
+        // `orchestrator merge` of its 168 trials (the folder as one shard covering all), without
+        // the figures: records, rows, files and the summary.
+        let merged = opts.out.join("reproduction-merged");
+        let timed = Instant::now();
+        crate::merge::merge(std::slice::from_ref(&dir), &merged, true)?;
+        rows.push(
+            Row::timing("merge of 168 trials (no figures)", &[timed.elapsed()])
+                .against("target < 1 s", 1000.0),
+        );
     }
     print_table(&rows)?;
     std::fs::create_dir_all(&opts.out)

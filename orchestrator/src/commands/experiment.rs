@@ -47,9 +47,10 @@ pub struct ExperimentArgs {
     /// file's shared options; the arms' own options override them.
     #[arg(skip)]
     pub given: Vec<String>,
-    /// Options of `run` shared by every arm (map, iterations, test tasks, constraints, ε, seed of
-    /// trial 0, timeout, `--in-process`, `--out`, …); a file's or a preset's arms set their own
-    /// on top (for the presets: λ, method, user and training tasks).
+    /// Options of `run` for every arm (map, iterations, test tasks, constraints, ε, seed of
+    /// trial 0, timeout, `--in-process`, `--out`, …): a flag given here overrides the file's
+    /// shared `options`, and each arm's own options override it (for the presets: λ in exp1, the
+    /// method in exp2, the user in exp3).
     #[command(flatten)]
     pub base: RunArgs,
 }
