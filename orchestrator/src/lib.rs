@@ -26,10 +26,12 @@ mod weights;
 pub use config::{TrialConfig, UserSpec};
 pub use exit::{report, ProcessError, EXIT_INPUT, EXIT_PROCESS};
 pub use experiment::{run_experiment, summarise, Experiment, RunOptions};
-pub use experiment_file::{given_options, load as load_experiment, parse as parse_experiment, preset};
-pub use merge::{merge, Merged};
+pub use experiment_file::{
+    given_options, load as load_experiment, parse as parse_experiment, preset,
+};
 pub use figures::DEFAULT_FONT;
 pub use ipc::{find_binary, Children};
+pub use merge::{merge, Merged};
 pub use ports::{LearnerPort, PlannerPort};
 pub use results::{load_state_file, OutDir, TrialKey};
 pub use runner::{run_in_process, run_over_ipc, start_state, World, PAUSE_ENV};

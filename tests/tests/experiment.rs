@@ -1,18 +1,10 @@
 //! Experiments are reproducible (the same numbers with one or two trials at a time), figures are
 //! drawn from saved results, and a user process given by command line runs a whole trial.
 
-<<<<<<< HEAD
 use orchestrator::OutDir;
-use orchestrator::{preset, run_experiment, summarise, RunOptions};
+use orchestrator::{preset as preset_with, run_experiment, summarise, Experiment, RunOptions};
 use orchestrator::{run_over_ipc, start_state, World};
 use orchestrator::{TrialConfig, UserSpec};
-=======
-use orchestrator::config::{TrialConfig, UserSpec};
-use orchestrator::experiment::{run_experiment, summarise, Experiment, RunOptions};
-use orchestrator::experiment_file::preset as preset_with;
-use orchestrator::results::OutDir;
-use orchestrator::runner::{run_over_ipc, start_state, World};
->>>>>>> 4ee27a2 (Experiments from YAML files (experiments/exp1-3.yaml are the presets, embedded), shards (--shard I/N), merge, status, --resume of missing trials only, and --slurm array + merge jobs)
 
 /// A preset with the shared options these tests use (K = 4, 4 test tasks, trial 0's seed 21).
 fn preset(name: &str, trials: usize) -> Experiment {

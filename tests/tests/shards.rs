@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use orchestrator::ipc::find_binary;
+use orchestrator::find_binary;
 
 fn orchestrator() -> Command {
     Command::new(find_binary("orchestrator").expect("orchestrator binary"))
@@ -18,7 +18,7 @@ fn run(args: &[&str]) -> (i32, String, String) {
     let out = orchestrator()
         .arg("--quiet")
         .args(args)
-        .env_remove(orchestrator::runner::PAUSE_ENV)
+        .env_remove(orchestrator::PAUSE_ENV)
         .output()
         .expect("run the orchestrator");
     (
@@ -282,7 +282,7 @@ fn a_killed_shard_leaves_merge_refusing_and_resume_runs_only_its_missing_trials(
             "--out",
             s(&shard(2)),
         ])
-        .env(orchestrator::runner::PAUSE_ENV, "3")
+        .env(orchestrator::PAUSE_ENV, "3")
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -529,9 +529,8 @@ fn the_example_file_of_the_docs_is_a_valid_experiment() {
         .nth(1)
         .and_then(|t| t.split("```").next())
         .expect("a yaml block");
-    let exp =
-        orchestrator::experiment_file::parse(yaml, "docs/EXPERIMENTS.md", &Default::default())
-            .unwrap_or_else(|e| panic!("{e}"));
+    let exp = orchestrator::parse_experiment(yaml, "docs/EXPERIMENTS.md", &Default::default())
+        .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!((exp.arms.len(), exp.trials), (8, 40));
     assert_eq!(exp.arms[0].name, "epsilon=0.3_lambda=0");
     assert_eq!(exp.arms[0].config.downsample, 4);

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use orchestrator::ipc::find_binary;
+use orchestrator::find_binary;
 
 fn orchestrator() -> Command {
     Command::new(find_binary("orchestrator").expect("orchestrator binary"))
@@ -53,7 +53,7 @@ impl Drop for Cluster {
 
 fn cluster() -> Option<Cluster> {
     let script = lfc_tests::workspace_root().join("scripts/slurm-one-node.sh");
-    if orchestrator::slurm::on_path("sbatch").is_none() {
+    if orchestrator::on_path("sbatch").is_none() {
         skip("sbatch is not on the PATH (apt-get install slurm-wlm munge)");
         return None;
     }
@@ -120,8 +120,8 @@ fn markers(dir: &Path) -> Vec<PathBuf> {
         .unwrap_or_default()
 }
 
-fn jobs(dir: &Path) -> orchestrator::slurm::Jobs {
-    orchestrator::slurm::read_jobs(dir).expect("slurm/jobs.json")
+fn jobs(dir: &Path) -> orchestrator::SlurmJobs {
+    orchestrator::read_jobs(dir).expect("slurm/jobs.json")
 }
 
 /// Two arms (λ = 0, 0.5) × 2 trials, K = 3: four (arm, trial) pairs, two per shard.
@@ -172,9 +172,9 @@ fn a_sharded_experiment_on_slurm_survives_a_scancel_and_merges_to_the_unsharded_
         // sbatch hands the submitter's environment to the jobs: every trial then pauses after
         // its last iteration, before its record is written, until the test lets it go.
         if pause {
-            cmd.env(orchestrator::runner::PAUSE_ENV, "3");
+            cmd.env(orchestrator::PAUSE_ENV, "3");
         } else {
-            cmd.env_remove(orchestrator::runner::PAUSE_ENV);
+            cmd.env_remove(orchestrator::PAUSE_ENV);
         }
         let o = cmd.output().expect("submit");
         let text = String::from_utf8_lossy(&o.stdout).into_owned();
@@ -190,7 +190,7 @@ fn a_sharded_experiment_on_slurm_survives_a_scancel_and_merges_to_the_unsharded_
     };
     submit(false, true);
     let first = jobs(&out);
-    let shard = |i: usize| orchestrator::slurm::shard_dir(&out, i);
+    let shard = |i: usize| orchestrator::shard_dir(&out, i);
     // Shard 1 is let through; shard 2 is cancelled at its first pause.
     let mut cancelled = false;
     wait_until("the array to end", Duration::from_secs(180), || {
