@@ -10,6 +10,11 @@
 //! not, the active set is corrected (violated constraints added, negative multipliers dropped) for
 //! a few rounds, and if that fails the raw answer is returned with
 //! [`SolveStatus::Approximate`]. Clarabel has no warm start: every push builds a new solver.
+//!
+//! With soft rows (`--slack C`, [`crate::Slack`]) the variables are `[d; ξ]`: each row reads
+//! `g_k·d − ξ_k ≤ b_k`, `ξ ≥ 0`, and the objective adds `C Σ ξ_k`. Polishing then knows three
+//! kinds of rows: active (equality, `0 ≤ μ_k ≤ C`), saturated (`ξ_k > 0`, `μ_k = C`, a constant
+//! term in the stationarity equations) and inactive.
 
 use std::time::Instant;
 
@@ -40,6 +45,8 @@ pub struct ClarabelQp {
     rows: Vec<ConstraintRow>,
     w: Vec<f64>,
     u: Vec<f64>,
+    /// The slack penalty `C` of soft rows (`--slack C`); `None`: the paper's hard rows.
+    slack: Option<f64>,
 }
 
 /// An exactly solved equality-constrained subproblem.
@@ -70,7 +77,15 @@ impl ClarabelQp {
             rows: Vec::new(),
             w: vec![1.0; n],
             u: vec![1.0; m],
+            slack: None,
         })
+    }
+
+    /// The same learner with soft correction rows: slack penalty `c` (`--slack C`, finite and
+    /// `> 0`, checked by [`crate::new_update_with_slack`]).
+    pub fn with_slack(mut self, c: f64) -> Self {
+        self.slack = Some(c);
+        self
     }
 
     fn fail(reason: String) -> LearnError {
@@ -109,13 +124,29 @@ impl ClarabelQp {
             );
         }
         tr.extend((0..n + m).map(|i| (k + i, i, -1.0)));
+        // soft rows: variables [d; ξ], g_k·d − ξ_k ≤ b_k and −ξ ≤ 0, objective + C Σ ξ_k
+        let xi = if self.slack.is_some() { k } else { 0 };
+        tr.extend((0..xi).map(|r| (r, n + m + r, -1.0)));
+        tr.extend((0..xi).map(|r| (k + n + m + r, n + m + r, -1.0)));
         let (ai, aj, av) = unzip3(tr);
-        let a = CscMatrix::new_from_triplets(k + n + m, n + m, ai, aj, av);
+        let a = CscMatrix::new_from_triplets(k + n + m + xi, n + m + xi, ai, aj, av);
         let mut b: Vec<f64> = rows.iter().map(|r| r.rhs).collect();
         b.extend(std::iter::repeat_n(1.0, n));
         b.extend(std::iter::repeat_n(0.0, m));
-        let q = vec![0.0; n + m];
-        let cones = [NonnegativeConeT(k + n + m)];
+        b.extend(std::iter::repeat_n(0.0, xi));
+        let mut q = vec![0.0; n + m];
+        q.extend(std::iter::repeat_n(self.slack.unwrap_or(0.0), xi));
+        let cones = [NonnegativeConeT(k + n + m + xi)];
+        let p_soft;
+        let p = if xi > 0 {
+            let mut tr = hessian_ww_upper(&self.shape, self.lambda);
+            tr.extend((0..m).map(|l| (n + l, n + l, 2.0)));
+            let (i, j, v) = unzip3(tr);
+            p_soft = CscMatrix::new_from_triplets(n + m + xi, n + m + xi, i, j, v);
+            &p_soft
+        } else {
+            &self.p
+        };
         let mut iterations = 0;
         let mut raw: Option<(Vec<f64>, usize)> = None;
         // tight tolerances first; if Clarabel stalls there, once more at its default ones
@@ -129,7 +160,7 @@ impl ClarabelQp {
                 .max_iter(300)
                 .build()
                 .map_err(|e| Self::fail(format!("bad settings: {e}")))?;
-            let mut solver = DefaultSolver::new(&self.p, &q, &a, &b, &cones, settings)
+            let mut solver = DefaultSolver::new(p, &q, &a, &b, &cones, settings)
                 .map_err(|e| Self::fail(format!("could not set up Clarabel: {e}")))?;
             solver.solve();
             let sol = &solver.solution;
@@ -179,7 +210,7 @@ impl ClarabelQp {
             ));
         };
         let mut w: Vec<f64> = x[..n].iter().map(|d| 1.0 + d).collect();
-        let mut u: Vec<f64> = x[n..].iter().map(|d| 1.0 + d).collect();
+        let mut u: Vec<f64> = x[n..n + m].iter().map(|d| 1.0 + d).collect();
         let status = SolveStatus::Approximate;
         w.iter_mut().for_each(|v| *v = v.max(0.0));
         u.iter_mut().for_each(|v| *v = v.max(1.0));
@@ -203,11 +234,16 @@ impl ClarabelQp {
         let n = self.shape.cells();
         let m = self.shape.primitives;
         let k = rows.len();
-        let mut act: Vec<bool> = (0..k).map(|i| z[i] > s[i]).collect();
+        // soft rows: saturated when ξ_k (the slack of ξ_k ≥ 0) exceeds its multiplier C − μ_k
+        let xs = k + n + m;
+        let mut sat: Vec<bool> = (0..k)
+            .map(|i| self.slack.is_some() && s[xs + i] > z[xs + i])
+            .collect();
+        let mut act: Vec<bool> = (0..k).map(|i| !sat[i] && z[i] > s[i]).collect();
         let mut fix_w: Vec<bool> = (0..n).map(|i| z[k + i] > s[k + i]).collect();
         let mut fix_u: Vec<bool> = (0..m).map(|l| z[k + n + l] > s[k + n + l]).collect();
         for _ in 0..POLISH_ROUNDS {
-            let eq = self.solve_equality(rows, &act, &fix_w, &fix_u)?;
+            let eq = self.solve_equality(rows, &act, &sat, &fix_w, &fix_u)?;
             let mscale = eq
                 .mu
                 .iter()
@@ -219,7 +255,18 @@ impl ClarabelQp {
             for (i, r) in rows.iter().enumerate() {
                 let v = r.dot(&eq.dw, &eq.du) - r.rhs;
                 let tol = POLISH_TOL * (1.0 + r.rhs.abs() + r.abs_dot(&eq.dw, &eq.du));
-                if !act[i] && v > tol {
+                if sat[i] {
+                    if v < -tol {
+                        // over-satisfied at μ = C: back to an equality
+                        sat[i] = false;
+                        act[i] = true;
+                        changed = true;
+                    }
+                } else if act[i] && self.slack.is_some_and(|c| eq.mu[i] > c + mtol) {
+                    act[i] = false;
+                    sat[i] = true;
+                    changed = true;
+                } else if !act[i] && v > tol {
                     act[i] = true;
                     changed = true;
                 } else if act[i] && eq.mu[i] < -mtol {
@@ -237,12 +284,14 @@ impl ClarabelQp {
         Ok(None)
     }
 
-    /// Solves `min ½ dᵀHd` s.t. `g_k·d = b_k` (k active), `d_j = −1` (fixed cells), `d_l = 0`
-    /// (fixed primitives) exactly (rows dependent on earlier active rows get multiplier 0).
+    /// Solves `min ½ dᵀHd + C Σ_{k saturated} g_k·d` s.t. `g_k·d = b_k` (k active), `d_j = −1`
+    /// (fixed cells), `d_l = 0` (fixed primitives) exactly (rows dependent on earlier active
+    /// rows get multiplier 0). Without slack no row is saturated.
     fn solve_equality(
         &self,
         rows: &[ConstraintRow],
         act: &[bool],
+        sat: &[bool],
         fix_w: &[bool],
         fix_u: &[bool],
     ) -> Result<EqSolution, LearnError> {
@@ -274,8 +323,10 @@ impl ClarabelQp {
             }
         }
         let active: Vec<usize> = (0..rows.len()).filter(|&i| act[i]).collect();
+        let saturated: Vec<usize> = (0..rows.len()).filter(|&i| sat[i]).collect();
+        let c_sat = self.slack.unwrap_or(0.0);
         let mut cols = vec![d0];
-        for &k in &active {
+        for &k in active.iter().chain(&saturated) {
             let mut c = vec![0.0; nf];
             for &(j, g) in &rows[k].env {
                 if idx[j] != usize::MAX {
@@ -284,17 +335,30 @@ impl ClarabelQp {
             }
             cols.push(c);
         }
-        let gf: Vec<Vec<f64>> = cols[1..].to_vec();
+        let na = active.len();
+        let gf: Vec<Vec<f64>> = cols[1..1 + na].to_vec();
         if nf > 0 {
             let f = SparseChol::from_upper_triplets(nf, &hff, None, false).map_err(Self::fail)?;
             debug_assert_eq!(f.n(), nf);
             f.solve_columns(&mut cols);
         }
-        let d0 = &cols[0];
-        let v = &cols[1..];
         // u part: H_uu = 2I on free primitives
         let gu = |k: usize, l: usize| if fix_u[l] { 0.0 } else { rows[k].motion[l] };
-        let na = active.len();
+        // the saturated rows' constant term −C Σ H⁻¹ g_s joins d0 (w part) and d0u (u part)
+        let mut d0u = vec![0.0; m];
+        if !saturated.is_empty() {
+            let (head, sat_cols) = cols.split_at_mut(1 + na);
+            for (col, &ks) in sat_cols.iter().zip(&saturated) {
+                for (d, x) in head[0].iter_mut().zip(col.iter()) {
+                    *d -= c_sat * x;
+                }
+                for (l, d) in d0u.iter_mut().enumerate() {
+                    *d -= c_sat * gu(ks, l) / 2.0;
+                }
+            }
+        }
+        let d0 = &cols[0];
+        let v = &cols[1..1 + na];
         // Schur complement S_ab = g_a,F · H_FF⁻¹ g_b,F, rhs_a = g_a,F·d0 − (b_a − g_a,B·d_B)
         let mut smat: Vec<Vec<f64>> = Vec::with_capacity(na);
         let mut rhs = Vec::with_capacity(na);
@@ -312,7 +376,10 @@ impl ClarabelQp {
                 .filter(|&&(j, _)| idx[j] == usize::MAX)
                 .map(|&(_, g)| -g)
                 .sum();
-            let g_d0: f64 = gf[a].iter().zip(d0).map(|(x, y)| x * y).sum();
+            let mut g_d0: f64 = gf[a].iter().zip(d0).map(|(x, y)| x * y).sum();
+            if !saturated.is_empty() {
+                g_d0 += (0..m).map(|l| gu(ka, l) * d0u[l]).sum::<f64>();
+            }
             rhs.push(g_d0 - (rows[ka].rhs - fixed_part));
         }
         // rows that depend linearly on earlier active rows are redundant here (multiplier 0);
@@ -332,23 +399,36 @@ impl ClarabelQp {
         }
         let du: Vec<f64> = (0..m)
             .map(|l| {
-                -mu_a
+                let d = -mu_a
                     .iter()
                     .zip(&active)
                     .map(|(mu, &k)| mu * gu(k, l))
                     .sum::<f64>()
-                    / 2.0
+                    / 2.0;
+                if saturated.is_empty() {
+                    d
+                } else {
+                    d + d0u[l]
+                }
             })
             .collect();
         let mut mu = vec![0.0; rows.len()];
         for (&k, &x) in active.iter().zip(&mu_a) {
             mu[k] = x;
         }
+        for &k in &saturated {
+            mu[k] = c_sat;
+        }
         // bound multipliers from stationarity: ν = (H d + Gᵀ μ) on the fixed variables
         let (hw, _) = crate::problem::hessian_mul(shape, lambda, &dw, &du);
         let mut gtw = vec![0.0; n];
         let mut gtu = vec![0.0; m];
-        for (&k, &x) in active.iter().zip(&mu_a) {
+        let sat_mu = vec![c_sat; saturated.len()];
+        for (&k, &x) in active
+            .iter()
+            .zip(&mu_a)
+            .chain(saturated.iter().zip(&sat_mu))
+        {
             for &(j, g) in &rows[k].env {
                 gtw[j] += x * g;
             }

@@ -25,6 +25,14 @@
 //! and the iteration continues. A new correction is one new working row: the previous active
 //! set and multipliers are the warm start.
 //!
+//! With soft rows (`--slack C`, [`crate::Slack`]) every correction row's multiplier is capped,
+//! `μ_k ≤ C`: a row whose multiplier reaches `C` joins the *saturated* set (violated by its
+//! slack `ξ_k ≥ 0`, its multiplier fixed at `C`, its contribution to `d` constant), a step is
+//! also limited by the entering row or an active row reaching `C`, and a saturated row found
+//! over-satisfied enters again with a decreasing multiplier. The dual objective still rises with
+//! every step, and the problem is never infeasible. Without slack every cap is `∞` and the
+//! method is exactly the one above.
+//!
 //! Termination is exact: the method stops only when the KKT conditions hold, verified
 //! explicitly at the end to a relative tolerance [`KKT_TOL`] = 1e-9: primal feasibility of every
 //! row and bound, `μ ≥ 0`, complementary slackness (active rows hold with equality) and
@@ -79,6 +87,8 @@ struct State {
     bound_of: HashMap<Kind, usize>,
     /// Active working rows, in the order of `chol`.
     active: Vec<usize>,
+    /// Working rows whose multiplier is at its cap `C` (soft rows only; never active).
+    saturated: Vec<usize>,
     /// Cholesky factor of `M_AA`.
     chol: Chol,
     /// Multiplier of every working row (0 when not active).
@@ -93,6 +103,7 @@ struct Mark {
     rows: usize,
     work: usize,
     active: Vec<usize>,
+    saturated: Vec<usize>,
     chol: Chol,
     mu: Vec<f64>,
 }
@@ -106,6 +117,8 @@ pub struct DualActiveSet {
     factor: SparseChol,
     /// `n` zeros, scratch space for the sparse solves.
     scratch: Vec<f64>,
+    /// The cap `C` of the correction rows' multipliers (`--slack C`); `None`: hard rows.
+    slack: Option<f64>,
     st: State,
 }
 
@@ -131,8 +144,16 @@ impl DualActiveSet {
             lambda,
             factor,
             scratch: vec![0.0; n],
+            slack: None,
             st: State::fresh(&shape),
         })
+    }
+
+    /// The same learner with soft correction rows: slack penalty `c` (`--slack C`, finite and
+    /// `> 0`, checked by [`crate::new_update_with_slack`]).
+    pub fn with_slack(mut self, c: f64) -> Self {
+        self.slack = Some(c);
+        self
     }
 
     /// The multipliers of the correction rows at the current solution (one per row, `≥ 0`).
@@ -161,6 +182,7 @@ impl State {
             rows: self.rows.len(),
             work: self.work.len(),
             active: self.active.clone(),
+            saturated: self.saturated.clone(),
             chol: self.chol.clone(),
             mu: self.mu.clone(),
         }
@@ -172,6 +194,7 @@ impl State {
         self.m.truncate(mk.work);
         self.bound_of.retain(|_, &mut i| i < mk.work);
         self.active = mk.active;
+        self.saturated = mk.saturated;
         self.chol = mk.chol;
         self.mu = mk.mu;
     }
@@ -249,11 +272,22 @@ impl State {
         (s - b, VIOL_TOL * (1.0 + b.abs() + mag))
     }
 
-    /// Goldfarb–Idnani iterations over the working rows until none is violated.
-    fn iterate(&mut self, iters: &mut u32) -> Result<(), LearnError> {
+    /// The cap of working row `i`'s multiplier: `C` for a soft correction row, else `∞`.
+    fn cap(&self, i: usize, slack: Option<f64>) -> f64 {
+        match (self.work[i].kind, slack) {
+            (Kind::Row(_), Some(c)) => c,
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// Goldfarb–Idnani iterations over the working rows until none violates its KKT condition
+    /// (hard rows: none is violated; soft rows also: none below its cap is violated and none at
+    /// its cap is over-satisfied).
+    fn iterate(&mut self, iters: &mut u32, slack: Option<f64>) -> Result<(), LearnError> {
         let limit = 50 * (self.work.len() as u64 + 10) + 10_000;
         let mut steps: u64 = 0;
-        let mut entering: Option<usize> = None;
+        // the entering row and the direction of its multiplier (+1 up, −1 down)
+        let mut entering: Option<(usize, f64)> = None;
         loop {
             steps += 1;
             if steps > limit {
@@ -263,59 +297,86 @@ impl State {
                 });
             }
             let mut support = self.active.clone();
-            if let Some(p) = entering {
+            support.extend_from_slice(&self.saturated);
+            if let Some((p, _)) = entering {
                 support.push(p);
             }
-            let p = match entering {
-                Some(p) => p,
+            let (p, dir) = match entering {
+                Some(e) => e,
                 None => {
                     // most violated working row, violation scaled by its H⁻¹-norm √M_pp
-                    let mut best: Option<(f64, usize)> = None;
+                    let mut best: Option<(f64, usize, f64)> = None;
                     for i in 0..self.work.len() {
                         if self.active.contains(&i) {
                             continue;
                         }
                         let (v, tol) = self.slack(i, &support);
-                        if v > tol {
-                            let score = v / self.mij(i, i).max(1e-300).sqrt();
-                            if best.is_none_or(|(s, _)| score > s) {
-                                best = Some((score, i));
-                            }
+                        let dir = if v > tol && self.mu[i] < self.cap(i, slack) {
+                            1.0
+                        } else if v < -tol && self.mu[i] > 0.0 {
+                            -1.0
+                        } else {
+                            continue;
+                        };
+                        let score = dir * v / self.mij(i, i).max(1e-300).sqrt();
+                        if best.is_none_or(|(s, _, _)| score > s) {
+                            best = Some((score, i, dir));
                         }
                     }
                     match best {
-                        Some((_, p)) => p,
+                        Some((_, p, dir)) => {
+                            // a saturated row leaves its cap as it enters
+                            self.saturated.retain(|&j| j != p);
+                            (p, dir)
+                        }
                         None => return Ok(()),
                     }
                 }
             };
-            entering = Some(p);
+            entering = Some((p, dir));
             let map: Vec<f64> = self.active.iter().map(|&j| self.mij(j, p)).collect();
             let l = self.chol.forward(&map);
             let mpp = self.mij(p, p);
             let delta2 = mpp - l.iter().map(|v| v * v).sum::<f64>();
             let r = self.chol.backward(&l);
             let mut support = self.active.clone();
+            support.extend_from_slice(&self.saturated);
             support.push(p);
             let (viol, _) = self.slack(p, &support);
             let dependent = delta2.is_nan() || delta2 <= DEP_TOL * mpp;
             let t2 = if dependent {
                 f64::INFINITY
             } else {
-                viol.max(0.0) / delta2
+                (dir * viol).max(0.0) / delta2
+            };
+            // the entering row's own multiplier reaching its cap (up) or 0 (down)
+            let t_cap = if dir > 0.0 {
+                self.cap(p, slack) - self.mu[p]
+            } else {
+                self.mu[p]
             };
             let mut t1 = f64::INFINITY;
             let mut block = None;
             for (idx, &j) in self.active.iter().enumerate() {
-                if r[idx] > 0.0 {
-                    let t = self.mu[j] / r[idx];
+                let rr = dir * r[idx];
+                if rr > 0.0 {
+                    let t = self.mu[j] / rr;
                     if t < t1 {
                         t1 = t;
-                        block = Some(idx);
+                        block = Some((idx, false));
+                    }
+                } else if rr < 0.0 {
+                    let cap = self.cap(j, slack);
+                    if cap.is_finite() {
+                        let t = (cap - self.mu[j]) / -rr;
+                        if t < t1 {
+                            t1 = t;
+                            block = Some((idx, true));
+                        }
                     }
                 }
             }
-            if t1.is_infinite() && t2.is_infinite() {
+            if t1.is_infinite() && t2.is_infinite() && t_cap.is_infinite() {
                 return Err(LearnError::Infeasible {
                     reason: format!(
                         "{} is violated by {viol:.3e}, depends linearly on the active constraints and no multiplier can decrease (dual unbounded)",
@@ -324,18 +385,34 @@ impl State {
                 });
             }
             *iters += 1;
-            let t = t1.min(t2);
+            let t = t1.min(t2).min(t_cap);
             for (idx, &j) in self.active.iter().enumerate() {
-                self.mu[j] = (self.mu[j] - t * r[idx]).max(0.0);
+                let cap = self.cap(j, slack);
+                self.mu[j] = (self.mu[j] - t * (dir * r[idx])).max(0.0).min(cap);
             }
-            self.mu[p] += t;
+            self.mu[p] += dir * t;
             match block {
-                Some(k) if t1 < t2 => {
-                    // partial step: the blocking row leaves the active set
+                Some((k, to_cap)) if t1 < t2.min(t_cap) => {
+                    // partial step: the blocking row leaves the active set, at 0 or at its cap
                     let j = self.active[k];
-                    self.mu[j] = 0.0;
                     self.active.remove(k);
                     self.chol.remove(k);
+                    if to_cap {
+                        self.mu[j] = self.cap(j, slack);
+                        self.saturated.push(j);
+                    } else {
+                        self.mu[j] = 0.0;
+                    }
+                }
+                _ if t_cap < t2 => {
+                    // the entering row reached its cap (it saturates) or 0 (it leaves)
+                    if dir > 0.0 {
+                        self.mu[p] = self.cap(p, slack);
+                        self.saturated.push(p);
+                    } else {
+                        self.mu[p] = 0.0;
+                    }
+                    entering = None;
                 }
                 _ => {
                     self.chol.append(l, delta2.sqrt());
@@ -356,13 +433,26 @@ impl State {
 
     /// Re-solves `M_AA μ_A = −b_A` (the exact multipliers of the active set); keeps the
     /// iteration's multipliers if rounding would make any of them negative.
-    fn refine_multipliers(&mut self) {
-        let b: Vec<f64> = self.active.iter().map(|&j| -self.work[j].b).collect();
+    fn refine_multipliers(&mut self, slack: Option<f64>) {
+        let mut b: Vec<f64> = self.active.iter().map(|&j| -self.work[j].b).collect();
+        if !self.saturated.is_empty() {
+            // M_AA μ_A = −b_A − M_AE μ_E: the saturated rows' fixed multipliers
+            for (bi, &i) in b.iter_mut().zip(&self.active) {
+                for &e in &self.saturated {
+                    *bi -= self.mij(i, e) * self.mu[e];
+                }
+            }
+        }
         let mu = self.chol.solve(&b);
         let scale = mu.iter().fold(1.0f64, |a, v| a.max(v.abs()));
-        if mu.iter().all(|v| v.is_finite() && *v >= -1e-12 * scale) {
-            for (&j, v) in self.active.iter().zip(mu) {
-                self.mu[j] = v.max(0.0);
+        let caps: Vec<f64> = self.active.iter().map(|&j| self.cap(j, slack)).collect();
+        if mu
+            .iter()
+            .zip(&caps)
+            .all(|(v, cap)| v.is_finite() && *v >= -1e-12 * scale && *v <= cap + 1e-12 * scale)
+        {
+            for ((&j, v), cap) in self.active.iter().zip(mu).zip(caps) {
+                self.mu[j] = v.max(0.0).min(cap);
             }
         }
     }
@@ -375,7 +465,7 @@ impl State {
     ) -> Result<(Vec<f64>, Vec<f64>), LearnError> {
         let mut v = vec![0.0; shape.cells()];
         let mut du = vec![0.0; shape.primitives];
-        for &j in &self.active {
+        for &j in self.active.iter().chain(&self.saturated) {
             let (mu, wr) = (self.mu[j], &self.work[j]);
             wr.z.axpy_into(-mu, &mut v);
             for (d, a) in du.iter_mut().zip(&wr.au) {
@@ -396,6 +486,7 @@ impl State {
         scratch: &mut [f64],
         shape: &QpShape,
         lambda: f64,
+        slack: Option<f64>,
     ) -> Result<Update, LearnError> {
         let start = Instant::now();
         let mut iters = 0u32;
@@ -407,7 +498,13 @@ impl State {
                 start,
             ));
         }
-        if let Some(k) = self.rows.iter().position(|r| r.is_zero()) {
+        // (a soft zero row is simply violated by ξ_k = ε_k at its cap)
+        if let Some(k) = self
+            .rows
+            .iter()
+            .position(|r| r.is_zero())
+            .filter(|_| slack.is_none())
+        {
             return Err(LearnError::Infeasible {
                 reason: format!(
                     "correction row {k} has the presented path's features exactly, so 0 <= -epsilon would be required"
@@ -416,8 +513,8 @@ impl State {
         }
         let mut batch = 16usize;
         loop {
-            self.iterate(&mut iters)?;
-            self.refine_multipliers();
+            self.iterate(&mut iters, slack)?;
+            self.refine_multipliers(slack);
             let (dw, du) = self.primal(factor, shape)?;
             // violated bounds not yet working rows
             let mut viol: Vec<(f64, Kind)> = Vec::new();
@@ -432,7 +529,7 @@ impl State {
                 }
             }
             if viol.is_empty() {
-                self.verify(shape, lambda, &dw, &du)?;
+                self.verify(shape, lambda, &dw, &du, slack)?;
                 return Ok(self.finish(dw, du, iters, start));
             }
             viol.sort_by(|a, b| b.0.total_cmp(&a.0));
@@ -450,6 +547,7 @@ impl State {
         lambda: f64,
         dw: &[f64],
         du: &[f64],
+        slack: Option<f64>,
     ) -> Result<(), LearnError> {
         let fail = |what: String| LearnError::SolverFailed {
             method: Method::Dual,
@@ -459,7 +557,7 @@ impl State {
         let (mut gw, mut gu) = hessian_mul(shape, lambda, dw, du);
         let mut aw = vec![0.0; dw.len()];
         let mut au = vec![0.0; du.len()];
-        for &j in &self.active {
+        for &j in self.active.iter().chain(&self.saturated) {
             let mu = self.mu[j];
             match self.work[j].kind {
                 Kind::Row(k) => {
@@ -490,8 +588,24 @@ impl State {
                 let r = &self.rows[k];
                 let v = r.dot(dw, du) - r.rhs;
                 let tol = KKT_TOL * (1.0 + r.rhs.abs() + r.abs_dot(dw, du));
+                if self.saturated.contains(&i) {
+                    // at its cap C: violated by its slack ξ_k = v ≥ 0
+                    if v < -tol || Some(self.mu[i]) != slack {
+                        return Err(fail(format!(
+                            "saturated correction row {k} has multiplier {:.3e} and slack {v:.3e}",
+                            self.mu[i]
+                        )));
+                    }
+                    continue;
+                }
                 if v > tol {
                     return Err(fail(format!("correction row {k} violated by {v:.3e}")));
+                }
+                if slack.is_some_and(|c| self.mu[i] > c) {
+                    return Err(fail(format!(
+                        "correction row {k} has multiplier {:.3e} above its cap",
+                        self.mu[i]
+                    )));
                 }
                 if self.mu[i] > 0.0 && v.abs() > tol {
                     return Err(fail(format!(
@@ -574,8 +688,13 @@ impl WeightUpdate for DualActiveSet {
                 &self.shape,
             )
             .and_then(|()| {
-                self.st
-                    .solve(&self.factor, &mut self.scratch, &self.shape, self.lambda)
+                self.st.solve(
+                    &self.factor,
+                    &mut self.scratch,
+                    &self.shape,
+                    self.lambda,
+                    self.slack,
+                )
             });
         match res {
             Ok(mut up) => {
@@ -596,7 +715,13 @@ impl WeightUpdate for DualActiveSet {
         let kinds: Vec<Kind> = (0..rows.len()).map(Kind::Row).collect();
         st.rows = rows;
         st.add_work(&self.factor, &mut self.scratch, &kinds, &self.shape)?;
-        let mut up = st.solve(&self.factor, &mut self.scratch, &self.shape, self.lambda)?;
+        let mut up = st.solve(
+            &self.factor,
+            &mut self.scratch,
+            &self.shape,
+            self.lambda,
+            self.slack,
+        )?;
         up.solve_time = start.elapsed();
         self.st = st;
         Ok(up)

@@ -67,6 +67,12 @@ pub enum LearnError {
         /// What happened.
         reason: String,
     },
+    /// `--slack C` with `C` not finite and positive.
+    #[error("--slack {0}: expected a finite penalty C > 0 per unit of slack")]
+    InvalidSlack(f64),
+    /// `--slack` with a method that solves no QP.
+    #[error("--slack needs a QP method (dual or clarabel), not {0}")]
+    SlackUnsupported(crate::Method),
     /// A method name that is not one of `dual`, `clarabel`, `naive`.
     #[error("unknown weight-update method `{0}`: expected one of `dual`, `clarabel`, `naive`")]
     UnknownMethod(String),

@@ -14,6 +14,11 @@
 //! from the stationarity equations of the variables at a bound, so a bound that should not be
 //! active shows up as a negative `ν` (dual infeasibility), and a wrong point as a stationarity
 //! residual.
+//!
+//! [`check_soft`] checks the problem with soft rows (`--slack C`, [`crate::Slack`]): a row
+//! violated at the candidate has slack `ξ_k > 0` and so multiplier exactly `C` (a constant
+//! term of stationarity), a row within tolerance of equality gets its multiplier fitted (and
+//! must lie in `[0, C]`), and the rows are no primal constraints (the slacks absorb them).
 
 use crate::dense::lstsq;
 use crate::problem::{hessian_mul, rows_of, QpShape};
@@ -69,6 +74,33 @@ pub fn check_with(
     u: &[f64],
     active_tol: f64,
 ) -> Result<KktReport, LearnError> {
+    check_inner(shape, lambda, None, corrections, w, u, active_tol)
+}
+
+/// The KKT conditions of the soft problem with slack penalty `c` (`--slack C`) at `(w, u)`,
+/// with the tolerances of [`check`]; `primal` counts only the bounds, `dual` also multipliers
+/// above `C`.
+pub fn check_soft(
+    shape: &QpShape,
+    lambda: f64,
+    c: f64,
+    corrections: &[Correction],
+    w: &[f64],
+    u: &[f64],
+) -> Result<KktReport, LearnError> {
+    crate::Slack::Penalty(c).validate()?;
+    check_inner(shape, lambda, Some(c), corrections, w, u, 1e-7)
+}
+
+fn check_inner(
+    shape: &QpShape,
+    lambda: f64,
+    slack_c: Option<f64>,
+    corrections: &[Correction],
+    w: &[f64],
+    u: &[f64],
+    active_tol: f64,
+) -> Result<KktReport, LearnError> {
     crate::problem::validate_lambda(lambda)?;
     shape.validate()?;
     let n = shape.cells();
@@ -87,11 +119,22 @@ pub fn check_with(
     let mut primal = 0.0f64;
     let mut slack = Vec::with_capacity(rows.len());
     let mut active = Vec::new();
+    // soft rows violated beyond the tolerance: multiplier C
+    let mut saturated = Vec::new();
     for (k, r) in rows.iter().enumerate() {
         let v = r.violation(w, u);
-        primal = primal.max(v);
         slack.push(-v);
-        if -v <= active_tol * (1.0 + r.margin + r.abs_dot(w, u)) {
+        let tol = active_tol * (1.0 + r.margin + r.abs_dot(w, u));
+        if slack_c.is_some() {
+            if v > tol {
+                saturated.push(k);
+            } else if -v <= tol {
+                active.push(k);
+            }
+            continue;
+        }
+        primal = primal.max(v);
+        if -v <= tol {
             active.push(k);
         }
     }
@@ -106,7 +149,17 @@ pub fn check_with(
     // gradient H d and the equations of the free variables
     let dw: Vec<f64> = w.iter().map(|x| x - 1.0).collect();
     let du: Vec<f64> = u.iter().map(|x| x - 1.0).collect();
-    let (gw, gu) = hessian_mul(shape, lambda, &dw, &du);
+    let (mut gw, mut gu) = hessian_mul(shape, lambda, &dw, &du);
+    if let Some(c) = slack_c {
+        for &k in &saturated {
+            for &(j, g) in &rows[k].env {
+                gw[j] += c * g;
+            }
+            for (l, &g) in rows[k].motion.iter().enumerate() {
+                gu[l] += c * g;
+            }
+        }
+    }
     let free: Vec<usize> = (0..n + m)
         .filter(|&i| if i < n { !at_w[i] } else { !at_u[i - n] })
         .collect();
@@ -147,6 +200,9 @@ pub fn check_with(
     }
     let mut stationarity = 0.0f64;
     let mut dual = mu.iter().fold(0.0f64, |a, &x| a.max(-x));
+    if let Some(c) = slack_c {
+        dual = mu.iter().fold(dual, |a, &x| a.max(x - c));
+    }
     let mut complementarity = 0.0f64;
     for (&k, &x) in active.iter().zip(&mu) {
         complementarity = complementarity.max(x * slack[k].abs());

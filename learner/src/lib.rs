@@ -25,6 +25,7 @@ pub mod kkt;
 mod naive;
 mod problem;
 mod service;
+mod slack;
 mod sparse_chol;
 
 use std::fmt;
@@ -41,6 +42,7 @@ pub use problem::{
     DEFAULT_MARGIN,
 };
 pub use service::LearnerService;
+pub use slack::Slack;
 
 /// Which algorithm updates the weights (`--method`; in configurations `"dual"`, `"clarabel"`,
 /// `"naive"`).
@@ -197,5 +199,26 @@ pub fn new_update(
         Method::Dual => Box::new(dual::DualActiveSet::new(shape, lambda)?),
         Method::Clarabel => Box::new(clarabel_qp::ClarabelQp::new(shape, lambda)?),
         Method::Naive => Box::new(naive::Naive::new(shape, lambda)?),
+    })
+}
+
+/// [`new_update`] with soft correction rows ([`Slack`], `--slack C`); [`Slack::Hard`] is
+/// [`new_update`] itself. The naive method solves no QP and refuses slack.
+pub fn new_update_with_slack(
+    method: Method,
+    shape: QpShape,
+    lambda: f64,
+    slack: Slack,
+) -> Result<Box<dyn WeightUpdate>, LearnError> {
+    slack.validate()?;
+    let Some(c) = slack.penalty() else {
+        return new_update(method, shape, lambda);
+    };
+    problem::validate_lambda(lambda)?;
+    shape.validate()?;
+    Ok(match method {
+        Method::Dual => Box::new(dual::DualActiveSet::new(shape, lambda)?.with_slack(c)),
+        Method::Clarabel => Box::new(clarabel_qp::ClarabelQp::new(shape, lambda)?.with_slack(c)),
+        Method::Naive => return Err(LearnError::SlackUnsupported(method)),
     })
 }

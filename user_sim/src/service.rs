@@ -43,6 +43,12 @@ pub struct UserArgs {
     /// Areas drawn from the map's constraint library of 60.
     #[arg(long, value_name = "N", default_value_t = 25)]
     pub constraints: usize,
+    /// Rationality β > 0 of `--kind boltzmann` (small is noisy).
+    #[arg(long, value_name = "B", default_value_t = crate::noise::DEFAULT_BETA)]
+    pub beta: f64,
+    /// Probability in [0, 1] that `--kind mistaken` answers as the other person.
+    #[arg(long, value_name = "P", default_value_t = crate::noise::DEFAULT_MISTAKE_P)]
+    pub p: f64,
     /// Hidden cell weights from a weight grid file instead of the constraint library.
     #[arg(long, value_name = "FILE")]
     pub preferences: Option<PathBuf>,
@@ -77,6 +83,11 @@ fn at<E: std::error::Error + Send + Sync + 'static>(
 /// hidden preferences drawn (or read).
 pub fn setup(args: &UserArgs) -> Result<(RunId, SimulatedUser), SetupError> {
     let run = RunId::new(&args.run_id).map_err(at(format!("--run-id {:?}", args.run_id)))?;
+    let noise = crate::noise::NoiseParams {
+        beta: args.beta,
+        p: args.p,
+    };
+    noise.validate().map_err(at("the noise flags"))?;
     if args.downsample == 0 {
         return Err(at("--downsample 0")(UserError::Parameter(
             "expected a whole number of at least 1".into(),
@@ -110,7 +121,8 @@ pub fn setup(args: &UserArgs) -> Result<(RunId, SimulatedUser), SetupError> {
             ),
         ),
     };
-    let session = Session::new(&map, &lattice, args.kind, source, args.seed).map_err(at(what))?;
+    let session = Session::with_noise(&map, &lattice, args.kind, source, args.seed, noise)
+        .map_err(at(what))?;
     Ok((run, SimulatedUser::new(session, &lattice)))
 }
 

@@ -5,9 +5,13 @@ use std::path::Path;
 
 use planner::{CostMap, Lattice, PrimitiveSet, Task, VertexId};
 
-use crate::constraints::ConstraintLibrary;
+use crate::boltzmann::BoltzmannUser;
+use crate::constraints::{ConstraintLibrary, TRIAL_AREAS};
 use crate::error::UserError;
+use crate::mistaken::{MistakenUser, OTHER_PERSON_SEED};
 use crate::motion::MotionPreferences;
+use crate::noise::NoiseParams;
+use crate::partial::PartialUser;
 use crate::preferences::HiddenPreferences;
 use crate::score::Scorer;
 use crate::user::{Answer, OptimalUser, UniformUser, User};
@@ -16,8 +20,8 @@ use crate::user::{Answer, OptimalUser, UniformUser, User};
 /// paper's "subset of 60 constraints"); each trial draws from it with its own seed.
 pub const LIBRARY_SEED: u64 = 0x5EED_0060;
 
-/// Which simulated user (`--kind optimal|uniform` of `user_sim`, `optimal` / `uniform` in
-/// serde).
+/// Which simulated user (`--kind optimal|uniform|partial|boltzmann|mistaken` of `user_sim`, the
+/// same lowercase names in serde).
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize, serde::Deserialize,
 )]
@@ -28,18 +32,43 @@ pub enum UserKind {
     Optimal,
     /// A random correction that still satisfies Assumption 1.
     Uniform,
+    /// Corrects only the stretch of the path it dislikes most ([`PartialUser`]).
+    Partial,
+    /// Picks noisily among candidate paths, `∝ exp(−β C(Q) / C(P*))` ([`BoltzmannUser`]).
+    Boltzmann,
+    /// With probability `p` answers as a second person ([`MistakenUser`]).
+    Mistaken,
 }
 
 /// The former name of [`UserKind`].
 pub type Kind = UserKind;
 
 impl UserKind {
-    /// The lowercase name (`optimal`, `uniform`), as on the command line.
+    /// Every kind, in the order of the documentation.
+    pub const ALL: [UserKind; 5] = [
+        UserKind::Optimal,
+        UserKind::Uniform,
+        UserKind::Partial,
+        UserKind::Boltzmann,
+        UserKind::Mistaken,
+    ];
+
+    /// The lowercase name (`optimal`, `uniform`, …), as on the command line.
     pub fn name(self) -> &'static str {
         match self {
             UserKind::Optimal => "optimal",
             UserKind::Uniform => "uniform",
+            UserKind::Partial => "partial",
+            UserKind::Boltzmann => "boltzmann",
+            UserKind::Mistaken => "mistaken",
         }
+    }
+
+    /// Whether this user's model allows answers that break Assumption 1 under its own weights
+    /// (a correction no better than the presented path, or an accept of a path that is not
+    /// optimal): the orchestrator then learns from such a correction instead of rejecting it.
+    pub fn may_break_assumption1(self) -> bool {
+        matches!(self, UserKind::Boltzmann | UserKind::Mistaken)
     }
 }
 
@@ -52,13 +81,14 @@ impl std::fmt::Display for UserKind {
 impl std::str::FromStr for UserKind {
     type Err = UserError;
     fn from_str(s: &str) -> Result<Self, UserError> {
-        match s {
-            "optimal" => Ok(UserKind::Optimal),
-            "uniform" => Ok(UserKind::Uniform),
-            other => Err(UserError::Parameter(format!(
-                "user kind `{other}`: expected optimal or uniform"
-            ))),
-        }
+        UserKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                UserError::Parameter(format!(
+                    "user kind `{s}`: expected optimal, uniform, partial, boltzmann or mistaken"
+                ))
+            })
     }
 }
 
@@ -97,6 +127,9 @@ pub fn hidden_preferences(
 enum SimUser {
     Optimal(Box<OptimalUser>),
     Uniform(Box<UniformUser>),
+    Partial(Box<PartialUser>),
+    Boltzmann(Box<BoltzmannUser>),
+    Mistaken(Box<MistakenUser>),
 }
 
 /// A simulated user for one trial.
@@ -108,7 +141,7 @@ pub struct Session {
 
 impl Session {
     /// A user of `kind` on `lattice` (built from `map`), hidden weights from `source`, random
-    /// choices from `seed`.
+    /// choices from `seed`, the default noise parameters.
     pub fn new(
         map: &CostMap,
         lattice: &Lattice,
@@ -116,8 +149,47 @@ impl Session {
         source: Source<'_>,
         seed: u64,
     ) -> Result<Self, UserError> {
+        Self::with_noise(map, lattice, kind, source, seed, NoiseParams::default())
+    }
+
+    /// [`Session::new`] with the noise parameters of the Boltzmann and mistaken users (checked
+    /// whatever the kind).
+    pub fn with_noise(
+        map: &CostMap,
+        lattice: &Lattice,
+        kind: Kind,
+        source: Source<'_>,
+        seed: u64,
+        noise: NoiseParams,
+    ) -> Result<Self, UserError> {
+        noise.validate()?;
         let hidden = hidden_preferences(map, lattice.primitives(), source, seed)?;
         let user = match kind {
+            Kind::Partial => {
+                SimUser::Partial(Box::new(PartialUser::new(lattice.clone(), hidden.clone())?))
+            }
+            Kind::Boltzmann => SimUser::Boltzmann(Box::new(BoltzmannUser::new(
+                lattice.clone(),
+                hidden.clone(),
+                noise.beta,
+                seed,
+            )?)),
+            Kind::Mistaken => {
+                // the second person: other areas of the same library, the same motion taste
+                let other = hidden_preferences(
+                    map,
+                    lattice.primitives(),
+                    Source::Library { count: TRIAL_AREAS },
+                    seed ^ OTHER_PERSON_SEED,
+                )?;
+                SimUser::Mistaken(Box::new(MistakenUser::new(
+                    lattice.clone(),
+                    hidden.clone(),
+                    other,
+                    noise.p,
+                    seed,
+                )?))
+            }
             Kind::Optimal => {
                 SimUser::Optimal(Box::new(OptimalUser::new(lattice.clone(), hidden.clone())?))
             }
@@ -139,11 +211,14 @@ impl Session {
         match self.user {
             SimUser::Optimal(_) => Kind::Optimal,
             SimUser::Uniform(_) => Kind::Uniform,
+            SimUser::Partial(_) => Kind::Partial,
+            SimUser::Boltzmann(_) => Kind::Boltzmann,
+            SimUser::Mistaken(_) => Kind::Mistaken,
         }
     }
 
-    /// Answer the presented path of iteration `iteration` (Assumption 1). The uniform user's
-    /// random choices depend only on the seed and the iteration.
+    /// Answer the presented path of iteration `iteration` (Assumption 1 for the paper's users).
+    /// The random users' choices depend only on the seed and the iteration.
     pub fn correct(
         &mut self,
         iteration: u64,
@@ -152,20 +227,33 @@ impl Session {
         w: &[f64],
         u: &[f64],
     ) -> Result<Answer, UserError> {
+        let reseed = self.seed ^ iteration.wrapping_mul(0x9E37_79B9_7F4A_7C15);
         match &mut self.user {
             SimUser::Optimal(user) => user.correct(task, presented, w, u),
             SimUser::Uniform(user) => {
-                user.reseed(self.seed ^ iteration.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+                user.reseed(reseed);
+                user.correct(task, presented, w, u)
+            }
+            SimUser::Partial(user) => user.correct(task, presented, w, u),
+            SimUser::Boltzmann(user) => {
+                user.reseed(reseed);
+                user.correct(task, presented, w, u)
+            }
+            SimUser::Mistaken(user) => {
+                user.reseed(reseed);
                 user.correct(task, presented, w, u)
             }
         }
     }
 
-    /// Corrections that fell back to the optimal one (uniform user only).
+    /// Corrections that fell back to the optimal one (uniform and partial users), or, for the
+    /// mistaken user, answers given as the other person.
     pub fn fallbacks(&self) -> u64 {
         match &self.user {
-            SimUser::Optimal(_) => 0,
+            SimUser::Optimal(_) | SimUser::Boltzmann(_) => 0,
             SimUser::Uniform(user) => user.fallbacks(),
+            SimUser::Partial(user) => user.fallbacks(),
+            SimUser::Mistaken(user) => user.mistakes(),
         }
     }
 

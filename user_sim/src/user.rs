@@ -128,7 +128,7 @@ impl UniformUser {
 }
 
 /// `x + r (y − x)` per component, `r` uniform in [0, 1): uniform in the box between `x` and `y`.
-fn draw_between<R: Rng>(rng: &mut R, x: &[f64], y: &[f64], out: &mut Vec<f64>) {
+pub(crate) fn draw_between<R: Rng>(rng: &mut R, x: &[f64], y: &[f64], out: &mut Vec<f64>) {
     out.clear();
     out.extend(
         x.iter()
