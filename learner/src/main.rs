@@ -34,6 +34,10 @@ struct Args {
     /// Margin as a share of the presented path's cost: ε_k = r · C(P^k, w^k, u^k).
     #[arg(long)]
     epsilon_relative: Option<f64>,
+    /// Soft correction rows: a slack ξ_k ≥ 0 per correction, penalised by C · Σ ξ_k (without
+    /// it, the paper's hard rows).
+    #[arg(long, value_name = "C")]
+    slack: Option<f64>,
 }
 
 /// The learner's update from the flags (an error here is bad input, exit 2).
@@ -54,7 +58,12 @@ fn setup(args: Args) -> Result<(RunId, Method, LearnerService)> {
         height: map.height(),
         primitives: PrimitiveSet::paper().len(),
     };
-    let update = learner::new_update(method, shape, args.lambda).context("--lambda / --method")?;
+    let slack = args
+        .slack
+        .map_or(learner::Slack::Hard, learner::Slack::Penalty);
+    slack.validate()?;
+    let update = learner::new_update_with_slack(method, shape, args.lambda, slack)
+        .context("--lambda / --method / --slack")?;
     let handler = LearnerService::new(update, margin, shape.cells(), shape.primitives);
     Ok((run, method, handler))
 }

@@ -17,6 +17,18 @@ pub enum SaveWeights {
 /// What `--save-weights` is when it is not given.
 pub const DEFAULT_SAVE_WEIGHTS: SaveWeights = SaveWeights::Final;
 
+impl UserSpec {
+    /// Whether the orchestrator rejects a correction that is not better than the presented
+    /// path under the user's own score: yes for the paper's users and any user command, no for
+    /// a simulated user whose model allows such answers (`boltzmann`, `mistaken`).
+    pub fn rejects_worse_corrections(&self) -> bool {
+        match self {
+            UserSpec::Simulated(kind) => !kind.may_break_assumption1(),
+            UserSpec::Command(_) => true,
+        }
+    }
+}
+
 /// Which user answers the corrections.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum UserSpec {
@@ -59,6 +71,13 @@ pub struct TrialConfig {
     pub max_rejections: usize,
     /// Which learned weights are written as files.
     pub save_weights: SaveWeights,
+    /// `β` of the Boltzmann user and `p` of the mistaken user (`--beta`, `--p`; the other
+    /// kinds ignore them).
+    #[serde(default)]
+    pub noise: user_sim::NoiseParams,
+    /// Hard correction rows (the paper's) or soft ones with penalty `C` (`--slack C`).
+    #[serde(default)]
+    pub slack: learner::Slack,
 }
 
 impl Default for TrialConfig {
@@ -79,6 +98,8 @@ impl Default for TrialConfig {
             timeout_s: 30.0,
             max_rejections: 5,
             save_weights: DEFAULT_SAVE_WEIGHTS,
+            noise: user_sim::NoiseParams::default(),
+            slack: learner::Slack::Hard,
         }
     }
 }
@@ -129,6 +150,15 @@ impl TrialConfig {
                 "--timeout {}: expected positive seconds",
                 self.timeout_s
             ));
+        }
+        self.noise
+            .validate()
+            .map_err(|e| InputError(e.to_string()))?;
+        self.slack
+            .validate()
+            .map_err(|e| InputError(e.to_string()))?;
+        if self.slack.penalty().is_some() && self.method == learner::Method::Naive {
+            return bad("--slack with --method naive: expected --method dual or clarabel (the naive update solves no QP)".into());
         }
         if self.max_rejections == 0 {
             return bad("--max-rejections 0: expected at least 1".into());

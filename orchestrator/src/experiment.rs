@@ -28,6 +28,12 @@ pub struct FinishedTrial {
     pub test_errors: Vec<Option<f64>>,
     /// Its learned weights against the hidden ones.
     pub comparison: Comparison,
+    /// Whether the QP was infeasible in some iteration (the weights were then kept).
+    pub infeasible: bool,
+    /// Answers judged against Assumption 1 under the user's own score.
+    pub answers_judged: usize,
+    /// Of those, the answers that broke it.
+    pub answers_broken: usize,
 }
 
 impl FinishedTrial {
@@ -38,6 +44,20 @@ impl FinishedTrial {
             train_errors: state.records.iter().map(|r| r.train_error).collect(),
             test_errors: state.records.iter().map(|r| r.test_error).collect(),
             comparison,
+            infeasible: state
+                .records
+                .iter()
+                .any(|r| r.event == crate::trial::Event::Infeasible),
+            answers_judged: state
+                .records
+                .iter()
+                .filter(|r| r.assumption1.is_some())
+                .count(),
+            answers_broken: state
+                .records
+                .iter()
+                .filter(|r| r.assumption1 == Some(false))
+                .count(),
         }
     }
 }
@@ -194,14 +214,91 @@ pub fn preset(name: &str, base: &TrialConfig) -> Result<Vec<Experiment>> {
         "exp1" => vec![exp1],
         "exp2" => vec![exp2],
         "exp3" => vec![exp3],
+        "exp4" => vec![exp4(base)],
         "all" => vec![exp1, exp2, exp3],
         other => {
             return Err(crate::exit::InputError(format!(
-                "--preset {other}: expected exp1, exp2, exp3 or all"
+                "--preset {other}: expected exp1, exp2, exp3, exp4 or all"
             ))
             .into())
         }
     })
+}
+
+/// The slack penalty `C` of exp4's `slack` arms.
+pub const EXP4_SLACK: f64 = 1.0;
+/// The further `C` of exp4's sweep on the mistaken user with `p = 0.2`.
+pub const EXP4_SLACK_SWEEP: [f64; 5] = [0.03, 0.1, 0.3, 3.0, 10.0];
+
+/// Experiment 4 (issue 19, not the paper's): users who are not perfect × the hard and the soft
+/// update, in exp2's setting (λ = 0.5, 10 training tasks, the dual solver), plus a sweep of `C`
+/// for the mistaken user with `p = 0.2`. The `paper` column holds the final medians of our
+/// independent Python reference where it has them.
+pub fn exp4(base: &TrialConfig) -> Experiment {
+    use user_sim::UserKind;
+    let users: [(&str, UserKind, user_sim::NoiseParams); 7] = {
+        let n = |beta: f64, p: f64| user_sim::NoiseParams { beta, p };
+        let d = user_sim::NoiseParams::default();
+        [
+            ("optimal", UserKind::Optimal, d),
+            ("partial", UserKind::Partial, d),
+            ("boltz1", UserKind::Boltzmann, n(1.0, d.p)),
+            ("boltz5", UserKind::Boltzmann, n(5.0, d.p)),
+            ("boltz20", UserKind::Boltzmann, n(20.0, d.p)),
+            ("mist0.1", UserKind::Mistaken, n(d.beta, 0.1)),
+            ("mist0.2", UserKind::Mistaken, n(d.beta, 0.2)),
+        ]
+    };
+    let reference =
+        |name: &str, slack: Option<f64>| -> (&'static str, (Option<f64>, Option<f64>)) {
+            match (name, slack) {
+                ("optimal", None) => ("ref 0.021 / 0.073", (Some(0.021), Some(0.073))),
+                ("partial", None) => ("ref 0.052 / 0.094", (Some(0.052), Some(0.094))),
+                ("mist0.2", None) => ("ref 0.038 / 0.085", (Some(0.038), Some(0.085))),
+                ("mist0.2", Some(0.1)) => ("ref 0.058 / 0.075", (Some(0.058), Some(0.075))),
+                ("mist0.2", Some(1.0)) => ("ref 0.038 / 0.085", (Some(0.038), Some(0.085))),
+                ("mist0.2", Some(10.0)) => ("ref as hard", (None, None)),
+                _ => ("", (None, None)),
+            }
+        };
+    let mut arms = Vec::new();
+    // arm names: `<user>_hard`, `<user>_C<C>` (they become file names)
+    let mut add = |name: &str, kind: UserKind, noise: user_sim::NoiseParams, slack: Option<f64>| {
+        let (paper, medians) = reference(name, slack);
+        let arm_name = match slack {
+            None => format!("{name}_hard"),
+            Some(c) => format!("{name}_C{c}"),
+        };
+        arms.push(arm(
+            &arm_name,
+            base,
+            |c| {
+                c.method = learner::Method::Dual;
+                c.lambda = 0.5;
+                c.train = 10;
+                c.user = UserSpec::Simulated(kind);
+                c.noise = noise;
+                c.slack = slack.map_or(learner::Slack::Hard, learner::Slack::Penalty);
+            },
+            paper,
+            medians,
+        ));
+    };
+    for &(name, kind, noise) in &users {
+        add(name, kind, noise, None);
+        add(name, kind, noise, Some(EXP4_SLACK));
+    }
+    let (name, kind, noise) = users[6];
+    for c in EXP4_SLACK_SWEEP {
+        add(name, kind, noise, Some(c));
+    }
+    Experiment {
+        name: "exp4".into(),
+        title: format!(
+            "users who are not perfect × hard / slack (C = {EXP4_SLACK}) update, and a C sweep for mistaken p = 0.2 (λ = 0.5, 10 training tasks)"
+        ),
+        arms,
+    }
 }
 
 /// The summary of one arm over its trials.
@@ -252,6 +349,13 @@ pub struct ArmSummary {
     /// Per trial, its correlation, the cells it is taken over and its motion order.
     #[serde(default)]
     pub trial_weights: Vec<TrialWeights>,
+    /// Share of trials in which the QP was infeasible at least once (weights kept then).
+    #[serde(default)]
+    pub infeasible_share: Option<f64>,
+    /// Share of the user's answers (over all trials) that broke Assumption 1 under its own
+    /// score (`None`: no answer was judged).
+    #[serde(default)]
+    pub assumption1_broken_share: Option<f64>,
 }
 
 /// Summarise the finished trials of one arm.
@@ -303,6 +407,13 @@ pub fn summarise(experiment: &str, arm: &Arm, trials: &[FinishedTrial]) -> ArmSu
         test_curve_quartiles: test_q,
         motion_order_right_share: order_share,
         cell_weight_correlation_median: correlation_median,
+        infeasible_share: (!trials.is_empty())
+            .then(|| trials.iter().filter(|t| t.infeasible).count() as f64 / trials.len() as f64),
+        assumption1_broken_share: {
+            let judged: usize = trials.iter().map(|t| t.answers_judged).sum();
+            let broken: usize = trials.iter().map(|t| t.answers_broken).sum();
+            (judged > 0).then(|| broken as f64 / judged as f64)
+        },
         trial_weights: trials
             .iter()
             .enumerate()

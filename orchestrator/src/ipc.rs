@@ -611,6 +611,9 @@ impl Children {
                 cmd.args(["--epsilon-relative".to_string(), r.to_string()])
             }
         };
+        if let Some(c) = config.slack.penalty() {
+            cmd.args(["--slack".to_string(), c.to_string()]);
+        }
         let learner = Peer::start("learner", cmd, &run, LEARNER, timeout)?;
 
         let mut user_args = base.clone();
@@ -625,6 +628,15 @@ impl Children {
                     "--constraints".into(),
                     config.constraints.to_string(),
                 ]);
+                match kind {
+                    user_sim::UserKind::Boltzmann => {
+                        cmd.args(["--beta".to_string(), config.noise.beta.to_string()]);
+                    }
+                    user_sim::UserKind::Mistaken => {
+                        cmd.args(["--p".to_string(), config.noise.p.to_string()]);
+                    }
+                    _ => {}
+                }
                 if let Some(p) = &config.preferences {
                     cmd.args(["--preferences", p]);
                 }

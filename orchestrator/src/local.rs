@@ -77,14 +77,17 @@ pub struct LocalLearner {
 }
 
 impl LocalLearner {
-    /// A learner of `method` for a map of `shape`.
-    pub fn new(
+    /// A learner of `method` for a map of `shape`, with soft rows when `slack` says so
+    /// (`--slack C`).
+    pub fn with_slack(
         method: learner::Method,
         shape: QpShape,
         lambda: f64,
         margin: Margin,
+        slack: learner::Slack,
     ) -> Result<Self> {
-        let update = learner::new_update(method, shape, lambda).map_err(crate::exit::input)?;
+        let update = learner::new_update_with_slack(method, shape, lambda, slack)
+            .map_err(crate::exit::input)?;
         Ok(Self {
             update,
             margin,

@@ -14,7 +14,11 @@ use crate::exit::InputError;
 use crate::trial::{IterationRecord, RecordedAnswer, TrialState};
 
 /// The columns of `iterations.csv`.
-pub const CSV_HEADER: &str = "experiment,arm,trial,iteration,task,event,train_error,test_error,corrections,dropped_regressed,solver_ms,planner_ms,user_ms,ipc_ms,total_ms,detail";
+pub const CSV_HEADER: &str = "experiment,arm,trial,iteration,task,event,train_error,test_error,corrections,dropped_regressed,solver_ms,planner_ms,user_ms,ipc_ms,total_ms,detail,assumption1";
+
+/// The columns of `iterations.csv` as written before the `assumption1` column: a resumed
+/// older run keeps appending rows of its own header's width.
+pub const CSV_HEADER_V1: &str = "experiment,arm,trial,iteration,task,event,train_error,test_error,corrections,dropped_regressed,solver_ms,planner_ms,user_ms,ipc_ms,total_ms,detail";
 
 /// Which trial a record belongs to.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -36,6 +40,16 @@ impl TrialKey {
 
 /// One CSV line for a record.
 pub fn csv_line(key: &TrialKey, r: &IterationRecord) -> String {
+    let assumption1 = match r.assumption1 {
+        Some(true) => "true",
+        Some(false) => "false",
+        None => "",
+    };
+    format!("{},{assumption1}", csv_line_v1(key, r))
+}
+
+/// The CSV line of a record without the `assumption1` column ([`CSV_HEADER_V1`]).
+fn csv_line_v1(key: &TrialKey, r: &IterationRecord) -> String {
     let opt = |x: Option<f64>| x.map(|v| format!("{v:.9}")).unwrap_or_default();
     let detail = r.detail.replace('"', "'");
     format!(
@@ -191,6 +205,12 @@ impl OutDir {
     pub fn append_records(&self, key: &TrialKey, records: &[IterationRecord]) -> Result<()> {
         let path = self.root.join("iterations.csv");
         let new = !path.exists();
+        let v1 = !new
+            && File::open(&path)
+                .ok()
+                .and_then(|f| BufReader::new(f).lines().next())
+                .and_then(|l| l.ok())
+                .is_some_and(|h| h == CSV_HEADER_V1);
         let mut f = OpenOptions::new()
             .create(true)
             .append(true)
@@ -202,7 +222,11 @@ impl OutDir {
             text.push('\n');
         }
         for r in records {
-            text.push_str(&csv_line(key, r));
+            text.push_str(&if v1 {
+                csv_line_v1(key, r)
+            } else {
+                csv_line(key, r)
+            });
             text.push('\n');
         }
         f.write_all(text.as_bytes())

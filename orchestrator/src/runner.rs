@@ -51,8 +51,13 @@ pub fn run_in_process(
 ) -> Result<()> {
     let config = state.config.clone();
     let mut planner = LocalPlanner::new(Planner::shared(Arc::clone(&world.lattice)));
-    let mut learner =
-        LocalLearner::new(config.method, world.shape(), config.lambda, config.margin)?;
+    let mut learner = LocalLearner::with_slack(
+        config.method,
+        world.shape(),
+        config.lambda,
+        config.margin,
+        config.slack,
+    )?;
     let kind = match &config.user {
         UserSpec::Simulated(k) => *k,
         UserSpec::Command(_) => {
@@ -61,12 +66,13 @@ pub fn run_in_process(
             ))
         }
     };
-    let session = user_sim::Session::new(
+    let session = user_sim::Session::with_noise(
         &world.map,
         &world.lattice,
         kind,
         config.preference_source(),
         config.seed,
+        config.noise,
     )
     .map_err(input)?;
     let mut user = LocalUser::new(session);

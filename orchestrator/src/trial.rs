@@ -111,6 +111,11 @@ pub struct IterationRecord {
     pub ipc_ms: f64,
     /// Wall time of the whole iteration.
     pub total_ms: f64,
+    /// Whether the user's answer satisfied Assumption 1 under its own score: a correction
+    /// strictly better than the presented path, or an accept of a path of relative error 0
+    /// (`None`: no answer, or a user without a hidden truth).
+    #[serde(default)]
+    pub assumption1: Option<bool>,
 }
 
 /// One answer of the user to `CORRECT`, exactly as it arrived: what `answers/<trial>.jsonl`
@@ -339,6 +344,7 @@ pub fn run_trial(
             user_ms: 0.0,
             ipc_ms: 0.0,
             total_ms: 0.0,
+            assumption1: None,
         };
         if k > 0 {
             step(state, ports, k, &mut record, &mut clock, planned.take())?;
@@ -453,6 +459,13 @@ fn step(
     };
     let q = match answer {
         Ok(UserAnswer::Accept) => {
+            // an accept satisfies Assumption 1 when the path is optimal under the user's score
+            let t = Instant::now();
+            let scored = ports
+                .user
+                .score(&[task], std::slice::from_ref(&presented.vertices))?;
+            clock.user_ms += ms(t);
+            record.assumption1 = scored.and_then(|e| e.first().map(|&e| e == 0.0));
             state.answers.push(recorded);
             state.in_play[i] = false;
             state.rejections_in_row = 0;
@@ -495,7 +508,12 @@ fn step(
         .user
         .score(&[task, task], &[presented.vertices.clone(), q.clone()])?;
     clock.user_ms += ms(t);
-    if let Some(e) = scored {
+    if let Some(e) = &scored {
+        if e.len() == 2 {
+            record.assumption1 = Some(e[1] < e[0]);
+        }
+    }
+    if let Some(e) = scored.filter(|_| state.config.user.rejects_worse_corrections()) {
         if e.len() == 2 && e[1] >= e[0] {
             return reject(
                 state,

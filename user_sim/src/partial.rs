@@ -3,7 +3,8 @@
 //! Shown a path `P` that is not optimal under `(w*, u*)`, it looks at every window
 //! `P[i..=j]` of at most a third of `P`'s vertices (at least two vertices: one edge), replaces
 //! it by the optimal sub-path from `P[i]` to `P[j]` under `(w*, u*)`, and answers with the window
-//! whose replacement gains the most, `C(P[i..=j]) − C(P*_{ij})`, keeping the rest of `P`. The
+//! whose replacement gains the most, `C(P[i..=j]) − C(P*_{ij})`, keeping the rest of `P`
+//! (the best window is always one of the longest, so only those are searched). The
 //! answer satisfies Assumption 1 (it is checked with the same margin as the uniform user's).
 //! When no window gains (P is locally optimal everywhere but not globally), it gives the
 //! optimal correction instead, a counted fallback. It is deterministic.
@@ -53,18 +54,18 @@ pub(crate) fn window_corrections(
         let c = lat.edge_cost(pair[0], l, &w, &u);
         prefix.push(prefix.last().copied().unwrap_or(0.0) + c);
     }
-    let longest = ((n as f64 * WINDOW_SHARE).floor() as usize).max(2);
-    let mut spans = Vec::new();
-    let mut tasks = Vec::new();
-    for i in 0..n - 1 {
-        for j in i + 1..n.min(i + longest) {
-            spans.push((i, j));
-            tasks.push(Task {
-                start: presented[i],
-                goal: presented[j],
-            });
-        }
-    }
+    // A window inside a longer one gains at most as much as the longer one (the longer one's
+    // optimal replacement costs at most the shorter one's plus the rest of the longer window), so
+    // the best windows are among the longest: only those are searched.
+    let longest = ((n as f64 * WINDOW_SHARE).floor() as usize).clamp(2, n);
+    let spans: Vec<(usize, usize)> = (0..=n - longest).map(|i| (i, i + longest - 1)).collect();
+    let tasks: Vec<Task> = spans
+        .iter()
+        .map(|&(i, j)| Task {
+            start: presented[i],
+            goal: presented[j],
+        })
+        .collect();
     let plans = oracle.planner.plan_many(&w, &u, &tasks)?;
     let mut gains: Vec<(f64, usize)> = Vec::new();
     for (s, plan) in plans.iter().enumerate() {

@@ -24,6 +24,8 @@ fn args(kind: UserKind, seed: u64) -> UserArgs {
         seed,
         kind,
         constraints: 25,
+        beta: user_sim::DEFAULT_BETA,
+        p: user_sim::DEFAULT_MISTAKE_P,
         preferences: None,
         lattice: None,
     }

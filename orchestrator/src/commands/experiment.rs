@@ -157,5 +157,29 @@ pub fn print_table(
     }
     crate::outln!(
         "L>R>S u: share of trials whose learned motion weights put every left turn above every right turn above straight (hidden: 4, 1.5, 1); median r: median Pearson correlation of learned and hidden cell weights over the cells the trial's paths and corrections touched"
-    )
+    )?;
+    let noisy = arms.iter().any(|a| {
+        a.infeasible_share.is_some_and(|s| s > 0.0)
+            || a.assumption1_broken_share.is_some_and(|s| s > 0.0)
+    });
+    if noisy {
+        crate::outln!(
+            "{:<14} {:>18} {:>22}",
+            "arm",
+            "QP infeasible",
+            "answers breaking A1"
+        )?;
+        for a in arms {
+            crate::outln!(
+                "{:<14} {:>18} {:>22}",
+                a.arm,
+                share(a.infeasible_share),
+                share(a.assumption1_broken_share)
+            )?;
+        }
+        crate::outln!(
+            "QP infeasible: share of trials in which some update was infeasible (the weights were kept); answers breaking A1: share of the user's answers that broke Assumption 1 under its own score"
+        )?;
+    }
+    Ok(())
 }

@@ -50,6 +50,16 @@ pub struct RunArgs {
     /// The built-in simulated user.
     #[arg(long, value_enum, default_value_t = user_sim::UserKind::Optimal)]
     pub user: user_sim::UserKind,
+    /// Rationality β > 0 of `--user boltzmann` (small is noisy) [default: 5].
+    #[arg(long, value_name = "B")]
+    pub beta: Option<f64>,
+    /// Probability in [0, 1] that `--user mistaken` answers as a second person [default: 0.2].
+    #[arg(long, value_name = "P")]
+    pub p: Option<f64>,
+    /// Soft correction rows: a slack ξ_k ≥ 0 per correction, penalised by C · Σ ξ_k (without
+    /// it, the paper's hard rows, with which contradicting corrections make the QP infeasible).
+    #[arg(long, value_name = "C")]
+    pub slack: Option<f64>,
     /// Any other user process, by its command line; `--run-id ID --map MAP --downsample N
     /// --seed S` are appended.
     #[arg(long)]
@@ -111,7 +121,29 @@ impl RunArgs {
             timeout_s: self.timeout,
             max_rejections: self.max_rejections,
             save_weights: self.save_weights,
+            noise: user_sim::NoiseParams {
+                beta: self.beta.unwrap_or(user_sim::DEFAULT_BETA),
+                p: self.p.unwrap_or(user_sim::DEFAULT_MISTAKE_P),
+            },
+            slack: self
+                .slack
+                .map_or(learner::Slack::Hard, learner::Slack::Penalty),
         }
+    }
+
+    /// Flags that only one user kind reads must come with that kind (exit 2 otherwise).
+    pub fn check_user_flags(&self) -> Result<(), InputError> {
+        let kind = match &self.user_cmd {
+            Some(_) => None,
+            None => Some(self.user),
+        };
+        if self.beta.is_some() && kind != Some(user_sim::UserKind::Boltzmann) {
+            return Err(InputError("--beta applies only to --user boltzmann".into()));
+        }
+        if self.p.is_some() && kind != Some(user_sim::UserKind::Mistaken) {
+            return Err(InputError("--p applies only to --user mistaken".into()));
+        }
+        Ok(())
     }
 }
 
@@ -143,6 +175,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
             (out, saved.config, true)
         }
         None => {
+            args.check_user_flags()?;
             let config = args.config();
             config.validate()?;
             let root = match &args.out {
