@@ -293,3 +293,90 @@ fn the_pandas_example_of_the_results_doc_loads_a_run_and_plots_it() {
     let png = read(&run.join("learned_vs_hidden.png"));
     assert!(png.len() > 5_000 && &png[1..4] == b"PNG", "a PNG figure");
 }
+
+/// The `assumption1` column, read with pandas from a run of the mistaken user (p = 0.5) with
+/// soft rows: every documented column is there, the prior has no judgement, every answered
+/// iteration has one, some answers broke Assumption 1 and were learned from (not rejected), and
+/// the column agrees with the saved state.
+#[test]
+fn pandas_reads_the_assumption1_column_of_a_noisy_run() {
+    let Some(python) = pandas_python() else {
+        return;
+    };
+    let dir = temp("assumption1");
+    let run = dir.join("run");
+    let state = trial(
+        &run,
+        5,
+        &["--user", "mistaken", "--p", "0.5", "--slack", "1"],
+    );
+    let doc = std::fs::read_to_string(lfc_tests::workspace_root().join("docs/RESULTS.md"))
+        .expect("docs/RESULTS.md");
+    let documented: Vec<&str> = orchestrator::results::CSV_HEADER
+        .split(',')
+        .filter(|c| !doc.contains(&format!("| `{c}` |")))
+        .collect();
+    assert!(
+        documented.is_empty(),
+        "columns missing from docs/RESULTS.md: {documented:?}"
+    );
+    let script = r#"
+import sys
+import pandas as pd
+df = pd.read_csv(sys.argv[1] + "/iterations.csv")
+a = df.assumption1
+assert a.dtype == object or a.dtype == bool or str(a.dtype) == "boolean", a.dtype
+assert set(a.dropna().astype(str)) <= {"True", "False"}, set(a.dropna())
+assert a[df.event == "prior"].isna().all()
+assert a[df.event.isin(["corrected", "accepted", "infeasible"])].notna().all()
+broken = df[(a.astype(str) == "False")]
+print("broken", len(broken), "learned", int((broken.event == "corrected").sum()), "rejected", int((df.event == "rejected").sum()))
+print("column", ",".join("" if pd.isna(v) else str(v).lower() for v in a))
+"#;
+    let out = Command::new(&python)
+        .args(["-c", script])
+        .arg(&run)
+        .output()
+        .expect("run python");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let field = |name: &str| -> usize {
+        stdout
+            .split_whitespace()
+            .skip_while(|w| *w != name)
+            .nth(1)
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no `{name}` in {stdout}"))
+    };
+    assert!(
+        field("broken") >= 1,
+        "p = 0.5 broke Assumption 1 in no answer: {stdout}"
+    );
+    assert!(
+        field("learned") >= 1,
+        "no broken answer was learned from: {stdout}"
+    );
+    assert_eq!(
+        field("rejected"),
+        0,
+        "a noisy user's answers are not rejected: {stdout}"
+    );
+    let column = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("column "))
+        .expect("the column");
+    let saved: Vec<&str> = state
+        .records
+        .iter()
+        .map(|r| match r.assumption1 {
+            Some(true) => "true",
+            Some(false) => "false",
+            None => "",
+        })
+        .collect();
+    assert_eq!(column.split(',').collect::<Vec<_>>(), saved);
+}

@@ -2,7 +2,8 @@
 //!
 //! ```text
 //! user_sim --run-id ID --map MAP --downsample N --seed S
-//!          [--kind optimal|uniform] [--constraints 25] [--preferences FILE]
+//!          [--kind optimal|uniform|partial|boltzmann|mistaken] [--beta 5] [--p 0.2]
+//!          [--constraints 25] [--preferences FILE]
 //! ```
 //!
 //! It loads the map and builds the lattice itself, draws its hidden preferences (SPEC §5) from

@@ -6,7 +6,9 @@ use anyhow::Result;
 use super::{LearnedTrial, Row};
 
 /// The QP rows: the corrections of a real default trial, learned by `dual` and by `clarabel`
-/// (the whole sequence, factorisation included), against the paper's 9 s per solve.
+/// (the whole sequence, factorisation included), against the paper's 9 s per solve; and the
+/// same sequence by `dual` with soft rows (`--slack C`, exp4's `C`) against the hard `dual`
+/// (target: within 2×).
 pub fn qp_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
     let (world, state, config) = (&trial.world, &trial.state, &trial.state.config);
     let rows: Vec<learner::Correction> = state
@@ -21,14 +23,15 @@ pub fn qp_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
         })
         .collect();
     let n = rows.len();
-    let sequence = |method: learner::Method| -> Result<Duration> {
+    let sequence_with = |method: learner::Method, slack: learner::Slack| -> Result<Duration> {
         let t = Instant::now();
-        let mut up = learner::new_update(method, world.shape(), config.lambda)?;
+        let mut up = learner::new_update_with_slack(method, world.shape(), config.lambda, slack)?;
         for r in &rows {
             up.push(r)?;
         }
         Ok(t.elapsed())
     };
+    let sequence = |method: learner::Method| sequence_with(method, learner::Slack::Hard);
     let reps = if quick { 3 } else { 11 };
     let dual: Vec<Duration> = (0..reps)
         .map(|_| sequence(learner::Method::Dual))
@@ -51,5 +54,14 @@ pub fn qp_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
         "ms",
     )
     .against("paper's implementation, 9 s per solve", 9_000.0);
-    Ok(vec![dual_row, clar_row, per_solve])
+    let c = crate::experiment::EXP4_SLACK;
+    let soft: Vec<Duration> = (0..reps)
+        .map(|_| sequence_with(learner::Method::Dual, learner::Slack::Penalty(c)))
+        .collect::<Result<_>>()?;
+    let soft_row = Row::timing(
+        format!("QP: {n}-correction sequence of a real trial, dual with --slack {c}"),
+        &soft,
+    )
+    .against("hard dual, same sequence", dual_row.value);
+    Ok(vec![dual_row, clar_row, per_solve, soft_row])
 }
