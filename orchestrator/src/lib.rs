@@ -23,7 +23,7 @@ pub use experiment::{preset, run_experiment, summarise, RunOptions};
 pub use figures::DEFAULT_FONT;
 pub use ipc::{find_binary, Children};
 pub use ports::{LearnerPort, PlannerPort};
-pub use results::{load_state_file, OutDir, TrialKey};
+pub use results::{load_state_file, OutDir, TrialKey, CSV_HEADER};
 pub use runner::{run_in_process, run_over_ipc, start_state, World, PAUSE_ENV};
 pub use trial::{AnswerKind, Event, TrialState};
 pub use weights::{motion_order_right, pearson, MotionWeightsFile};

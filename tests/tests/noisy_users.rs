@@ -6,11 +6,8 @@
 
 use std::process::Command;
 
-use orchestrator::config::{TrialConfig, UserSpec};
-use orchestrator::ipc::find_binary;
-use orchestrator::results::TrialKey;
-use orchestrator::runner::{run_in_process, run_over_ipc, start_state, World};
-use orchestrator::trial::Event;
+use orchestrator::{find_binary, run_in_process, run_over_ipc, start_state, World};
+use orchestrator::{Event, TrialConfig, TrialKey, UserSpec};
 use user_sim::{NoiseParams, UserKind};
 
 fn key() -> TrialKey {
@@ -48,7 +45,7 @@ fn noisy_users_over_ipc_match_the_in_process_trial() {
         let mut local = start_state(&world, &config, &key(), None, false).expect("state");
         run_in_process(&world, &mut local, &key(), None).expect("trial in process");
         assert_eq!(ipc.answers, local.answers, "{user}: the answers differ");
-        let events = |s: &orchestrator::trial::TrialState| -> Vec<Event> {
+        let events = |s: &orchestrator::TrialState| -> Vec<Event> {
             s.records.iter().map(|r| r.event).collect()
         };
         assert_eq!(events(&ipc), events(&local), "{user}");

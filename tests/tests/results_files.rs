@@ -312,7 +312,7 @@ fn pandas_reads_the_assumption1_column_of_a_noisy_run() {
     );
     let doc = std::fs::read_to_string(lfc_tests::workspace_root().join("docs/RESULTS.md"))
         .expect("docs/RESULTS.md");
-    let documented: Vec<&str> = orchestrator::results::CSV_HEADER
+    let documented: Vec<&str> = orchestrator::CSV_HEADER
         .split(',')
         .filter(|c| !doc.contains(&format!("| `{c}` |")))
         .collect();

@@ -8,11 +8,8 @@
 use planner::{draw_tasks, Lattice, Planner, PrimitiveSet, Task, VertexId};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use user_sim::constraints::TRIAL_AREAS;
-use user_sim::mistaken::OTHER_PERSON_SEED;
-use user_sim::service::{setup, UserArgs};
-use user_sim::session::{hidden_preferences, Session, Source, UserKind};
-use user_sim::{Answer, HiddenPreferences, NoiseParams};
+use user_sim::{hidden_preferences, setup, Session, Source, UserArgs, UserKind};
+use user_sim::{Answer, HiddenPreferences, NoiseParams, OTHER_PERSON_SEED, TRIAL_AREAS};
 
 const SOURCE: Source<'static> = Source::Library { count: 25 };
 
