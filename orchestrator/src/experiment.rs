@@ -33,6 +33,12 @@ pub struct FinishedTrial {
     pub test_errors: Vec<Option<f64>>,
     /// Its learned weights against the hidden ones.
     pub comparison: Comparison,
+    /// Whether the QP was infeasible in some iteration (the weights were then kept).
+    pub infeasible: bool,
+    /// Answers judged against Assumption 1 under the user's own score.
+    pub answers_judged: usize,
+    /// Of those, the answers that broke it.
+    pub answers_broken: usize,
 }
 
 impl FinishedTrial {
@@ -44,6 +50,20 @@ impl FinishedTrial {
             train_errors: state.records.iter().map(|r| r.train_error).collect(),
             test_errors: state.records.iter().map(|r| r.test_error).collect(),
             comparison,
+            infeasible: state
+                .records
+                .iter()
+                .any(|r| r.event == crate::trial::Event::Infeasible),
+            answers_judged: state
+                .records
+                .iter()
+                .filter(|r| r.assumption1.is_some())
+                .count(),
+            answers_broken: state
+                .records
+                .iter()
+                .filter(|r| r.assumption1 == Some(false))
+                .count(),
         }
     }
 }
@@ -134,6 +154,13 @@ pub struct ArmSummary {
     /// Per trial, its correlation, the cells it is taken over and its motion order.
     #[serde(default)]
     pub trial_weights: Vec<TrialWeights>,
+    /// Share of trials in which the QP was infeasible at least once (weights kept then).
+    #[serde(default)]
+    pub infeasible_share: Option<f64>,
+    /// Share of the user's answers (over all trials) that broke Assumption 1 under its own
+    /// score (`None`: no answer was judged).
+    #[serde(default)]
+    pub assumption1_broken_share: Option<f64>,
 }
 
 /// Summarise the finished trials of one arm.
@@ -185,6 +212,13 @@ pub fn summarise(experiment: &str, arm: &Arm, trials: &[FinishedTrial]) -> ArmSu
         test_curve_quartiles: test_q,
         motion_order_right_share: order_share,
         cell_weight_correlation_median: correlation_median,
+        infeasible_share: (!trials.is_empty())
+            .then(|| trials.iter().filter(|t| t.infeasible).count() as f64 / trials.len() as f64),
+        assumption1_broken_share: {
+            let judged: usize = trials.iter().map(|t| t.answers_judged).sum();
+            let broken: usize = trials.iter().map(|t| t.answers_broken).sum();
+            (judged > 0).then(|| broken as f64 / judged as f64)
+        },
         trial_weights: trials
             .iter()
             .map(|t| TrialWeights {

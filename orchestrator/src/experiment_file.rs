@@ -26,7 +26,11 @@ pub const PRESETS: &[(&str, &str)] = &[
     ("exp1", include_str!("../../experiments/exp1.yaml")),
     ("exp2", include_str!("../../experiments/exp2.yaml")),
     ("exp3", include_str!("../../experiments/exp3.yaml")),
+    ("exp4", include_str!("../../experiments/exp4.yaml")),
 ];
+
+/// The presets `all` runs: the paper's three experiments (the later presets are this project's).
+pub const PAPER_PRESETS: &[&str] = &["exp1", "exp2", "exp3"];
 
 /// Trials per arm when neither the file nor `--trials` says.
 pub const DEFAULT_TRIALS: usize = 24;
@@ -100,11 +104,15 @@ pub fn load(path: &Path, given: &Mapping) -> Result<Experiment, InputError> {
     parse(&text, &path.display().to_string(), given)
 }
 
-/// The experiments of a preset: `exp1`, `exp2`, `exp3` or `all` (the three in order).
+/// The experiments of a preset: one of [`PRESETS`], or `all` ([`PAPER_PRESETS`] in order).
 pub fn preset(name: &str, given: &Mapping) -> Result<Vec<Experiment>, InputError> {
     let of = |(file, text): &(&str, &str)| parse(text, &format!("experiments/{file}.yaml"), given);
     if name == "all" {
-        return PRESETS.iter().map(of).collect();
+        return PRESETS
+            .iter()
+            .filter(|(n, _)| PAPER_PRESETS.contains(n))
+            .map(of)
+            .collect();
     }
     match PRESETS.iter().find(|(n, _)| *n == name) {
         Some(p) => Ok(vec![of(p)?]),

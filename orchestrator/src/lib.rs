@@ -33,7 +33,7 @@ pub use figures::DEFAULT_FONT;
 pub use ipc::{find_binary, Children};
 pub use merge::{merge, Merged};
 pub use ports::{LearnerPort, PlannerPort};
-pub use results::{load_state_file, OutDir, TrialKey};
+pub use results::{load_state_file, OutDir, TrialKey, CSV_HEADER};
 pub use runner::{run_in_process, run_over_ipc, start_state, World, PAUSE_ENV};
 pub use shard::Shard;
 pub use slurm::{on_path, read_jobs, shard_dir, Jobs as SlurmJobs};
