@@ -86,6 +86,19 @@ struct State {
     w: Vec<f64>,
     u: Vec<f64>,
     active_bounds: usize,
+    /// The centre `d₀` of a perturbed solve ([`DualActiveSet::solve_centred`]); `None` for the
+    /// QP itself (`d₀ = 0`).
+    centre: Option<Centre>,
+}
+
+/// The centre `d₀ = (d₀_w, d₀_u)` of a perturbed solve: the objective becomes
+/// `½ (d − d₀)ᵀH(d − d₀)`, i.e. eq. (12) plus the linear term `−(Hd₀)ᵀd` (perturb-and-MAP,
+/// `crate::sample`). The iteration works in `e = d − d₀`: rows `g_k·e ≤ b_k − g_k·d₀`, bounds
+/// `e_w ≥ −1 − d₀_w`, `e_u ≥ −d₀_u`.
+#[derive(Debug, Clone)]
+struct Centre {
+    w: Vec<f64>,
+    u: Vec<f64>,
 }
 
 /// Snapshot to roll back a failed push.
@@ -156,6 +169,16 @@ impl State {
         }
     }
 
+    /// The lower bound of `e_w[j]` (`−1` for the QP itself).
+    fn lo_w(&self, j: usize) -> f64 {
+        -1.0 - self.centre.as_ref().map_or(0.0, |c| c.w[j])
+    }
+
+    /// The lower bound of `e_u[l]` (`0` for the QP itself).
+    fn lo_u(&self, l: usize) -> f64 {
+        -self.centre.as_ref().map_or(0.0, |c| c.u[l])
+    }
+
     fn mark(&self) -> Mark {
         Mark {
             rows: self.rows.len(),
@@ -200,11 +223,11 @@ impl State {
                     self.rows[k].motion.clone(),
                     self.rows[k].rhs,
                 ),
-                Kind::W(j) => (vec![(j, -1.0)], vec![0.0; m], 1.0),
+                Kind::W(j) => (vec![(j, -1.0)], vec![0.0; m], -self.lo_w(j)),
                 Kind::U(l) => {
                     let mut au = vec![0.0; m];
                     au[l] = -1.0;
-                    (Vec::new(), au, 0.0)
+                    (Vec::new(), au, -self.lo_u(l))
                 }
             };
             let z =
@@ -399,7 +422,7 @@ impl State {
     ) -> Result<Update, LearnError> {
         let start = Instant::now();
         let mut iters = 0u32;
-        if self.rows.is_empty() {
+        if self.rows.is_empty() && self.centre.is_none() {
             return Ok(self.finish(
                 vec![0.0; shape.cells()],
                 vec![0.0; shape.primitives],
@@ -422,13 +445,15 @@ impl State {
             // violated bounds not yet working rows
             let mut viol: Vec<(f64, Kind)> = Vec::new();
             for (j, &d) in dw.iter().enumerate() {
-                if d < -1.0 - BOUND_TOL && !self.bound_of.contains_key(&Kind::W(j)) {
-                    viol.push((-1.0 - d, Kind::W(j)));
+                let lo = self.lo_w(j);
+                if d < lo - BOUND_TOL && !self.bound_of.contains_key(&Kind::W(j)) {
+                    viol.push((lo - d, Kind::W(j)));
                 }
             }
             for (l, &d) in du.iter().enumerate() {
-                if d < -BOUND_TOL && !self.bound_of.contains_key(&Kind::U(l)) {
-                    viol.push((-d, Kind::U(l)));
+                let lo = self.lo_u(l);
+                if d < lo - BOUND_TOL && !self.bound_of.contains_key(&Kind::U(l)) {
+                    viol.push((lo - d, Kind::U(l)));
                 }
             }
             if viol.is_empty() {
@@ -503,8 +528,8 @@ impl State {
         }
         for &j in &self.active {
             let (v, tol) = match self.work[j].kind {
-                Kind::W(c) => (dw[c] + 1.0, KKT_TOL),
-                Kind::U(l) => (du[l], KKT_TOL),
+                Kind::W(c) => (dw[c] - self.lo_w(c), KKT_TOL),
+                Kind::U(l) => (du[l] - self.lo_u(l), KKT_TOL),
                 Kind::Row(_) => continue,
             };
             if v.abs() > tol {
@@ -517,8 +542,9 @@ impl State {
         // bounds (working bound rows were satisfied to VIOL_TOL, others to BOUND_TOL)
         let worst = dw
             .iter()
-            .map(|d| -1.0 - d)
-            .chain(du.iter().map(|d| -d))
+            .enumerate()
+            .map(|(j, d)| self.lo_w(j) - d)
+            .chain(du.iter().enumerate().map(|(l, d)| self.lo_u(l) - d))
             .fold(0.0f64, f64::max);
         if worst > KKT_TOL {
             return Err(fail(format!("a bound is violated by {worst:.3e}")));
@@ -526,10 +552,23 @@ impl State {
         Ok(())
     }
 
-    /// Stores the answer `x = 1 + d` (bounds snapped exactly) and reports it.
+    /// Stores the answer `x = 1 + d₀ + e` (bounds snapped exactly) and reports it.
     fn finish(&mut self, dw: Vec<f64>, du: Vec<f64>, iterations: u32, start: Instant) -> Update {
-        let mut w: Vec<f64> = dw.into_iter().map(|d| (1.0 + d).max(0.0)).collect();
-        let mut u: Vec<f64> = du.into_iter().map(|d| (1.0 + d).max(1.0)).collect();
+        let (cw, cu) = match &self.centre {
+            Some(c) => (c.w.as_slice(), c.u.as_slice()),
+            None => (&[][..], &[][..]),
+        };
+        let at = |c: &[f64], i: usize| c.get(i).copied().unwrap_or(0.0);
+        let mut w: Vec<f64> = dw
+            .into_iter()
+            .enumerate()
+            .map(|(j, d)| (1.0 + at(cw, j) + d).max(0.0))
+            .collect();
+        let mut u: Vec<f64> = du
+            .into_iter()
+            .enumerate()
+            .map(|(l, d)| (1.0 + at(cu, l) + d).max(1.0))
+            .collect();
         let mut active_bounds = 0;
         for &j in &self.active {
             match self.work[j].kind {
@@ -555,6 +594,62 @@ impl State {
             solve_time: start.elapsed(),
             active_bounds,
         }
+    }
+}
+
+impl DualActiveSet {
+    /// The solution of the QP with its centre moved from `d = 0` to `d₀ = (d0w, d0u)`:
+    /// `min ½ (d − d₀)ᵀH(d − d₀)` under the same rows and bounds, i.e. eq. (12) with the linear
+    /// term `−(Hd₀)ᵀd` added (one perturb-and-MAP sample, `crate::sample`). Reuses the rows'
+    /// half-solves and their block of `M`; the learner's own state is left as it is. Returns
+    /// the weights `(w, u)`.
+    pub(crate) fn solve_centred(
+        &mut self,
+        d0w: Vec<f64>,
+        d0u: Vec<f64>,
+    ) -> Result<(Vec<f64>, Vec<f64>), LearnError> {
+        let mut st = State::fresh(&self.shape);
+        st.rows = self
+            .st
+            .rows
+            .iter()
+            .map(|r| {
+                let mut r = r.clone();
+                r.rhs -= r.dot(&d0w, &d0u);
+                r
+            })
+            .collect();
+        let rows: Vec<usize> = (0..self.st.work.len())
+            .filter(|&i| matches!(self.st.work[i].kind, Kind::Row(_)))
+            .collect();
+        for (p, &i) in rows.iter().enumerate() {
+            let mut wr = self.st.work[i].clone();
+            if let Kind::Row(k) = wr.kind {
+                wr.b = st.rows[k].rhs;
+            }
+            st.work.push(wr);
+            st.m.push((0..=p).map(|q| self.st.mij(i, rows[q])).collect());
+            st.mu.push(0.0);
+        }
+        st.centre = Some(Centre { w: d0w, u: d0u });
+        let up = st.solve(&self.factor, &mut self.scratch, &self.shape, self.lambda)?;
+        Ok((up.w, up.u))
+    }
+
+    /// `d₀_w = Pᵀ L⁻ᵀ ξ` for a vector `ξ` of independent standard normals: a draw of
+    /// `N(0, H_ww⁻¹)` (`H_ww = Pᵀ L Lᵀ P`), one dense backward solve.
+    pub(crate) fn gaussian_w(&self, xi: Vec<f64>) -> Result<Vec<f64>, LearnError> {
+        self.factor
+            .backward(xi)
+            .ok_or_else(|| LearnError::SolverFailed {
+                method: Method::Dual,
+                reason: "the Hessian factor is not supernodal".to_string(),
+            })
+    }
+
+    /// The shape of the problem.
+    pub(crate) fn shape(&self) -> QpShape {
+        self.shape
     }
 }
 

@@ -15,7 +15,8 @@
 //!   its active set (the reference, `clarabel_qp`);
 //! - [`Method::Naive`]: the paper's naive baseline, eq. (13) ([`Naive`]).
 //!
-//! [`kkt`] checks any candidate answer independently.
+//! [`kkt`] checks any candidate answer independently. [`Sampler`] draws weights consistent with
+//! the corrections (perturb-and-MAP over the dual solver), for the active selection of tasks.
 
 mod clarabel_qp;
 mod dense;
@@ -24,6 +25,7 @@ mod error;
 pub mod kkt;
 mod naive;
 mod problem;
+mod sample;
 mod service;
 mod sparse_chol;
 
@@ -40,6 +42,7 @@ pub use problem::{
     objective, roughness, Correction, Margin, QpShape, DEFAULT_EPSILON, DEFAULT_LAMBDA,
     DEFAULT_MARGIN,
 };
+pub use sample::{SampleSet, Sampler, DEFAULT_SAMPLE_SCALE, MAX_SAMPLES};
 pub use service::LearnerService;
 
 /// Which algorithm updates the weights (`--method`; in configurations `"dual"`, `"clarabel"`,

@@ -55,7 +55,8 @@ fn setup(args: Args) -> Result<(RunId, Method, LearnerService)> {
         primitives: PrimitiveSet::paper().len(),
     };
     let update = learner::new_update(method, shape, args.lambda).context("--lambda / --method")?;
-    let handler = LearnerService::new(update, margin, shape.cells(), shape.primitives);
+    let handler = LearnerService::new(update, margin, shape.cells(), shape.primitives)
+        .with_sampler(learner::Sampler::new(shape, args.lambda));
     Ok((run, method, handler))
 }
 

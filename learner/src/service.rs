@@ -1,4 +1,4 @@
-//! The learner as a service: answers `UPDATE` and `RESET` requests (see
+//! The learner as a service: answers `UPDATE`, `RESET` and `SAMPLE` requests (see
 //! `lfc_shared::messages`). It keeps the trial's correction rows (and, for `dual`, the
 //! factorisation) between requests.
 
@@ -6,7 +6,7 @@ use lfc_shared::messages::{self, features::read_features};
 use lfc_shared::{ErrorCode, PayloadReader, PayloadWriter, RequestHeader, RequestKind};
 use lfc_shared::{Handler, Reply, ServiceError};
 
-use crate::{Correction, LearnError, Margin, Update, WeightUpdate};
+use crate::{Correction, LearnError, Margin, SampleSet, Sampler, Update, WeightUpdate};
 
 /// Serves one learner over IPC.
 pub struct LearnerService {
@@ -15,6 +15,9 @@ pub struct LearnerService {
     primitives: usize,
     cells: usize,
     last: Option<Update>,
+    /// Answers `SAMPLE` (none: `UNSUPPORTED`); kept in step with the corrections learned.
+    sampler: Option<Sampler>,
+    samples: Option<SampleSet>,
 }
 
 impl LearnerService {
@@ -31,7 +34,56 @@ impl LearnerService {
             primitives,
             cells,
             last: None,
+            sampler: None,
+            samples: None,
         }
+    }
+
+    /// Answer `SAMPLE` with `sampler`, which the service keeps in step with the corrections.
+    pub fn with_sampler(mut self, sampler: Sampler) -> Self {
+        self.sampler = Some(sampler);
+        self
+    }
+
+    fn sample(&mut self, header: &RequestHeader, seed: u64) -> Result<Reply, ServiceError> {
+        let Some(sampler) = self.sampler.as_mut() else {
+            return Err(ServiceError::new(
+                ErrorCode::UNSUPPORTED,
+                "this learner draws no samples",
+            ));
+        };
+        let [count, scale, ..] = header.scalars;
+        if !(count >= 1.0 && count <= crate::MAX_SAMPLES as f64 && count.fract() == 0.0) {
+            return Err(ServiceError::invalid_value(format!(
+                "sample count (scalars[0]) {count}: expected a whole number from 1 to {}",
+                crate::MAX_SAMPLES
+            )));
+        }
+        if !(scale > 0.0 && scale.is_finite()) {
+            return Err(ServiceError::invalid_value(format!(
+                "sample scale (scalars[1]) {scale}: expected a positive number"
+            )));
+        }
+        let started = std::time::Instant::now();
+        let set = match sampler.sample(count as usize, seed, scale) {
+            Ok(set) => set,
+            Err(e @ LearnError::Infeasible { .. }) => {
+                return Err(ServiceError::new(ErrorCode::INFEASIBLE, e.to_string()))
+            }
+            Err(e) => return Err(ServiceError::new(ErrorCode::FAILED, e.to_string())),
+        };
+        let reply = Reply {
+            layout: messages::sample::response_layout(set.drawn, self.cells, self.primitives),
+            scalars: [
+                started.elapsed().as_secs_f64() * 1e3,
+                set.drawn as f64,
+                set.spread,
+                set.prior_spread,
+            ],
+            flags: set.failed as u32,
+        };
+        self.samples = Some(set);
+        Ok(reply)
     }
 
     fn reply(&mut self, r: Result<Update, LearnError>) -> Result<Reply, ServiceError> {
@@ -68,6 +120,7 @@ impl Handler for LearnerService {
     ) -> Result<Reply, ServiceError> {
         // Nothing an earlier request computed may be written for this one.
         self.last = None;
+        self.samples = None;
         let m = self.primitives;
         let bad = |e: lfc_shared::ProtocolError| ServiceError::malformed(e.to_string());
         match header.kind {
@@ -77,6 +130,9 @@ impl Handler for LearnerService {
                 let q = read_features(r, Q_CELLS, Q_LENGTHS, Q_MOTION, m).map_err(bad)?;
                 let c = Correction::new(p, q, self.margin.for_cost(header.scalars[0]));
                 let result = self.update.push(&c);
+                if let (Ok(_), Some(s)) = (&result, self.sampler.as_mut()) {
+                    s.push(&c);
+                }
                 self.reply(result)
             }
             RequestKind::RESET => {
@@ -86,13 +142,23 @@ impl Handler for LearnerService {
                     .map(|(p, q, cost)| Correction::new(p, q, self.margin.for_cost(cost)))
                     .collect();
                 let result = self.update.reset(&rows);
+                if let (Ok(_), Some(s)) = (&result, self.sampler.as_mut()) {
+                    s.reset(&rows);
+                }
                 self.reply(result)
+            }
+            RequestKind::SAMPLE => {
+                let seed = messages::sample::read_request(r)?;
+                self.sample(header, seed)
             }
             other => Err(ServiceError::unknown_kind(other)),
         }
     }
 
     fn write(&mut self, out: &mut PayloadWriter<'_>) {
+        if let Some(set) = self.samples.take() {
+            messages::sample::write_response(out, &set.w, &set.u);
+        }
         if let Some(up) = self.last.take() {
             out.f64_mut(messages::update::W).copy_from_slice(&up.w);
             out.f64_mut(messages::update::U).copy_from_slice(&up.u);

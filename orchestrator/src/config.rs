@@ -17,6 +17,63 @@ pub enum SaveWeights {
 /// What `--save-weights` is when it is not given.
 pub const DEFAULT_SAVE_WEIGHTS: SaveWeights = SaveWeights::Final;
 
+/// How the task presented in each iteration is chosen (Algorithm 1, line 5; `--select`;
+/// `crate::select` has each rule).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Selection {
+    /// Uniformly at random among the candidates in play (the paper's rule).
+    #[default]
+    Random,
+    /// In turn: the next candidate in play after the one presented last.
+    RoundRobin,
+    /// The candidate whose optimal paths under the learner's weight samples differ most (most
+    /// distinct paths).
+    Disagreement,
+    /// The candidate whose current path has the largest relative regret under some sample.
+    MaxRegret,
+    /// The candidate whose current path crosses the most cells no earlier presented path or
+    /// correction touched.
+    Coverage,
+    /// The candidate whose current path the user's hidden truth scores worst: a diagnostic upper
+    /// bound, only for users with a hidden truth.
+    Oracle,
+}
+
+impl Selection {
+    /// The name `--select` takes and `iterations.csv` records.
+    pub fn name(self) -> &'static str {
+        match self {
+            Selection::Random => "random",
+            Selection::RoundRobin => "round-robin",
+            Selection::Disagreement => "disagreement",
+            Selection::MaxRegret => "max-regret",
+            Selection::Coverage => "coverage",
+            Selection::Oracle => "oracle",
+        }
+    }
+
+    /// Whether the rule asks the learner for weight samples.
+    pub fn needs_samples(self) -> bool {
+        matches!(self, Selection::Disagreement | Selection::MaxRegret)
+    }
+}
+
+impl std::fmt::Display for Selection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
+/// Weight samples per iteration for `disagreement` and `max-regret` when `--samples` is not given.
+pub const DEFAULT_SAMPLES: usize = 32;
+
+fn default_samples() -> usize {
+    DEFAULT_SAMPLES
+}
+
 /// Which user answers the corrections.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum UserSpec {
@@ -59,6 +116,16 @@ pub struct TrialConfig {
     pub max_rejections: usize,
     /// Which learned weights are written as files.
     pub save_weights: SaveWeights,
+    /// How the presented task is chosen (`--select`).
+    #[serde(default)]
+    pub select: Selection,
+    /// Candidate tasks of the robot's own choosing (`--query-pool N`), drawn like the others
+    /// and disjoint from them; the rule picks among these instead of the training tasks.
+    #[serde(default)]
+    pub query_pool: Option<usize>,
+    /// Weight samples per iteration for `disagreement` and `max-regret` (`--samples`).
+    #[serde(default = "default_samples")]
+    pub samples: usize,
 }
 
 impl Default for TrialConfig {
@@ -79,6 +146,9 @@ impl Default for TrialConfig {
             timeout_s: 30.0,
             max_rejections: 5,
             save_weights: DEFAULT_SAVE_WEIGHTS,
+            select: Selection::default(),
+            query_pool: None,
+            samples: DEFAULT_SAMPLES,
         }
     }
 }
@@ -132,6 +202,23 @@ impl TrialConfig {
         }
         if self.max_rejections == 0 {
             return bad("--max-rejections 0: expected at least 1".into());
+        }
+        if self.query_pool == Some(0) {
+            return bad("--query-pool 0: expected at least 1 candidate task".into());
+        }
+        if !(1..=learner::MAX_SAMPLES).contains(&self.samples) {
+            return bad(format!(
+                "--samples {}: expected a whole number from 1 to {}",
+                self.samples,
+                learner::MAX_SAMPLES
+            ));
+        }
+        if self.select == Selection::Oracle {
+            if let UserSpec::Command(cmd) = &self.user {
+                return bad(format!(
+                    "--select oracle needs a user with a hidden truth to score the candidates' paths: the built-in simulated users have one, the user process `{cmd}` (--user-cmd) has none"
+                ));
+            }
         }
         Ok(())
     }

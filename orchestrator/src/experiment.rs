@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use serde::Serialize;
 
-use crate::config::{TrialConfig, UserSpec};
+use crate::config::{Selection, TrialConfig, UserSpec};
 use crate::results::{OutDir, TrialKey};
 use crate::runner::{run_in_process, run_over_ipc, start_state, World};
 use crate::stats::median_quartiles;
@@ -95,7 +95,11 @@ fn arm(
     }
 }
 
-/// The experiments of a preset (`exp1`, `exp2`, `exp3` or `all`) on top of `base` (map,
+/// The pool of exp5's `-pool` arms: 40 candidate tasks of the robot's own choosing.
+pub const EXP5_POOL: usize = 40;
+
+/// The experiments of a preset (`exp1`, `exp2`, `exp3`, `exp5` or `all`; `all` is the paper's
+/// three) on top of `base` (map,
 /// iterations, test tasks, constraints, ε and timeouts come from it).
 pub fn preset(name: &str, base: &TrialConfig) -> Result<Vec<Experiment>> {
     let optimal = UserSpec::Simulated(user_sim::UserKind::Optimal);
@@ -190,14 +194,57 @@ pub fn preset(name: &str, base: &TrialConfig) -> Result<Vec<Experiment>> {
         })
         .collect(),
     };
+    // Active selection (issue 20): every rule of `--select`, on the training tasks and on a pool
+    // of 40 tasks of the robot's own choosing, for the optimal and the uniform user; exp2's QP
+    // setting otherwise. Arms `<user>-<rule>` and `<user>-<rule>-pool`.
+    let exp5 = Experiment {
+        name: "exp5".into(),
+        title: "active selection: each --select rule, with and without a pool of 40 (λ = 0.5, 10 training tasks)".into(),
+        arms: [user_sim::UserKind::Optimal, user_sim::UserKind::Uniform]
+            .into_iter()
+            .flat_map(|kind| {
+                [
+                    Selection::Random,
+                    Selection::RoundRobin,
+                    Selection::Disagreement,
+                    Selection::MaxRegret,
+                    Selection::Coverage,
+                    Selection::Oracle,
+                ]
+                .into_iter()
+                .flat_map(move |rule| [None, Some(EXP5_POOL)].map(|pool| (kind, rule, pool)))
+            })
+            .map(|(kind, rule, pool)| {
+                let name = match pool {
+                    Some(_) => format!("{}-{}-pool", kind.name(), rule.name()),
+                    None => format!("{}-{}", kind.name(), rule.name()),
+                };
+                arm(
+                    &name,
+                    base,
+                    |c| {
+                        c.method = learner::Method::Dual;
+                        c.lambda = 0.5;
+                        c.train = 10;
+                        c.user = UserSpec::Simulated(kind);
+                        c.select = rule;
+                        c.query_pool = pool;
+                    },
+                    "-",
+                    (None, None),
+                )
+            })
+            .collect(),
+    };
     Ok(match name {
         "exp1" => vec![exp1],
         "exp2" => vec![exp2],
         "exp3" => vec![exp3],
+        "exp5" => vec![exp5],
         "all" => vec![exp1, exp2, exp3],
         other => {
             return Err(crate::exit::InputError(format!(
-                "--preset {other}: expected exp1, exp2, exp3 or all"
+                "--preset {other}: expected exp1, exp2, exp3, exp5 or all"
             ))
             .into())
         }

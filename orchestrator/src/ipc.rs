@@ -14,7 +14,9 @@ use planner::{PathFeatures, Task, VertexId};
 
 use crate::config::{TrialConfig, UserSpec};
 use crate::exit::{InputError, ProcessError};
-use crate::ports::{LearnedWeights, LearnerPort, PlannedPath, PlannerPort, UserAnswer, UserPort};
+use crate::ports::{
+    BatchPath, LearnedWeights, LearnerPort, PlannedPath, PlannerPort, UserAnswer, UserPort,
+};
 
 /// How long a child may take to come up.
 pub const STARTUP_TIMEOUT: Duration = Duration::from_secs(20);
@@ -256,6 +258,39 @@ impl PlannerPort for IpcPlanner {
         Ok(r.map_err(|(_, e)| e))
     }
 
+    fn plan_batch(
+        &mut self,
+        weights: &[(&[f64], &[f64])],
+        tasks: &[Task],
+    ) -> Result<Vec<Vec<BatchPath>>> {
+        use messages::plan_batch::*;
+        let (cells, prims) = weights.first().map_or((0, 0), |(w, u)| (w.len(), u.len()));
+        let pairs: Vec<(u32, u32)> = tasks.iter().map(|t| (t.start, t.goal)).collect();
+        let (vectors, n) = (weights.len(), tasks.len());
+        let layout = request_layout(cells, prims, vectors, n);
+        let r = call(
+            &mut self.peer,
+            RequestKind::PLAN_BATCH,
+            [0.0; 4],
+            &layout,
+            |out| write_request(out, weights, &pairs),
+            |resp| read_response(&resp.payload(), vectors, n).map_err(|e| e.to_string()),
+        )?;
+        match r {
+            Ok(paths) => {
+                let mut paths = paths.into_iter();
+                Ok((0..vectors)
+                    .map(|_| paths.by_ref().take(n).collect())
+                    .collect())
+            }
+            Err((code, e)) => Err(ProcessError(format!(
+                "the planner refused the batched plan ({}): {e}",
+                ErrorCode::name(code)
+            ))
+            .into()),
+        }
+    }
+
     fn take_compute_ms(&mut self) -> f64 {
         std::mem::take(&mut self.peer.compute_ms)
     }
@@ -324,6 +359,36 @@ impl LearnerPort for IpcLearner {
             &layout,
             |out| messages::reset::write_request(out, pairs),
             |resp| read_weights(resp, n, m),
+        )?;
+        Ok(r.map_err(|(code, e)| format!("{}: {e}", ErrorCode::name(code))))
+    }
+
+    fn sample(
+        &mut self,
+        count: usize,
+        seed: u64,
+        scale: f64,
+    ) -> Result<std::result::Result<learner::SampleSet, String>> {
+        let (n, m) = (self.cells, self.primitives);
+        let r = call(
+            &mut self.peer,
+            RequestKind::SAMPLE,
+            [count as f64, scale, 0.0, 0.0],
+            &messages::sample::request_layout(),
+            |out| messages::sample::write_request(out, seed),
+            |resp| {
+                let (w, u) = messages::sample::read_response(&resp.payload(), n, m)
+                    .map_err(|e| e.to_string())?;
+                let s = resp.scalars();
+                Ok(learner::SampleSet {
+                    drawn: w.len() / n.max(1),
+                    w,
+                    u,
+                    failed: resp.flags() as usize,
+                    spread: s[2],
+                    prior_spread: s[3],
+                })
+            },
         )?;
         Ok(r.map_err(|(code, e)| format!("{}: {e}", ErrorCode::name(code))))
     }

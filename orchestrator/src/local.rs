@@ -4,14 +4,15 @@
 use std::time::Instant;
 
 use anyhow::Result;
-use learner::{Correction, Margin, QpShape, WeightUpdate};
-use planner::{PathFeatures, Planner, Task, VertexId};
+use learner::{Correction, Margin, QpShape, Sampler, WeightUpdate};
+use planner::{BatchPlanner, PathFeatures, Planner, Task, VertexId};
 
-use crate::ports::{LearnedWeights, LearnerPort, PlannedPath, PlannerPort};
+use crate::ports::{BatchPath, LearnedWeights, LearnerPort, PlannedPath, PlannerPort};
 
 /// The planner library as a port.
 pub struct LocalPlanner {
     planner: Planner,
+    batch: BatchPlanner,
     compute_ms: f64,
 }
 
@@ -19,6 +20,7 @@ impl LocalPlanner {
     /// Wrap a planner.
     pub fn new(planner: Planner) -> Self {
         Self {
+            batch: BatchPlanner::new(std::sync::Arc::clone(planner.lattice_arc())),
             planner,
             compute_ms: 0.0,
         }
@@ -64,6 +66,32 @@ impl PlannerPort for LocalPlanner {
         Ok(r)
     }
 
+    fn plan_batch(
+        &mut self,
+        weights: &[(&[f64], &[f64])],
+        tasks: &[Task],
+    ) -> Result<Vec<Vec<BatchPath>>> {
+        let t = Instant::now();
+        let plans = self.batch.plan(weights, tasks)?;
+        let out = plans
+            .into_iter()
+            .map(|vector| {
+                vector
+                    .into_iter()
+                    .map(|p| {
+                        p.map(|p| BatchPath {
+                            vertices: p.vertices,
+                            cost: p.cost,
+                        })
+                        .map_err(anyhow::Error::from)
+                    })
+                    .collect()
+            })
+            .collect();
+        self.compute_ms += t.elapsed().as_secs_f64() * 1e3;
+        out
+    }
+
     fn take_compute_ms(&mut self) -> f64 {
         std::mem::take(&mut self.compute_ms)
     }
@@ -73,6 +101,7 @@ impl PlannerPort for LocalPlanner {
 pub struct LocalLearner {
     update: Box<dyn WeightUpdate>,
     margin: Margin,
+    sampler: Sampler,
     compute_ms: f64,
 }
 
@@ -88,6 +117,7 @@ impl LocalLearner {
         Ok(Self {
             update,
             margin,
+            sampler: Sampler::new(shape, lambda),
             compute_ms: 0.0,
         })
     }
@@ -123,6 +153,9 @@ impl LearnerPort for LocalLearner {
             self.margin.for_cost(presented_cost),
         );
         let r = self.update.push(&c);
+        if r.is_ok() {
+            self.sampler.push(&c);
+        }
         Ok(self.answer(r))
     }
 
@@ -135,7 +168,25 @@ impl LearnerPort for LocalLearner {
             .map(|(p, q, cost)| Correction::new(p.clone(), q.clone(), self.margin.for_cost(*cost)))
             .collect();
         let r = self.update.reset(&rows);
+        if r.is_ok() {
+            self.sampler.reset(&rows);
+        }
         Ok(self.answer(r))
+    }
+
+    fn sample(
+        &mut self,
+        count: usize,
+        seed: u64,
+        scale: f64,
+    ) -> Result<std::result::Result<learner::SampleSet, String>> {
+        let t = Instant::now();
+        let r = self
+            .sampler
+            .sample(count, seed, scale)
+            .map_err(|e| e.to_string());
+        self.compute_ms += t.elapsed().as_secs_f64() * 1e3;
+        Ok(r)
     }
 
     fn take_compute_ms(&mut self) -> f64 {

@@ -54,9 +54,19 @@ pub trait PlannerPort {
         w: &[f64],
         u: &[f64],
     ) -> Result<std::result::Result<(PathFeatures, f64), String>>;
+    /// Plan every task under each weight vector `(w_v, u_v)`: `paths[v][t]`, vertices and cost
+    /// (the active selection's candidates under the learner's samples).
+    fn plan_batch(
+        &mut self,
+        weights: &[(&[f64], &[f64])],
+        tasks: &[Task],
+    ) -> Result<Vec<Vec<BatchPath>>>;
     /// Milliseconds the planner spent computing since the last call of this (for the IPC share).
     fn take_compute_ms(&mut self) -> f64;
 }
+
+/// A path of a batched plan: vertices and cost under the vector it was planned with.
+pub use lfc_shared::messages::plan_batch::BatchPath;
 
 /// The learner: the weight update of eq. (11).
 pub trait LearnerPort {
@@ -74,6 +84,15 @@ pub trait LearnerPort {
         &mut self,
         pairs: &[(PathFeatures, PathFeatures, f64)],
     ) -> Result<std::result::Result<LearnedWeights, String>>;
+    /// Draw `count` weight vectors consistent with the corrections from `seed`, with
+    /// perturbation scale `scale` (`learner::Sampler`); `Err(text)` when the learner has none
+    /// to give (no consistent weights, or it does not sample).
+    fn sample(
+        &mut self,
+        count: usize,
+        seed: u64,
+        scale: f64,
+    ) -> Result<std::result::Result<learner::SampleSet, String>>;
     /// Milliseconds the learner spent computing since the last call of this.
     fn take_compute_ms(&mut self) -> f64;
 }

@@ -14,7 +14,7 @@ use crate::exit::InputError;
 use crate::trial::{IterationRecord, RecordedAnswer, TrialState};
 
 /// The columns of `iterations.csv`.
-pub const CSV_HEADER: &str = "experiment,arm,trial,iteration,task,event,train_error,test_error,corrections,dropped_regressed,solver_ms,planner_ms,user_ms,ipc_ms,total_ms,detail";
+pub const CSV_HEADER: &str = "experiment,arm,trial,iteration,task,event,train_error,test_error,corrections,dropped_regressed,solver_ms,planner_ms,user_ms,ipc_ms,total_ms,select,select_note,samples,sample_spread,sample_prior_spread,select_ms,detail";
 
 /// Which trial a record belongs to.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -38,8 +38,9 @@ impl TrialKey {
 pub fn csv_line(key: &TrialKey, r: &IterationRecord) -> String {
     let opt = |x: Option<f64>| x.map(|v| format!("{v:.9}")).unwrap_or_default();
     let detail = r.detail.replace('"', "'");
+    let note = r.select_note.replace('"', "'");
     format!(
-        "{},{},{},{},{},{},{},{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},\"{}\"",
+        "{},{},{},{},{},{},{},{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{},\"{}\",{},{},{},{:.4},\"{}\"",
         key.experiment,
         key.arm,
         key.trial,
@@ -55,6 +56,14 @@ pub fn csv_line(key: &TrialKey, r: &IterationRecord) -> String {
         r.user_ms,
         r.ipc_ms,
         r.total_ms,
+        r.selected_by.map(|s| s.name()).unwrap_or_default(),
+        note,
+        r.samples,
+        r.sample_spread.map(|v| format!("{v:.6}")).unwrap_or_default(),
+        r.sample_prior_spread
+            .map(|v| format!("{v:.6}"))
+            .unwrap_or_default(),
+        r.select_ms,
         detail
     )
 }

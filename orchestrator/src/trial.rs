@@ -4,20 +4,21 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use planner::{draw_tasks, PathFeatures, Planner, Task, VertexId};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::config::TrialConfig;
+use crate::config::{Selection, TrialConfig};
 use crate::exit::{InputError, ProcessError};
 use crate::ports::{LearnerPort, PlannedPath, PlannerPort, UserAnswer, UserPort};
+use crate::select::{choose, SelectionState};
 
 /// One correction the learner was given: `(P^k, Q^k)` with what the QP needs of them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Pair {
     /// Iteration `k` that produced it.
     pub iteration: usize,
-    /// Index of the training task.
+    /// Index of the task among the candidates: the training tasks, or the `--query-pool` tasks.
     pub task: usize,
     /// The presented path `P^k`.
     pub presented: Vec<VertexId>,
@@ -86,7 +87,8 @@ pub enum AnswerKind {
 pub struct IterationRecord {
     /// `k`; 0 is the prior.
     pub iteration: usize,
-    /// The training task presented, if any.
+    /// The task presented, if any: its index among the candidates (the training tasks, or the
+    /// `--query-pool` tasks).
     pub task: Option<usize>,
     /// What happened.
     pub event: Event,
@@ -111,6 +113,24 @@ pub struct IterationRecord {
     pub ipc_ms: f64,
     /// Wall time of the whole iteration.
     pub total_ms: f64,
+    /// The rule that chose the task (`random` where the configured one fell back).
+    #[serde(default)]
+    pub selected_by: Option<Selection>,
+    /// Why the rule fell back, or what it saw (`select_note`).
+    #[serde(default)]
+    pub select_note: String,
+    /// Weight samples the rule drew.
+    #[serde(default)]
+    pub samples: usize,
+    /// The samples' mixing diagnostic (`learner::SampleSet::spread`).
+    #[serde(default)]
+    pub sample_spread: Option<f64>,
+    /// The same of the unconstrained perturbations (`learner::SampleSet::prior_spread`).
+    #[serde(default)]
+    pub sample_prior_spread: Option<f64>,
+    /// Wall time of choosing the task (samples, batched plans, scores).
+    #[serde(default)]
+    pub select_ms: f64,
 }
 
 /// One answer of the user to `CORRECT`, exactly as it arrived: what `answers/<trial>.jsonl`
@@ -155,6 +175,12 @@ pub struct TrialState {
     pub rejections_in_row: usize,
     /// Every answer the user gave to `CORRECT`, in order.
     pub answers: Vec<RecordedAnswer>,
+    /// The candidate tasks of `--query-pool` (empty: the training tasks are the candidates).
+    #[serde(default)]
+    pub pool: Vec<Task>,
+    /// What the selection of tasks remembers.
+    #[serde(default)]
+    pub selection: SelectionState,
 }
 
 impl TrialState {
@@ -166,8 +192,23 @@ impl TrialState {
             .map_err(|e| InputError(format!("--train {}: {e}", config.train)))?;
         let test = draw_tasks(planner, &mut rng, config.test, &train)
             .map_err(|e| InputError(format!("--test {}: {e}", config.test)))?;
+        // Drawn after the others, so that the training and test tasks are those of a trial
+        // without a pool (paired comparisons).
+        let pool = match config.query_pool {
+            Some(n) => {
+                let drawn: Vec<Task> = train.iter().chain(&test).copied().collect();
+                draw_tasks(planner, &mut rng, n, &drawn)
+                    .map_err(|e| InputError(format!("--query-pool {n}: {e}")))?
+            }
+            None => Vec::new(),
+        };
         let lat = planner.lattice();
         Ok(Self {
+            selection: SelectionState {
+                pool_in_play: vec![true; pool.len()],
+                covered: Vec::new(),
+            },
+            pool,
             in_play: vec![true; train.len()],
             w: vec![1.0; lat.cells()],
             u: vec![1.0; lat.primitives().len()],
@@ -195,6 +236,24 @@ impl TrialState {
     pub fn last(&self) -> Option<&IterationRecord> {
         self.records.last()
     }
+
+    /// The tasks the presented one is chosen from, and which of them are in play: the
+    /// `--query-pool` tasks, else the training tasks.
+    pub fn candidates(&self) -> (&[Task], &[bool]) {
+        if self.pool.is_empty() {
+            (&self.train, &self.in_play)
+        } else {
+            (&self.pool, &self.selection.pool_in_play)
+        }
+    }
+
+    fn leave_play(&mut self, i: usize) {
+        if self.pool.is_empty() {
+            self.in_play[i] = false;
+        } else {
+            self.selection.pool_in_play[i] = false;
+        }
+    }
 }
 
 /// The three parts a trial talks to.
@@ -209,10 +268,10 @@ pub struct Ports<'a> {
 
 /// Wall and reported compute time of the requests of one iteration.
 #[derive(Default)]
-struct Clock {
-    planner_ms: f64,
-    user_ms: f64,
-    learner_ms: f64,
+pub(crate) struct Clock {
+    pub(crate) planner_ms: f64,
+    pub(crate) user_ms: f64,
+    pub(crate) learner_ms: f64,
 }
 
 fn ms(t: Instant) -> f64 {
@@ -265,17 +324,30 @@ struct Evaluation {
 }
 
 /// Evaluate the current weights on all tasks: the record's errors, and the time spent.
-/// Also returns the training tasks' paths under the current weights: the next iteration presents
-/// one of them, planned under the same weights, so it need not ask the planner again.
+/// Also returns the candidates' paths under the current weights (the training tasks', or the
+/// pool's): the next iteration presents one of them, planned under the same weights, so it need
+/// not ask the planner again.
 fn evaluate(state: &TrialState, ports: &mut Ports<'_>, clock: &mut Clock) -> Result<Evaluation> {
-    let tasks: Vec<Task> = state.train.iter().chain(&state.test).copied().collect();
+    let all: Vec<Task> = state
+        .train
+        .iter()
+        .chain(&state.test)
+        .chain(&state.pool)
+        .copied()
+        .collect();
+    let scored = state.train.len() + state.test.len();
+    let tasks = &all[..scored];
     let t = Instant::now();
-    let mut paths = ports.planner.plan(&state.w, &state.u, &tasks)?;
+    let mut paths = ports.planner.plan(&state.w, &state.u, &all)?;
     clock.planner_ms += ms(t);
-    let vertices: Vec<Vec<VertexId>> = paths.iter().map(|p| p.vertices.clone()).collect();
-    paths.truncate(state.train.len());
+    let vertices: Vec<Vec<VertexId>> = paths[..scored].iter().map(|p| p.vertices.clone()).collect();
+    if state.pool.is_empty() {
+        paths.truncate(state.train.len());
+    } else {
+        paths = paths.split_off(scored);
+    }
     let t = Instant::now();
-    let scores = ports.user.score(&tasks, &vertices)?;
+    let scores = ports.user.score(tasks, &vertices)?;
     clock.user_ms += ms(t);
     let Some(errors) = scores else {
         return Ok(Evaluation {
@@ -339,6 +411,12 @@ pub fn run_trial(
             user_ms: 0.0,
             ipc_ms: 0.0,
             total_ms: 0.0,
+            selected_by: None,
+            select_note: String::new(),
+            samples: 0,
+            sample_spread: None,
+            sample_prior_spread: None,
+            select_ms: 0.0,
         };
         if k > 0 {
             step(state, ports, k, &mut record, &mut clock, planned.take())?;
@@ -412,32 +490,46 @@ fn step(
     clock: &mut Clock,
     planned: Option<Vec<PlannedPath>>,
 ) -> Result<()> {
-    let open: Vec<usize> = (0..state.train.len())
-        .filter(|&i| state.in_play[i])
-        .collect();
+    let (candidates, in_play) = state.candidates();
+    let candidates = candidates.to_vec();
+    let open: Vec<usize> = (0..candidates.len()).filter(|&i| in_play[i]).collect();
     if open.is_empty() {
         record.event = Event::NoTaskLeft;
         return Ok(());
     }
-    // The task of iteration k depends only on the seed and k, so a resumed trial picks the same.
-    let mut rng = ChaCha8Rng::seed_from_u64(state.config.seed);
-    rng.set_stream(k as u64);
-    let i = open[rng.random_range(0..open.len())];
-    let task = state.train[i];
-    record.task = Some(i);
-    let presented = match planned.and_then(|mut p| (i < p.len()).then(|| p.swap_remove(i))) {
+    // The candidates' paths under the current weights: the last evaluation's, or (after a
+    // resume) planned afresh, which gives the same paths.
+    let mut paths = match planned.filter(|p| p.len() == candidates.len()) {
         Some(p) => p,
         None => {
             let t = Instant::now();
-            let p = ports
-                .planner
-                .plan(&state.w, &state.u, &[task])?
-                .pop()
-                .context("the planner returned no path")?;
+            let p = ports.planner.plan(&state.w, &state.u, &candidates)?;
             clock.planner_ms += ms(t);
+            if p.len() != candidates.len() {
+                bail!(ProcessError(format!(
+                    "the planner returned {} paths for {} tasks",
+                    p.len(),
+                    candidates.len()
+                )));
+            }
             p
         }
     };
+    // The rule's random choices depend only on the seed and k, so a resumed trial picks the same.
+    let t = Instant::now();
+    let choice = choose(state, ports, clock, k, &open, &candidates, &paths)?;
+    record.select_ms = ms(t);
+    let i = choice.index;
+    record.selected_by = Some(choice.by);
+    record.select_note = choice.note;
+    record.samples = choice.samples;
+    record.sample_spread = choice.spread;
+    record.sample_prior_spread = choice.prior_spread;
+    let task = candidates[i];
+    record.task = Some(i);
+    let presented = paths.swap_remove(i);
+    let cells = state.w.len();
+    state.selection.cover(&presented.features, cells);
     let t = Instant::now();
     let answer = ports
         .user
@@ -454,7 +546,7 @@ fn step(
     let q = match answer {
         Ok(UserAnswer::Accept) => {
             state.answers.push(recorded);
-            state.in_play[i] = false;
+            state.leave_play(i);
             state.rejections_in_row = 0;
             record.event = Event::Accepted;
             return Ok(());
@@ -481,6 +573,7 @@ fn step(
         Ok(f) => f,
         Err(e) => return reject(state, record, format!("not a lattice path: {e}")),
     };
+    state.selection.cover(&q_features, cells);
     if q == presented.vertices {
         return reject(
             state,

@@ -6,6 +6,7 @@
 //! ([`Planner`]), returning each path with its features ([`PathFeatures`]). The `planner` binary
 //! serves it over IPC.
 
+mod batch;
 mod features;
 mod lattice;
 mod lattice_file;
@@ -19,6 +20,7 @@ mod search;
 mod service;
 mod tasks;
 
+pub use batch::{BatchPlanner, BatchPlans};
 pub use features::PathFeatures;
 pub use lattice::{merge_cells, Lattice, PathError, Pose, VertexId, HEADINGS, HEADING_STEP};
 pub use lattice_file::{LatticeFile, LatticeFileError, LATTICE_FORMAT, LATTICE_VERSION};

@@ -1,4 +1,4 @@
-//! The planner as a service: answers `PLAN` and `FEATURES` requests (see
+//! The planner as a service: answers `PLAN`, `FEATURES` and `PLAN_BATCH` requests (see
 //! `lfc_shared::messages`).
 
 use std::time::Instant;
@@ -7,13 +7,16 @@ use lfc_shared::messages::{self, WirePath};
 use lfc_shared::{Handler, Reply, ServiceError};
 use lfc_shared::{PayloadReader, PayloadWriter, RequestHeader, RequestKind};
 
+use crate::batch::BatchPlanner;
 use crate::search::{check_weights, Planner};
 use crate::tasks::Task;
 
 /// Serves one planner over IPC.
 pub struct PlannerService {
     planner: Planner,
+    batch: BatchPlanner,
     paths: Vec<WirePath>,
+    batch_paths: Vec<messages::plan_batch::BatchPath>,
     /// The kind of the answer `handle` prepared for `write`.
     prepared: Option<u32>,
 }
@@ -22,8 +25,10 @@ impl PlannerService {
     /// Serve `planner`.
     pub fn new(planner: Planner) -> Self {
         Self {
+            batch: BatchPlanner::new(std::sync::Arc::clone(planner.lattice_arc())),
             planner,
             paths: Vec::new(),
+            batch_paths: Vec::new(),
             prepared: None,
         }
     }
@@ -56,6 +61,7 @@ impl Handler for PlannerService {
         let started = Instant::now();
         let prims = self.planner.lattice().primitives().len();
         self.paths.clear();
+        self.batch_paths.clear();
         self.prepared = None;
         let reply = match header.kind {
             RequestKind::PLAN => {
@@ -117,6 +123,35 @@ impl Handler for PlannerService {
                     flags: 0,
                 })
             }
+            RequestKind::PLAN_BATCH => {
+                let lat = self.planner.lattice();
+                let (weights, raw) =
+                    messages::plan_batch::read_request(r, lat.cells(), lat.primitives().len())?;
+                let tasks: Vec<Task> = raw
+                    .into_iter()
+                    .map(|(start, goal)| Task { start, goal })
+                    .collect();
+                let plans = self
+                    .batch
+                    .plan(&weights, &tasks)
+                    .map_err(|e| ServiceError::invalid_value(e.to_string()))?;
+                for (v, vector) in plans.into_iter().enumerate() {
+                    for (i, p) in vector.into_iter().enumerate() {
+                        let p = p.map_err(|e| {
+                            ServiceError::out_of_range(format!("vector {v}, task {i}: {e}"))
+                        })?;
+                        self.batch_paths.push(messages::plan_batch::BatchPath {
+                            vertices: p.vertices,
+                            cost: p.cost,
+                        });
+                    }
+                }
+                Ok(Reply {
+                    layout: messages::plan_batch::response_layout(&self.batch_paths),
+                    scalars: [started.elapsed().as_secs_f64() * 1e3, 0.0, 0.0, 0.0],
+                    flags: 0,
+                })
+            }
             other => Err(ServiceError::unknown_kind(other)),
         }?;
         // Only a request that succeeded leaves an answer for `write`.
@@ -127,6 +162,9 @@ impl Handler for PlannerService {
     fn write(&mut self, out: &mut PayloadWriter<'_>) {
         match self.prepared.take() {
             Some(RequestKind::PLAN) => messages::plan::write_response(out, &self.paths),
+            Some(RequestKind::PLAN_BATCH) => {
+                messages::plan_batch::write_response(out, &self.batch_paths)
+            }
             Some(RequestKind::FEATURES) => {
                 if let Some(p) = self.paths.first() {
                     use messages::features::*;

@@ -41,8 +41,10 @@ class Kind:
     HELLO = 1
     PLAN = 10
     FEATURES = 11
+    PLAN_BATCH = 12
     UPDATE = 20
     RESET = 21
+    SAMPLE = 22
     CORRECT = 30
     SCORE = 31
     SHUTDOWN = 99

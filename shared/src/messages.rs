@@ -364,6 +364,225 @@ pub mod reset {
     }
 }
 
+/// `PLAN_BATCH`: `V` weight vectors and `T` tasks in; the cheapest path of every task under
+/// every vector out, vector-major (path `v × T + t` is task `t` under vector `v`). Only the
+/// vertices and costs travel: the features of a path the orchestrator needs it asks with
+/// `FEATURES` or reads from `PLAN`.
+pub mod plan_batch {
+    use super::*;
+
+    /// Request slot: cell weights of every vector (f64, vectors × cells, vector-major).
+    pub const W: usize = 0;
+    /// Request slot: motion weights of every vector (f64, vectors × primitives).
+    pub const U: usize = 1;
+    /// Request slot: tasks (u32 pairs `start, goal`).
+    pub const TASKS: usize = 2;
+
+    /// Response slot: path offsets into `VERTICES` (u32, vectors × tasks + 1).
+    pub const PATH_OFFSETS: usize = 0;
+    /// Response slot: vertices of all paths (u32).
+    pub const VERTICES: usize = 1;
+    /// Response slot: `C(P, w_v, u_v)` of each path (f64, vectors × tasks).
+    pub const COSTS: usize = 2;
+
+    /// A path of the batch: its vertices and its cost under the vector it was planned with.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct BatchPath {
+        /// Vertex ids from start to goal.
+        pub vertices: Vec<u32>,
+        /// `C(P, w_v, u_v)`.
+        pub cost: f64,
+    }
+
+    /// Layout of a request for `vectors` weight vectors and `tasks` tasks.
+    pub fn request_layout(cells: usize, prims: usize, vectors: usize, tasks: usize) -> Layout {
+        Layout::new()
+            .f64(W, vectors * cells)
+            .f64(U, vectors * prims)
+            .u32(TASKS, 2 * tasks)
+    }
+
+    /// Write a request: the weight vectors `(w_v, u_v)` one after the other, then the tasks.
+    pub fn write_request(
+        out: &mut PayloadWriter<'_>,
+        weights: &[(&[f64], &[f64])],
+        tasks: &[(u32, u32)],
+    ) {
+        let mut at = 0;
+        for (w, _) in weights {
+            out.f64_mut(W)[at..at + w.len()].copy_from_slice(w);
+            at += w.len();
+        }
+        let mut at = 0;
+        for (_, u) in weights {
+            out.f64_mut(U)[at..at + u.len()].copy_from_slice(u);
+            at += u.len();
+        }
+        for (dst, &(s, g)) in out.u32_mut(TASKS).chunks_exact_mut(2).zip(tasks) {
+            dst[0] = s;
+            dst[1] = g;
+        }
+    }
+
+    /// The weight vectors and tasks of a request, borrowed from the payload.
+    pub type BatchRequest<'a> = (Vec<(&'a [f64], &'a [f64])>, Vec<(u32, u32)>);
+
+    /// Read a request on a lattice of `cells` cells and `prims` primitives.
+    pub fn read_request<'a>(
+        r: &PayloadReader<'a>,
+        cells: usize,
+        prims: usize,
+    ) -> Result<BatchRequest<'a>, SectionError> {
+        let w = r
+            .f64(W)
+            .map_err(SectionError::new("w (slot 0, f64, vectors × cells)"))?;
+        if cells == 0 || w.len() % cells != 0 {
+            return Err(SectionError {
+                what: format!("w (slot 0, f64, vectors × cells, {cells} cells)"),
+                source: malformed(format!(
+                    "{} values are not a whole number of vectors",
+                    w.len()
+                )),
+            });
+        }
+        let vectors = w.len() / cells;
+        let u = r
+            .f64_exact(U, vectors * prims)
+            .map_err(SectionError::new(format!(
+                "u (slot 1, f64, vectors × primitives: {vectors} × {prims})"
+            )))?;
+        let t = r
+            .u32(TASKS)
+            .map_err(SectionError::new("tasks (slot 2, u32 start, goal pairs)"))?;
+        if t.len() % 2 != 0 {
+            return Err(SectionError {
+                what: "tasks (slot 2, u32 start, goal pairs)".into(),
+                source: malformed(format!("{} values are not start, goal pairs", t.len())),
+            });
+        }
+        let weights = (0..vectors)
+            .map(|v| {
+                (
+                    &w[v * cells..(v + 1) * cells],
+                    &u[v * prims..(v + 1) * prims],
+                )
+            })
+            .collect();
+        Ok((weights, t.chunks_exact(2).map(|c| (c[0], c[1])).collect()))
+    }
+
+    /// Layout of a response carrying `paths` (vector-major).
+    pub fn response_layout(paths: &[BatchPath]) -> Layout {
+        let v: usize = paths.iter().map(|p| p.vertices.len()).sum();
+        Layout::new()
+            .u32(PATH_OFFSETS, paths.len() + 1)
+            .u32(VERTICES, v)
+            .f64(COSTS, paths.len())
+    }
+
+    /// Write a response laid out by [`response_layout`].
+    pub fn write_response(out: &mut PayloadWriter<'_>, paths: &[BatchPath]) {
+        write_offsets(
+            out.u32_mut(PATH_OFFSETS),
+            paths.iter().map(|p| p.vertices.len()),
+        );
+        let mut at = 0;
+        let verts = out.u32_mut(VERTICES);
+        for p in paths {
+            verts[at..at + p.vertices.len()].copy_from_slice(&p.vertices);
+            at += p.vertices.len();
+        }
+        for (c, p) in out.f64_mut(COSTS).iter_mut().zip(paths) {
+            *c = p.cost;
+        }
+    }
+
+    /// Read a response to a request of `vectors` vectors and `tasks` tasks.
+    pub fn read_response(
+        r: &PayloadReader<'_>,
+        vectors: usize,
+        tasks: usize,
+    ) -> Result<Vec<BatchPath>, ProtocolError> {
+        let n = vectors * tasks;
+        let po = r.u32_exact(PATH_OFFSETS, n + 1)?;
+        let verts = r.u32(VERTICES)?;
+        let costs = r.f64_exact(COSTS, n)?;
+        check_offsets(po, verts.len(), "plan batch response paths")?;
+        Ok((0..n)
+            .map(|i| BatchPath {
+                vertices: verts[po[i] as usize..po[i + 1] as usize].to_vec(),
+                cost: costs[i],
+            })
+            .collect())
+    }
+}
+
+/// `SAMPLE`: draw weight vectors from the set consistent with the corrections (request
+/// `scalars[0]`: how many, `scalars[1]`: the perturbation's scale; slot 0: the seed); the
+/// vectors out, written in place (response scalars: compute ms, vectors drawn, the mixing
+/// diagnostic `spread`, the same of the unconstrained perturbations; flags: the perturbed solves
+/// that failed).
+pub mod sample {
+    use super::*;
+
+    /// Request slot: the seed (u32, 2: low and high 32 bits).
+    pub const SEED: usize = 0;
+
+    /// Response slot: cell weights of every sample (f64, samples × cells, sample-major).
+    pub const W: usize = 0;
+    /// Response slot: motion weights of every sample (f64, samples × primitives).
+    pub const U: usize = 1;
+
+    /// Layout of a request.
+    pub fn request_layout() -> Layout {
+        Layout::new().u32(SEED, 2)
+    }
+
+    /// Write a request's seed.
+    pub fn write_request(out: &mut PayloadWriter<'_>, seed: u64) {
+        out.u32_mut(SEED)
+            .copy_from_slice(&[seed as u32, (seed >> 32) as u32]);
+    }
+
+    /// Read a request's seed.
+    pub fn read_request(r: &PayloadReader<'_>) -> Result<u64, SectionError> {
+        let s = r
+            .u32_exact(SEED, 2)
+            .map_err(SectionError::new("seed (slot 0, u32, 2: low, high)"))?;
+        Ok(u64::from(s[0]) | (u64::from(s[1]) << 32))
+    }
+
+    /// Layout of a response of `samples` samples.
+    pub fn response_layout(samples: usize, cells: usize, prims: usize) -> Layout {
+        Layout::new()
+            .f64(W, samples * cells)
+            .f64(U, samples * prims)
+    }
+
+    /// Write the samples `(w_s, u_s)` into a response laid out by [`response_layout`].
+    pub fn write_response(out: &mut PayloadWriter<'_>, w: &[f64], u: &[f64]) {
+        out.f64_mut(W).copy_from_slice(w);
+        out.f64_mut(U).copy_from_slice(u);
+    }
+
+    /// Read a response: the cell and motion weights of each sample (sample-major).
+    pub fn read_response(
+        r: &PayloadReader<'_>,
+        cells: usize,
+        prims: usize,
+    ) -> Result<(Vec<f64>, Vec<f64>), ProtocolError> {
+        let w = r.f64(W)?;
+        if cells == 0 || w.len() % cells != 0 {
+            return Err(malformed(format!(
+                "sample response: {} cell weights are not a whole number of samples of {cells}",
+                w.len()
+            )));
+        }
+        let u = r.f64_exact(U, w.len() / cells * prims)?;
+        Ok((w.to_vec(), u.to_vec()))
+    }
+}
+
 /// A section of a request that could not be read, named for the error message
 /// (`w (slot 2, f64, one per cell: 1200): section 2 has 3 elements, expected 1200`).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

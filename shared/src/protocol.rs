@@ -162,10 +162,14 @@ impl RequestKind {
     pub const PLAN: u32 = 10;
     /// Planner: features of a path.
     pub const FEATURES: u32 = 11;
+    /// Planner: plan a set of tasks under each of a set of weight vectors.
+    pub const PLAN_BATCH: u32 = 12;
     /// Learner: weight update.
     pub const UPDATE: u32 = 20;
     /// Learner: reset its state.
     pub const RESET: u32 = 21;
+    /// Learner: weight vectors drawn from the set consistent with the corrections.
+    pub const SAMPLE: u32 = 22;
     /// User: correct a path.
     pub const CORRECT: u32 = 30;
     /// User: score a path.
@@ -179,8 +183,10 @@ impl RequestKind {
             Self::HELLO => "HELLO",
             Self::PLAN => "PLAN",
             Self::FEATURES => "FEATURES",
+            Self::PLAN_BATCH => "PLAN_BATCH",
             Self::UPDATE => "UPDATE",
             Self::RESET => "RESET",
+            Self::SAMPLE => "SAMPLE",
             Self::CORRECT => "CORRECT",
             Self::SCORE => "SCORE",
             Self::SHUTDOWN => "SHUTDOWN",

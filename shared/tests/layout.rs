@@ -242,3 +242,68 @@ fn message_text_roundtrip_and_truncation() {
     assert_eq!(ErrorCode::name(ErrorCode::MALFORMED), "MALFORMED");
     assert_eq!(RequestKind::name(RequestKind::PLAN), "PLAN");
 }
+
+/// Write a payload with `layout` and read it back with its sections.
+fn written(layout: &Layout, fill: impl FnOnce(&mut PayloadWriter<'_>)) -> Vec<u64> {
+    let mut words = vec![u64::MAX; layout.total_words()];
+    {
+        let mut w = PayloadWriter::new(&mut words, layout).unwrap();
+        fill(&mut w);
+    }
+    words
+}
+
+#[test]
+fn plan_batch_request_and_response_travel_vector_major() {
+    use lfc_shared::messages::plan_batch::*;
+    let (w0, w1) = ([1.0, 2.0, 3.0], [4.0, 5.0, 6.0]);
+    let (u0, u1) = ([1.5, 2.5], [3.5, 4.5]);
+    let weights: [(&[f64], &[f64]); 2] = [(&w0, &u0), (&w1, &u1)];
+    let tasks = [(7, 9), (11, 13), (2, 4)];
+    let layout = request_layout(3, 2, 2, 3);
+    assert_eq!((layout.len(W), layout.len(U), layout.len(TASKS)), (6, 4, 6));
+    let words = written(&layout, |out| write_request(out, &weights, &tasks));
+    let r = PayloadReader::new(&words, &layout.sections()).unwrap();
+    let (read, read_tasks) = read_request(&r, 3, 2).unwrap();
+    assert_eq!(read, weights.to_vec());
+    assert_eq!(read_tasks, tasks.to_vec());
+    // A cell section that is not a whole number of vectors names the slot.
+    let e = read_request(&r, 4, 2).unwrap_err();
+    assert!(e.to_string().contains("slot 0"), "{e}");
+
+    let paths: Vec<BatchPath> = (0..6)
+        .map(|i| BatchPath {
+            vertices: (0..i as u32).collect(),
+            cost: i as f64 + 0.25,
+        })
+        .collect();
+    let layout = response_layout(&paths);
+    assert_eq!(layout.len(PATH_OFFSETS), 7);
+    let words = written(&layout, |out| write_response(out, &paths));
+    let r = PayloadReader::new(&words, &layout.sections()).unwrap();
+    assert_eq!(read_response(&r, 2, 3).unwrap(), paths);
+    assert!(
+        read_response(&r, 2, 2).is_err(),
+        "the path count must match"
+    );
+}
+
+#[test]
+fn sample_seed_and_samples_travel_in_place() {
+    use lfc_shared::messages::sample::*;
+    let layout = request_layout();
+    let seed = 0x1234_5678_9abc_def0_u64;
+    let words = written(&layout, |out| write_request(out, seed));
+    let r = PayloadReader::new(&words, &layout.sections()).unwrap();
+    assert_eq!(read_request(&r).unwrap(), seed);
+
+    let (w, u): (Vec<f64>, Vec<f64>) = ((0..6).map(f64::from).collect(), vec![1.0, 2.0]);
+    let layout = response_layout(2, 3, 1);
+    let words = written(&layout, |out| write_response(out, &w, &u));
+    let r = PayloadReader::new(&words, &layout.sections()).unwrap();
+    assert_eq!(read_response(&r, 3, 1).unwrap(), (w, u));
+    assert!(
+        read_response(&r, 4, 1).is_err(),
+        "6 cell weights are no samples of 4"
+    );
+}

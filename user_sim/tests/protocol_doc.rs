@@ -5,7 +5,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::mem::{align_of, offset_of, size_of, size_of_val};
 
-use lfc_shared::messages::{correct, features, plan, reset, score, update};
+use lfc_shared::messages::{correct, features, plan, plan_batch, reset, sample, score, update};
 use lfc_shared::RunId;
 use lfc_shared::{
     ErrorCode, RequestHeader, RequestKind, ResponseHeader, Section, SectionType, MAX_SECTIONS,
@@ -431,7 +431,8 @@ fn message_slots_match_the_messages_module() {
 #[test]
 fn internal_message_slots_match_the_messages_module() {
     use SectionType::{F64, U32};
-    // Every slot constant of `lfc_shared::messages::{plan, features, update, reset}`.
+    // Every slot constant of `lfc_shared::messages::{plan, features, update, reset, plan_batch,
+    // sample}`.
     let expected: BTreeMap<(&str, &str, &str), (usize, SectionType)> = BTreeMap::from([
         (("PLAN", "request", "W"), (plan::W, F64)),
         (("PLAN", "request", "U"), (plan::U, F64)),
@@ -477,8 +478,28 @@ fn internal_message_slots_match_the_messages_module() {
         (("RESET", "request", "LENGTHS"), (reset::LENGTHS, F64)),
         (("RESET", "request", "MOTION"), (reset::MOTION, F64)),
         (("RESET", "request", "COSTS"), (reset::COSTS, F64)),
+        (("PLAN_BATCH", "request", "W"), (plan_batch::W, F64)),
+        (("PLAN_BATCH", "request", "U"), (plan_batch::U, F64)),
+        (("PLAN_BATCH", "request", "TASKS"), (plan_batch::TASKS, U32)),
+        (
+            ("PLAN_BATCH", "response", "PATH_OFFSETS"),
+            (plan_batch::PATH_OFFSETS, U32),
+        ),
+        (
+            ("PLAN_BATCH", "response", "VERTICES"),
+            (plan_batch::VERTICES, U32),
+        ),
+        (
+            ("PLAN_BATCH", "response", "COSTS"),
+            (plan_batch::COSTS, F64),
+        ),
+        (("SAMPLE", "request", "SEED"), (sample::SEED, U32)),
+        (("SAMPLE", "response", "W"), (sample::W, F64)),
+        (("SAMPLE", "response", "U"), (sample::U, F64)),
     ]);
     let plan_request = plan::request_layout(5, 7, 3);
+    let batch_request = plan_batch::request_layout(5, 7, 2, 3);
+    let sample_request = sample::request_layout();
     let rows = table("internal-slots");
     let mut seen = BTreeSet::new();
     for r in &rows {
@@ -488,8 +509,17 @@ fn internal_message_slots_match_the_messages_module() {
         };
         assert_eq!(num(&r[2], &r[3]), slot, "slot number of {key:?}");
         assert_eq!(r[4], ty.to_string(), "element type of {key:?}");
-        if let ("PLAN", "request", _) = key {
-            assert_eq!(plan_request.slot_type(slot), Some(ty), "{key:?}");
+        match key {
+            ("PLAN", "request", _) => {
+                assert_eq!(plan_request.slot_type(slot), Some(ty), "{key:?}")
+            }
+            ("PLAN_BATCH", "request", _) => {
+                assert_eq!(batch_request.slot_type(slot), Some(ty), "{key:?}")
+            }
+            ("SAMPLE", "request", _) => {
+                assert_eq!(sample_request.slot_type(slot), Some(ty), "{key:?}")
+            }
+            _ => {}
         }
         assert!(seen.insert(key), "{key:?} documented twice");
     }

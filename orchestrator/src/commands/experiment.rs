@@ -14,7 +14,8 @@ use crate::runner::World;
 /// Options of `orchestrator experiment`.
 #[derive(Debug, clap::Args)]
 pub struct ExperimentArgs {
-    /// `exp1` (λ), `exp2` (naive vs QP), `exp3` (user types) or `all`.
+    /// `exp1` (λ), `exp2` (naive vs QP), `exp3` (user types), `exp5` (active selection) or
+    /// `all` (the paper's three).
     #[arg(long, default_value = "all")]
     pub preset: String,
     /// Trials per arm.

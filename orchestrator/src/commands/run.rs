@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use serde_json::json;
 
-use crate::config::{SaveWeights, TrialConfig, UserSpec, DEFAULT_SAVE_WEIGHTS};
+use crate::config::{
+    SaveWeights, Selection, TrialConfig, UserSpec, DEFAULT_SAMPLES, DEFAULT_SAVE_WEIGHTS,
+};
 use crate::exit::InputError;
 use crate::results::{fresh_out_dir, load_state_file, OutDir, TrialKey, DEFAULT_OUT_PARENT};
 use crate::runner::{run_in_process, run_over_ipc, start_state, World};
@@ -71,6 +73,20 @@ pub struct RunArgs {
     /// iteration, for learning curves).
     #[arg(long, value_enum, default_value_t = DEFAULT_SAVE_WEIGHTS)]
     pub save_weights: SaveWeights,
+    /// How the task presented in each iteration is chosen (Algorithm 1, line 5): `random`
+    /// (the paper's), `round-robin`, `disagreement` and `max-regret` (over the learner's weight
+    /// samples), `coverage` (most cells not yet shown), `oracle` (worst under the simulated
+    /// user's hidden truth: a diagnostic bound).
+    #[arg(long, value_enum, default_value_t = Selection::default())]
+    pub select: Selection,
+    /// Let the robot choose among N candidate tasks of its own (drawn like the others, disjoint
+    /// from them) instead of the training tasks; errors are still measured on the training and
+    /// test tasks.
+    #[arg(long, value_name = "N")]
+    pub query_pool: Option<usize>,
+    /// Weight samples per iteration for `--select disagreement|max-regret`.
+    #[arg(long, default_value_t = DEFAULT_SAMPLES)]
+    pub samples: usize,
     /// Folder for results [default: a new `out/run-<UTC date>-<time>` (`out/experiment-…`
     /// for `experiment`), with `out/latest` pointing at it].
     #[arg(long)]
@@ -111,6 +127,9 @@ impl RunArgs {
             timeout_s: self.timeout,
             max_rejections: self.max_rejections,
             save_weights: self.save_weights,
+            select: self.select,
+            query_pool: self.query_pool,
+            samples: self.samples,
         }
     }
 }
@@ -155,11 +174,15 @@ pub fn run(args: &RunArgs) -> Result<()> {
     config.validate()?;
     let world = World::load(&config)?;
     let mut state = start_state(&world, &config, &key, Some(&out), resume)?;
+    let mut tasks = json!({ "train": state.train, "test": state.test });
+    if !state.pool.is_empty() {
+        tasks["pool"] = json!(state.pool);
+    }
     out.write_json(
         "config.json",
         &json!({
             "config": config,
-            "tasks": { "train": state.train, "test": state.test },
+            "tasks": tasks,
             "orchestrator_version": env!("CARGO_PKG_VERSION"),
             "transport": if args.in_process { "in-process" } else { "iceoryx2" },
         }),

@@ -1,0 +1,96 @@
+//! Active-selection rows: what choosing a task costs per iteration with 32 weight samples and a
+//! pool of 40 candidates (the learner's sampling, the planner's batched plans), and the batched
+//! plans against the same plans one weight vector at a time. In-process: the work the learner
+//! and planner do for `SAMPLE` and `PLAN_BATCH`, without the transport.
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::Result;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use super::{LearnedTrial, Row};
+
+/// Samples and pool size of the rows (the setting).
+const SAMPLES: usize = 32;
+const POOL: usize = 40;
+/// The per-iteration target of the selection overhead.
+const TARGET_MS: f64 = 50.0;
+
+/// The rows, on the corrections of the default trial.
+pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
+    let (world, state, config) = (&trial.world, &trial.state, &trial.state.config);
+    let mut sampler = learner::Sampler::new(world.shape(), config.lambda);
+    for p in &state.pairs {
+        sampler.push(&learner::Correction::new(
+            p.presented_features.clone(),
+            p.corrected_features.clone(),
+            config.margin.for_cost(p.presented_cost),
+        ));
+    }
+    let reps = if quick { 2 } else { 5 };
+    // The first request factors the Hessian; the rows time the requests after it.
+    sampler.sample(1, 0, learner::DEFAULT_SAMPLE_SCALE)?;
+    let mut set = None;
+    let sampling: Vec<Duration> = (0..reps)
+        .map(|r| {
+            let t = Instant::now();
+            let s = sampler.sample(SAMPLES, r as u64, learner::DEFAULT_SAMPLE_SCALE)?;
+            let d = t.elapsed();
+            set = Some(s);
+            Ok(d)
+        })
+        .collect::<Result<_>>()?;
+    let set = set.ok_or_else(|| anyhow::anyhow!("no samples drawn"))?;
+    let mut single = planner::Planner::shared(Arc::clone(&world.lattice));
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let pool = planner::draw_tasks(&mut single, &mut rng, POOL, &state.test)?;
+    let (n, m) = (world.lattice.cells(), world.lattice.primitives().len());
+    let weights: Vec<(&[f64], &[f64])> = (0..set.drawn)
+        .map(|s| (&set.w[s * n..(s + 1) * n], &set.u[s * m..(s + 1) * m]))
+        .collect();
+    let mut batch = planner::BatchPlanner::new(Arc::clone(&world.lattice));
+    let batched: Vec<Duration> = (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            batch.plan(&weights, &pool)?;
+            Ok(t.elapsed())
+        })
+        .collect::<Result<_>>()?;
+    let one_by_one: Vec<Duration> = (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            for (w, u) in &weights {
+                single.plan_many(w, u, &pool)?;
+            }
+            Ok(t.elapsed())
+        })
+        .collect::<Result<_>>()?;
+    let sample_row = Row::timing(
+        format!(
+            "selection: {SAMPLES} weight samples of a real trial's {} corrections (perturb-and-MAP)",
+            state.pairs.len()
+        ),
+        &sampling,
+    );
+    let loose = Row::timing(
+        format!("selection: {POOL} pool tasks under {SAMPLES} samples, one vector at a time"),
+        &one_by_one,
+    );
+    let batch_row = Row::timing(
+        format!(
+            "selection: {POOL} pool tasks under {SAMPLES} samples, batched ({} threads)",
+            rayon::current_num_threads()
+        ),
+        &batched,
+    )
+    .against("one vector at a time", loose.value);
+    let overhead = Row::quantity(
+        "selection: overhead per iteration (samples + batched plans)",
+        sample_row.value + batch_row.value,
+        "ms",
+    )
+    .against("target", TARGET_MS);
+    Ok(vec![sample_row, batch_row, loose, overhead])
+}

@@ -1,0 +1,261 @@
+//! Which task to present (Algorithm 1, line 5): the rules of `--select` over the candidates in
+//! play (the training tasks, or the `--query-pool` tasks). The presented path is always the
+//! candidate's optimal path under the current weights: the person corrects what the robot
+//! believes.
+//!
+//! - `random`: uniformly at random, from the trial seed and `k` only (a resumed trial picks the
+//!   same task; the paper's rule, bit for bit as before);
+//! - `round-robin`: the next candidate in play after the one presented last;
+//! - `coverage`: the most cells of the current path that no earlier presented path or
+//!   correction touched;
+//! - `disagreement`: the most distinct optimal paths under the learner's weight samples
+//!   (`SAMPLE`, then one `PLAN_BATCH` of the candidates under every sample); 0 when every
+//!   sample agrees with the current path;
+//! - `max-regret`: the largest relative regret `C(P, w_s, u_s) / C(P*_s, w_s, u_s) − 1` of the
+//!   current path `P` under some sample `s`;
+//! - `oracle`: the largest relative error under the user's hidden truth (`SCORE`): a diagnostic
+//!   upper bound.
+//!
+//! Ties are broken at random from the seed and `k`. A rule with nothing to go on (no samples,
+//! every sample agreeing with every current path) falls back to `random` for that iteration,
+//! and the record says so.
+
+use std::collections::HashSet;
+use std::time::Instant;
+
+use anyhow::{bail, Result};
+use planner::{PathFeatures, Task};
+use rand::{Rng, RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::config::Selection;
+use crate::exit::InputError;
+use crate::ports::PlannedPath;
+use crate::trial::{Clock, Ports, TrialState};
+
+/// What the selection remembers between iterations (saved with the trial's state).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SelectionState {
+    /// Pool tasks still in play (not yet accepted), one per `TrialState::pool` task.
+    #[serde(default)]
+    pub pool_in_play: Vec<bool>,
+    /// Cells touched by a presented path or a correction so far (`coverage`), one per cell
+    /// once the first path was presented.
+    #[serde(default)]
+    pub covered: Vec<bool>,
+}
+
+impl SelectionState {
+    /// Mark the cells of `f` as shown.
+    pub fn cover(&mut self, f: &PathFeatures, cells: usize) {
+        if self.covered.len() < cells {
+            self.covered.resize(cells, false);
+        }
+        for &(j, _) in &f.env {
+            if let Some(c) = self.covered.get_mut(j as usize) {
+                *c = true;
+            }
+        }
+    }
+
+    /// Cells of `f` not yet shown.
+    fn uncovered(&self, f: &PathFeatures) -> usize {
+        f.env
+            .iter()
+            .filter(|&&(j, _)| !self.covered.get(j as usize).copied().unwrap_or(false))
+            .count()
+    }
+}
+
+/// The choice of one iteration, as `iterations.csv` records it.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Choice {
+    /// Index of the chosen candidate (into the training tasks, or the pool).
+    pub index: usize,
+    /// The rule that chose it (`random` when the configured rule fell back).
+    pub by: Selection,
+    /// Why the rule fell back, or what it saw.
+    pub note: String,
+    /// Weight samples drawn for it.
+    pub samples: usize,
+    /// The samples' mixing diagnostic: mean spread of the cell weights they constrain.
+    pub spread: Option<f64>,
+    /// The same of the unconstrained perturbations.
+    pub prior_spread: Option<f64>,
+}
+
+/// The rng of iteration `k`'s random choices: from the seed and `k` only.
+fn iteration_rng(seed: u64, k: usize) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(k as u64);
+    rng
+}
+
+/// The seed of iteration `k`'s weight samples (a stream of its own).
+fn sample_seed(seed: u64, k: usize) -> u64 {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream((1u64 << 32) | k as u64);
+    rng.next_u64()
+}
+
+/// The open candidates with the highest score (scores within 1e-12 of the best, relative),
+/// one of them at random.
+fn best(open: &[usize], scores: &[f64], rng: &mut ChaCha8Rng) -> usize {
+    let top = scores.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let ties: Vec<usize> = open
+        .iter()
+        .zip(scores)
+        .filter(|(_, &s)| s >= top - 1e-12 * top.abs().max(1.0))
+        .map(|(&i, _)| i)
+        .collect();
+    ties[rng.random_range(0..ties.len())]
+}
+
+/// Choose the candidate of iteration `k` among `open` (indices into `candidates`, non-empty),
+/// whose current paths are `paths` (one per candidate).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn choose(
+    state: &TrialState,
+    ports: &mut Ports<'_>,
+    clock: &mut Clock,
+    k: usize,
+    open: &[usize],
+    candidates: &[Task],
+    paths: &[PlannedPath],
+) -> Result<Choice> {
+    let config = &state.config;
+    let mut rng = iteration_rng(config.seed, k);
+    let random = |rng: &mut ChaCha8Rng, note: String| Choice {
+        index: open[rng.random_range(0..open.len())],
+        by: Selection::Random,
+        note,
+        ..Choice::default()
+    };
+    let rule = config.select;
+    match rule {
+        Selection::Random => Ok(random(&mut rng, String::new())),
+        Selection::RoundRobin => {
+            let last = state.records.iter().rev().find_map(|r| r.task);
+            let next = match last {
+                Some(l) => open.iter().copied().find(|&i| i > l).unwrap_or(open[0]),
+                None => open[0],
+            };
+            Ok(Choice {
+                index: next,
+                by: rule,
+                ..Choice::default()
+            })
+        }
+        Selection::Coverage => {
+            let scores: Vec<f64> = open
+                .iter()
+                .map(|&i| state.selection.uncovered(&paths[i].features) as f64)
+                .collect();
+            let index = best(open, &scores, &mut rng);
+            let new = state.selection.uncovered(&paths[index].features);
+            Ok(Choice {
+                index,
+                by: rule,
+                note: format!("{new} cells not shown before"),
+                ..Choice::default()
+            })
+        }
+        Selection::Oracle => {
+            let tasks: Vec<Task> = open.iter().map(|&i| candidates[i]).collect();
+            let shown: Vec<Vec<_>> = open.iter().map(|&i| paths[i].vertices.clone()).collect();
+            let t = Instant::now();
+            let scores = ports.user.score(&tasks, &shown)?;
+            clock.user_ms += t.elapsed().as_secs_f64() * 1e3;
+            let Some(errors) = scores.filter(|e| e.len() == open.len()) else {
+                bail!(InputError(
+                    "--select oracle: the user did not score the candidates' paths (it has no hidden truth)".into()
+                ));
+            };
+            let index = best(open, &errors, &mut rng);
+            let worst = errors.iter().copied().fold(0.0, f64::max);
+            Ok(Choice {
+                index,
+                by: rule,
+                note: format!("relative error {worst:.4}"),
+                ..Choice::default()
+            })
+        }
+        Selection::Disagreement | Selection::MaxRegret => {
+            let t = Instant::now();
+            let drawn = ports.learner.sample(
+                config.samples,
+                sample_seed(config.seed, k),
+                learner::DEFAULT_SAMPLE_SCALE,
+            )?;
+            clock.learner_ms += t.elapsed().as_secs_f64() * 1e3;
+            let set = match drawn {
+                Ok(set) if set.drawn > 0 => set,
+                Ok(_) => return Ok(random(&mut rng, "fallback: no weight sample".into())),
+                Err(e) => return Ok(random(&mut rng, format!("fallback: no samples ({e})"))),
+            };
+            let (n, m) = (state.w.len(), state.u.len());
+            let weights: Vec<(&[f64], &[f64])> = (0..set.drawn)
+                .map(|s| (&set.w[s * n..(s + 1) * n], &set.u[s * m..(s + 1) * m]))
+                .collect();
+            let tasks: Vec<Task> = open.iter().map(|&i| candidates[i]).collect();
+            let t = Instant::now();
+            let plans = ports.planner.plan_batch(&weights, &tasks)?;
+            clock.planner_ms += t.elapsed().as_secs_f64() * 1e3;
+            let scores: Vec<f64> = open
+                .iter()
+                .enumerate()
+                .map(|(c, &i)| {
+                    let current = &paths[i];
+                    if rule == Selection::Disagreement {
+                        let mut distinct: HashSet<&[u32]> = HashSet::new();
+                        distinct.insert(&current.vertices);
+                        for p in &plans {
+                            distinct.insert(&p[c].vertices);
+                        }
+                        (distinct.len() - 1) as f64
+                    } else {
+                        weights
+                            .iter()
+                            .zip(&plans)
+                            .map(|((w, u), p)| {
+                                let here = current.features.cost(w, u);
+                                let opt = p[c].cost;
+                                if opt > 0.0 {
+                                    (here / opt - 1.0).max(0.0)
+                                } else {
+                                    0.0
+                                }
+                            })
+                            .fold(0.0, f64::max)
+                    }
+                })
+                .collect();
+            let spread = (Some(set.spread), Some(set.prior_spread));
+            let top = scores.iter().copied().fold(0.0, f64::max);
+            let mut choice = if top <= 1e-12 {
+                random(
+                    &mut rng,
+                    format!(
+                        "fallback: all {} samples agree with every candidate's current path",
+                        set.drawn
+                    ),
+                )
+            } else {
+                Choice {
+                    index: best(open, &scores, &mut rng),
+                    by: rule,
+                    note: if rule == Selection::Disagreement {
+                        format!("{top:.0} other paths")
+                    } else {
+                        format!("regret {top:.4}")
+                    },
+                    ..Choice::default()
+                }
+            };
+            choice.samples = set.drawn;
+            (choice.spread, choice.prior_spread) = spread;
+            Ok(choice)
+        }
+    }
+}
