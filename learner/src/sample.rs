@@ -239,6 +239,22 @@ mod tests {
     }
 
     #[test]
+    fn a_centre_of_zero_is_the_qp_itself() {
+        let mut dual = DualActiveSet::new(shape(), 0.5).unwrap();
+        let up = dual.push(&correction()).unwrap();
+        let (w, u) = dual.solve_centred(vec![0.0; 24], vec![0.0; 2]).unwrap();
+        let gap = w
+            .iter()
+            .zip(&up.w)
+            .chain(u.iter().zip(&up.u))
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(gap < 1e-12, "{gap}");
+        // and the learner's own answer is left as it was
+        assert_eq!(dual.weights().0, &up.w[..]);
+    }
+
+    #[test]
     fn the_sampler_follows_the_corrections_and_a_reset() {
         let mut s = Sampler::new(shape(), 0.5);
         let before = s.sample(5, 1, 1.0).unwrap();
