@@ -64,7 +64,8 @@ fn setup(args: Args) -> Result<(RunId, Method, LearnerService)> {
     slack.validate()?;
     let update = learner::new_update_with_slack(method, shape, args.lambda, slack)
         .context("--lambda / --method / --slack")?;
-    let handler = LearnerService::new(update, margin, shape.cells(), shape.primitives);
+    let handler = LearnerService::new(update, margin, shape.cells(), shape.primitives)
+        .with_sampler(learner::Sampler::new(shape, args.lambda));
     Ok((run, method, handler))
 }
 

@@ -16,6 +16,7 @@ mod plan;
 mod ports;
 mod results;
 mod runner;
+mod select;
 mod shard;
 mod slurm;
 mod stats;
@@ -23,7 +24,7 @@ mod status;
 mod trial;
 mod weights;
 
-pub use config::{TrialConfig, UserSpec};
+pub use config::{Selection, TrialConfig, UserSpec, DEFAULT_SAMPLES};
 pub use exit::{report, ProcessError, EXIT_INPUT, EXIT_PROCESS};
 pub use experiment::{run_experiment, summarise, Experiment, RunOptions};
 pub use experiment_file::{
@@ -35,6 +36,7 @@ pub use merge::{merge, Merged};
 pub use ports::{LearnerPort, PlannerPort};
 pub use results::{load_state_file, OutDir, TrialKey, CSV_HEADER};
 pub use runner::{run_in_process, run_over_ipc, start_state, World, PAUSE_ENV};
+pub use select::SelectionState;
 pub use shard::Shard;
 pub use slurm::{on_path, read_jobs, shard_dir, Jobs as SlurmJobs};
 pub use trial::{AnswerKind, Event, TrialState};
