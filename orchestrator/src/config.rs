@@ -17,13 +17,19 @@ pub enum SaveWeights {
 /// What `--save-weights` is when it is not given.
 pub const DEFAULT_SAVE_WEIGHTS: SaveWeights = SaveWeights::Final;
 
+/// Seconds a child may take to answer one request when `--timeout` is not given (a web user
+/// then has no limit).
+pub const DEFAULT_TIMEOUT_S: f64 = 30.0;
+
 /// Which user answers the corrections.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum UserSpec {
     /// The built-in simulated user of this kind.
     Simulated(user_sim::UserKind),
     /// Any user process, by its command line (the documented arguments are appended).
     Command(String),
+    /// A person, in a browser: the `web_user` process (`--user web`).
+    Web(crate::web::WebUserSpec),
 }
 
 /// Everything one trial of Algorithm 1 depends on.
@@ -76,7 +82,7 @@ impl Default for TrialConfig {
             user: UserSpec::Simulated(user_sim::UserKind::Optimal),
             preferences: None,
             seed: 1,
-            timeout_s: 30.0,
+            timeout_s: DEFAULT_TIMEOUT_S,
             max_rejections: 5,
             save_weights: DEFAULT_SAVE_WEIGHTS,
         }
@@ -129,6 +135,13 @@ impl TrialConfig {
                 "--timeout {}: expected positive seconds",
                 self.timeout_s
             ));
+        }
+        if let UserSpec::Web(web) = &self.user {
+            if let Some(t) = web.timeout_s {
+                if !(t > 0.0 && t.is_finite()) {
+                    return bad(format!("--timeout {t}: expected positive seconds"));
+                }
+            }
         }
         if self.max_rejections == 0 {
             return bad("--max-rejections 0: expected at least 1".into());

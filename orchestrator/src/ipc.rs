@@ -616,6 +616,7 @@ impl Children {
         let mut user_args = base.clone();
         user_args.extend(["--seed".into(), config.seed.to_string()]);
         let mut temp_lattice = None;
+        let mut user_timeout = timeout;
         let (name, cmd) = match &config.user {
             UserSpec::Simulated(kind) => {
                 let mut cmd = Command::new(find_binary("user_sim")?);
@@ -641,10 +642,19 @@ impl Children {
                     .arg(&path);
                 (format!("user process `{}`", short_command(&words)), cmd)
             }
+            UserSpec::Web(web) => {
+                let dir = lattice.as_ref().and_then(|l| l.dir).map(PathBuf::from);
+                let (path, temp) = write_user_lattice(&run, config, lattice)?;
+                temp_lattice = temp;
+                user_timeout = web.timeout();
+                let program = find_binary("web_user")?;
+                let cmd = web.command(&program, &user_args, &path, config, dir.as_deref());
+                ("web_user".to_string(), cmd)
+            }
         };
         let user_services = lfc_shared::prepare_service(&run, USER)
             .with_context(|| format!("creating the user services of run {run}"))?;
-        let user = Peer::start(&name, cmd, &run, USER, timeout)?;
+        let user = Peer::start(&name, cmd, &run, USER, user_timeout)?;
         Ok(Self {
             run,
             planner: IpcPlanner {

@@ -15,6 +15,7 @@ mod results;
 mod runner;
 mod stats;
 mod trial;
+mod web;
 mod weights;
 
 pub use config::{TrialConfig, UserSpec};
@@ -26,4 +27,5 @@ pub use ports::{LearnerPort, PlannerPort};
 pub use results::{load_state_file, OutDir, TrialKey};
 pub use runner::{run_in_process, run_over_ipc, start_state, World, PAUSE_ENV};
 pub use trial::{AnswerKind, Event, TrialState};
+pub use web::{parse_user, UserChoice, WebUserSpec, ACTIONS_FILE};
 pub use weights::{motion_order_right, pearson, MotionWeightsFile};

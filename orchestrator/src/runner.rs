@@ -60,6 +60,11 @@ pub fn run_in_process(
                 "an in-process trial needs a simulated user, not --user-cmd",
             ))
         }
+        UserSpec::Web(_) => {
+            return Err(input(
+                "an in-process trial needs a simulated user, not --user web",
+            ))
+        }
     };
     let session = user_sim::Session::new(
         &world.map,

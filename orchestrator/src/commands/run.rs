@@ -5,11 +5,12 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use serde_json::json;
 
-use crate::config::{SaveWeights, TrialConfig, UserSpec, DEFAULT_SAVE_WEIGHTS};
+use crate::config::{SaveWeights, TrialConfig, UserSpec, DEFAULT_SAVE_WEIGHTS, DEFAULT_TIMEOUT_S};
 use crate::exit::InputError;
 use crate::results::{fresh_out_dir, load_state_file, OutDir, TrialKey, DEFAULT_OUT_PARENT};
 use crate::runner::{run_in_process, run_over_ipc, start_state, World};
 use crate::trial::TrialState;
+use crate::web::{UserChoice, WebUserSpec};
 use crate::weights::{finish_trial, Comparison};
 
 /// Options of `orchestrator run`.
@@ -47,9 +48,17 @@ pub struct RunArgs {
     /// `naive` (eq. 13).
     #[arg(long, value_enum, default_value_t = learner::Method::default())]
     pub method: learner::Method,
-    /// The built-in simulated user.
-    #[arg(long, value_enum, default_value_t = user_sim::UserKind::Optimal)]
-    pub user: user_sim::UserKind,
+    /// Who corrects: a built-in simulated user (`optimal`, `uniform`) or `web`, a person in a
+    /// browser (`web_user`: it prints the address to open, with the session token).
+    #[arg(long, default_value = "optimal", value_parser = crate::web::parse_user)]
+    pub user: UserChoice,
+    /// The web user's port (`--user web`; 0: any free port).
+    #[arg(long, default_value_t = web_user::server::DEFAULT_PORT)]
+    pub port: u16,
+    /// The address the web user listens on (`--user web`); anything but loopback makes the
+    /// page reachable from the network, still behind the token.
+    #[arg(long, default_value_t = web_user::server::DEFAULT_BIND)]
+    pub bind: std::net::IpAddr,
     /// Any other user process, by its command line; `--run-id ID --map MAP --downsample N
     /// --seed S` are appended.
     #[arg(long)]
@@ -61,9 +70,10 @@ pub struct RunArgs {
     /// Seed of tasks, hidden preferences and the user's random choices.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Seconds a child may take to answer one request.
-    #[arg(long, default_value_t = 30.0)]
-    pub timeout: f64,
+    /// Seconds a child may take to answer one request [default: 30; for `--user web`, the
+    /// person's answers have no limit unless it is given].
+    #[arg(long)]
+    pub timeout: Option<f64>,
     /// Rejected corrections in a row after which the trial stops.
     #[arg(long, default_value_t = 5)]
     pub max_rejections: usize,
@@ -102,13 +112,18 @@ impl RunArgs {
                 None => learner::Margin::Absolute(self.epsilon),
             },
             method: self.method,
-            user: match &self.user_cmd {
-                Some(c) => UserSpec::Command(c.clone()),
-                None => UserSpec::Simulated(self.user),
+            user: match (&self.user_cmd, self.user) {
+                (Some(c), _) => UserSpec::Command(c.clone()),
+                (None, UserChoice::Simulated(kind)) => UserSpec::Simulated(kind),
+                (None, UserChoice::Web) => UserSpec::Web(WebUserSpec {
+                    bind: self.bind,
+                    port: self.port,
+                    timeout_s: self.timeout,
+                }),
             },
             preferences: self.preferences.clone(),
             seed: self.seed,
-            timeout_s: self.timeout,
+            timeout_s: self.timeout.unwrap_or(DEFAULT_TIMEOUT_S),
             max_rejections: self.max_rejections,
             save_weights: self.save_weights,
         }

@@ -1,0 +1,102 @@
+//! `--user web`: a person answers in a browser through the `web_user` process
+//! (`docs/WEB_USER.md`). This module holds its configuration and its command line; the
+//! process prints the address to open (`open http://127.0.0.1:8080/?token=…`) itself.
+
+use std::net::IpAddr;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+use anyhow::Result;
+use serde::{Deserialize, Serialize};
+
+use crate::config::TrialConfig;
+
+/// Who `--user` names: a built-in simulated user, or a person in a browser.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UserChoice {
+    /// `user_sim` of this kind.
+    Simulated(user_sim::UserKind),
+    /// `web_user`: a person.
+    Web,
+}
+
+/// The `--user` value of the web user.
+pub const WEB: &str = "web";
+
+/// Parse a `--user` value: a simulated user's kind, or `web`.
+pub fn parse_user(s: &str) -> Result<UserChoice, String> {
+    use clap::ValueEnum as _;
+    if s == WEB {
+        return Ok(UserChoice::Web);
+    }
+    user_sim::UserKind::from_str(s, false)
+        .map(UserChoice::Simulated)
+        .map_err(|_| {
+            let mut names: Vec<String> = user_sim::UserKind::value_variants()
+                .iter()
+                .map(|k| k.to_string())
+                .collect();
+            names.push(WEB.into());
+            format!("expected one of {}", names.join(", "))
+        })
+}
+
+/// How the web user is started (part of the trial's configuration).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WebUserSpec {
+    /// The address it listens on (`--bind`; loopback by default).
+    pub bind: IpAddr,
+    /// Its port (`--port`; 0: any free port).
+    pub port: u16,
+    /// Seconds the person may take for one answer; `None`: no limit (a person takes minutes).
+    #[serde(default)]
+    pub timeout_s: Option<f64>,
+}
+
+impl Default for WebUserSpec {
+    fn default() -> Self {
+        Self {
+            bind: web_user::server::DEFAULT_BIND,
+            port: web_user::server::DEFAULT_PORT,
+            timeout_s: None,
+        }
+    }
+}
+
+/// Where, in a results folder, the web user records what the person did.
+pub const ACTIONS_FILE: &str = "web/actions.jsonl";
+
+impl WebUserSpec {
+    /// How long the orchestrator waits for one answer of the person.
+    pub fn timeout(&self) -> Duration {
+        match self.timeout_s {
+            Some(s) => Duration::from_secs_f64(s),
+            None => Duration::MAX,
+        }
+    }
+
+    /// The `web_user` command: the documented user arguments (`user_args`, `--lattice`), then
+    /// its own (`--bind`, `--port`, `--iterations`, and `--record` into the results folder).
+    pub fn command(
+        &self,
+        program: &Path,
+        user_args: &[String],
+        lattice: &Path,
+        config: &TrialConfig,
+        out: Option<&Path>,
+    ) -> Command {
+        let mut cmd = Command::new(program);
+        cmd.args(user_args)
+            .arg("--lattice")
+            .arg(lattice)
+            .args(["--bind".into(), self.bind.to_string()])
+            .args(["--port".into(), self.port.to_string()])
+            .args(["--iterations".into(), config.iterations.to_string()]);
+        if let Some(dir) = out {
+            let record: PathBuf = dir.join(ACTIONS_FILE);
+            cmd.arg("--record").arg(record);
+        }
+        cmd
+    }
+}

@@ -1,0 +1,100 @@
+//! The person as a [`UserModel`]: each CORRECT request is presented on the page and answered
+//! when the person accepts or submits a correction, however long that takes. There is no
+//! hidden truth, so SCORE is answered `UNSUPPORTED` (the trait's default).
+
+use std::sync::Arc;
+
+use lfc_shared::rpc::ServiceError;
+use lfc_shared::user::{Answer, CorrectRequest, Limits, UserModel};
+use lfc_shared::ParentWatch;
+use planner::{CostMap, Lattice};
+
+use crate::picture::weights_png;
+use crate::session::{PersonAnswer, Session};
+use crate::snap::path_cost;
+
+/// The web user's model: presents each path in the [`Session`] and waits for the answer.
+pub struct WebUser {
+    session: Arc<Session>,
+    map: Arc<CostMap>,
+    lattice: Arc<Lattice>,
+    watch: ParentWatch,
+}
+
+impl std::fmt::Debug for WebUser {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WebUser")
+            .field("limits", &self.limits())
+            .finish_non_exhaustive()
+    }
+}
+
+impl WebUser {
+    /// A model presenting in `session`; `watch` tells it when its parent is gone (it then
+    /// stops waiting for the person).
+    pub fn new(
+        session: Arc<Session>,
+        map: Arc<CostMap>,
+        lattice: Arc<Lattice>,
+        watch: ParentWatch,
+    ) -> Self {
+        Self {
+            session,
+            map,
+            lattice,
+            watch,
+        }
+    }
+}
+
+impl UserModel for WebUser {
+    fn hello(&self) -> String {
+        format!("web_user {}", env!("CARGO_PKG_VERSION"))
+    }
+
+    fn limits(&self) -> Limits {
+        Limits {
+            cells: Some(self.lattice.cells()),
+            primitives: Some(self.lattice.primitives().len()),
+            vertices: Some(self.lattice.num_vertices()),
+        }
+    }
+
+    fn correct(&mut self, req: &CorrectRequest<'_>) -> Result<Answer, ServiceError> {
+        self.lattice.path_features(req.presented).map_err(|e| {
+            ServiceError::invalid_value(format!("the presented path (slot 1): {e}"))
+        })?;
+        let (first, last) = (req.presented.first(), req.presented.last());
+        if first != Some(&req.task.0) || last != Some(&req.task.1) {
+            return Err(ServiceError::invalid_value(
+                "the presented path (slot 1) does not run from the task's start to its goal",
+            ));
+        }
+        planner::check_weights(&self.lattice, req.w, req.u)
+            .map_err(|e| ServiceError::invalid_value(e.to_string()))?;
+        let png = weights_png(&self.map, req.w).map_err(|e| ServiceError::failed(e.to_string()))?;
+        let cost = path_cost(&self.lattice, req.presented, req.w, req.u);
+        let id = self.session.present(
+            req.iteration,
+            req.task,
+            req.presented.to_vec(),
+            req.w.to_vec(),
+            req.u.to_vec(),
+            cost,
+            png,
+        );
+        let watch = &self.watch;
+        let mut stop = || lfc_shared::process::stop_requested() || watch.gone();
+        match self.session.wait_answer(id, &mut stop) {
+            Some(PersonAnswer::Accept) => Ok(Answer::Accept),
+            Some(PersonAnswer::Correct(q)) => Ok(Answer::Correct(q)),
+            None => Err(ServiceError::failed(
+                "the web user is stopping (a signal, or its parent is gone) before the person answered",
+            )),
+        }
+    }
+
+    fn on_shutdown(&mut self) {
+        self.session.finish();
+    }
+}
