@@ -8,6 +8,7 @@ mod python_user;
 mod qp;
 mod row;
 mod scaling;
+mod snap;
 mod transport;
 mod workload;
 
@@ -43,6 +44,7 @@ pub fn run(opts: &Options) -> Result<()> {
     let trial = LearnedTrial::run().context("running the default trial the rows measure on")?;
     let mut rows = planner_rows::planner_rows(opts.quick, &trial)?;
     rows.extend(qp::qp_rows(opts.quick, &trial)?);
+    rows.extend(snap::snap_rows(opts.quick, &trial)?);
     rows.extend(ipc::ipc_rows(opts.quick)?);
     rows.extend(transport::transport_rows(opts.quick)?);
     rows.extend(scaling::scaling_rows(opts.quick, &opts.out, &opts.maps)?);

@@ -1,0 +1,601 @@
+//! The web user in a real browser: Debian's Chromium driven through WebDriver (chromedriver,
+//! fantoccini) as a person would, over a real run of K = 5 iterations over the processes.
+//!
+//! One run: the page is opened with the token; the map is drawn (pixels of an obstacle and a
+//! free cell); iteration 1 is corrected with two via-points clicked on given cells, iteration 2
+//! accepted, iteration 3 corrected with a drawn stroke; during iteration 4 a second tab is
+//! read-only, the first tab is closed and reopened and shows the same path, and a malformed
+//! WebSocket message is refused; iteration 4 is accepted and 5 corrected with a via-point that
+//! is dragged to another cell. Then, from the run folder: the corrections are lattice paths
+//! through the via-points, the ones the orchestrator learned from, and the learned weights
+//! satisfy every correction. Without the token the server answers 403. Screenshots are saved
+//! into the run folder; the page's timings are printed.
+//!
+//! Without `chromium` and `chromedriver` the test skips with a message (under `CI=true` that
+//! is a failure: `.ci/run` installs them).
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use fantoccini::actions::{InputSource, MouseActions, PointerAction, MOUSE_BUTTON_LEFT};
+use fantoccini::{Client, ClientBuilder, Locator};
+use planner::{CostMap, Lattice, LatticeFile, VertexId};
+use serde_json::{json, Value};
+
+const CHROMIUM: &str = "/usr/bin/chromium";
+const CHROMEDRIVER: &str = "/usr/bin/chromedriver";
+const K: usize = 5;
+
+fn bin(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable");
+    exe.parent()
+        .and_then(Path::parent)
+        .map(|d| d.join(name))
+        .expect("target dir")
+}
+
+/// Kills (and reaps) a child started by this test when dropped.
+struct Reaped(Child);
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        if self.0.try_wait().ok().flatten().is_none() {
+            let _ = self.0.kill();
+        }
+        let _ = self.0.wait();
+    }
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free port")
+}
+
+/// A plain HTTP GET; the status code.
+fn http_status(host: &str, path: &str) -> u16 {
+    let mut s = TcpStream::connect(host).expect("connect to the web user");
+    write!(
+        s,
+        "GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"
+    )
+    .expect("send");
+    let mut bytes = Vec::new();
+    s.read_to_end(&mut bytes).expect("read");
+    let text = String::from_utf8_lossy(&bytes);
+    text.split_whitespace()
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or_else(|| panic!("no status line in {text:?}"))
+}
+
+fn browser_available() -> bool {
+    let found = Path::new(CHROMIUM).is_file() && Path::new(CHROMEDRIVER).is_file();
+    if !found {
+        if std::env::var("CI").as_deref() == Ok("true") {
+            panic!("{CHROMIUM} and {CHROMEDRIVER} are missing under CI=true (.ci/run installs chromium and chromium-driver)");
+        }
+        eprintln!("skipping the browser test: {CHROMIUM} or {CHROMEDRIVER} is missing (apt-get install chromium chromium-driver)");
+    }
+    found
+}
+
+async fn js(c: &Client, script: &str) -> Value {
+    c.execute(script, vec![])
+        .await
+        .unwrap_or_else(|e| panic!("script {script:?}: {e}"))
+}
+
+/// Poll `script` (an expression) until it is truthy; its value.
+async fn wait_for(c: &Client, script: &str, what: &str) -> Value {
+    let started = Instant::now();
+    loop {
+        let v = js(c, &format!("return ({script});")).await;
+        let truthy =
+            !matches!(&v, Value::Null | Value::Bool(false)) && v != json!(0) && v != json!("");
+        if truthy {
+            return v;
+        }
+        if started.elapsed() > Duration::from_secs(30) {
+            let err = js(c, "return document.getElementById('error').textContent").await;
+            panic!("timed out waiting for {what} ({script}); the page's error line: {err}");
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+/// The cell's centre in viewport pixels.
+async fn at_cell(c: &Client, col: i64, row: i64) -> (f64, f64) {
+    let p = js(c, &format!("return lfc.cellToClient({col}, {row});")).await;
+    (p["x"].as_f64().expect("x"), p["y"].as_f64().expect("y"))
+}
+
+async fn click_cell(c: &Client, col: i64, row: i64, button: u64) {
+    let (x, y) = at_cell(c, col, row).await;
+    let mouse = MouseActions::new("mouse".into())
+        .then(PointerAction::MoveTo {
+            duration: None,
+            x,
+            y,
+        })
+        .then(PointerAction::Down { button })
+        .then(PointerAction::Up { button });
+    c.perform_actions(mouse).await.expect("click");
+}
+
+/// Press at the first point, move through the others, release (points in cell units).
+async fn drag_through(c: &Client, points: &[(f64, f64)]) {
+    let cell = js(c, "return lfc.state.cell;")
+        .await
+        .as_f64()
+        .expect("cell");
+    let rect = js(
+        c,
+        "const r = document.getElementById('map').getBoundingClientRect(); return [r.left, r.top];",
+    )
+    .await;
+    let (left, top) = (
+        rect[0].as_f64().expect("left"),
+        rect[1].as_f64().expect("top"),
+    );
+    let px = |(x, y): (f64, f64)| ((left + x * cell).round(), (top + y * cell).round());
+    let (x0, y0) = px(points[0]);
+    let mut mouse = MouseActions::new("mouse".into())
+        .then(PointerAction::MoveTo {
+            duration: None,
+            x: x0,
+            y: y0,
+        })
+        .then(PointerAction::Down {
+            button: MOUSE_BUTTON_LEFT,
+        });
+    for &p in &points[1..] {
+        let (x, y) = px(p);
+        mouse = mouse.then(PointerAction::MoveTo {
+            duration: Some(Duration::from_millis(5)),
+            x,
+            y,
+        });
+    }
+    mouse = mouse.then(PointerAction::Up {
+        button: MOUSE_BUTTON_LEFT,
+    });
+    c.perform_actions(mouse).await.expect("drag");
+}
+
+async fn press(c: &Client, keys: &str) {
+    c.find(Locator::Id("map"))
+        .await
+        .expect("the canvas")
+        .send_keys(keys)
+        .await
+        .expect("keys");
+}
+
+/// The id of the path presented now, once one is (and drawn).
+async fn presented_after(c: &Client, previous: u64) -> u64 {
+    wait_for(
+        c,
+        &format!("lfc.state.present && lfc.state.mapImg && lfc.state.present.id > {previous} && lfc.state.present.id"),
+        "the next presented path",
+    )
+    .await
+    .as_u64()
+    .expect("an id")
+}
+
+/// Wait for the preview of the current edit; its `ok`.
+async fn previewed(c: &Client) -> bool {
+    wait_for(
+        c,
+        "lfc.state.previewSeq === lfc.state.seq && !lfc.state.inFlight && !lfc.state.dirty",
+        "the snapped preview",
+    )
+    .await;
+    js(c, "return lfc.state.preview !== null;").await == json!(true)
+}
+
+/// Free cells whose every neighbour is free, at 3 to 6 cells from the presented path, the
+/// nearest such cell to the path point at `fraction` of its length.
+fn cell_beside(map: &CostMap, path: &[(f64, f64)], fraction: f64) -> (i64, i64) {
+    let target = path[((path.len() - 1) as f64 * fraction) as usize];
+    let dist_to_path = |x: f64, y: f64| {
+        path.iter()
+            .map(|p| (p.0 - x).hypot(p.1 - y))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut best: Option<((i64, i64), f64)> = None;
+    for row in 1..map.height() as i64 - 1 {
+        for col in 1..map.width() as i64 - 1 {
+            let interior = (-1..=1).all(|dr| (-1..=1).all(|dc| map.is_free(col + dc, row + dr)));
+            if !interior {
+                continue;
+            }
+            let (x, y) = (col as f64 + 0.5, row as f64 + 0.5);
+            let d = dist_to_path(x, y);
+            if !(3.0..=6.0).contains(&d) {
+                continue;
+            }
+            let to_target = (target.0 - x).hypot(target.1 - y);
+            if best.is_none_or(|(_, b)| to_target < b) {
+                best = Some(((col, row), to_target));
+            }
+        }
+    }
+    best.expect("a free cell beside the path").0
+}
+
+async fn path_points(c: &Client) -> Vec<(f64, f64)> {
+    let v = js(c, "return lfc.state.present.path;").await;
+    v.as_array()
+        .expect("points")
+        .iter()
+        .map(|p| (p[0].as_f64().expect("x"), p[1].as_f64().expect("y")))
+        .collect()
+}
+
+async fn pixel(c: &Client, col: i64, row: i64) -> [u8; 3] {
+    let v = js(
+        c,
+        &format!(
+            "const cv = document.getElementById('map'); const s = lfc.state.cell;
+             const d = cv.getContext('2d').getImageData(Math.floor(({col} + 0.5) * s), Math.floor(({row} + 0.5) * s), 1, 1).data;
+             return [d[0], d[1], d[2]];"
+        ),
+    )
+    .await;
+    let n = |i: usize| v[i].as_u64().expect("a channel") as u8;
+    [n(0), n(1), n(2)]
+}
+
+async fn save_screenshot(c: &Client, path: &Path) {
+    let png = c.screenshot().await.expect("screenshot");
+    std::fs::write(path, png).unwrap_or_else(|e| panic!("write {}: {e}", path.display()));
+    eprintln!("screenshot: {}", path.display());
+}
+
+/// The cells a path passes, in order.
+fn cells_of(lattice: &Lattice, path: &[VertexId]) -> Vec<(i64, i64)> {
+    path.iter()
+        .map(|&v| {
+            let p = lattice.pose(v).expect("a vertex");
+            (p.col as i64, p.row as i64)
+        })
+        .collect()
+}
+
+/// Whether `path` passes the cells `via` in this order.
+fn passes_in_order(cells: &[(i64, i64)], via: &[(i64, i64)]) -> bool {
+    let mut at = 0;
+    for v in via {
+        match cells[at..].iter().position(|c| c == v) {
+            Some(i) => at += i,
+            None => return false,
+        }
+    }
+    true
+}
+
+#[test]
+fn a_person_corrects_five_paths_in_a_real_browser() {
+    if !browser_available() {
+        return;
+    }
+    let out = lfc_tests::fresh_dir("web_user", "run");
+    let run_dir = out.join("run");
+    let mut orchestrator = Command::new(bin("orchestrator"));
+    orchestrator
+        .args(["run", "--user", "web", "--port", "0", "--seed", "3"])
+        .args([
+            "--iterations",
+            &K.to_string(),
+            "--train",
+            "5",
+            "--test",
+            "3",
+        ])
+        .arg("--out")
+        .arg(&run_dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit());
+    let mut orchestrator = Reaped(orchestrator.spawn().expect("start the orchestrator"));
+    let stdout = orchestrator.0.stdout.take().expect("stdout");
+    let (lines_tx, lines) = mpsc::channel::<String>();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if lines_tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let url = loop {
+        let line = lines
+            .recv_timeout(Duration::from_secs(60))
+            .expect("the orchestrator prints `open http://…`");
+        if let Some(u) = line.strip_prefix("open ") {
+            break u.to_string();
+        }
+    };
+    assert!(
+        url.starts_with("http://127.0.0.1:") && url.contains("/?token="),
+        "{url}"
+    );
+    let host = url
+        .trim_start_matches("http://")
+        .split('/')
+        .next()
+        .expect("host")
+        .to_string();
+    let token = url.split("token=").nth(1).expect("token").to_string();
+    assert_eq!(token.len(), 32, "a 128-bit token");
+    for path in [
+        "/",
+        "/?token=wrong",
+        "/map.png",
+        "/ws",
+        "/weights.png?token=",
+    ] {
+        assert_eq!(http_status(&host, path), 403, "{path} without the token");
+    }
+    assert_eq!(http_status(&host, &format!("/map.png?token={token}")), 200);
+
+    let port = free_port();
+    let driver = Command::new(CHROMEDRIVER)
+        .arg(format!("--port={port}"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start chromedriver");
+    let _driver = Reaped(driver);
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .expect("a tokio runtime");
+    let lattice_path = run_dir.join("lattice.json");
+    let (map, lattice) = LatticeFile::read(&lattice_path)
+        .and_then(|f| f.lattice(&lattice_path))
+        .expect("the run's lattice file");
+
+    let (via1, stroke_through, via5, timings) = runtime.block_on(async {
+        let started = Instant::now();
+        let client = loop {
+            let mut caps = serde_json::Map::new();
+            caps.insert("browserName".into(), json!("chrome"));
+            caps.insert(
+                "goog:chromeOptions".into(),
+                json!({"binary": CHROMIUM, "args": ["--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1400,900"]}),
+            );
+            let connector = hyper_util::client::legacy::connect::HttpConnector::new();
+            match ClientBuilder::new(connector)
+                .capabilities(caps)
+                .connect(&format!("http://127.0.0.1:{port}"))
+                .await
+            {
+                Ok(c) => break c,
+                Err(e) if started.elapsed() < Duration::from_secs(20) => {
+                    let _ = e;
+                    tokio::time::sleep(Duration::from_millis(100)).await;
+                }
+                Err(e) => panic!("no WebDriver session with chromedriver: {e}"),
+            }
+        };
+        let c = &client;
+        c.goto(&url).await.expect("open the page");
+
+        // Iteration 1: the map is drawn; two via-points on given cells; Enter submits.
+        let id1 = presented_after(c, 0).await;
+        let path = path_points(c).await;
+        let obstacle = (0..map.height() as i64)
+            .flat_map(|r| (0..map.width() as i64).map(move |c| (c, r)))
+            .find(|&(col, row)| (-1..=1).all(|d| (-1..=1).all(|e| !map.is_free(col + e, row + d))))
+            .expect("an obstacle cell inside an obstacle");
+        let free = cell_beside(&map, &path, 0.1);
+        assert_eq!(pixel(c, obstacle.0, obstacle.1).await, web_user::picture::OBSTACLE_RGB, "obstacle cell {obstacle:?} drawn");
+        assert_eq!(pixel(c, free.0, free.1).await, web_user::picture::FREE_RGB, "free cell {free:?} drawn");
+        let a = cell_beside(&map, &path, 0.33);
+        let b = cell_beside(&map, &path, 0.66);
+        click_cell(c, a.0, a.1, MOUSE_BUTTON_LEFT).await;
+        click_cell(c, b.0, b.1, MOUSE_BUTTON_LEFT).await;
+        assert_eq!(js(c, "return lfc.state.via;").await, json!([[a.0, a.1], [b.0, b.1]]));
+        assert!(previewed(c).await, "via-points {a:?} {b:?} snap to a path");
+        save_screenshot(c, &run_dir.join("web_user-via-points.png")).await;
+        if let Ok(p) = std::env::var("LFC_WEB_SCREENSHOT") {
+            save_screenshot(c, Path::new(&p)).await;
+        }
+        press(c, "\u{E007}").await; // Enter
+
+        // Iteration 2: accept with A.
+        let id2 = presented_after(c, id1).await;
+        press(c, "a").await;
+
+        // Iteration 3: draw a stroke from the start past a cell beside the path to the goal.
+        let id3 = presented_after(c, id2).await;
+        let path = path_points(c).await;
+        let w = cell_beside(&map, &path, 0.5);
+        let (s, g) = (path[0], *path.last().expect("a goal"));
+        let mid = (w.0 as f64 + 0.5, w.1 as f64 + 0.5);
+        let mut stroke = Vec::new();
+        for (from, to) in [(s, mid), (mid, g)] {
+            let n = ((to.0 - from.0).hypot(to.1 - from.1) * 2.0).ceil() as usize;
+            for i in 0..n {
+                let t = i as f64 / n as f64;
+                stroke.push((from.0 + t * (to.0 - from.0), from.1 + t * (to.1 - from.1)));
+            }
+        }
+        stroke.push(g);
+        drag_through(c, &stroke).await;
+        wait_for(c, "lfc.state.stroke && lfc.state.stroke.length > 10", "the drawn stroke").await;
+        assert!(previewed(c).await, "the stroke snaps to a path");
+        c.find(Locator::Id("submit")).await.expect("submit").click().await.expect("click");
+
+        // Iteration 4: a second tab is read-only; close and reopen; a malformed message.
+        let id4 = presented_after(c, id3).await;
+        let before = path_points(c).await;
+        let main = c.window().await.expect("window");
+        let tab = c.new_window(true).await.expect("a second tab");
+        c.switch_to_window(tab.handle.clone()).await.expect("switch");
+        c.goto(&url).await.expect("open in the second tab");
+        wait_for(c, "lfc.state.role === 'view' && lfc.state.present", "a read-only second tab").await;
+        assert_eq!(js(c, "return document.getElementById('accept').disabled;").await, json!(true));
+        assert!(js(c, "return document.getElementById('role').textContent;").await.as_str().is_some_and(|t| t.contains("another tab")));
+        js(c, &format!("lfc.ws.send(JSON.stringify({{type: 'accept', id: {id4}}})); return 1;")).await;
+        wait_for(c, "document.getElementById('error').textContent.includes('read-only')", "the refusal of the read-only tab").await;
+        c.close_window().await.expect("close the second tab");
+        c.switch_to_window(main).await.expect("back to the first tab");
+        let timings_before = js(c, "return lfc.timings;").await;
+        c.goto("about:blank").await.expect("leave the page");
+        c.goto(&url).await.expect("reopen the page");
+        let reopened = Instant::now();
+        while js(c, "return lfc.state.role;").await != json!("control") {
+            // The server may not have seen the old tab go yet.
+            assert!(reopened.elapsed() < Duration::from_secs(10), "the reopened tab never got control");
+            tokio::time::sleep(Duration::from_millis(100)).await;
+            c.refresh().await.expect("reload");
+        }
+        assert_eq!(presented_after(c, 0).await, id4, "the same path after reopening");
+        assert_eq!(path_points(c).await, before, "the same path drawn after reopening");
+        js(c, "lfc.ws.send('{\"type\": \"submit\", \"id\": '); return 1;").await;
+        wait_for(c, "document.getElementById('error').textContent.includes('malformed')", "the refusal of a malformed message").await;
+        assert_eq!(js(c, "return lfc.state.present.id;").await, json!(id4), "a malformed message changes nothing");
+        c.find(Locator::Id("accept")).await.expect("accept").click().await.expect("click");
+
+        // Iteration 5: a via-point, dragged to another cell; then right-click removes a
+        // second one; Enter.
+        let id5 = presented_after(c, id4).await;
+        let path = path_points(c).await;
+        let first = cell_beside(&map, &path, 0.3);
+        let moved = cell_beside(&map, &path, 0.5);
+        let extra = cell_beside(&map, &path, 0.8);
+        click_cell(c, first.0, first.1, MOUSE_BUTTON_LEFT).await;
+        let ((x0, y0), (x1, y1)) = (at_cell(c, first.0, first.1).await, at_cell(c, moved.0, moved.1).await);
+        let drag = MouseActions::new("mouse".into())
+            .then(PointerAction::MoveTo { duration: None, x: x0, y: y0 })
+            .then(PointerAction::Down { button: MOUSE_BUTTON_LEFT })
+            .then(PointerAction::MoveTo { duration: Some(Duration::from_millis(50)), x: x1, y: y1 })
+            .then(PointerAction::Up { button: MOUSE_BUTTON_LEFT });
+        c.perform_actions(drag).await.expect("drag the via-point");
+        click_cell(c, extra.0, extra.1, MOUSE_BUTTON_LEFT).await;
+        click_cell(c, extra.0, extra.1, fantoccini::actions::MOUSE_BUTTON_RIGHT).await;
+        assert_eq!(js(c, "return lfc.state.via;").await, json!([[moved.0, moved.1]]), "dragged, then the extra one removed");
+        assert!(previewed(c).await, "the via-point {moved:?} snaps");
+        press(c, "\u{E007}").await;
+        let _ = id5;
+
+        wait_for(c, "lfc.state.done", "the end of the run").await;
+        save_screenshot(c, &run_dir.join("web_user-done.png")).await;
+        let timings = json!([timings_before, js(c, "return lfc.timings;").await]);
+        client.close().await.expect("end the WebDriver session");
+        (vec![a, b], w, moved, timings)
+    });
+
+    let status = orchestrator.0.wait().expect("the orchestrator's exit");
+    assert!(status.success(), "orchestrator run --user web: {status}");
+    // Two page loads: before and after the reopening.
+    println!("page timings (ms) of both page loads: {timings}");
+    let list = |key: &str| -> Vec<f64> {
+        timings
+            .as_array()
+            .expect("two loads")
+            .iter()
+            .flat_map(|t| t[key].as_array().cloned().unwrap_or_default())
+            .filter_map(|v| v.as_f64())
+            .collect()
+    };
+    let first_draw: Vec<f64> = timings
+        .as_array()
+        .expect("two loads")
+        .iter()
+        .filter_map(|t| t["firstDrawMs"].as_f64())
+        .collect();
+    let submit_to_drawn = list("submitToDrawnMs");
+    assert_eq!(
+        submit_to_drawn.len(),
+        K - 1,
+        "every answer but the last is followed by a path"
+    );
+    println!(
+        "page drawn {first_draw:.0?} ms after navigation; answer → next path drawn {submit_to_drawn:.1?} ms; server snap of a preview {:.2?} ms",
+        list("previewMs")
+    );
+
+    // From the run folder: what the person did, and what the orchestrator learned from it.
+    let actions = web_user::read_records(&run_dir.join("web/actions.jsonl")).expect("actions");
+    let kinds: Vec<web_user::Action> = actions.iter().map(|a| a.action).collect();
+    use web_user::Action::{Accept, Stroke, Via};
+    assert_eq!(kinds, [Via, Accept, Stroke, Accept, Via]);
+    let state = orchestrator::results::load_state_file(&run_dir.join("state/run-run-0.bin"))
+        .expect("the saved state");
+    assert_eq!(state.answers.len(), K);
+    for (a, recorded) in actions.iter().zip(&state.answers) {
+        assert_eq!(a.iteration as usize, recorded.iteration);
+        assert_eq!(a.presented, recorded.presented);
+        if let Some(q) = &a.correction {
+            assert_eq!(
+                q, &recorded.path,
+                "iteration {}: the correction sent is the one recorded",
+                a.iteration
+            );
+            assert_eq!(recorded.outcome, "learned", "iteration {}", a.iteration);
+            lattice.path_features(q).expect("a lattice path");
+            assert_eq!(
+                (q[0], q[q.len() - 1]),
+                a.task,
+                "from the task's start to its goal"
+            );
+            assert_ne!(q, &a.presented);
+        }
+    }
+    let cells = |i: usize| {
+        cells_of(
+            &lattice,
+            actions[i].correction.as_ref().expect("a correction"),
+        )
+    };
+    assert!(
+        passes_in_order(&cells(0), &via1),
+        "iteration 1 passes {via1:?} in order"
+    );
+    assert!(
+        passes_in_order(&cells(4), &[via5]),
+        "iteration 5 passes {via5:?}"
+    );
+    let near_stroke = cells(2)
+        .iter()
+        .any(|&(c, r)| (c - stroke_through.0).abs() <= 2 && (r - stroke_through.1).abs() <= 2);
+    assert!(
+        near_stroke,
+        "the stroke's correction passes near {stroke_through:?}"
+    );
+    match &actions[0].edit {
+        Some(web_user::Edit::Via(v)) => {
+            assert_eq!(v, &[[via1[0].0, via1[0].1], [via1[1].0, via1[1].1]])
+        }
+        other => panic!("iteration 1's edit: {other:?}"),
+    }
+    assert!(actions
+        .iter()
+        .all(|a| a.display_to_submit_ms > 0.0 && a.page_display_to_submit_ms.is_some()));
+
+    // The weights were learned from these corrections: three pairs, and under the final
+    // weights every correction is cheaper than the path it corrected (eq. 11).
+    assert_eq!(state.pairs.len(), 3);
+    assert!(
+        state.w.iter().any(|&x| (x - 1.0).abs() > 1e-6),
+        "cell weights moved from the prior"
+    );
+    let cost = |p: &[VertexId]| web_user::snap::path_cost(&lattice, p, &state.w, &state.u);
+    for a in actions.iter().filter(|a| a.correction.is_some()) {
+        let q = a.correction.as_ref().expect("a correction");
+        assert!(
+            cost(q) < cost(&a.presented),
+            "iteration {}: C(Q) < C(P) under w^K",
+            a.iteration
+        );
+    }
+}

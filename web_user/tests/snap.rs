@@ -1,0 +1,262 @@
+//! Snapping via-points and strokes on the campus map: the path passes the via-points in order
+//! and is the cheapest over every choice of headings (checked against planning each leg with
+//! the planner's A* for all heading combinations); bad points are refused with the reason.
+
+use std::sync::Arc;
+
+use planner::{CostMap, Lattice, Planner, Pose, PrimitiveSet, VertexId, HEADINGS};
+use rand::{Rng, SeedableRng};
+use web_user::snap::path_cost;
+use web_user::{Edit, SnapError, Snapper};
+
+fn campus() -> (Arc<CostMap>, Arc<Lattice>) {
+    let map = CostMap::campus();
+    let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+    (Arc::new(map), Arc::new(lattice))
+}
+
+fn vertex(lat: &Lattice, col: usize, row: usize, heading: usize) -> VertexId {
+    lat.vertex(Pose { col, row, heading }).expect("on the map")
+}
+
+/// Free cells every neighbour of which is free, drawn at random.
+fn interior_cells(map: &CostMap, rng: &mut rand_chacha::ChaCha8Rng, n: usize) -> Vec<[i64; 2]> {
+    let mut out = Vec::new();
+    while out.len() < n {
+        let col = rng.random_range(1..map.width() as i64 - 1);
+        let row = rng.random_range(1..map.height() as i64 - 1);
+        if (-1..=1).all(|d| (-1..=1).all(|e| map.is_free(col + e, row + d))) {
+            out.push([col, row]);
+        }
+    }
+    out
+}
+
+fn cells(lat: &Lattice, path: &[VertexId]) -> Vec<[i64; 2]> {
+    path.iter()
+        .map(|&v| {
+            let p = lat.pose(v).expect("a vertex");
+            [p.col as i64, p.row as i64]
+        })
+        .collect()
+}
+
+/// The cheapest cost through the via-points by brute force: every heading at every via-point,
+/// each leg planned by the planner.
+fn brute_force(
+    planner: &mut Planner,
+    lat: &Lattice,
+    task: (VertexId, VertexId),
+    via: &[[i64; 2]],
+    w: &[f64],
+    u: &[f64],
+) -> Option<f64> {
+    let n = via.len();
+    let mut best: Option<f64> = None;
+    for combo in 0..HEADINGS.pow(n as u32) {
+        let mut stops = vec![task.0];
+        let mut c = combo;
+        for v in via {
+            stops.push(vertex(lat, v[0] as usize, v[1] as usize, c % HEADINGS));
+            c /= HEADINGS;
+        }
+        stops.push(task.1);
+        let mut total = 0.0;
+        let mut ok = true;
+        for leg in stops.windows(2) {
+            if leg[0] == leg[1] {
+                continue;
+            }
+            match planner.plan(w, u, leg[0], leg[1]) {
+                Ok(p) => total += p.cost,
+                Err(_) => {
+                    ok = false;
+                    break;
+                }
+            }
+        }
+        if ok && best.is_none_or(|b| total < b) {
+            best = Some(total);
+        }
+    }
+    best
+}
+
+#[test]
+fn via_points_are_passed_in_order_at_the_least_cost_over_all_headings() {
+    let (map, lat) = campus();
+    let snapper = Snapper::new(Arc::clone(&map), Arc::clone(&lat));
+    let mut planner = Planner::shared(Arc::clone(&lat));
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(15);
+    let mut checked = 0;
+    for trial in 0..12 {
+        let (w, u) = lfc_tests_weights(&mut rng, lat.cells(), lat.primitives().len());
+        let ends = interior_cells(&map, &mut rng, 2);
+        let task = (
+            vertex(
+                &lat,
+                ends[0][0] as usize,
+                ends[0][1] as usize,
+                rng.random_range(0..4),
+            ),
+            vertex(
+                &lat,
+                ends[1][0] as usize,
+                ends[1][1] as usize,
+                rng.random_range(0..4),
+            ),
+        );
+        let via = interior_cells(&map, &mut rng, 1 + trial % 3);
+        let expected = brute_force(&mut planner, &lat, task, &via, &w, &u);
+        match (
+            snapper.snap(&Edit::Via(via.clone()), task, &w, &u),
+            expected,
+        ) {
+            (Ok(s), Some(best)) => {
+                lat.path_features(&s.vertices).expect("a lattice path");
+                assert_eq!((s.vertices[0], *s.vertices.last().unwrap()), task);
+                let passed = cells(&lat, &s.vertices);
+                let mut at = 0;
+                for v in &via {
+                    at += passed[at..]
+                        .iter()
+                        .position(|c| c == v)
+                        .unwrap_or_else(|| panic!("trial {trial}: {v:?} not passed in order"));
+                }
+                assert!(
+                    (s.cost - best).abs() <= 1e-9 * best.max(1.0),
+                    "trial {trial}: snapped {} vs best over all headings {best}",
+                    s.cost
+                );
+                assert_eq!(s.cost, path_cost(&lat, &s.vertices, &w, &u));
+                checked += 1;
+            }
+            (Err(SnapError::Unreachable { .. }), None) => {}
+            (got, want) => panic!("trial {trial}: snapped {got:?}, brute force {want:?}"),
+        }
+    }
+    assert!(checked >= 8, "only {checked} of 12 trials had a path");
+}
+
+/// Weights as the planner tests draw them: some cells at 0, the rest in [0.2, 4).
+fn lfc_tests_weights(
+    rng: &mut rand_chacha::ChaCha8Rng,
+    n: usize,
+    m: usize,
+) -> (Vec<f64>, Vec<f64>) {
+    (
+        (0..n)
+            .map(|_| {
+                if rng.random_bool(0.1) {
+                    0.0
+                } else {
+                    rng.random_range(0.2..4.0)
+                }
+            })
+            .collect(),
+        (0..m).map(|_| rng.random_range(1.0..4.0)).collect(),
+    )
+}
+
+#[test]
+fn bad_points_are_refused_with_the_reason() {
+    let (map, lat) = campus();
+    let snapper = Snapper::new(Arc::clone(&map), Arc::clone(&lat));
+    let (w, u) = (vec![1.0; lat.cells()], vec![1.0; lat.primitives().len()]);
+    let free = (0..map.height())
+        .flat_map(|r| (0..map.width()).map(move |c| (c, r)))
+        .filter(|&(c, r)| {
+            map.is_free(c as i64, r as i64) && lat.out_degree(vertex(&lat, c, r, 0)) > 0
+        })
+        .collect::<Vec<_>>();
+    let task = (
+        vertex(&lat, free[0].0, free[0].1, 0),
+        vertex(&lat, free[free.len() - 1].0, free[free.len() - 1].1, 0),
+    );
+    let obstacle = (0..map.cells())
+        .find(|&j| map.is_obstacle(j))
+        .expect("an obstacle");
+    let (oc, or) = (
+        (obstacle % map.width()) as i64,
+        (obstacle / map.width()) as i64,
+    );
+    let e = snapper
+        .snap(&Edit::Via(vec![[oc, or]]), task, &w, &u)
+        .unwrap_err();
+    assert!(matches!(e, SnapError::Obstacle { .. }), "{e}");
+    assert!(
+        e.to_string().contains("via-point 1") && e.to_string().contains("obstacle"),
+        "{e}"
+    );
+    let e = snapper
+        .snap(&Edit::Via(vec![[-1, 3]]), task, &w, &u)
+        .unwrap_err();
+    assert!(matches!(e, SnapError::OffMap { .. }), "{e}");
+    assert_eq!(
+        snapper.snap(&Edit::Via(vec![]), task, &w, &u).unwrap_err(),
+        SnapError::Empty
+    );
+    let e = snapper
+        .snap(
+            &Edit::Stroke(vec![[1.5, 1.5], [f64::NAN, 2.0]]),
+            task,
+            &w,
+            &u,
+        )
+        .unwrap_err();
+    assert_eq!(e, SnapError::BadPoint { index: 1 });
+    let e = snapper
+        .snap(&Edit::Via(vec![[5, 5]]), task, &w, &[1.0])
+        .unwrap_err();
+    assert!(matches!(e, SnapError::Weights(_)), "{e}");
+}
+
+#[test]
+fn a_stroke_is_followed_and_joined_to_the_start_and_goal() {
+    let (map, lat) = campus();
+    let snapper = Snapper::new(Arc::clone(&map), Arc::clone(&lat));
+    let mut planner = Planner::shared(Arc::clone(&lat));
+    let (w, u) = (vec![1.0; lat.cells()], vec![1.0; lat.primitives().len()]);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut followed = 0;
+    for trial in 0..10 {
+        let pts = interior_cells(&map, &mut rng, 3);
+        let task = (
+            vertex(&lat, pts[0][0] as usize, pts[0][1] as usize, 0),
+            vertex(&lat, pts[2][0] as usize, pts[2][1] as usize, 0),
+        );
+        if planner.plan(&w, &u, task.0, task.1).is_err() {
+            continue;
+        }
+        // A stroke from the start's cell through the middle point to the goal's cell.
+        let centre = |p: [i64; 2]| (p[0] as f64 + 0.5, p[1] as f64 + 0.5);
+        let mut stroke = Vec::new();
+        for (a, b) in [
+            (centre(pts[0]), centre(pts[1])),
+            (centre(pts[1]), centre(pts[2])),
+        ] {
+            for i in 0..20 {
+                let t = i as f64 / 20.0;
+                stroke.push([a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)]);
+            }
+        }
+        stroke.push([centre(pts[2]).0, centre(pts[2]).1]);
+        let Ok(s) = snapper.snap(&Edit::Stroke(stroke), task, &w, &u) else {
+            continue;
+        };
+        lat.path_features(&s.vertices).expect("a lattice path");
+        assert_eq!(
+            (s.vertices[0], *s.vertices.last().unwrap()),
+            task,
+            "trial {trial}"
+        );
+        let near = cells(&lat, &s.vertices)
+            .iter()
+            .any(|c| (c[0] - pts[1][0]).abs() <= 2 && (c[1] - pts[1][1]).abs() <= 2);
+        followed += near as usize;
+    }
+    assert!(
+        followed >= 5,
+        "only {followed} strokes were followed near their middle point"
+    );
+}
