@@ -57,8 +57,8 @@ pub struct WebUserSpec {
 impl Default for WebUserSpec {
     fn default() -> Self {
         Self {
-            bind: web_user::server::DEFAULT_BIND,
-            port: web_user::server::DEFAULT_PORT,
+            bind: web_user::DEFAULT_BIND,
+            port: web_user::DEFAULT_PORT,
             timeout_s: None,
         }
     }

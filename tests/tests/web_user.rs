@@ -396,8 +396,8 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
             .find(|&(col, row)| (-1..=1).all(|d| (-1..=1).all(|e| !map.is_free(col + e, row + d))))
             .expect("an obstacle cell inside an obstacle");
         let free = cell_beside(&map, &path, 0.1);
-        assert_eq!(pixel(c, obstacle.0, obstacle.1).await, web_user::picture::OBSTACLE_RGB, "obstacle cell {obstacle:?} drawn");
-        assert_eq!(pixel(c, free.0, free.1).await, web_user::picture::FREE_RGB, "free cell {free:?} drawn");
+        assert_eq!(pixel(c, obstacle.0, obstacle.1).await, web_user::OBSTACLE_RGB, "obstacle cell {obstacle:?} drawn");
+        assert_eq!(pixel(c, free.0, free.1).await, web_user::FREE_RGB, "free cell {free:?} drawn");
         let a = cell_beside(&map, &path, 0.33);
         let b = cell_beside(&map, &path, 0.66);
         click_cell(c, a.0, a.1, MOUSE_BUTTON_LEFT).await;
@@ -529,7 +529,7 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
     let kinds: Vec<web_user::Action> = actions.iter().map(|a| a.action).collect();
     use web_user::Action::{Accept, Stroke, Via};
     assert_eq!(kinds, [Via, Accept, Stroke, Accept, Via]);
-    let state = orchestrator::results::load_state_file(&run_dir.join("state/run-run-0.bin"))
+    let state = orchestrator::load_state_file(&run_dir.join("state/run-run-0.bin"))
         .expect("the saved state");
     assert_eq!(state.answers.len(), K);
     for (a, recorded) in actions.iter().zip(&state.answers) {
@@ -589,7 +589,7 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
         state.w.iter().any(|&x| (x - 1.0).abs() > 1e-6),
         "cell weights moved from the prior"
     );
-    let cost = |p: &[VertexId]| web_user::snap::path_cost(&lattice, p, &state.w, &state.u);
+    let cost = |p: &[VertexId]| web_user::path_cost(&lattice, p, &state.w, &state.u);
     for a in actions.iter().filter(|a| a.correction.is_some()) {
         let q = a.correction.as_ref().expect("a correction");
         assert!(

@@ -2,29 +2,36 @@
 //! side and a web page on the other, so a person corrects the robot's paths in a browser
 //! (`docs/WEB_USER.md`).
 //!
-//! * [`server`]: HTTP and the WebSocket (axum on tokio, on a thread of their own), the session
+//! * `server`: HTTP and the WebSocket (axum on tokio, on a thread of their own), the session
 //!   token (403 without it), loopback by default.
-//! * [`session`]: what the person sees now, shared by the iceoryx2 side and every tab; which
+//! * `session`: what the person sees now, shared by the iceoryx2 side and every tab; which
 //!   tab controls it; reconnects.
-//! * [`page`]: the page's messages and what the server does with them.
-//! * [`snap`]: via-points and strokes → lattice paths, shortest under the presented weights.
-//! * [`picture`]: the map and the weight layer as PNG images, paths as polylines.
-//! * [`record`]: what the person did, one JSON line per answer.
-//! * [`model`]: the person as a `UserModel`: each CORRECT waits for the page's answer.
+//! * `page`: the page's messages and what the server does with them.
+//! * `snap`: via-points and strokes → lattice paths, shortest under the presented weights.
+//! * `picture`: the map and the weight layer as PNG images, paths as polylines.
+//! * `record`: what the person did, one JSON line per answer.
+//! * `model`: the person as a `UserModel`: each CORRECT waits for the page's answer.
 //! * `assets/`: the page's HTML, JavaScript and CSS, embedded in the binary (no build step,
 //!   no CDN).
 
-pub mod model;
-pub mod page;
-pub mod picture;
-pub mod record;
-pub mod server;
-pub mod session;
-pub mod setup;
-pub mod snap;
+mod model;
+mod page;
+mod picture;
+mod record;
+mod server;
+mod session;
+mod setup;
+mod snap;
 
 pub use model::WebUser;
-pub use record::{read_records, Action, ActionRecord};
-pub use session::Session;
-pub use setup::{setup, WebArgs, WebSetup};
-pub use snap::{Edit, SnapError, Snapped, Snapper};
+pub use page::{Board, FromPage};
+pub use picture::{
+    map_png, path_points, weight_range, weights_png, PictureError, FREE_RGB, OBSTACLE_RGB,
+};
+pub use record::{read_records, Action, ActionRecord, RecordError, Recorder};
+pub use server::{
+    bind, open_url, router, spawn as serve_http, App, Token, DEFAULT_BIND, DEFAULT_PORT,
+};
+pub use session::{AnswerError, PersonAnswer, Presented, Role, Session, Tally, View, WAIT_TICK};
+pub use setup::{setup, SetupError, WebArgs, WebSetup};
+pub use snap::{path_cost, Edit, SnapError, Snapped, Snapper, CORRIDOR_PENALTY, CORRIDOR_RADIUS};

@@ -7,16 +7,15 @@
 //!
 //! It prints `open http://127.0.0.1:8080/?token=…` on stdout, serves the page (HTTP and a
 //! WebSocket on a thread of their own) and the user service `lfc/<run-id>/user` on this
-//! thread with `lfc_shared::user::serve_user_until`. Each CORRECT waits for the person (no
+//! thread with `lfc_shared::serve_user_until`. Each CORRECT waits for the person (no
 //! time limit of its own); SCORE is answered `UNSUPPORTED`. Exit codes as every child process
-//! (`lfc_shared::process`): 0 after SHUTDOWN, a signal or the parent's end; 1 when serving
+//! (`lfc_shared::child_main`): 0 after SHUTDOWN, a signal or the parent's end; 1 when serving
 //! fails; 2 for bad flags, an unreadable lattice file or a port that cannot be bound.
 
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use lfc_shared::process::child_main;
-use lfc_shared::user::serve_user_until;
+use lfc_shared::{child_main, serve_user_until};
 use web_user::{setup, WebArgs, WebSetup};
 
 fn main() -> ExitCode {
@@ -31,7 +30,7 @@ fn main() -> ExitCode {
                 addr,
                 app,
             } = s;
-            web_user::server::spawn(listener, app)
+            web_user::serve_http(listener, app)
                 .with_context(|| format!("starting the web server on {addr}"))?;
             serve_user_until(&run, &mut model, should_stop)
                 .with_context(|| format!("serving the user of run {run}"))

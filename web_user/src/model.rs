@@ -4,9 +4,7 @@
 
 use std::sync::Arc;
 
-use lfc_shared::rpc::ServiceError;
-use lfc_shared::user::{Answer, CorrectRequest, Limits, UserModel};
-use lfc_shared::ParentWatch;
+use lfc_shared::{Answer, CorrectRequest, Limits, ParentWatch, ServiceError, UserModel};
 use planner::{CostMap, Lattice};
 
 use crate::picture::weights_png;
@@ -84,7 +82,7 @@ impl UserModel for WebUser {
             png,
         );
         let watch = &self.watch;
-        let mut stop = || lfc_shared::process::stop_requested() || watch.gone();
+        let mut stop = || lfc_shared::stop_requested() || watch.gone();
         match self.session.wait_answer(id, &mut stop) {
             Some(PersonAnswer::Accept) => Ok(Answer::Accept),
             Some(PersonAnswer::Correct(q)) => Ok(Answer::Correct(q)),

@@ -5,7 +5,7 @@
 //! | `/?token=T` | the page (HTML with its JavaScript and CSS, embedded in the binary) |
 //! | `/map.png?token=T` | the map, one pixel per cell |
 //! | `/weights.png?token=T&id=N` | the cell weights `w^k` of path `N` (the one presented now) |
-//! | `/ws?token=T` | the WebSocket of [`crate::page`] |
+//! | `/ws?token=T` | the WebSocket of the page (`page.rs`) |
 //!
 //! Every request without the token (as the `token` query parameter) gets 403 Forbidden.
 

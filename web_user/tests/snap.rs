@@ -6,8 +6,7 @@ use std::sync::Arc;
 
 use planner::{CostMap, Lattice, Planner, Pose, PrimitiveSet, VertexId, HEADINGS};
 use rand::{Rng, SeedableRng};
-use web_user::snap::path_cost;
-use web_user::{Edit, SnapError, Snapper};
+use web_user::{path_cost, Edit, SnapError, Snapper};
 
 fn campus() -> (Arc<CostMap>, Arc<Lattice>) {
     let map = CostMap::campus();

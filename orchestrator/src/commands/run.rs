@@ -53,11 +53,11 @@ pub struct RunArgs {
     #[arg(long, default_value = "optimal", value_parser = crate::web::parse_user)]
     pub user: UserChoice,
     /// The web user's port (`--user web`; 0: any free port).
-    #[arg(long, default_value_t = web_user::server::DEFAULT_PORT)]
+    #[arg(long, default_value_t = web_user::DEFAULT_PORT)]
     pub port: u16,
     /// The address the web user listens on (`--user web`); anything but loopback makes the
     /// page reachable from the network, still behind the token.
-    #[arg(long, default_value_t = web_user::server::DEFAULT_BIND)]
+    #[arg(long, default_value_t = web_user::DEFAULT_BIND)]
     pub bind: std::net::IpAddr,
     /// Any other user process, by its command line; `--run-id ID --map MAP --downsample N
     /// --seed S` are appended.
