@@ -82,17 +82,25 @@ impl UserSpec {
         match self {
             UserSpec::Simulated(kind) => !kind.may_break_assumption1(),
             UserSpec::Command(_) => true,
+            // A person has no hidden score to be checked against.
+            UserSpec::Web(_) => false,
         }
     }
 }
 
+/// Seconds a child may take to answer one request when `--timeout` is not given (a web user
+/// then has no limit).
+pub const DEFAULT_TIMEOUT_S: f64 = 30.0;
+
 /// Which user answers the corrections.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum UserSpec {
     /// The built-in simulated user of this kind.
     Simulated(user_sim::UserKind),
     /// Any user process, by its command line (the documented arguments are appended).
     Command(String),
+    /// A person, in a browser: the `web_user` process (`--user web`).
+    Web(crate::web::WebUserSpec),
 }
 
 /// Everything one trial of Algorithm 1 depends on.
@@ -162,7 +170,7 @@ impl Default for TrialConfig {
             user: UserSpec::Simulated(user_sim::UserKind::Optimal),
             preferences: None,
             seed: 1,
-            timeout_s: 30.0,
+            timeout_s: DEFAULT_TIMEOUT_S,
             max_rejections: 5,
             save_weights: DEFAULT_SAVE_WEIGHTS,
             noise: user_sim::NoiseParams::default(),
@@ -229,6 +237,13 @@ impl TrialConfig {
             .map_err(|e| InputError(e.to_string()))?;
         if self.slack.penalty().is_some() && self.method == learner::Method::Naive {
             return bad("--slack with --method naive: expected --method dual or clarabel (the naive update solves no QP)".into());
+        }
+        if let UserSpec::Web(web) = &self.user {
+            if let Some(t) = web.timeout_s {
+                if !(t > 0.0 && t.is_finite()) {
+                    return bad(format!("--timeout {t}: expected positive seconds"));
+                }
+            }
         }
         if self.max_rejections == 0 {
             return bad("--max-rejections 0: expected at least 1".into());

@@ -22,6 +22,7 @@ mod slurm;
 mod stats;
 mod status;
 mod trial;
+mod web;
 mod weights;
 
 pub use config::{Selection, TrialConfig, UserSpec, DEFAULT_SAMPLES};
@@ -40,4 +41,5 @@ pub use select::SelectionState;
 pub use shard::Shard;
 pub use slurm::{on_path, read_jobs, shard_dir, Jobs as SlurmJobs};
 pub use trial::{AnswerKind, Event, TrialState};
+pub use web::{parse_user, UserChoice, WebUserSpec, ACTIONS_FILE};
 pub use weights::{motion_order_right, pearson, MotionWeightsFile};

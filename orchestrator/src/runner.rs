@@ -65,6 +65,11 @@ pub fn run_in_process(
                 "an in-process trial needs a simulated user, not --user-cmd",
             ))
         }
+        UserSpec::Web(_) => {
+            return Err(input(
+                "an in-process trial needs a simulated user, not --user web",
+            ))
+        }
     };
     let session = user_sim::Session::with_noise(
         &world.map,

@@ -9,6 +9,7 @@ mod qp;
 mod row;
 mod scaling;
 mod selection;
+mod snap;
 mod transport;
 mod workload;
 
@@ -45,6 +46,7 @@ pub fn run(opts: &Options) -> Result<()> {
     let mut rows = planner_rows::planner_rows(opts.quick, &trial)?;
     rows.extend(qp::qp_rows(opts.quick, &trial)?);
     rows.extend(selection::selection_rows(opts.quick, &trial)?);
+    rows.extend(snap::snap_rows(opts.quick, &trial)?);
     rows.extend(ipc::ipc_rows(opts.quick)?);
     rows.extend(transport::transport_rows(opts.quick)?);
     rows.extend(scaling::scaling_rows(opts.quick, &opts.out, &opts.maps)?);
