@@ -86,11 +86,7 @@ impl MotionWeightsFile {
 
 /// The lower-case name of a motion class.
 pub fn turn_name(turn: Turn) -> &'static str {
-    match turn {
-        Turn::Straight => "straight",
-        Turn::Left => "left",
-        Turn::Right => "right",
-    }
+    turn.name()
 }
 
 /// How a trial's learned weights compare with the hidden ones (all `None` when the user's

@@ -1,26 +1,29 @@
 //! The state lattice: vertices `(col, row, heading)` joined by motion primitives (SPEC §2–3).
 //!
-//! Vertex ids are `(row * W + col) * 4 + heading` with headings 0 east, 1 north (toward row 0),
-//! 2 west, 3 south. A robot at a vertex sits at the centre of its cell. An edge applies one
-//! primitive at one heading; it exists when every cell its swept path passes through is on the
-//! map and free.
+//! Vertex ids are `(row * W + col) * N + heading` with `N` the primitive set's heading count; the
+//! paper's set has `N = 4`: 0 east, 1 north (toward row 0), 2 west, 3 south, and a set read from
+//! a file has the headings (and angles) the file says. A robot at a vertex sits at the centre of
+//! its cell. An edge applies one motion at one heading; it exists when every cell its swept path
+//! passes through is on the map and free.
 //!
 //! Layout: edges are kept in CSR form (per vertex a range of out-edges, per edge its target and
 //! its primitive). The lattice is invariant under integer translations, so the per-cell lengths
-//! `φ_j(e)` are kept once per (heading, primitive) as a [`Footprint`] of cell offsets relative to
-//! the start cell; `φ(e)` is that footprint placed at the edge's start cell.
+//! `φ_j(e)` are kept once per (heading, motion) as a [`Footprint`] of cell offsets relative to
+//! the start cell; `φ(e)` is that footprint placed at the edge's start cell. The motions of a
+//! heading are numbered `k = 0, 1, …` in the set's order; motion `k` at heading `h` belongs to a
+//! motion class `l` (the index of its weight in `u`). In the paper's set `k = l` at every heading.
 
 use crate::features::PathFeatures;
 use crate::map::CostMap;
 use crate::primitive::PrimitiveSet;
 
-/// Headings of the lattice: 0 east, 1 north, 2 west, 3 south.
+/// Headings of the paper's lattice: 0 east, 1 north, 2 west, 3 south.
 pub const HEADINGS: usize = 4;
 
 /// Unit step `(dcol, drow)` of each heading; north points toward row 0.
 pub const HEADING_STEP: [(i64, i64); HEADINGS] = [(1, 0), (0, -1), (-1, 0), (0, 1)];
 
-/// A lattice vertex id: `(row * W + col) * 4 + heading`.
+/// A lattice vertex id: `(row * W + col) * N + heading`.
 pub type VertexId = u32;
 
 /// A lattice point.
@@ -30,7 +33,7 @@ pub struct Pose {
     pub col: usize,
     /// Row (0 at the top).
     pub row: usize,
-    /// Heading, 0 east, 1 north, 2 west, 3 south.
+    /// Heading `0..N` (the paper's set: 0 east, 1 north, 2 west, 3 south).
     pub heading: usize,
 }
 
@@ -55,9 +58,19 @@ pub struct Lattice {
     width: usize,
     height: usize,
     primitives: PrimitiveSet,
+    /// Heading count `N`.
+    headings: usize,
+    /// The footprints of heading `h` are `footprints[first[h]..first[h + 1]]`.
+    first: Vec<usize>,
+    /// Per footprint (motion): its travel time.
     times: Vec<f64>,
-    /// `footprints[heading * |B| + l]`.
+    /// Per footprint (motion): its motion class `l`.
+    class: Vec<u8>,
+    /// Per heading and motion, heading-major: `footprints[first[h] + k]`.
     footprints: Vec<Footprint>,
+    /// The least travel time per cell of length over the moving motions, at most 1: the
+    /// heuristic's factor on `min u` (1 for the paper's set).
+    time_per_length: f64,
     /// Cell-index deltas of each footprint's cells (`drow * W + dcol`), same order as `cells`.
     deltas: Vec<Vec<(isize, f64)>>,
     /// CSR offsets: the out-edges of vertex `v` are `offsets[v]..offsets[v + 1]`.
@@ -69,28 +82,39 @@ pub struct Lattice {
 impl Lattice {
     /// Build the lattice of `map` under `primitives`.
     pub fn build(map: &CostMap, primitives: &PrimitiveSet) -> Self {
-        let mut footprints = Vec::with_capacity(HEADINGS * primitives.len());
-        for heading in 0..HEADINGS {
-            for p in primitives.iter() {
-                footprints.push(footprint(p, heading));
-            }
-        }
+        let footprints = (0..primitives.headings())
+            .flat_map(|h| primitives.motions(h).iter().map(footprint))
+            .collect();
         Self::with_footprints(map, primitives, footprints)
     }
 
-    /// Build the lattice of `map` from footprints given per (heading, primitive), in the order
-    /// `footprints[heading * |B| + l]` (as [`Lattice::footprint`] returns them): what a lattice
-    /// file (`crate::lattice_file`) holds. [`Lattice::build`] computes them from the
-    /// primitives' swept paths and then calls this. The caller guarantees
-    /// `footprints.len() == 4 × |B|`.
+    /// Build the lattice of `map` from footprints given per (heading, motion), heading-major
+    /// (as [`Lattice::footprint`] returns them): what a lattice file (`crate::lattice_file`)
+    /// holds. [`Lattice::build`] computes them from the motions' swept paths and then calls
+    /// this. The caller guarantees one footprint per motion of `primitives`.
     pub fn with_footprints(
         map: &CostMap,
         primitives: &PrimitiveSet,
         footprints: Vec<Footprint>,
     ) -> Self {
         let (width, height) = (map.width(), map.height());
-        let m = primitives.len();
-        debug_assert_eq!(footprints.len(), HEADINGS * m);
+        let n = primitives.headings();
+        let mut first = Vec::with_capacity(n + 1);
+        let (mut times, mut class) = (Vec::new(), Vec::new());
+        first.push(0);
+        let mut time_per_length: f64 = 1.0;
+        for h in 0..n {
+            for m in primitives.motions(h) {
+                times.push(m.time);
+                class.push(m.class as u8);
+                let length = m.length();
+                if length > 0.0 {
+                    time_per_length = time_per_length.min(m.time / length);
+                }
+            }
+            first.push(times.len());
+        }
+        debug_assert_eq!(footprints.len(), times.len());
         let deltas: Vec<Vec<(isize, f64)>> = footprints
             .iter()
             .map(|f| {
@@ -100,18 +124,23 @@ impl Lattice {
                     .collect()
             })
             .collect();
-        let n_vertices = width * height * HEADINGS;
+        let max_motions = (0..n).map(|h| first[h + 1] - first[h]).max().unwrap_or(0);
+        let n_vertices = width * height * n;
         let mut offsets = Vec::with_capacity(n_vertices + 1);
-        let mut targets = Vec::with_capacity(n_vertices * m / 2);
-        let mut edge_primitive = Vec::with_capacity(n_vertices * m / 2);
+        let mut targets = Vec::with_capacity(n_vertices * max_motions / 2);
+        let mut edge_primitive = Vec::with_capacity(n_vertices * max_motions / 2);
         offsets.push(0u32);
         for row in 0..height as i64 {
             for col in 0..width as i64 {
                 let start_free = map.is_free(col, row);
-                for heading in 0..HEADINGS {
+                for heading in 0..n {
                     if start_free {
-                        for l in 0..m {
-                            let f = &footprints[heading * m + l];
+                        for (k, f) in footprints[first[heading]..first[heading + 1]]
+                            .iter()
+                            .enumerate()
+                        {
+                            // The end cell is among the footprint's cells, or is the start
+                            // cell (a turn in place).
                             let ok = f
                                 .cells
                                 .iter()
@@ -119,8 +148,8 @@ impl Lattice {
                             if ok {
                                 let (ec, er) = (col + f.end.0, row + f.end.1);
                                 let cell = er as usize * width + ec as usize;
-                                targets.push((cell * HEADINGS + f.end_heading) as VertexId);
-                                edge_primitive.push(l as u8);
+                                targets.push((cell * n + f.end_heading) as VertexId);
+                                edge_primitive.push(k as u8);
                             }
                         }
                     }
@@ -133,9 +162,13 @@ impl Lattice {
         Self {
             width,
             height,
-            times: primitives.times(),
             primitives: primitives.clone(),
+            headings: n,
+            first,
+            times,
+            class,
             footprints,
+            time_per_length,
             deltas,
             offsets,
             targets,
@@ -158,9 +191,35 @@ impl Lattice {
         self.width * self.height
     }
 
-    /// Number of vertices `W × H × 4` (obstacle cells included; they have no edges).
+    /// Number of vertices `W × H × N` (obstacle cells included; they have no edges).
     pub fn num_vertices(&self) -> usize {
-        self.width * self.height * HEADINGS
+        self.width * self.height * self.headings
+    }
+
+    /// Number of headings `N`.
+    pub fn headings(&self) -> usize {
+        self.headings
+    }
+
+    /// Number of motions that start at heading `h`.
+    pub fn motions_at(&self, h: usize) -> usize {
+        self.first[h + 1] - self.first[h]
+    }
+
+    /// The motion class `l` of motion `k` at heading `h`.
+    pub fn class_of(&self, h: usize, k: usize) -> usize {
+        self.class[self.first[h] + k] as usize
+    }
+
+    /// The travel time of motion `k` at heading `h`.
+    pub fn time_of(&self, h: usize, k: usize) -> f64 {
+        self.times[self.first[h] + k]
+    }
+
+    /// The least travel time per cell of swept length over the motions that move, capped at 1:
+    /// every edge costs at least `(min w + min u · this)` per cell of length (the A* heuristic).
+    pub fn time_per_length(&self) -> f64 {
+        self.time_per_length
     }
 
     /// Number of edges.
@@ -173,41 +232,44 @@ impl Lattice {
         &self.primitives
     }
 
-    /// Travel times `t_l` per primitive.
+    /// Travel times per motion, heading-major (the order of the footprints); in the paper's
+    /// set the first `|B|` are the classes' times `t_l`, the same at every heading.
     pub fn times(&self) -> &[f64] {
         &self.times
     }
 
-    /// The footprint of primitive `l` applied at `heading`.
-    pub fn footprint(&self, heading: usize, l: usize) -> &Footprint {
-        &self.footprints[heading * self.primitives.len() + l]
+    /// The footprint of motion `k` applied at `heading` (the paper's set: primitive `k`).
+    pub fn footprint(&self, heading: usize, k: usize) -> &Footprint {
+        &self.footprints[self.first[heading] + k]
     }
 
     /// Vertex id of a pose, if it lies on the map.
     pub fn vertex(&self, pose: Pose) -> Option<VertexId> {
-        (pose.col < self.width && pose.row < self.height && pose.heading < HEADINGS)
-            .then(|| ((pose.row * self.width + pose.col) * HEADINGS + pose.heading) as VertexId)
+        let n = self.headings;
+        (pose.col < self.width && pose.row < self.height && pose.heading < n)
+            .then(|| ((pose.row * self.width + pose.col) * n + pose.heading) as VertexId)
     }
 
     /// The pose of a vertex id, if it is one of this lattice.
     pub fn pose(&self, v: VertexId) -> Option<Pose> {
         let v = v as usize;
         (v < self.num_vertices()).then(|| {
-            let cell = v / HEADINGS;
+            let cell = v / self.headings;
             Pose {
                 col: cell % self.width,
                 row: cell / self.width,
-                heading: v % HEADINGS,
+                heading: v % self.headings,
             }
         })
     }
 
     /// The cost-map cell of a vertex.
     pub fn cell_of(&self, v: VertexId) -> usize {
-        v as usize / HEADINGS
+        v as usize / self.headings
     }
 
-    /// The out-edges of `v`: `(edge index, target, primitive)`.
+    /// The out-edges of `v`: `(edge index, target, motion k)` (in the paper's set `k` is the
+    /// primitive; [`Lattice::class_of`] gives its class).
     pub fn out_edges(&self, v: VertexId) -> impl Iterator<Item = (usize, VertexId, usize)> + '_ {
         let v = v as usize;
         let (a, b) = (self.offsets[v] as usize, self.offsets[v + 1] as usize);
@@ -220,29 +282,31 @@ impl Lattice {
         (self.offsets[v + 1] - self.offsets[v]) as usize
     }
 
-    /// `φ(e)` of the edge applying primitive `l` at vertex `from`: `(cell, length)` pairs.
-    pub fn edge_cells(&self, from: VertexId, l: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
-        let heading = from as usize % HEADINGS;
-        let cell = from as usize / HEADINGS;
-        self.deltas[heading * self.primitives.len() + l]
+    /// `φ(e)` of the edge applying motion `k` at vertex `from`: `(cell, length)` pairs.
+    pub fn edge_cells(&self, from: VertexId, k: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let heading = from as usize % self.headings;
+        let cell = from as usize / self.headings;
+        self.deltas[self.first[heading] + k]
             .iter()
             .map(move |&(d, len)| ((cell as isize + d) as usize, len))
     }
 
-    /// Edge cost `c(e) = Σ_j w_j φ_j(e) + u_l t_l` (paper eq. 1).
+    /// Edge cost `c(e) = Σ_j w_j φ_j(e) + u_l t_l` (paper eq. 1) of motion `k` at `from`, `l`
+    /// its class and `t_l` its travel time.
     #[inline]
-    pub fn edge_cost(&self, from: VertexId, l: usize, w: &[f64], u: &[f64]) -> f64 {
-        let heading = from as usize % HEADINGS;
-        let cell = from as isize / HEADINGS as isize;
-        let mut c = u[l] * self.times[l];
-        for &(d, len) in &self.deltas[heading * self.primitives.len() + l] {
+    pub fn edge_cost(&self, from: VertexId, k: usize, w: &[f64], u: &[f64]) -> f64 {
+        let heading = from as usize % self.headings;
+        let cell = from as isize / self.headings as isize;
+        let i = self.first[heading] + k;
+        let mut c = u[self.class[i] as usize] * self.times[i];
+        for &(d, len) in &self.deltas[i] {
             c += w[(cell + d) as usize] * len;
         }
         c
     }
 
-    /// The primitive of the edge from `a` to `b`, if one joins them (the first in set order when
-    /// several would).
+    /// The motion `k` of the edge from `a` to `b`, if one joins them (the first in set order
+    /// when several would).
     pub fn edge_between(&self, a: VertexId, b: VertexId) -> Option<usize> {
         self.out_edges(a)
             .find(|&(_, t, _)| t == b)
@@ -274,7 +338,8 @@ impl Lattice {
                     from: pair[0],
                     to: pair[1],
                 })?;
-            motion[l] += self.times[l]; // eq. (4)
+            let i = self.first[pair[0] as usize % self.headings] + l;
+            motion[self.class[i] as usize] += self.times[i]; // eq. (4)
             env.extend(self.edge_cells(pair[0], l).map(|(j, len)| (j as u32, len)));
         }
         Ok(PathFeatures {
@@ -342,11 +407,9 @@ pub fn placed_polyline(p: &crate::primitive::Primitive, heading: usize) -> Vec<(
     p.polyline.iter().copied().map(place).collect()
 }
 
-/// The footprint of `p` applied at `heading`, starting at the centre of cell (0, 0).
-fn footprint(p: &crate::primitive::Primitive, heading: usize) -> Footprint {
-    let fwd = HEADING_STEP[heading];
-    let left = HEADING_STEP[(heading + 1) % HEADINGS];
-    let polyline = placed_polyline(p, heading);
+/// The footprint of a placed motion: its swept path clipped per cell.
+fn footprint(m: &crate::primitive::Motion) -> Footprint {
+    let polyline = m.polyline.clone();
     let mut cells: Vec<(i64, i64, f64)> = Vec::new();
     for seg in polyline.windows(2) {
         for (c, r, len) in clip_segment(seg[0], seg[1]) {
@@ -358,15 +421,10 @@ fn footprint(p: &crate::primitive::Primitive, heading: usize) -> Footprint {
     }
     cells.retain(|&(_, _, len)| len > 1e-12);
     cells.sort_by_key(|&(c, r, _)| (r, c));
-    let end = (
-        p.forward as i64 * fwd.0 + p.left as i64 * left.0,
-        p.forward as i64 * fwd.1 + p.left as i64 * left.1,
-    );
-    let end_heading = (heading as i64 + p.quarter_turns as i64).rem_euclid(HEADINGS as i64);
     Footprint {
         cells,
-        end,
-        end_heading: end_heading as usize,
+        end: m.end,
+        end_heading: m.end_heading,
         polyline,
     }
 }

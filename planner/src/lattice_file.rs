@@ -6,7 +6,11 @@
 //! cost map after downsampling (free or obstacle per cell), the headings, each primitive (name,
 //! class, end offset, length, travel time, swept polyline) and per (start heading, primitive)
 //! the footprint, the cells the swept path crosses relative to the start cell with their exact
-//! lengths `φ`. Footprints do not depend on where an edge starts, so the file stays small on
+//! lengths `φ`. That is version 1, the file of the paper's set (four headings, each primitive
+//! its own motion class). A set read from a primitive file (`--primitives FILE`) is written as
+//! version 2: `N` headings with their angles, the motion classes in `primitives` (name and
+//! class only), and per (start heading, motion) a footprint that names its motion class and
+//! carries its travel time and swept polyline. Footprints do not depend on where an edge starts, so the file stays small on
 //! any map: its size is that of the map's rows plus a constant. Every field is described in
 //! `docs/USER_PROTOCOL.md`, section "The lattice file", together with the edge rule, the cost
 //! formula, the vertex id, the A* heuristic and its tie-break.
@@ -22,30 +26,35 @@ use serde::{Deserialize, Serialize};
 
 use crate::lattice::{placed_polyline, Footprint, Lattice, HEADINGS, HEADING_STEP};
 use crate::map::CostMap;
-use crate::primitive::{Primitive, PrimitiveSet, Turn};
+use crate::primitive::{Motion, MotionClass, Primitive, PrimitiveSet, Turn};
 
 /// The `format` field of every lattice file.
 pub const LATTICE_FORMAT: &str = "lfc-lattice";
 
-/// The `version` of the lattice files this code writes and reads.
+/// The `version` of the lattice files of the paper's set (four headings, one class per
+/// primitive); this code writes and reads it.
 pub const LATTICE_VERSION: u32 = 1;
+
+/// The `version` of the lattice files of any other set (`N` headings, motion classes, per
+/// footprint its class, travel time and polyline); this code writes and reads it.
+pub const LATTICE_VERSION_CLASSES: u32 = 2;
 
 /// A lattice file's content (see the module documentation and `docs/USER_PROTOCOL.md`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LatticeFile {
     /// Always [`LATTICE_FORMAT`].
     pub format: String,
-    /// Always [`LATTICE_VERSION`] for files this code reads.
+    /// [`LATTICE_VERSION`] or [`LATTICE_VERSION_CLASSES`].
     pub version: u32,
     /// The cost map after downsampling.
     pub map: MapSection,
     /// The headings of the lattice.
     pub headings: HeadingSection,
-    /// The primitives in motion-feature order: entry `l` is the primitive whose motion weight
-    /// is `u[l]`.
+    /// The primitives (version 2: motion classes) in motion-feature order: entry `l` is the one
+    /// whose motion weight is `u[l]`.
     pub primitives: Vec<PrimitiveEntry>,
-    /// Per (start heading, primitive) its footprint, entry `h · |B| + l` for heading `h` and
-    /// primitive `l`.
+    /// Per (start heading, motion) its footprint, heading-major; version 1: entry `h · |B| + l`
+    /// for heading `h` and primitive `l`.
     pub footprints: Vec<FootprintEntry>,
 }
 
@@ -69,12 +78,13 @@ pub struct MapSection {
 /// The `headings` section.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct HeadingSection {
-    /// Number of headings `N` (4).
+    /// Number of headings `N` (4 in version 1).
     pub count: usize,
     /// Angle of each heading, counter-clockwise from east as seen on the map (north points
     /// toward row 0).
     pub angles_rad: Vec<f64>,
-    /// Unit step `[dcol, drow]` of each heading.
+    /// Unit step `[dcol, drow]` of each heading (version 1; absent in version 2).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub steps: Vec<(i64, i64)>,
 }
 
@@ -85,21 +95,27 @@ pub struct PrimitiveEntry {
     pub index: usize,
     /// Its name, e.g. `L(1,2)`.
     pub name: String,
-    /// `straight`, `left` or `right`.
+    /// `straight`, `left` or `right` (version 2 also `in_place`, `reverse`).
     pub class: String,
-    /// Cells to the robot's left at the end.
-    pub left: i32,
-    /// Cells forward at the end.
-    pub forward: i32,
-    /// Heading change in quarter turns, counter-clockwise positive.
-    pub quarter_turns: i32,
-    /// Length of the swept polyline, in cells.
-    pub length: f64,
-    /// Travel time `t_l` (length at the nominal speed of 1 cell per second).
-    pub travel_time: f64,
+    /// Cells to the robot's left at the end (version 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub left: Option<i32>,
+    /// Cells forward at the end (version 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub forward: Option<i32>,
+    /// Heading change in quarter turns, counter-clockwise positive (version 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quarter_turns: Option<i32>,
+    /// Length of the swept polyline, in cells (version 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length: Option<f64>,
+    /// Travel time `t_l` (length at the nominal speed of 1 cell per second; version 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub travel_time: Option<f64>,
     /// The swept path in the robot's frame (x forward, y left), from `[0, 0]` to
-    /// `[forward, left]`.
-    pub polyline: Vec<(f64, f64)>,
+    /// `[forward, left]` (version 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polyline: Option<Vec<(f64, f64)>>,
 }
 
 /// One footprint of the `footprints` list.
@@ -107,7 +123,7 @@ pub struct PrimitiveEntry {
 pub struct FootprintEntry {
     /// The heading the primitive starts at.
     pub start_heading: usize,
-    /// The primitive's index `l`.
+    /// The primitive's index `l` (version 2: the motion's class `l`).
     pub primitive: usize,
     /// The end cell's offset `[dcol, drow]` from the start cell.
     pub end: (i64, i64),
@@ -115,7 +131,15 @@ pub struct FootprintEntry {
     pub end_heading: usize,
     /// `[dcol, drow, φ]`: the length `φ` of the swept path inside the cell at that offset from
     /// the start cell (positive), sorted by `(drow, dcol)`; `φ` sums to the primitive's length.
+    /// Empty for a turn in place.
     pub cells: Vec<(i64, i64, f64)>,
+    /// The motion's travel time (version 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub travel_time: Option<f64>,
+    /// The swept path in map coordinates relative to the start cell's corner (x = col,
+    /// y = row), from `[0.5, 0.5]` to the end cell's centre (version 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polyline: Option<Vec<(f64, f64)>>,
 }
 
 /// A lattice file that cannot be read or written; the message names the file and what was
@@ -142,14 +166,6 @@ pub enum LatticeFileError {
     },
 }
 
-fn class_of(turn: Turn) -> &'static str {
-    match turn {
-        Turn::Straight => "straight",
-        Turn::Left => "left",
-        Turn::Right => "right",
-    }
-}
-
 impl LatticeFile {
     /// The file of `lattice`, built on `map` (`source` and `downsample` say where the map came
     /// from; they are informational).
@@ -168,37 +184,48 @@ impl LatticeFile {
             })
             .collect();
         let set = lattice.primitives();
+        let local = set.local();
+        let paper = local.len() == set.len() && lattice.headings() == HEADINGS;
         let primitives = set
             .iter()
             .enumerate()
-            .map(|(index, p)| PrimitiveEntry {
-                index,
-                name: p.name.clone(),
-                class: class_of(p.turn()).into(),
-                left: p.left,
-                forward: p.forward,
-                quarter_turns: p.quarter_turns,
-                length: p.length(),
-                travel_time: lattice.times()[index],
-                polyline: p.polyline.clone(),
+            .map(|(index, c)| {
+                let p = local.get(index).filter(|_| paper);
+                PrimitiveEntry {
+                    index,
+                    name: c.name.clone(),
+                    class: c.turn().name().into(),
+                    left: p.map(|p| p.left),
+                    forward: p.map(|p| p.forward),
+                    quarter_turns: p.map(|p| p.quarter_turns),
+                    length: p.map(Primitive::length),
+                    travel_time: p.map(|_| lattice.times()[index]),
+                    polyline: p.map(|p| p.polyline.clone()),
+                }
             })
             .collect();
-        let mut footprints = Vec::with_capacity(HEADINGS * set.len());
-        for start_heading in 0..HEADINGS {
-            for l in 0..set.len() {
-                let f = lattice.footprint(start_heading, l);
+        let mut footprints = Vec::with_capacity(lattice.times().len());
+        for start_heading in 0..lattice.headings() {
+            for k in 0..lattice.motions_at(start_heading) {
+                let f = lattice.footprint(start_heading, k);
                 footprints.push(FootprintEntry {
                     start_heading,
-                    primitive: l,
+                    primitive: lattice.class_of(start_heading, k),
                     end: f.end,
                     end_heading: f.end_heading,
                     cells: f.cells.clone(),
+                    travel_time: (!paper).then(|| lattice.time_of(start_heading, k)),
+                    polyline: (!paper).then(|| f.polyline.clone()),
                 });
             }
         }
         Self {
             format: LATTICE_FORMAT.into(),
-            version: LATTICE_VERSION,
+            version: if paper {
+                LATTICE_VERSION
+            } else {
+                LATTICE_VERSION_CLASSES
+            },
             map: MapSection {
                 source: source.into(),
                 downsample,
@@ -208,9 +235,17 @@ impl LatticeFile {
                 rows,
             },
             headings: HeadingSection {
-                count: HEADINGS,
-                angles_rad: (0..HEADINGS).map(|h| FRAC_PI_2 * h as f64).collect(),
-                steps: HEADING_STEP.to_vec(),
+                count: lattice.headings(),
+                angles_rad: if paper {
+                    (0..HEADINGS).map(|h| FRAC_PI_2 * h as f64).collect()
+                } else {
+                    set.angles().to_vec()
+                },
+                steps: if paper {
+                    HEADING_STEP.to_vec()
+                } else {
+                    Vec::new()
+                },
             },
             primitives,
             footprints,
@@ -273,17 +308,17 @@ impl LatticeFile {
                 )))
             }
         }
-        match value.get("version").and_then(|v| v.as_u64()) {
-            Some(v) if v == LATTICE_VERSION as u64 => {}
+        let version = match value.get("version").and_then(|v| v.as_u64()) {
+            Some(v) if v == LATTICE_VERSION as u64 || v == LATTICE_VERSION_CLASSES as u64 => v,
             other => {
                 return Err(bad(format!(
-                "version {other:?}: this program reads lattice files of version {LATTICE_VERSION}"
+                "version {other:?}: this program reads lattice files of version {LATTICE_VERSION} and {LATTICE_VERSION_CLASSES}"
             )))
             }
-        }
+        };
         let file: LatticeFile = serde_json::from_value(value).map_err(|e| {
             bad(format!(
-                "{e}: expected the fields of lattice file version {LATTICE_VERSION}"
+                "{e}: expected the fields of lattice file version {version}"
             ))
         })?;
         file.check().map_err(bad)?;
@@ -320,6 +355,43 @@ impl LatticeFile {
                 ));
             }
         }
+        if self.version == LATTICE_VERSION {
+            self.check_paper()?;
+        } else {
+            self.check_classes()?;
+        }
+        for (k, f) in self.footprints.iter().enumerate() {
+            if f.end_heading >= self.headings.count {
+                return Err(format!(
+                    "footprints[{k}]: end_heading {}: expected 0 to {}",
+                    f.end_heading,
+                    self.headings.count - 1
+                ));
+            }
+            if f.cells.is_empty() && f.end != (0, 0) {
+                return Err(format!(
+                    "footprints[{k}] has no cells: expected cells (only a turn in place, end [0, 0], has none)"
+                ));
+            }
+            if f.end != (0, 0) && !f.cells.iter().any(|c| (c.0, c.1) == f.end) {
+                return Err(format!(
+                    "footprints[{k}]: end {:?} is not among its cells: expected the swept path to reach the end cell",
+                    f.end
+                ));
+            }
+            if let Some(c) = f.cells.iter().find(|c| !(c.2.is_finite() && c.2 > 0.0)) {
+                return Err(format!(
+                    "footprints[{k}]: cell {:?} has φ = {}: expected a finite length > 0",
+                    (c.0, c.1),
+                    c.2
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The rules of version 1: the paper's four headings, one class per primitive.
+    fn check_paper(&self) -> Result<(), String> {
         let h = &self.headings;
         if h.count != HEADINGS || h.angles_rad.len() != HEADINGS || h.steps != HEADING_STEP {
             return Err(format!(
@@ -340,22 +412,36 @@ impl LatticeFile {
                     p.index
                 ));
             }
-            let class = class_of(match p.quarter_turns.signum() {
+            let (Some(qt), Some(length), Some(time)) = (p.quarter_turns, p.length, p.travel_time)
+            else {
+                return Err(format!(
+                    "primitives[{i}] ({}): expected left, forward, quarter_turns, length, travel_time and polyline (version 1)",
+                    p.name
+                ));
+            };
+            if p.left.is_none() || p.forward.is_none() || p.polyline.is_none() {
+                return Err(format!(
+                    "primitives[{i}] ({}): expected left, forward and polyline (version 1)",
+                    p.name
+                ));
+            }
+            let class = match qt.signum() {
                 0 => Turn::Straight,
                 1 => Turn::Left,
                 _ => Turn::Right,
-            });
+            }
+            .name();
             if p.class != class {
                 return Err(format!(
-                    "primitives[{i}] ({}) has class {:?}: its quarter_turns {} make it {class:?}",
-                    p.name, p.class, p.quarter_turns
+                    "primitives[{i}] ({}) has class {:?}: its quarter_turns {qt} make it {class:?}",
+                    p.name, p.class
                 ));
             }
             let positive = |x: f64| x.is_finite() && x > 0.0;
-            if !positive(p.length) || !positive(p.travel_time) {
+            if !positive(length) || !positive(time) {
                 return Err(format!(
-                    "primitives[{i}] ({}): length {} and travel_time {}: expected finite numbers > 0",
-                    p.name, p.length, p.travel_time
+                    "primitives[{i}] ({}): length {length} and travel_time {time}: expected finite numbers > 0",
+                    p.name
                 ));
             }
         }
@@ -377,21 +463,63 @@ impl LatticeFile {
                     k % n
                 ));
             }
-            if f.end_heading >= HEADINGS {
-                return Err(format!(
-                    "footprints[{k}]: end_heading {}: expected 0 to {}",
-                    f.end_heading,
-                    HEADINGS - 1
-                ));
-            }
             if f.cells.is_empty() {
                 return Err(format!("footprints[{k}] has no cells"));
             }
-            if let Some(c) = f.cells.iter().find(|c| !(c.2.is_finite() && c.2 > 0.0)) {
+        }
+        Ok(())
+    }
+
+    /// The rules of version 2: `N` headings, motion classes, footprints by start heading.
+    fn check_classes(&self) -> Result<(), String> {
+        let h = &self.headings;
+        if h.count == 0 || h.angles_rad.len() != h.count || h.count > (u32::MAX / 4) as usize {
+            return Err(format!(
+                "headings: count {} with {} angles: expected at least one heading and one angle per heading",
+                h.count,
+                h.angles_rad.len()
+            ));
+        }
+        if self.primitives.is_empty() || self.primitives.len() > u8::MAX as usize {
+            return Err(format!(
+                "{} motion classes: expected 1 to 255",
+                self.primitives.len()
+            ));
+        }
+        for (i, p) in self.primitives.iter().enumerate() {
+            if p.index != i {
                 return Err(format!(
-                    "footprints[{k}]: cell {:?} has φ = {}: expected a finite length > 0",
-                    (c.0, c.1),
-                    c.2
+                    "primitives[{i}] has index {}: expected {i}",
+                    p.index
+                ));
+            }
+            if Turn::from_name(&p.class).is_none() {
+                return Err(format!(
+                    "primitives[{i}] ({}) has class {:?}: expected straight, left, right, in_place or reverse",
+                    p.name, p.class
+                ));
+            }
+        }
+        let mut last = 0;
+        for (k, f) in self.footprints.iter().enumerate() {
+            if f.start_heading >= h.count || f.start_heading < last {
+                return Err(format!(
+                    "footprints[{k}] starts at heading {}: expected headings in ascending order, 0 to {}",
+                    f.start_heading,
+                    h.count - 1
+                ));
+            }
+            last = f.start_heading;
+            if f.primitive >= self.primitives.len() {
+                return Err(format!(
+                    "footprints[{k}] has class {}: expected 0 to {}",
+                    f.primitive,
+                    self.primitives.len() - 1
+                ));
+            }
+            if f.travel_time.is_none() || f.polyline.is_none() {
+                return Err(format!(
+                    "footprints[{k}]: expected travel_time and polyline (version 2)"
                 ));
             }
         }
@@ -411,27 +539,61 @@ impl LatticeFile {
 
     /// The primitive set of the file, in its order.
     pub fn primitive_set(&self) -> Result<PrimitiveSet, String> {
+        if self.version != LATTICE_VERSION {
+            return self.class_set();
+        }
         let mut prims = Vec::with_capacity(self.primitives.len());
         for p in &self.primitives {
-            let prim = Primitive::new(
-                p.name.clone(),
+            let (Some(left), Some(forward), Some(qt), Some(poly), Some(time)) = (
                 p.left,
                 p.forward,
                 p.quarter_turns,
                 p.polyline.clone(),
-            )
-            .map_err(|e| e.to_string())?;
-            if prim.time() != p.travel_time {
+                p.travel_time,
+            ) else {
+                return Err(format!(
+                    "primitive {}: expected its geometry (version 1)",
+                    p.name
+                ));
+            };
+            let prim = Primitive::new(p.name.clone(), left, forward, qt, poly)
+                .map_err(|e| e.to_string())?;
+            if prim.time() != time {
                 return Err(format!(
                     "primitive {}: travel_time {} differs from its polyline's length {}",
                     p.name,
-                    p.travel_time,
+                    time,
                     prim.time()
                 ));
             }
             prims.push(prim);
         }
         PrimitiveSet::new(prims).map_err(|e| e.to_string())
+    }
+
+    /// The motion classes and motions of a version-2 file.
+    fn class_set(&self) -> Result<PrimitiveSet, String> {
+        let classes = self
+            .primitives
+            .iter()
+            .map(|p| MotionClass {
+                name: p.name.clone(),
+                turn: Turn::from_name(&p.class).unwrap_or(Turn::Straight),
+            })
+            .collect();
+        let mut motions: Vec<Vec<Motion>> = vec![Vec::new(); self.headings.count];
+        for (k, f) in self.footprints.iter().enumerate() {
+            motions[f.start_heading].push(Motion {
+                class: f.primitive,
+                label: format!("footprints[{k}]"),
+                polyline: f.polyline.clone().unwrap_or_default(),
+                end: f.end,
+                end_heading: f.end_heading,
+                time: f.travel_time.unwrap_or(f64::NAN),
+            });
+        }
+        PrimitiveSet::from_motions(classes, self.headings.angles_rad.clone(), motions, None)
+            .map_err(|e| e.to_string())
     }
 
     /// The cost map and the lattice the file describes, with the file's footprints.
@@ -449,7 +611,11 @@ impl LatticeFile {
                 cells: f.cells.clone(),
                 end: f.end,
                 end_heading: f.end_heading,
-                polyline: placed_polyline(set.get(f.primitive), f.start_heading),
+                polyline: match (&f.polyline, set.local().get(f.primitive)) {
+                    (Some(p), _) => p.clone(),
+                    (None, Some(p)) => placed_polyline(p, f.start_heading),
+                    (None, None) => Vec::new(),
+                },
             })
             .collect();
         let lattice = Lattice::with_footprints(&map, &set, footprints);

@@ -18,13 +18,16 @@
 
 use std::f64::consts::FRAC_PI_2;
 
+use crate::lattice::{placed_polyline, HEADINGS, HEADING_STEP};
+
 /// Segments per curved primitive polyline (SPEC §3 asks for 64 or more).
 pub const SEGMENTS: usize = 64;
 
 /// Nominal speed in cells per second: travel time `t_l = length / speed`.
 pub const NOMINAL_SPEED: f64 = 1.0;
 
-/// Which way a primitive turns; user preferences often depend only on this.
+/// How a motion class moves: which way it turns, or whether it turns in place or backs up. User
+/// preferences often depend only on this.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Turn {
     /// No heading change.
@@ -33,6 +36,37 @@ pub enum Turn {
     Left,
     /// Clockwise as seen on the map.
     Right,
+    /// A rotation on the spot: the heading changes, the position does not.
+    InPlace,
+    /// Backwards: the end lies behind the start heading.
+    Reverse,
+}
+
+impl Turn {
+    /// The lower-case name used in files and figures: `straight`, `left`, `right`, `in_place`,
+    /// `reverse`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Turn::Straight => "straight",
+            Turn::Left => "left",
+            Turn::Right => "right",
+            Turn::InPlace => "in_place",
+            Turn::Reverse => "reverse",
+        }
+    }
+
+    /// The turn of a name written by [`Turn::name`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        [
+            Turn::Straight,
+            Turn::Left,
+            Turn::Right,
+            Turn::InPlace,
+            Turn::Reverse,
+        ]
+        .into_iter()
+        .find(|t| t.name() == name)
+    }
 }
 
 /// One motion primitive.
@@ -101,10 +135,7 @@ impl Primitive {
 
     /// Length of the swept polyline, in cells.
     pub fn length(&self) -> f64 {
-        self.polyline
-            .windows(2)
-            .map(|s| (s[1].0 - s[0].0).hypot(s[1].1 - s[0].1))
-            .sum()
+        polyline_length(&self.polyline)
     }
 
     /// Travel time `t_l` at the nominal speed.
@@ -133,14 +164,75 @@ impl Primitive {
     }
 }
 
-/// An ordered set of primitives; the index of a primitive is its motion feature index `l`.
+/// A motion class: what one motion weight `u_l` stands for. In the paper's set each primitive is
+/// its own class; in a set read from a file a class is the same motion at every start heading
+/// (SBPL: the `primID`; Nav2: the heading change, turning or in place).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionClass {
+    /// A short stable name used in figures and results, e.g. `L(1,2)`, `left 2`, `3:reverse`.
+    pub name: String,
+    /// How it moves.
+    pub turn: Turn,
+}
+
+impl MotionClass {
+    /// How it moves.
+    pub fn turn(&self) -> Turn {
+        self.turn
+    }
+}
+
+/// One motion at one start heading, placed in map coordinates: what the lattice makes edges of.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Motion {
+    /// Its motion class `l` (the index of its weight in `u`).
+    pub class: usize,
+    /// Where it came from, for messages: `L(1,1) at heading 2`, `trajectory_id 12`, …
+    pub label: String,
+    /// The swept path in map coordinates relative to the start cell's corner (x = col, y = row),
+    /// from the start cell's centre `(0.5, 0.5)` to the end cell's centre.
+    pub polyline: Vec<(f64, f64)>,
+    /// End cell offset `(dcol, drow)`.
+    pub end: (i64, i64),
+    /// Heading at the end.
+    pub end_heading: usize,
+    /// Travel time `t`: the length at the nominal speed, or `|Δθ| / ω` for a turn in place,
+    /// times SBPL's `additionalactioncostmult`.
+    pub time: f64,
+}
+
+impl Motion {
+    /// Length of the swept polyline, in cells.
+    pub fn length(&self) -> f64 {
+        polyline_length(&self.polyline)
+    }
+}
+
+fn polyline_length(polyline: &[(f64, f64)]) -> f64 {
+    polyline
+        .windows(2)
+        .map(|s| (s[1].0 - s[0].0).hypot(s[1].1 - s[0].1))
+        .sum()
+}
+
+/// An ordered set of motion classes and, per start heading, the motions of the lattice; the
+/// index of a class is its motion feature index `l`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PrimitiveSet {
-    primitives: Vec<Primitive>,
+    classes: Vec<MotionClass>,
+    /// Angle of each heading in radians, counter-clockwise from east.
+    angles: Vec<f64>,
+    /// `motions[h]`: the motions that start at heading `h`, in edge order.
+    motions: Vec<Vec<Motion>>,
+    /// The primitives in the robot's frame when the set was made of them (the paper's).
+    local: Vec<Primitive>,
+    /// Metres per cell of the file the set came from, when it says.
+    resolution_m: Option<f64>,
 }
 
 impl PrimitiveSet {
-    /// A set from a list of primitives (at least one; no two with the same end pose).
+    /// A set from a list of primitives in the robot's frame, applied at the four headings
+    /// (at least one; no two with the same end pose).
     pub fn new(primitives: Vec<Primitive>) -> Result<Self, PrimitiveError> {
         if primitives.is_empty() {
             return Err(PrimitiveError(
@@ -163,7 +255,161 @@ impl PrimitiveSet {
                 }
             }
         }
-        Ok(Self { primitives })
+        Ok(Self::of_local(primitives))
+    }
+
+    /// The set of primitives already checked: each is its own class, placed at the four
+    /// headings by exact quarter-turn rotation.
+    fn of_local(primitives: Vec<Primitive>) -> Self {
+        let classes = primitives
+            .iter()
+            .map(|p| MotionClass {
+                name: p.name.clone(),
+                turn: p.turn(),
+            })
+            .collect();
+        let motions = (0..HEADINGS)
+            .map(|h| {
+                primitives
+                    .iter()
+                    .enumerate()
+                    .map(|(l, p)| {
+                        let fwd = HEADING_STEP[h];
+                        let left = HEADING_STEP[(h + 1) % HEADINGS];
+                        let end = (
+                            p.forward as i64 * fwd.0 + p.left as i64 * left.0,
+                            p.forward as i64 * fwd.1 + p.left as i64 * left.1,
+                        );
+                        let end_heading =
+                            (h as i64 + p.quarter_turns as i64).rem_euclid(HEADINGS as i64);
+                        Motion {
+                            class: l,
+                            label: format!("{} at heading {h}", p.name),
+                            polyline: placed_polyline(p, h),
+                            end,
+                            end_heading: end_heading as usize,
+                            time: p.time(),
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        Self {
+            classes,
+            angles: (0..HEADINGS).map(|h| FRAC_PI_2 * h as f64).collect(),
+            motions,
+            local: primitives,
+            resolution_m: None,
+        }
+    }
+
+    /// A set of motion classes and per-heading motions, as a primitive file describes them.
+    /// Checks: 1 to 255 classes, each used; `angles.len()` headings (at least one, finite
+    /// angles), each with 1 to 255 motions of known classes ending at a known heading, finite
+    /// polylines from the start cell's centre to the end cell's centre, travel times `> 0`, and
+    /// no two motions of one start heading with the same end.
+    pub fn from_motions(
+        classes: Vec<MotionClass>,
+        angles: Vec<f64>,
+        motions: Vec<Vec<Motion>>,
+        resolution_m: Option<f64>,
+    ) -> Result<Self, PrimitiveError> {
+        let bad = |m: String| Err(PrimitiveError(m));
+        if classes.is_empty() || classes.len() > u8::MAX as usize {
+            return bad(format!(
+                "{} motion classes: expected 1 to 255",
+                classes.len()
+            ));
+        }
+        if angles.is_empty() || angles.len() != motions.len() {
+            return bad(format!(
+                "{} heading angles for {} start headings: expected one angle per heading, at least one",
+                angles.len(),
+                motions.len()
+            ));
+        }
+        if let Some(a) = angles.iter().find(|a| !a.is_finite()) {
+            return bad(format!("heading angle {a}: expected a finite number"));
+        }
+        let n = angles.len();
+        let mut used = vec![false; classes.len()];
+        for (h, list) in motions.iter().enumerate() {
+            if list.is_empty() || list.len() > u8::MAX as usize {
+                return bad(format!(
+                    "start heading {h} has {} motions: expected 1 to 255",
+                    list.len()
+                ));
+            }
+            for (i, m) in list.iter().enumerate() {
+                if m.class >= classes.len() {
+                    return bad(format!(
+                        "{}: motion class {} of {}",
+                        m.label,
+                        m.class,
+                        classes.len()
+                    ));
+                }
+                used[m.class] = true;
+                if m.end_heading >= n {
+                    return bad(format!(
+                        "{}: end heading {}: expected 0 to {}",
+                        m.label,
+                        m.end_heading,
+                        n - 1
+                    ));
+                }
+                if !(m.time.is_finite() && m.time > 0.0) {
+                    return bad(format!(
+                        "{}: travel time {}: expected a finite number > 0",
+                        m.label, m.time
+                    ));
+                }
+                let (first, last) = match (m.polyline.first(), m.polyline.last()) {
+                    (Some(f), Some(l)) if m.polyline.len() >= 2 => (*f, *l),
+                    _ => {
+                        return bad(format!(
+                            "{}: its swept path needs at least 2 points",
+                            m.label
+                        ))
+                    }
+                };
+                if m.polyline
+                    .iter()
+                    .any(|p| !p.0.is_finite() || !p.1.is_finite())
+                {
+                    return bad(format!("{}: swept path has a non-finite point", m.label));
+                }
+                let end = (m.end.0 as f64 + 0.5, m.end.1 as f64 + 0.5);
+                if first != (0.5, 0.5) || last != end {
+                    return bad(format!(
+                        "{}: swept path must run from the start cell's centre (0.5, 0.5) to the end cell's centre {end:?}",
+                        m.label
+                    ));
+                }
+                if let Some(o) = list[..i]
+                    .iter()
+                    .find(|o| (o.end, o.end_heading) == (m.end, m.end_heading))
+                {
+                    return bad(format!(
+                        "{} and {} start at heading {h} and both end at offset {:?} heading {}: expected one motion per end",
+                        o.label, m.label, m.end, m.end_heading
+                    ));
+                }
+            }
+        }
+        if let Some(l) = used.iter().position(|u| !u) {
+            return bad(format!(
+                "motion class {} ({}) has no motion",
+                l, classes[l].name
+            ));
+        }
+        Ok(Self {
+            classes,
+            angles,
+            motions,
+            local: Vec::new(),
+            resolution_m,
+        })
     }
 
     /// The paper's control set, in this order (the motion feature index `l`):
@@ -189,32 +435,67 @@ impl PrimitiveSet {
         let mut all = vec![straight];
         all.extend(lefts);
         all.extend(rights);
-        Self { primitives: all }
+        Self::of_local(all)
     }
 
-    /// Number of primitives `|B|`.
+    /// Number of motion classes `|B|` (the length of `u`).
     pub fn len(&self) -> usize {
-        self.primitives.len()
+        self.classes.len()
     }
 
     /// Whether the set is empty (never, by construction).
     pub fn is_empty(&self) -> bool {
-        self.primitives.is_empty()
+        self.classes.is_empty()
     }
 
-    /// Primitive `l`.
-    pub fn get(&self, l: usize) -> &Primitive {
-        &self.primitives[l]
+    /// Motion class `l`.
+    pub fn get(&self, l: usize) -> &MotionClass {
+        &self.classes[l]
     }
 
-    /// All primitives in feature order.
-    pub fn iter(&self) -> impl Iterator<Item = &Primitive> {
-        self.primitives.iter()
+    /// All motion classes in feature order.
+    pub fn iter(&self) -> impl Iterator<Item = &MotionClass> {
+        self.classes.iter()
     }
 
-    /// Travel times `t_l`, in feature order.
-    pub fn times(&self) -> Vec<f64> {
-        self.primitives.iter().map(Primitive::time).collect()
+    /// Number of headings `N`.
+    pub fn headings(&self) -> usize {
+        self.angles.len()
+    }
+
+    /// The angle of each heading, radians counter-clockwise from east (north toward row 0).
+    pub fn angles(&self) -> &[f64] {
+        &self.angles
+    }
+
+    /// The motions that start at heading `h`, in edge order.
+    pub fn motions(&self, h: usize) -> &[Motion] {
+        &self.motions[h]
+    }
+
+    /// The primitives in the robot's frame, when the set was made of them (the paper's set and
+    /// sets given to [`PrimitiveSet::new`]); empty for a set read from a primitive file.
+    pub fn local(&self) -> &[Primitive] {
+        &self.local
+    }
+
+    /// Metres per cell of the primitive file, when the set came from one.
+    pub fn resolution_m(&self) -> Option<f64> {
+        self.resolution_m
+    }
+
+    /// Travel times `t_l` per class, when every motion of a class takes the same time (the
+    /// paper's set); `None` otherwise.
+    pub fn times(&self) -> Option<Vec<f64>> {
+        let mut t: Vec<Option<f64>> = vec![None; self.classes.len()];
+        for m in self.motions.iter().flatten() {
+            match t[m.class] {
+                None => t[m.class] = Some(m.time),
+                Some(x) if x == m.time => {}
+                Some(_) => return None,
+            }
+        }
+        t.into_iter().collect()
     }
 }
 

@@ -2,16 +2,18 @@
 //!
 //! A* with the Euclidean distance between cell centres as heuristic, scaled by
 //! `min_j w_j + min_l u_l` (SPEC §4 uses the distance alone, which this equals when some cell has
-//! weight 0 and some primitive weight 1). It is admissible and consistent: every edge costs at
-//! least `(min w + min u)` times its swept length, and a swept length is at least the distance
-//! between its end cells' centres. Ties are broken deterministically: lower `f`, then higher `g`,
+//! weight 0 and some primitive weight 1), with `min u` taken times the lattice's least travel time
+//! per cell of length when a primitive file's motions are faster than one cell per second (never
+//! for the shipped files). It is admissible and consistent: every edge costs at least
+//! `(min w + min u)` times its swept length, and a swept length is at least the distance between
+//! its end cells' centres (a turn in place has neither). Ties are broken deterministically: lower `f`, then higher `g`,
 //! then lower vertex id; a predecessor is replaced only by a strictly cheaper one. The open list
 //! ([`crate::open_list`]) holds each vertex once and lowers its key in place.
 
 use std::sync::Arc;
 
 use crate::features::PathFeatures;
-use crate::lattice::{Lattice, VertexId, HEADINGS};
+use crate::lattice::{Lattice, VertexId};
 use crate::open_list::{Key, OpenList};
 
 /// A planned path.
@@ -73,7 +75,7 @@ pub fn check_weights(lattice: &Lattice, w: &[f64], u: &[f64]) -> Result<(), Plan
     }
     if u.len() != lattice.primitives().len() {
         return Err(PlanError::Weights(format!(
-            "motion weight vector u has {} entries, expected {} (one per primitive)",
+            "motion weight vector u has {} entries, expected {} (one per motion class)",
             u.len(),
             lattice.primitives().len()
         )));
@@ -93,11 +95,13 @@ pub fn check_weights(lattice: &Lattice, w: &[f64], u: &[f64]) -> Result<(), Plan
     Ok(())
 }
 
-/// The heuristic's factor: every edge costs at least `(min w + min u)` per unit of length.
-fn heuristic_scale(w: &[f64], u: &[f64]) -> f64 {
+/// The heuristic's factor: every edge costs at least `(min w + min u · r)` per unit of length,
+/// `r` the lattice's least travel time per cell of length ([`Lattice::time_per_length`], 1 for
+/// the paper's set, where a travel time is the length).
+fn heuristic_scale(lattice: &Lattice, w: &[f64], u: &[f64]) -> f64 {
     let min_w = w.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
     let min_u = u.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
-    min_w + min_u
+    min_w + min_u * lattice.time_per_length()
 }
 
 /// Search state of one vertex.
@@ -190,7 +194,7 @@ impl Planner {
         heuristic: bool,
     ) -> Result<Plan, PlanError> {
         let scale = if heuristic {
-            heuristic_scale(w, u)
+            heuristic_scale(&self.lattice, w, u)
         } else {
             0.0
         };
@@ -216,7 +220,7 @@ impl Planner {
                 costs[e] = lat.edge_cost(v, l, w, u);
             }
         }
-        let scale = heuristic_scale(w, u);
+        let scale = heuristic_scale(&self.lattice, w, u);
         let plans = tasks
             .iter()
             .map(|t| self.search(t.start, t.goal, scale, |e, _, _| costs[e]))
@@ -253,10 +257,11 @@ impl Planner {
             }
         }
         let width = lat.width();
-        let goal_cell = goal as usize / HEADINGS;
+        let headings = lat.headings();
+        let goal_cell = goal as usize / headings;
         let (gx, gy) = ((goal_cell % width) as f64, (goal_cell / width) as f64);
         let h = |v: VertexId| {
-            let c = v as usize / HEADINGS;
+            let c = v as usize / headings;
             let (dx, dy) = ((c % width) as f64 - gx, (c / width) as f64 - gy);
             scale * (dx * dx + dy * dy).sqrt()
         };

@@ -5,7 +5,7 @@
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::lattice::{VertexId, HEADINGS};
+use crate::lattice::VertexId;
 use crate::search::Planner;
 
 /// A planning task `(s, g)`.
@@ -33,6 +33,7 @@ pub fn draw_tasks<R: Rng>(
 ) -> Result<Vec<Task>, TaskError> {
     let lat = planner.lattice();
     let (w, h) = (lat.width(), lat.height());
+    let headings = lat.headings();
     let min_dist = (w as f64).hypot(h as f64) / 3.0;
     let candidates: Vec<VertexId> = (0..lat.num_vertices() as VertexId)
         .filter(|&v| lat.out_degree(v) > 0)
@@ -56,7 +57,7 @@ pub fn draw_tasks<R: Rng>(
         }
         let s = candidates[rng.random_range(0..candidates.len())];
         let g = candidates[rng.random_range(0..candidates.len())];
-        let (cs, cg) = (s as usize / HEADINGS, g as usize / HEADINGS);
+        let (cs, cg) = (s as usize / headings, g as usize / headings);
         let d = ((cs % w) as f64 - (cg % w) as f64).hypot((cs / w) as f64 - (cg / w) as f64);
         if d < min_dist {
             continue;

@@ -130,14 +130,26 @@ pub fn assert_released(run: &crate::RunId) {
 /// into the repository), or `None` with a message when that folder is absent. Under `CI=true`
 /// a missing map panics, so CI cannot pass by skipping.
 pub fn shared_map(name: &str) -> Option<std::path::PathBuf> {
+    shared_file("maps", name)
+}
+
+/// A real primitive file in `../shared/primitives/` (Nav2 and SBPL files), as [`shared_map`].
+pub fn shared_primitives(name: &str) -> Option<std::path::PathBuf> {
+    shared_file("primitives", name)
+}
+
+/// `../shared/<folder>/<name>` beside the checkout, or `None` with a message (a panic under
+/// `CI=true`).
+fn shared_file(folder: &str, name: &str) -> Option<std::path::PathBuf> {
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/maps")
+        .join("../../shared")
+        .join(folder)
         .join(name);
     if p.exists() {
         return Some(p);
     }
     if std::env::var("CI").as_deref() == Ok("true") {
-        panic!("map {} is missing under CI=true", p.display());
+        panic!("{folder} file {} is missing under CI=true", p.display());
     }
     eprintln!(
         "skipping: {} not found (no ../shared beside the checkout)",

@@ -1,5 +1,6 @@
-//! Motion preferences `u*`: one weight per motion primitive, by the way it turns (paper §IV,
-//! SPEC §5: left turns heavily penalised, right turns slightly).
+//! Motion preferences `u*`: one weight per motion class, by the way it moves (paper §IV,
+//! SPEC §5: left turns heavily penalised, right turns slightly; for primitive files with such
+//! motions, turns in place 2 and reversing 3).
 
 use planner::{PrimitiveSet, Turn};
 
@@ -12,22 +13,29 @@ pub struct MotionPreferences {
     pub right: f64,
     /// Weight of counter-clockwise turns (default 4.0, heavily penalised).
     pub left: f64,
+    /// Weight of turns in place (default 2.0; the paper's set has none).
+    pub in_place: f64,
+    /// Weight of backward motions (default 3.0; the paper's set has none).
+    pub reverse: f64,
 }
 
 impl Default for MotionPreferences {
-    /// The paper's preferences: straight 1.0, right 1.5, left 4.0.
+    /// The paper's preferences: straight 1.0, right 1.5, left 4.0; and turns in place 2.0,
+    /// reverse 3.0.
     fn default() -> Self {
         Self {
             straight: 1.0,
             right: 1.5,
             left: 4.0,
+            in_place: 2.0,
+            reverse: 3.0,
         }
     }
 }
 
 impl MotionPreferences {
-    /// `u*`: the weight of each primitive of `primitives` by [`planner::Primitive::turn`], in
-    /// feature order `l`.
+    /// `u*`: the weight of each motion class of `primitives` by [`planner::MotionClass::turn`],
+    /// in feature order `l`.
     pub fn weights(&self, primitives: &PrimitiveSet) -> Vec<f64> {
         primitives
             .iter()
@@ -35,6 +43,8 @@ impl MotionPreferences {
                 Turn::Straight => self.straight,
                 Turn::Right => self.right,
                 Turn::Left => self.left,
+                Turn::InPlace => self.in_place,
+                Turn::Reverse => self.reverse,
             })
             .collect()
     }
