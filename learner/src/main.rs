@@ -7,7 +7,7 @@ use clap::Parser;
 use learner::LearnerService;
 use learner::{Margin, Method, QpShape};
 use lfc_shared::{RunId, LEARNER};
-use planner::{CostMap, PrimitiveSet};
+use planner::{load_world, PrimitiveChoice};
 
 /// Serve weight updates to the orchestrator of run `--run-id`.
 #[derive(Debug, Parser)]
@@ -22,6 +22,13 @@ struct Args {
     /// Cost cells of N × N map pixels.
     #[arg(long, default_value_t = 1)]
     downsample: usize,
+    /// `paper`, or a Nav2 lattice `.json` / SBPL `.mprim` primitive file (its motion classes
+    /// fix `u`, its resolution may downsample the map).
+    #[arg(long, default_value = "paper")]
+    primitives: PrimitiveChoice,
+    /// Angular speed of turns in place, rad/s.
+    #[arg(long, default_value_t = planner::DEFAULT_ANGULAR_SPEED)]
+    angular_speed: f64,
     /// `dual` (exact active set), `clarabel` (interior point) or `naive` (eq. 13).
     #[arg(long, value_enum, default_value_t = Method::default())]
     method: Method,
@@ -39,8 +46,13 @@ struct Args {
 /// The learner's update from the flags (an error here is bad input, exit 2).
 fn setup(args: Args) -> Result<(RunId, Method, LearnerService)> {
     let run = RunId::new(&args.run_id).context("--run-id")?;
-    let map =
-        CostMap::load(&args.map, args.downsample).with_context(|| format!("--map {}", args.map))?;
+    let (map, set) = load_world(
+        &args.map,
+        args.downsample,
+        &args.primitives,
+        args.angular_speed,
+    )
+    .with_context(|| format!("--map {} --primitives {}", args.map, args.primitives))?;
     let method = args.method;
     let margin = match (args.epsilon, args.epsilon_relative) {
         (_, Some(r)) if r > 0.0 && r.is_finite() => Margin::RelativeToPresented(r),
@@ -52,7 +64,7 @@ fn setup(args: Args) -> Result<(RunId, Method, LearnerService)> {
     let shape = QpShape {
         width: map.width(),
         height: map.height(),
-        primitives: PrimitiveSet::paper().len(),
+        primitives: set.len(),
     };
     let update = learner::new_update(method, shape, args.lambda).context("--lambda / --method")?;
     let handler = LearnerService::new(update, margin, shape.cells(), shape.primitives);

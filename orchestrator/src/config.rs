@@ -17,6 +17,35 @@ pub enum SaveWeights {
 /// What `--save-weights` is when it is not given.
 pub const DEFAULT_SAVE_WEIGHTS: SaveWeights = SaveWeights::Final;
 
+/// The primitive-set flags of `map`, `plan`, `run`, `experiment` and `bench`.
+#[derive(Debug, Clone, PartialEq, clap::Args)]
+pub struct PrimitiveArgs {
+    /// The lattice's motions: `paper` (the paper's seven at four headings), a Nav2 Smac lattice
+    /// `.json` file or an SBPL `.mprim` file (any heading count; one file cell is one cost
+    /// cell).
+    #[arg(
+        long,
+        value_name = "paper|FILE.json|FILE.mprim",
+        default_value = "paper"
+    )]
+    pub primitives: planner::PrimitiveChoice,
+    /// Angular speed ω of turns in place, rad/s: their travel time is `|Δθ| / ω`.
+    #[arg(long, value_name = "RAD/S", default_value_t = planner::DEFAULT_ANGULAR_SPEED)]
+    pub angular_speed: f64,
+}
+
+impl PrimitiveArgs {
+    /// The cost map of `map` and the primitive set, as bad input on failure.
+    pub fn load_world(
+        &self,
+        map: &str,
+        downsample: usize,
+    ) -> Result<(planner::CostMap, planner::PrimitiveSet), InputError> {
+        planner::load_world(map, downsample, &self.primitives, self.angular_speed)
+            .map_err(|e| InputError(e.to_string()))
+    }
+}
+
 /// Which user answers the corrections.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum UserSpec {
@@ -59,6 +88,16 @@ pub struct TrialConfig {
     pub max_rejections: usize,
     /// Which learned weights are written as files.
     pub save_weights: SaveWeights,
+    /// The primitive set: `paper` (the default) or a Nav2 `.json` / SBPL `.mprim` file.
+    #[serde(default)]
+    pub primitives: planner::PrimitiveChoice,
+    /// Angular speed ω of turns in place, rad/s (their travel time is `|Δθ| / ω`).
+    #[serde(default = "default_angular_speed")]
+    pub angular_speed: f64,
+}
+
+fn default_angular_speed() -> f64 {
+    planner::DEFAULT_ANGULAR_SPEED
 }
 
 impl Default for TrialConfig {
@@ -79,11 +118,28 @@ impl Default for TrialConfig {
             timeout_s: 30.0,
             max_rejections: 5,
             save_weights: DEFAULT_SAVE_WEIGHTS,
+            primitives: planner::PrimitiveChoice::Paper,
+            angular_speed: planner::DEFAULT_ANGULAR_SPEED,
         }
     }
 }
 
 impl TrialConfig {
+    /// The flags that give a child process (planner, learner, `user_sim`) the primitive set:
+    /// none for the paper's set at the default angular speed (so its command lines stay as
+    /// they were).
+    pub fn primitive_args(&self) -> Vec<String> {
+        if self.primitives.is_paper() && self.angular_speed == planner::DEFAULT_ANGULAR_SPEED {
+            return Vec::new();
+        }
+        vec![
+            "--primitives".into(),
+            self.primitives.to_string(),
+            "--angular-speed".into(),
+            self.angular_speed.to_string(),
+        ]
+    }
+
     /// Where a simulated user's hidden cell weights come from: the weight grid of
     /// `--preferences`, else `--constraints` areas of the map's constraint library.
     pub fn preference_source(&self) -> user_sim::Source<'_> {
@@ -128,6 +184,12 @@ impl TrialConfig {
             return bad(format!(
                 "--timeout {}: expected positive seconds",
                 self.timeout_s
+            ));
+        }
+        if !(self.angular_speed > 0.0 && self.angular_speed.is_finite()) {
+            return bad(format!(
+                "--angular-speed {}: expected a positive number of rad/s",
+                self.angular_speed
             ));
         }
         if self.max_rejections == 0 {

@@ -451,9 +451,14 @@ fn write_user_lattice(
     let (map, lattice, dir) = match given {
         Some(g) => (g.map, g.lattice, g.dir),
         None => {
-            let map = planner::CostMap::load(&config.map, config.downsample)
-                .map_err(|e| InputError(e.to_string()))?;
-            let lattice = planner::Lattice::build(&map, &planner::PrimitiveSet::paper());
+            let (map, set) = planner::load_world(
+                &config.map,
+                config.downsample,
+                &config.primitives,
+                config.angular_speed,
+            )
+            .map_err(|e| InputError(e.to_string()))?;
+            let lattice = planner::Lattice::build(&map, &set);
             built = (map, lattice);
             (&built.0, &built.1, None)
         }
@@ -595,11 +600,11 @@ impl Children {
         let base = base_args(&run, config);
 
         let mut cmd = Command::new(find_binary("planner")?);
-        cmd.args(&base);
+        cmd.args(&base).args(config.primitive_args());
         let planner = Peer::start("planner", cmd, &run, PLANNER, timeout)?;
 
         let mut cmd = Command::new(find_binary("learner")?);
-        cmd.args(&base).args([
+        cmd.args(&base).args(config.primitive_args()).args([
             "--method".into(),
             config.method.to_string(),
             "--lambda".into(),
@@ -619,7 +624,7 @@ impl Children {
         let (name, cmd) = match &config.user {
             UserSpec::Simulated(kind) => {
                 let mut cmd = Command::new(find_binary("user_sim")?);
-                cmd.args(&user_args).args([
+                cmd.args(&user_args).args(config.primitive_args()).args([
                     "--kind".into(),
                     kind.to_string(),
                     "--constraints".into(),

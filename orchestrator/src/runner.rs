@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use anyhow::{Context, Result};
 use learner::QpShape;
-use planner::{CostMap, Lattice, Planner, PrimitiveSet};
+use planner::{CostMap, Lattice, Planner};
 
 use crate::config::{TrialConfig, UserSpec};
 use crate::exit::input;
@@ -17,15 +17,21 @@ use crate::trial::{restore_learner, run_trial, Ports, TrialState};
 pub struct World {
     /// The cost map.
     pub map: Arc<CostMap>,
-    /// Its lattice under the paper's primitives.
+    /// Its lattice under the configuration's primitive set.
     pub lattice: Arc<Lattice>,
 }
 
 impl World {
     /// Load the map of `config`.
     pub fn load(config: &TrialConfig) -> Result<Self> {
-        let map = CostMap::load(&config.map, config.downsample).map_err(input)?;
-        let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+        let (map, set) = planner::load_world(
+            &config.map,
+            config.downsample,
+            &config.primitives,
+            config.angular_speed,
+        )
+        .map_err(input)?;
+        let lattice = Lattice::build(&map, &set);
         Ok(Self {
             map: Arc::new(map),
             lattice: Arc::new(lattice),

@@ -56,6 +56,10 @@ pub struct LatticeFile {
     /// Per (start heading, motion) its footprint, heading-major; version 1: entry `h · |B| + l`
     /// for heading `h` and primitive `l`.
     pub footprints: Vec<FootprintEntry>,
+    /// Version 2: the least travel time per cell of swept length over the motions that move,
+    /// capped at 1 ([`Lattice::time_per_length`]): the A* heuristic's factor on `min u`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_per_length: Option<f64>,
 }
 
 /// The `map` section: the cost cells.
@@ -249,6 +253,7 @@ impl LatticeFile {
             },
             primitives,
             footprints,
+            time_per_length: (!paper).then(|| lattice.time_per_length()),
         }
     }
 
@@ -523,7 +528,12 @@ impl LatticeFile {
                 ));
             }
         }
-        Ok(())
+        match self.time_per_length {
+            Some(r) if r.is_finite() && r > 0.0 && r <= 1.0 => Ok(()),
+            other => Err(format!(
+                "time_per_length {other:?}: expected a number in (0, 1] (version 2)"
+            )),
+        }
     }
 
     /// The cost map of the file.

@@ -4,7 +4,7 @@
 //! ([`CostMap`], [`load_grid`]), builds the state lattice of a motion-primitive set over them ([`PrimitiveSet`],
 //! [`Lattice`]), and plans the cheapest path for edge costs `c(e) = Σ_j w_j φ_j(e) + u_l t_l`
 //! ([`Planner`]), returning each path with its features ([`PathFeatures`]). Primitive sets come
-//! from the paper or from Nav2 and SBPL files ([`PrimitiveChoice`]). The
+//! from the paper or from Nav2 and SBPL files ([`PrimitiveChoice`], [`load_world`]). The
 //! `planner` binary serves it over IPC.
 
 mod features;
@@ -34,8 +34,8 @@ pub use nav2::parse as parse_nav2;
 pub use pgm::{parse as parse_pgm, GreyImage};
 pub use primitive::{Motion, MotionClass, Primitive, PrimitiveSet, Turn, NOMINAL_SPEED};
 pub use primitive_file::{
-    load as load_primitive_file, PrimitiveChoice, PrimitiveFileError, DEFAULT_ANGULAR_SPEED,
-    END_TOLERANCE_CELLS, END_TOLERANCE_RAD,
+    load as load_primitive_file, load_world, PrimitiveChoice, PrimitiveFileError, WorldError,
+    DEFAULT_ANGULAR_SPEED, END_TOLERANCE_CELLS, END_TOLERANCE_RAD,
 };
 pub use ros::{load as load_ros_map, RosMap};
 pub use sbpl::parse as parse_sbpl;

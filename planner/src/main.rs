@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use lfc_shared::{RunId, PLANNER};
 use planner::PlannerService;
-use planner::{CostMap, Lattice, Planner, PrimitiveSet};
+use planner::{load_world, Lattice, Planner, PrimitiveChoice};
 
 /// Serve the lattice planner of a map to the orchestrator of run `--run-id`.
 #[derive(Debug, Parser)]
@@ -21,14 +21,25 @@ struct Args {
     /// Cost cells of N × N map pixels.
     #[arg(long, default_value_t = 1)]
     downsample: usize,
+    /// `paper`, or a Nav2 lattice `.json` / SBPL `.mprim` primitive file.
+    #[arg(long, default_value = "paper")]
+    primitives: PrimitiveChoice,
+    /// Angular speed of turns in place, rad/s.
+    #[arg(long, default_value_t = planner::DEFAULT_ANGULAR_SPEED)]
+    angular_speed: f64,
 }
 
 /// The map and lattice from the flags (an error here is bad input, exit 2).
 fn setup(args: Args) -> Result<(RunId, PlannerService)> {
     let run = RunId::new(&args.run_id).context("--run-id")?;
-    let map =
-        CostMap::load(&args.map, args.downsample).with_context(|| format!("--map {}", args.map))?;
-    let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+    let (map, set) = load_world(
+        &args.map,
+        args.downsample,
+        &args.primitives,
+        args.angular_speed,
+    )
+    .with_context(|| format!("--map {} --primitives {}", args.map, args.primitives))?;
+    let lattice = Lattice::build(&map, &set);
     Ok((run, PlannerService::new(Planner::new(lattice))))
 }
 

@@ -9,7 +9,7 @@ fn footprints_sum_to_primitive_length_at_every_heading() {
     let set = PrimitiveSet::paper();
     let lat = Lattice::build(&CostMap::open(9, 9).unwrap(), &set);
     for h in 0..HEADINGS {
-        for (l, p) in set.iter().enumerate() {
+        for (l, p) in set.local().iter().enumerate() {
             let f = lat.footprint(h, l);
             let sum: f64 = f.cells.iter().map(|c| c.2).sum();
             assert!(
@@ -45,6 +45,7 @@ fn footprints_sum_to_primitive_length_at_every_heading() {
 fn primitive_set_matches_the_paper() {
     let set = PrimitiveSet::paper();
     let poses: Vec<_> = set
+        .local()
         .iter()
         .map(|p| (p.left, p.forward, p.quarter_turns))
         .collect();
@@ -60,11 +61,11 @@ fn primitive_set_matches_the_paper() {
             (-1, 2, -1)
         ]
     );
-    assert!((set.get(0).length() - 1.0).abs() < 1e-12);
+    assert!((set.local()[0].length() - 1.0).abs() < 1e-12);
     // a quarter circle of radius 1 sampled with 64 chords
     let arc = 2.0 * 64.0 * (std::f64::consts::FRAC_PI_4 / 64.0).sin();
-    assert!((set.get(1).length() - arc).abs() < 1e-12);
-    assert!(set.get(2).length() > 5f64.sqrt() && set.get(2).length() < 3.0);
+    assert!((set.local()[1].length() - arc).abs() < 1e-12);
+    assert!(set.local()[2].length() > 5f64.sqrt() && set.local()[2].length() < 3.0);
     assert_eq!(set.get(1).turn(), Turn::Left);
     assert_eq!(set.get(4).turn(), Turn::Right);
     assert_eq!(set.get(0).turn(), Turn::Straight);
@@ -75,7 +76,7 @@ fn left_and_right_primitives_mirror_each_other() {
     let set = PrimitiveSet::paper();
     let lat = Lattice::build(&CostMap::open(9, 9).unwrap(), &set);
     for (l, r) in [(1, 4), (2, 5), (3, 6)] {
-        let (pl, pr) = (set.get(l), set.get(r));
+        let (pl, pr) = (&set.local()[l], &set.local()[r]);
         assert!((pl.length() - pr.length()).abs() < 1e-15);
         for (a, b) in pl.polyline.iter().zip(&pr.polyline) {
             assert_eq!(a.0, b.0);

@@ -44,6 +44,7 @@ def main():
             "end": list(fp.end),
             "end_heading": fp.end_heading,
             "cells": [[c, r, bits(phi)] for c, r, phi in fp.cells],
+            "time_bits": bits(fp.travel_time),
         }
         for fp in lat.footprints
     ]

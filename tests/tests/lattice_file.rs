@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use orchestrator::find_binary;
-use planner::{draw_tasks, CostMap, Lattice, Planner, PrimitiveSet};
+use planner::{draw_tasks, CostMap, Lattice, Planner, PrimitiveChoice, PrimitiveSet};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
@@ -67,11 +67,23 @@ struct Counts {
 }
 
 fn compare(py: &Path, name: &str, map_arg: &str, map: &CostMap, seed: u64) -> Counts {
+    compare_with(py, name, map_arg, map, &PrimitiveChoice::Paper, seed)
+}
+
+fn compare_with(
+    py: &Path,
+    name: &str,
+    map_arg: &str,
+    map: &CostMap,
+    primitives: &PrimitiveChoice,
+    seed: u64,
+) -> Counts {
     let dir = lfc_tests::fresh_dir("lattice-file", name);
     let file = dir.join("lattice.json");
     let out = Command::new(find_binary("orchestrator").expect("orchestrator"))
         .args(["--quiet", "map", "--map", map_arg, "--export-lattice"])
         .arg(&file)
+        .args(["--primitives", &primitives.to_string()])
         .output()
         .expect("run orchestrator map");
     assert!(
@@ -79,7 +91,8 @@ fn compare(py: &Path, name: &str, map_arg: &str, map: &CostMap, seed: u64) -> Co
         "orchestrator map --export-lattice: {}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let lattice = Lattice::build(map, &PrimitiveSet::paper());
+    let set = primitives.load(1.0).expect("the primitive set");
+    let lattice = Lattice::build(map, &set);
     let (n, m) = (lattice.cells(), lattice.primitives().len());
     let mut planner = Planner::new(lattice.clone());
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -138,13 +151,16 @@ fn compare(py: &Path, name: &str, map_arg: &str, map: &CostMap, seed: u64) -> Co
         "{name}: Python's edges differ from the Rust lattice's"
     );
     counts.edges = edges.len();
-    let times: Vec<u64> = lattice.times().iter().map(|t| t.to_bits()).collect();
-    assert_eq!(got["times_bits"], json!(times), "{name}: travel times");
+    if primitives.is_paper() {
+        let times: Vec<u64> = lattice.times()[..m].iter().map(|t| t.to_bits()).collect();
+        assert_eq!(got["times_bits"], json!(times), "{name}: travel times");
+    }
     let feet = got["footprints"].as_array().expect("footprints");
-    assert_eq!(feet.len(), 4 * m);
-    for h in 0..4 {
-        for l in 0..m {
-            let f = lattice.footprint(h, l);
+    assert_eq!(feet.len(), lattice.times().len());
+    let mut i = 0;
+    for h in 0..lattice.headings() {
+        for k in 0..lattice.motions_at(h) {
+            let f = lattice.footprint(h, k);
             let cells: Vec<(i64, i64, u64)> = f
                 .cells
                 .iter()
@@ -152,16 +168,17 @@ fn compare(py: &Path, name: &str, map_arg: &str, map: &CostMap, seed: u64) -> Co
                 .collect();
             let want = json!({
                 "start_heading": h,
-                "primitive": l,
+                "primitive": lattice.class_of(h, k),
                 "end": [f.end.0, f.end.1],
                 "end_heading": f.end_heading,
                 "cells": cells,
+                "time_bits": lattice.time_of(h, k).to_bits(),
             });
             assert_eq!(
-                feet[h * m + l],
-                want,
-                "{name}: footprint of heading {h}, primitive {l}"
+                feet[i], want,
+                "{name}: footprint of heading {h}, motion {k}"
             );
+            i += 1;
             counts.footprints += 1;
             counts.footprint_cells += cells.len();
         }
@@ -221,6 +238,18 @@ fn python_plans_on_the_lattice_file_exactly_as_the_rust_planner() {
     let map = CostMap::load(&arg, 1).expect("random-64-64-20.map");
     let random = compare(&py, "random", &arg, &map, 14);
     assert_eq!(random.tasks, TASKS);
+}
+
+/// The 16-heading Nav2 `diff` set, with its turns in place, through a version-2 lattice file.
+#[test]
+fn python_plans_on_a_nav2_lattice_file_exactly_as_the_rust_planner() {
+    let Some(py) = python() else { return };
+    let Some(path) = lfc_shared::testkit::shared_primitives("nav2_diff_r0.5_res0.05.json") else {
+        return;
+    };
+    let choice = PrimitiveChoice::File(path);
+    let nav2 = compare_with(&py, "nav2", "campus", &CostMap::campus(), &choice, 16);
+    assert_eq!(nav2.tasks, TASKS);
 }
 
 #[test]

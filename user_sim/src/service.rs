@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use lfc_shared::ServiceError;
 use lfc_shared::{Answer, CorrectRequest, Limits, UserModel};
 use lfc_shared::{ErrorCode, RunId};
-use planner::{CostMap, Lattice, PlanError, PrimitiveSet, Task};
+use planner::{Lattice, PlanError, Task};
 
 use crate::error::UserError;
 use crate::session::{Session, Source, UserKind};
@@ -50,6 +50,12 @@ pub struct UserArgs {
     /// the map and the lattice come from it instead of from `--map` and `--downsample`.
     #[arg(long, value_name = "FILE")]
     pub lattice: Option<PathBuf>,
+    /// `paper`, or a Nav2 lattice `.json` / SBPL `.mprim` primitive file.
+    #[arg(long, value_name = "SET", default_value = "paper")]
+    pub primitives: planner::PrimitiveChoice,
+    /// Angular speed of turns in place, rad/s.
+    #[arg(long, value_name = "RAD/S", default_value_t = planner::DEFAULT_ANGULAR_SPEED)]
+    pub angular_speed: f64,
 }
 
 /// Why [`setup`] failed: the flag or file concerned and the error (every one is bad input).
@@ -87,11 +93,17 @@ pub fn setup(args: &UserArgs) -> Result<(RunId, SimulatedUser), SetupError> {
             .and_then(|f| f.lattice(path))
             .map_err(at(format!("--lattice {}", path.display())))?,
         None => {
-            let map = CostMap::load(&args.map, args.downsample).map_err(at(format!(
-                "--map {} --downsample {}",
-                args.map, args.downsample
+            let (map, set) = planner::load_world(
+                &args.map,
+                args.downsample,
+                &args.primitives,
+                args.angular_speed,
+            )
+            .map_err(at(format!(
+                "--map {} --downsample {} --primitives {}",
+                args.map, args.downsample, args.primitives
             )))?;
-            let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+            let lattice = Lattice::build(&map, &set);
             (map, lattice)
         }
     };

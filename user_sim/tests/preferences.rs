@@ -15,6 +15,7 @@ fn motion_weights_follow_the_turn_direction() {
             Turn::Straight => 1.0,
             Turn::Right => 1.5,
             Turn::Left => 4.0,
+            Turn::InPlace | Turn::Reverse => unreachable!("the paper's set has neither"),
         };
         assert_eq!(x, expected, "{}", p.name);
     }
@@ -24,8 +25,32 @@ fn motion_weights_follow_the_turn_direction() {
         straight: 1.0,
         right: 2.0,
         left: 3.0,
+        ..MotionPreferences::default()
     };
     assert_eq!(custom.weights(&set)[4], 2.0);
+}
+
+/// A primitive file's classes get the weight of their kind: straight 1, right 1.5, left 4,
+/// turns in place 2, reverse 3.
+#[test]
+fn motion_weights_extend_to_turns_in_place_and_reverse() {
+    let Some(path) = lfc_shared::testkit::shared_primitives("sbpl_pr2_10cm.mprim") else {
+        return;
+    };
+    let set = planner::primitive_file::load(&path, 1.0).expect("pr2 loads");
+    let u = MotionPreferences::default().weights(&set);
+    for (c, &x) in set.iter().zip(&u) {
+        let expected = match c.turn() {
+            Turn::Straight => 1.0,
+            Turn::Right => 1.5,
+            Turn::Left => 4.0,
+            Turn::InPlace => 2.0,
+            Turn::Reverse => 3.0,
+        };
+        assert_eq!(x, expected, "{}", c.name);
+    }
+    assert!(set.iter().any(|c| c.turn() == Turn::InPlace));
+    assert!(set.iter().any(|c| c.turn() == Turn::Reverse));
 }
 
 #[test]

@@ -26,6 +26,8 @@ fn args(kind: UserKind, seed: u64) -> UserArgs {
         constraints: 25,
         preferences: None,
         lattice: None,
+        primitives: planner::PrimitiveChoice::Paper,
+        angular_speed: planner::DEFAULT_ANGULAR_SPEED,
     }
 }
 

@@ -1,7 +1,9 @@
 //! `orchestrator map`: what a map looks like to the planner.
 
 use anyhow::Result;
-use planner::{CostMap, Lattice, LatticeFile, PrimitiveSet};
+use planner::{CostMap, Lattice, LatticeFile};
+
+use crate::config::PrimitiveArgs;
 
 use crate::exit::input;
 
@@ -19,11 +21,15 @@ pub struct MapArgs {
     #[arg(long, value_name = "FILE")]
     pub export: Option<std::path::PathBuf>,
     /// Also write the lattice (cost cells after downsampling, headings, primitives and their
-    /// footprints with exact per-cell lengths) as a lattice file, JSON, version 1: the file
+    /// footprints with exact per-cell lengths) as a lattice file, JSON, version 1 (version 2
+    /// for a primitive file's set): the file
     /// the orchestrator gives user commands as `--lattice PATH` (docs/USER_PROTOCOL.md,
     /// "The lattice file").
     #[arg(long, value_name = "FILE")]
     pub export_lattice: Option<std::path::PathBuf>,
+    /// The primitive set.
+    #[command(flatten)]
+    pub primitives: PrimitiveArgs,
 }
 
 /// Load the map named by the flags, as bad input on failure.
@@ -33,11 +39,20 @@ pub fn load_map(map: &str, downsample: usize) -> Result<CostMap> {
 
 /// Print the map's size, its free cells, the lattice's vertices and edges, and draw it.
 pub fn run(args: &MapArgs) -> Result<()> {
-    let map = load_map(&args.map, args.downsample)?;
+    let (map, set) = args.primitives.load_world(&args.map, args.downsample)?;
     let t = std::time::Instant::now();
-    let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+    let lattice = Lattice::build(&map, &set);
     let build = t.elapsed();
     crate::outln!("map        {} (downsample {})", args.map, args.downsample)?;
+    if !args.primitives.primitives.is_paper() {
+        crate::outln!(
+            "primitives {}: {} headings, {} motions in {} classes",
+            args.primitives.primitives,
+            set.headings(),
+            lattice.times().len(),
+            set.len()
+        )?;
+    }
     crate::outln!(
         "size       {} × {} = {} cells",
         map.width(),

@@ -1,10 +1,10 @@
 //! `orchestrator plan`: one shortest path on a map, with its cost and features.
 
 use anyhow::{Context, Result};
-use planner::{Lattice, Planner, Pose, PrimitiveSet};
+use planner::{Lattice, Planner, Pose, HEADINGS};
 use serde_json::json;
 
-use crate::commands::map::load_map;
+use crate::config::PrimitiveArgs;
 use crate::exit::input;
 
 /// Options of `orchestrator plan`.
@@ -16,7 +16,8 @@ pub struct PlanArgs {
     /// Cost cells of N × N map pixels.
     #[arg(long, default_value_t = 1)]
     pub downsample: usize,
-    /// Start pose `COL,ROW,HEADING` (heading 0 east, 1 north, 2 west, 3 south).
+    /// Start pose `COL,ROW,HEADING` (heading 0 east, 1 north, 2 west, 3 south; a primitive
+    /// file's headings are `0..N` counter-clockwise from east).
     #[arg(long)]
     pub from: String,
     /// Goal pose `COL,ROW,HEADING`; the path must arrive with that heading.
@@ -25,27 +26,34 @@ pub struct PlanArgs {
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
+    /// The primitive set.
+    #[command(flatten)]
+    pub primitives: PrimitiveArgs,
 }
 
-/// Parse `COL,ROW,HEADING` for the flag `flag`.
-pub fn parse_pose(flag: &str, s: &str) -> Result<Pose> {
+/// Parse `COL,ROW,HEADING` for the flag `flag`, on a lattice of `headings` headings.
+pub fn parse_pose(flag: &str, s: &str, headings: usize) -> Result<Pose> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
     let nums: Option<Vec<usize>> = parts.iter().map(|p| p.parse().ok()).collect();
     match nums.as_deref() {
-        Some(&[col, row, heading]) if heading < 4 => Ok(Pose { col, row, heading }),
-        _ => Err(input(format!(
+        Some(&[col, row, heading]) if heading < headings => Ok(Pose { col, row, heading }),
+        _ if headings == HEADINGS => Err(input(format!(
             "{flag} {s:?}: expected COL,ROW,HEADING with whole numbers and HEADING 0 (east), 1 (north), 2 (west) or 3 (south)"
+        ))),
+        _ => Err(input(format!(
+            "{flag} {s:?}: expected COL,ROW,HEADING with whole numbers and HEADING 0 to {} (the primitive file's headings)",
+            headings - 1
         ))),
     }
 }
 
 /// Plan at the prior weights (w = 1, u = 1) and print the path.
 pub fn run(args: &PlanArgs) -> Result<()> {
-    let map = load_map(&args.map, args.downsample)?;
-    let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+    let (map, set) = args.primitives.load_world(&args.map, args.downsample)?;
+    let lattice = Lattice::build(&map, &set);
     let mut ids = Vec::new();
     for (flag, text) in [("--from", &args.from), ("--to", &args.to)] {
-        let pose = parse_pose(flag, text)?;
+        let pose = parse_pose(flag, text, lattice.headings())?;
         let v = lattice.vertex(pose).ok_or_else(|| {
             input(format!(
                 "{flag} {text}: outside the {} × {} map",

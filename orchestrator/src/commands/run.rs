@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use serde_json::json;
 
-use crate::config::{SaveWeights, TrialConfig, UserSpec, DEFAULT_SAVE_WEIGHTS};
+use crate::config::{PrimitiveArgs, SaveWeights, TrialConfig, UserSpec, DEFAULT_SAVE_WEIGHTS};
 use crate::exit::InputError;
 use crate::results::{fresh_out_dir, load_state_file, OutDir, TrialKey, DEFAULT_OUT_PARENT};
 use crate::runner::{run_in_process, run_over_ipc, start_state, World};
@@ -84,6 +84,9 @@ pub struct RunArgs {
     /// Call planner, learner and user in this process instead of as processes.
     #[arg(long)]
     pub in_process: bool,
+    /// The primitive set (recorded in the configuration; `--resume` uses the saved one).
+    #[command(flatten)]
+    pub primitives: PrimitiveArgs,
 }
 
 impl RunArgs {
@@ -111,6 +114,8 @@ impl RunArgs {
             timeout_s: self.timeout,
             max_rejections: self.max_rejections,
             save_weights: self.save_weights,
+            primitives: self.primitives.primitives.clone(),
+            angular_speed: self.primitives.angular_speed,
         }
     }
 }
