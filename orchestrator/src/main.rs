@@ -40,6 +40,8 @@ enum Command {
     Experiment(Box<commands::experiment::ExperimentArgs>),
     /// Write a simulated user's hidden cell weights as a weight grid file.
     Preferences(commands::preferences::PreferencesArgs),
+    /// Export a results folder's learned weights for Nav2 (a ROS cost map and Smac parameters).
+    Export(commands::export::ExportArgs),
     /// Draw (or redraw) the figures of a results folder.
     Plot(commands::plot::PlotArgs),
     /// Run the benchmarks and print figures and ratios measured in the same run.
@@ -111,6 +113,7 @@ fn main() -> ExitCode {
         Command::Run(a) => commands::run::run(a),
         Command::Experiment(a) => commands::experiment::run(a),
         Command::Plot(a) => commands::plot::run(a),
+        Command::Export(a) => commands::export::run(a),
         Command::Preferences(a) => commands::preferences::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };

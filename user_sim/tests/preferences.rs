@@ -37,7 +37,7 @@ fn motion_weights_extend_to_turns_in_place_and_reverse() {
     let Some(path) = lfc_shared::testkit::shared_primitives("sbpl_pr2_10cm.mprim") else {
         return;
     };
-    let set = planner::primitive_file::load(&path, 1.0).expect("pr2 loads");
+    let set = planner::load_primitive_file(&path, 1.0).expect("pr2 loads");
     let u = MotionPreferences::default().weights(&set);
     for (c, &x) in set.iter().zip(&u) {
         let expected = match c.turn() {

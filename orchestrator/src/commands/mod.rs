@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod experiment;
+pub mod export;
 pub mod map;
 pub mod plan;
 pub mod plot;
