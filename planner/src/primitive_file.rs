@@ -26,6 +26,9 @@ pub const END_TOLERANCE_CELLS: f64 = 1e-3;
 /// How far (in radians) a file's end yaw may lie from its end heading's angle.
 pub const END_TOLERANCE_RAD: f64 = 1e-3;
 
+/// How far (in cells) a primitive's poses may reach from its start.
+pub const MAX_REACH_CELLS: f64 = 1024.0;
+
 /// The nominal angular speed ω of a turn in place, rad/s (`--angular-speed`).
 pub const DEFAULT_ANGULAR_SPEED: f64 = 1.0;
 
@@ -230,6 +233,14 @@ pub fn build_set(
             .any(|p| !(p.0.is_finite() && p.1.is_finite() && p.2.is_finite()))
         {
             return Err(bad("has a pose that is not a finite number".into()));
+        }
+        if let Some(p) = r.poses.iter().find(|p| {
+            (p.0 / resolution).abs() > MAX_REACH_CELLS || (p.1 / resolution).abs() > MAX_REACH_CELLS
+        }) {
+            return Err(bad(format!(
+                "has a pose at ({}, {}) m, more than {MAX_REACH_CELLS} cells from the start: expected a motion primitive",
+                p.0, p.1
+            )));
         }
         let (cx, cy) = (ex / resolution, ey / resolution);
         let (ix, iy) = (cx.round(), cy.round());

@@ -76,6 +76,94 @@ fn dir() -> std::path::PathBuf {
     d
 }
 
+/// A shipped primitive file's text (`None` without `../shared`), read once.
+fn primitive_text(name: &'static str) -> Option<&'static str> {
+    static TEXTS: std::sync::OnceLock<std::sync::Mutex<Vec<(&str, &'static str)>>> =
+        std::sync::OnceLock::new();
+    let texts = TEXTS.get_or_init(Default::default);
+    let mut t = texts.lock().unwrap();
+    if let Some(&(_, text)) = t.iter().find(|(n, _)| *n == name) {
+        return Some(text);
+    }
+    let p = lfc_shared::testkit::shared_primitives(name)?;
+    let text: &'static str = Box::leak(std::fs::read_to_string(p).unwrap().into_boxed_str());
+    t.push((name, text));
+    Some(text)
+}
+
+/// A real file damaged: cut at `cut` (a share of its length), `flips` bytes replaced, and a
+/// line dropped or doubled.
+fn damage(text: &str, cut: f64, flips: &[(usize, u8)], line: usize, double: bool) -> String {
+    let mut lines: Vec<&str> = text.lines().collect();
+    let i = line % lines.len().max(1);
+    if double {
+        lines.insert(i, lines[i]);
+    } else if !lines.is_empty() {
+        lines.remove(i);
+    }
+    let mut bytes = lines.join("\n").into_bytes();
+    for &(at, v) in flips {
+        if !bytes.is_empty() {
+            let k = at % bytes.len();
+            bytes[k] = v;
+        }
+    }
+    bytes.truncate(((bytes.len() as f64) * cut) as usize);
+    String::from_utf8_lossy(&bytes).into_owned()
+}
+
+/// Damaged primitive files: an error naming the file, or a set, never a panic.
+fn check_primitive_parse(
+    result: Result<planner::PrimitiveSet, planner::PrimitiveFileError>,
+    name: &str,
+) -> Result<(), TestCaseError> {
+    match result {
+        Err(e) => prop_assert!(e.to_string().starts_with(name), "{e}"),
+        Ok(set) => {
+            // whatever still parses is a set the lattice builds from
+            let lat = planner::Lattice::build(&planner::CostMap::open(8, 8).unwrap(), &set);
+            prop_assert!(lat.num_vertices() == 64 * set.headings());
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: config().cases / 4, ..config() })]
+
+    #[test]
+    fn nav2_files_damaged_give_errors_naming_the_file(
+        cut in prop_oneof![Just(1.0), 0.0f64..1.0],
+        flips in proptest::collection::vec((any::<usize>(), prop_oneof![Just(b'9'), Just(b','), Just(b'-'), Just(b']'), any::<u8>()]), 0..3),
+        line in any::<usize>(),
+        double in any::<bool>(),
+    ) {
+        let Some(text) = primitive_text("nav2_ackermann_r0.5_res0.05.json") else { return Ok(()) };
+        let bad = damage(text, cut, &flips, line, double);
+        let r = planner::nav2::parse(&bad, Path::new("fuzz.json"), 1.0);
+        check_primitive_parse(r, "fuzz.json")?;
+    }
+
+    #[test]
+    fn sbpl_files_damaged_give_errors_naming_the_file(
+        cut in prop_oneof![Just(1.0), 0.0f64..1.0],
+        flips in proptest::collection::vec((any::<usize>(), prop_oneof![Just(b'9'), Just(b' '), Just(b'-'), Just(b'\n'), any::<u8>()]), 0..3),
+        line in any::<usize>(),
+        double in any::<bool>(),
+    ) {
+        let Some(text) = primitive_text("sbpl_non_uniform_res01_rad3_err005.mprim") else { return Ok(()) };
+        let bad = damage(text, cut, &flips, line, double);
+        let r = planner::sbpl::parse(&bad, Path::new("fuzz.mprim"), 1.0);
+        check_primitive_parse(r, "fuzz.mprim")?;
+    }
+
+    #[test]
+    fn primitive_parsers_random_text_never_panic(text in "\\PC{0,300}") {
+        check_primitive_parse(planner::nav2::parse(&text, Path::new("r.json"), 1.0), "r.json")?;
+        check_primitive_parse(planner::sbpl::parse(&text, Path::new("r.mprim"), 1.0), "r.mprim")?;
+    }
+}
+
 proptest! {
     #![proptest_config(config())]
 
