@@ -137,14 +137,14 @@ pub fn parse(text: &str, path: &Path, omega: f64) -> Result<PrimitiveSet, Primit
     }
     let mut angles: Vec<f64> = (0..n).map(|i| TAU * i as f64 / n as f64).collect();
     if lines.peek_is("angle:") {
-        for i in 0..n {
+        for (i, angle) in angles.iter_mut().enumerate() {
             let (ln, v) = lines.keyed("angle:")?;
             let parsed = match v.as_slice() {
                 [idx, a] if idx.parse::<usize>().ok() == Some(i) => a.parse::<f64>().ok(),
                 _ => None,
             };
             match parsed {
-                Some(a) if a.is_finite() => angles[i] = a,
+                Some(a) if a.is_finite() => *angle = a,
                 _ => {
                     return Err(lines.err(
                         ln,

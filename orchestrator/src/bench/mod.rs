@@ -4,6 +4,7 @@
 mod ipc;
 mod peer;
 mod planner_rows;
+mod primitive_rows;
 mod python_user;
 mod qp;
 mod row;
@@ -42,6 +43,7 @@ pub struct Options {
 pub fn run(opts: &Options) -> Result<()> {
     let trial = LearnedTrial::run().context("running the default trial the rows measure on")?;
     let mut rows = planner_rows::planner_rows(opts.quick, &trial)?;
+    rows.extend(primitive_rows::primitive_rows(opts.quick, &opts.maps)?);
     rows.extend(qp::qp_rows(opts.quick, &trial)?);
     rows.extend(ipc::ipc_rows(opts.quick)?);
     rows.extend(transport::transport_rows(opts.quick)?);
