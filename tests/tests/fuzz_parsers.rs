@@ -140,7 +140,7 @@ proptest! {
     ) {
         let Some(text) = primitive_text("nav2_ackermann_r0.5_res0.05.json") else { return Ok(()) };
         let bad = damage(text, cut, &flips, line, double);
-        let r = planner::nav2::parse(&bad, Path::new("fuzz.json"), 1.0);
+        let r = planner::parse_nav2(&bad, Path::new("fuzz.json"), 1.0);
         check_primitive_parse(r, "fuzz.json")?;
     }
 
@@ -153,14 +153,14 @@ proptest! {
     ) {
         let Some(text) = primitive_text("sbpl_non_uniform_res01_rad3_err005.mprim") else { return Ok(()) };
         let bad = damage(text, cut, &flips, line, double);
-        let r = planner::sbpl::parse(&bad, Path::new("fuzz.mprim"), 1.0);
+        let r = planner::parse_sbpl(&bad, Path::new("fuzz.mprim"), 1.0);
         check_primitive_parse(r, "fuzz.mprim")?;
     }
 
     #[test]
     fn primitive_parsers_random_text_never_panic(text in "\\PC{0,300}") {
-        check_primitive_parse(planner::nav2::parse(&text, Path::new("r.json"), 1.0), "r.json")?;
-        check_primitive_parse(planner::sbpl::parse(&text, Path::new("r.mprim"), 1.0), "r.mprim")?;
+        check_primitive_parse(planner::parse_nav2(&text, Path::new("r.json"), 1.0), "r.json")?;
+        check_primitive_parse(planner::parse_sbpl(&text, Path::new("r.mprim"), 1.0), "r.mprim")?;
     }
 }
 

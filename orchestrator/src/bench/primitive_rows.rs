@@ -24,7 +24,7 @@ pub fn primitive_rows(quick: bool, maps: &Path) -> Result<Vec<Row>> {
         );
         return Ok(Vec::new());
     }
-    let set = planner::primitive_file::load(&file, planner::DEFAULT_ANGULAR_SPEED)
+    let set = planner::load_primitive_file(&file, planner::DEFAULT_ANGULAR_SPEED)
         .with_context(|| format!("loading {}", file.display()))?;
     let campus = CostMap::campus();
     let reps = if quick { 10 } else { 30 };
