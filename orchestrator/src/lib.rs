@@ -7,6 +7,7 @@ mod config;
 mod exit;
 mod experiment;
 mod experiment_file;
+mod export;
 mod figures;
 mod ipc;
 mod local;
@@ -25,12 +26,13 @@ mod trial;
 mod web;
 mod weights;
 
-pub use config::{Selection, TrialConfig, UserSpec, DEFAULT_SAMPLES};
+pub use config::{PrimitiveArgs, Selection, TrialConfig, UserSpec, DEFAULT_SAMPLES};
 pub use exit::{report, ProcessError, EXIT_INPUT, EXIT_PROCESS};
 pub use experiment::{run_experiment, summarise, Experiment, RunOptions};
 pub use experiment_file::{
     given_options, load as load_experiment, parse as parse_experiment, preset,
 };
+pub use export::{export_nav2, CostScale, SmacPenalties};
 pub use figures::DEFAULT_FONT;
 pub use ipc::{find_binary, Children};
 pub use merge::{merge, Merged};

@@ -45,6 +45,8 @@ enum Command {
     Status(commands::merge::StatusArgs),
     /// Write a simulated user's hidden cell weights as a weight grid file.
     Preferences(commands::preferences::PreferencesArgs),
+    /// Export a results folder's learned weights for Nav2 (a ROS cost map and Smac parameters).
+    Export(commands::export::ExportArgs),
     /// Draw (or redraw) the figures of a results folder.
     Plot(commands::plot::PlotArgs),
     /// Run the benchmarks and print figures and ratios measured in the same run.
@@ -135,6 +137,7 @@ fn main() -> ExitCode {
         Command::Merge(a) => commands::merge::run(a),
         Command::Status(a) => commands::merge::status(a),
         Command::Plot(a) => commands::plot::run(a),
+        Command::Export(a) => commands::export::run(a),
         Command::Preferences(a) => commands::preferences::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };

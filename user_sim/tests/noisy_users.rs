@@ -294,6 +294,8 @@ fn args(kind: UserKind, beta: f64, p: f64) -> UserArgs {
         p,
         preferences: None,
         lattice: None,
+        primitives: planner::PrimitiveChoice::Paper,
+        angular_speed: planner::DEFAULT_ANGULAR_SPEED,
     }
 }
 

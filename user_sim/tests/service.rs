@@ -28,6 +28,8 @@ fn args(kind: UserKind, seed: u64) -> UserArgs {
         p: user_sim::DEFAULT_MISTAKE_P,
         preferences: None,
         lattice: None,
+        primitives: planner::PrimitiveChoice::Paper,
+        angular_speed: planner::DEFAULT_ANGULAR_SPEED,
     }
 }
 

@@ -19,7 +19,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use planner::{CostMap, Lattice, Turn, VertexId};
+use planner::{CostMap, Lattice, VertexId};
 use serde::Deserialize;
 use serde_json::{json, Value};
 
@@ -86,14 +86,7 @@ impl Board {
             .lattice
             .primitives()
             .iter()
-            .map(|p| {
-                let class = match p.turn() {
-                    Turn::Straight => "straight",
-                    Turn::Left => "left",
-                    Turn::Right => "right",
-                };
-                json!({"name": p.name, "class": class})
-            })
+            .map(|p| json!({"name": p.name, "class": p.turn().name()}))
             .collect();
         json!({
             "type": "hello",

@@ -130,6 +130,18 @@ pub struct RunArgs {
     #[arg(long)]
     #[serde(skip)]
     pub in_process: bool,
+    /// The lattice's motions: `paper` (the paper's seven at four headings), a Nav2 Smac lattice
+    /// `.json` file or an SBPL `.mprim` file (recorded in the configuration; `--resume` uses
+    /// the saved one), as `PrimitiveArgs` gives the other commands.
+    #[arg(
+        long,
+        value_name = "paper|FILE.json|FILE.mprim",
+        default_value = "paper"
+    )]
+    pub primitives: planner::PrimitiveChoice,
+    /// Angular speed ω of turns in place, rad/s: their travel time is `|Δθ| / ω`.
+    #[arg(long, value_name = "RAD/S", default_value_t = planner::DEFAULT_ANGULAR_SPEED)]
+    pub angular_speed: f64,
 }
 
 impl Default for RunArgs {
@@ -184,6 +196,8 @@ impl RunArgs {
             select: self.select,
             query_pool: self.query_pool,
             samples: self.samples,
+            primitives: self.primitives.clone(),
+            angular_speed: self.angular_speed,
         }
     }
 
