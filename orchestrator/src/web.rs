@@ -56,7 +56,7 @@ pub fn parse_user(s: &str) -> Result<UserChoice, String> {
                 .map(|k| k.to_string())
                 .collect();
             names.push(WEB.into());
-            format!("expected one of {}", names.join(", "))
+            format!("{s:?}: expected one of {}", names.join(", "))
         })
 }
 

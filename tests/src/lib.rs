@@ -62,7 +62,14 @@ pub fn random_weights(
 }
 
 /// The columns of `iterations.csv` that are measured times (they differ between any two runs).
-const TIMING_COLUMNS: &[&str] = &["solver_ms", "planner_ms", "user_ms", "ipc_ms", "total_ms"];
+const TIMING_COLUMNS: &[&str] = &[
+    "solver_ms",
+    "planner_ms",
+    "user_ms",
+    "ipc_ms",
+    "total_ms",
+    "select_ms",
+];
 
 /// The rows of `dir/iterations.csv` without the timing columns, in file order (header first).
 pub fn rows_without_times(dir: &Path) -> Vec<String> {
