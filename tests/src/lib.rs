@@ -75,22 +75,48 @@ const TIMING_COLUMNS: &[&str] = &[
 pub fn rows_without_times(dir: &Path) -> Vec<String> {
     let path = dir.join("iterations.csv");
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let header = csv_fields(text.lines().next().unwrap_or_default());
     let keep: Vec<usize> = (0..header.len())
         .filter(|&i| !TIMING_COLUMNS.contains(&header[i]))
         .collect();
-    std::iter::once(text.lines().next().unwrap_or_default())
-        .chain(lines)
+    text.lines()
         .map(|l| {
-            // The last column (`detail`) is quoted and may hold commas.
-            let fields: Vec<&str> = l.splitn(header.len(), ',').collect();
+            let fields = csv_fields(l);
+            assert_eq!(
+                fields.len(),
+                header.len(),
+                "{}: a row with {} fields under a header of {}: {l}",
+                path.display(),
+                fields.len(),
+                header.len()
+            );
             keep.iter()
-                .map(|&i| fields.get(i).copied().unwrap_or_default())
+                .map(|&i| fields[i])
                 .collect::<Vec<_>>()
                 .join(",")
         })
         .collect()
+}
+
+/// The fields of one line of `iterations.csv`: split at the commas outside double quotes (the
+/// writer quotes `select_note` and `detail`, which may hold commas, and never writes a quote
+/// inside them). A quoted field keeps its quotes.
+pub fn csv_fields(line: &str) -> Vec<&str> {
+    let mut fields = Vec::new();
+    let mut start = 0;
+    let mut quoted = false;
+    for (i, c) in line.char_indices() {
+        match c {
+            '"' => quoted = !quoted,
+            ',' if !quoted => {
+                fields.push(&line[start..i]);
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    fields.push(&line[start..]);
+    fields
 }
 
 /// What a results folder's figures are, for comparing two: `summary.json`'s `arms` (per arm the
@@ -154,4 +180,30 @@ pub fn files_under(dir: &Path) -> Vec<String> {
     walk(dir, dir, &mut out);
     out.sort();
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::csv_fields;
+
+    #[test]
+    fn csv_fields_keep_commas_inside_quotes() {
+        let line = r#"exp,arm,0,3,,correct,"chose 4, of 10",8,"it said: a, b",true"#;
+        assert_eq!(
+            csv_fields(line),
+            vec![
+                "exp",
+                "arm",
+                "0",
+                "3",
+                "",
+                "correct",
+                "\"chose 4, of 10\"",
+                "8",
+                "\"it said: a, b\"",
+                "true"
+            ]
+        );
+        assert_eq!(csv_fields(""), vec![""]);
+    }
 }
