@@ -47,6 +47,9 @@ pub struct ClarabelQp {
     u: Vec<f64>,
     /// The slack penalty `C` of soft rows (`--slack C`); `None`: the paper's hard rows.
     slack: Option<f64>,
+    /// Soft rows: the penalty `C_k` of every row's slack (`C`, or learned under
+    /// `--confidence adaptive`); empty for hard rows.
+    caps: Vec<f64>,
 }
 
 /// An exactly solved equality-constrained subproblem.
@@ -78,6 +81,7 @@ impl ClarabelQp {
             w: vec![1.0; n],
             u: vec![1.0; m],
             slack: None,
+            caps: Vec::new(),
         })
     }
 
@@ -95,8 +99,9 @@ impl ClarabelQp {
         }
     }
 
-    /// Solves eq. (11) with the given rows; does not change `self`.
-    fn solve(&self, rows: &[ConstraintRow]) -> Result<Update, LearnError> {
+    /// Solves eq. (11) with the given rows (soft ones with slack penalties `caps`, one per row);
+    /// does not change `self`.
+    fn solve(&self, rows: &[ConstraintRow], caps: Option<&[f64]>) -> Result<Update, LearnError> {
         let start = Instant::now();
         let n = self.shape.cells();
         let m = self.shape.primitives;
@@ -125,7 +130,7 @@ impl ClarabelQp {
         }
         tr.extend((0..n + m).map(|i| (k + i, i, -1.0)));
         // soft rows: variables [d; ξ], g_k·d − ξ_k ≤ b_k and −ξ ≤ 0, objective + C Σ ξ_k
-        let xi = if self.slack.is_some() { k } else { 0 };
+        let xi = if caps.is_some() { k } else { 0 };
         tr.extend((0..xi).map(|r| (r, n + m + r, -1.0)));
         tr.extend((0..xi).map(|r| (k + n + m + r, n + m + r, -1.0)));
         let (ai, aj, av) = unzip3(tr);
@@ -135,7 +140,7 @@ impl ClarabelQp {
         b.extend(std::iter::repeat_n(0.0, m));
         b.extend(std::iter::repeat_n(0.0, xi));
         let mut q = vec![0.0; n + m];
-        q.extend(std::iter::repeat_n(self.slack.unwrap_or(0.0), xi));
+        q.extend(caps.unwrap_or(&[]).iter().copied());
         let cones = [NonnegativeConeT(k + n + m + xi)];
         let p_soft;
         let p = if xi > 0 {
@@ -186,7 +191,7 @@ impl ClarabelQp {
             };
             let (x, z, s) = (&sol.x, &sol.z, &sol.s);
             // polishing verifies optimality itself, so even a stalled iterate may be polished
-            if let Some((eq, fixed)) = self.polish(rows, z, s)? {
+            if let Some((eq, fixed)) = self.polish(rows, z, s, caps)? {
                 let w: Vec<f64> = eq.dw.iter().map(|d| (1.0 + d).max(0.0)).collect();
                 let u: Vec<f64> = eq.du.iter().map(|d| (1.0 + d).max(1.0)).collect();
                 return Ok(Update {
@@ -230,6 +235,7 @@ impl ClarabelQp {
         rows: &[ConstraintRow],
         z: &[f64],
         s: &[f64],
+        caps: Option<&[f64]>,
     ) -> Result<Option<(EqSolution, usize)>, LearnError> {
         let n = self.shape.cells();
         let m = self.shape.primitives;
@@ -237,13 +243,13 @@ impl ClarabelQp {
         // soft rows: saturated when ξ_k (the slack of ξ_k ≥ 0) exceeds its multiplier C − μ_k
         let xs = k + n + m;
         let mut sat: Vec<bool> = (0..k)
-            .map(|i| self.slack.is_some() && s[xs + i] > z[xs + i])
+            .map(|i| caps.is_some() && s[xs + i] > z[xs + i])
             .collect();
         let mut act: Vec<bool> = (0..k).map(|i| !sat[i] && z[i] > s[i]).collect();
         let mut fix_w: Vec<bool> = (0..n).map(|i| z[k + i] > s[k + i]).collect();
         let mut fix_u: Vec<bool> = (0..m).map(|l| z[k + n + l] > s[k + n + l]).collect();
         for _ in 0..POLISH_ROUNDS {
-            let eq = self.solve_equality(rows, &act, &sat, &fix_w, &fix_u)?;
+            let eq = self.solve_equality(rows, &act, &sat, &fix_w, &fix_u, caps)?;
             let mscale = eq
                 .mu
                 .iter()
@@ -262,7 +268,7 @@ impl ClarabelQp {
                         act[i] = true;
                         changed = true;
                     }
-                } else if act[i] && self.slack.is_some_and(|c| eq.mu[i] > c + mtol) {
+                } else if act[i] && caps.is_some_and(|c| eq.mu[i] > c[i] + mtol) {
                     act[i] = false;
                     sat[i] = true;
                     changed = true;
@@ -294,6 +300,7 @@ impl ClarabelQp {
         sat: &[bool],
         fix_w: &[bool],
         fix_u: &[bool],
+        caps: Option<&[f64]>,
     ) -> Result<EqSolution, LearnError> {
         let shape = &self.shape;
         let n = shape.cells();
@@ -324,7 +331,7 @@ impl ClarabelQp {
         }
         let active: Vec<usize> = (0..rows.len()).filter(|&i| act[i]).collect();
         let saturated: Vec<usize> = (0..rows.len()).filter(|&i| sat[i]).collect();
-        let c_sat = self.slack.unwrap_or(0.0);
+        let c_sat = |k: usize| caps.map_or(0.0, |c| c[k]);
         let mut cols = vec![d0];
         for &k in active.iter().chain(&saturated) {
             let mut c = vec![0.0; nf];
@@ -350,10 +357,10 @@ impl ClarabelQp {
             let (head, sat_cols) = cols.split_at_mut(1 + na);
             for (col, &ks) in sat_cols.iter().zip(&saturated) {
                 for (d, x) in head[0].iter_mut().zip(col.iter()) {
-                    *d -= c_sat * x;
+                    *d -= c_sat(ks) * x;
                 }
                 for (l, d) in d0u.iter_mut().enumerate() {
-                    *d -= c_sat * gu(ks, l) / 2.0;
+                    *d -= c_sat(ks) * gu(ks, l) / 2.0;
                 }
             }
         }
@@ -417,13 +424,13 @@ impl ClarabelQp {
             mu[k] = x;
         }
         for &k in &saturated {
-            mu[k] = c_sat;
+            mu[k] = c_sat(k);
         }
         // bound multipliers from stationarity: ν = (H d + Gᵀ μ) on the fixed variables
         let (hw, _) = crate::problem::hessian_mul(shape, lambda, &dw, &du);
         let mut gtw = vec![0.0; n];
         let mut gtu = vec![0.0; m];
-        let sat_mu = vec![c_sat; saturated.len()];
+        let sat_mu: Vec<f64> = saturated.iter().map(|&k| c_sat(k)).collect();
         for (&k, &x) in active
             .iter()
             .zip(&mu_a)
@@ -484,7 +491,11 @@ impl WeightUpdate for ClarabelQp {
     fn push(&mut self, c: &Correction) -> Result<Update, LearnError> {
         let row = ConstraintRow::new(&self.shape, c, self.rows.len())?;
         self.rows.push(row);
-        match self.solve(&self.rows) {
+        if let Some(c) = self.slack {
+            self.caps.push(c);
+        }
+        let caps = self.slack.map(|_| self.caps.as_slice());
+        match self.solve(&self.rows, caps) {
             Ok(up) => {
                 self.w.clone_from(&up.w);
                 self.u.clone_from(&up.u);
@@ -492,6 +503,9 @@ impl WeightUpdate for ClarabelQp {
             }
             Err(e) => {
                 self.rows.pop();
+                if self.slack.is_some() {
+                    self.caps.pop();
+                }
                 Err(e)
             }
         }
@@ -499,8 +513,10 @@ impl WeightUpdate for ClarabelQp {
 
     fn reset(&mut self, rows: &[Correction]) -> Result<Update, LearnError> {
         let rows = rows_of(&self.shape, rows)?;
-        let up = self.solve(&rows)?;
+        let caps = self.slack.map(|c| vec![c; rows.len()]);
+        let up = self.solve(&rows, caps.as_deref())?;
         self.rows = rows;
+        self.caps = caps.unwrap_or_default();
         self.w.clone_from(&up.w);
         self.u.clone_from(&up.u);
         Ok(up)
@@ -516,5 +532,15 @@ impl WeightUpdate for ClarabelQp {
 
     fn method(&self) -> Method {
         Method::Clarabel
+    }
+}
+
+impl crate::confidence::RowCaps for ClarabelQp {
+    fn solve_with_caps(&mut self, caps: &[f64]) -> Result<Update, LearnError> {
+        let up = self.solve(&self.rows, Some(caps))?;
+        self.caps = caps.to_vec();
+        self.w.clone_from(&up.w);
+        self.u.clone_from(&up.u);
+        Ok(up)
     }
 }

@@ -89,6 +89,9 @@ struct State {
     active: Vec<usize>,
     /// Working rows whose multiplier is at its cap `C` (soft rows only; never active).
     saturated: Vec<usize>,
+    /// Soft rows: the cap `C_k` of every correction row's multiplier (`C` for `--slack C`, a
+    /// learned `C_k ≤ C` under `--confidence adaptive`); empty for hard rows.
+    caps: Vec<f64>,
     /// Cholesky factor of `M_AA`.
     chol: Chol,
     /// Multiplier of every working row (0 when not active).
@@ -115,6 +118,7 @@ struct Centre {
 struct Mark {
     rows: usize,
     work: usize,
+    caps: Vec<f64>,
     active: Vec<usize>,
     saturated: Vec<usize>,
     chol: Chol,
@@ -204,6 +208,7 @@ impl State {
         Mark {
             rows: self.rows.len(),
             work: self.work.len(),
+            caps: self.caps.clone(),
             active: self.active.clone(),
             saturated: self.saturated.clone(),
             chol: self.chol.clone(),
@@ -213,6 +218,7 @@ impl State {
 
     fn rollback(&mut self, mk: Mark) {
         self.rows.truncate(mk.rows);
+        self.caps = mk.caps;
         self.work.truncate(mk.work);
         self.m.truncate(mk.work);
         self.bound_of.retain(|_, &mut i| i < mk.work);
@@ -295,10 +301,10 @@ impl State {
         (s - b, VIOL_TOL * (1.0 + b.abs() + mag))
     }
 
-    /// The cap of working row `i`'s multiplier: `C` for a soft correction row, else `∞`.
-    fn cap(&self, i: usize, slack: Option<f64>) -> f64 {
+    /// The cap of working row `i`'s multiplier: `C_k` for a soft correction row, else `∞`.
+    fn cap(&self, i: usize, slack: Option<&[f64]>) -> f64 {
         match (self.work[i].kind, slack) {
-            (Kind::Row(_), Some(c)) => c,
+            (Kind::Row(k), Some(c)) => c[k],
             _ => f64::INFINITY,
         }
     }
@@ -306,7 +312,7 @@ impl State {
     /// Goldfarb–Idnani iterations over the working rows until none violates its KKT condition
     /// (hard rows: none is violated; soft rows also: none below its cap is violated and none at
     /// its cap is over-satisfied).
-    fn iterate(&mut self, iters: &mut u32, slack: Option<f64>) -> Result<(), LearnError> {
+    fn iterate(&mut self, iters: &mut u32, slack: Option<&[f64]>) -> Result<(), LearnError> {
         let limit = 50 * (self.work.len() as u64 + 10) + 10_000;
         let mut steps: u64 = 0;
         // the entering row and the direction of its multiplier (+1 up, −1 down)
@@ -456,7 +462,7 @@ impl State {
 
     /// Re-solves `M_AA μ_A = −b_A` (the exact multipliers of the active set); keeps the
     /// iteration's multipliers if rounding would make any of them negative.
-    fn refine_multipliers(&mut self, slack: Option<f64>) {
+    fn refine_multipliers(&mut self, slack: Option<&[f64]>) {
         let mut b: Vec<f64> = self.active.iter().map(|&j| -self.work[j].b).collect();
         if !self.saturated.is_empty() {
             // M_AA μ_A = −b_A − M_AE μ_E: the saturated rows' fixed multipliers
@@ -509,9 +515,11 @@ impl State {
         scratch: &mut [f64],
         shape: &QpShape,
         lambda: f64,
-        slack: Option<f64>,
+        soft: bool,
     ) -> Result<Update, LearnError> {
         let start = Instant::now();
+        let caps = soft.then(|| self.caps.clone());
+        let slack = caps.as_deref();
         let mut iters = 0u32;
         if self.rows.is_empty() && self.centre.is_none() {
             return Ok(self.finish(
@@ -572,7 +580,7 @@ impl State {
         lambda: f64,
         dw: &[f64],
         du: &[f64],
-        slack: Option<f64>,
+        slack: Option<&[f64]>,
     ) -> Result<(), LearnError> {
         let fail = |what: String| LearnError::SolverFailed {
             method: Method::Dual,
@@ -615,7 +623,7 @@ impl State {
                 let tol = KKT_TOL * (1.0 + r.rhs.abs() + r.abs_dot(dw, du));
                 if self.saturated.contains(&i) {
                     // at its cap C: violated by its slack ξ_k = v ≥ 0
-                    if v < -tol || Some(self.mu[i]) != slack {
+                    if v < -tol || Some(self.mu[i]) != slack.map(|c| c[k]) {
                         return Err(fail(format!(
                             "saturated correction row {k} has multiplier {:.3e} and slack {v:.3e}",
                             self.mu[i]
@@ -626,7 +634,7 @@ impl State {
                 if v > tol {
                     return Err(fail(format!("correction row {k} violated by {v:.3e}")));
                 }
-                if slack.is_some_and(|c| self.mu[i] > c) {
+                if slack.is_some_and(|c| self.mu[i] > c[k]) {
                     return Err(fail(format!(
                         "correction row {k} has multiplier {:.3e} above its cap",
                         self.mu[i]
@@ -751,7 +759,7 @@ impl DualActiveSet {
             &mut self.scratch,
             &self.shape,
             self.lambda,
-            None,
+            false,
         )?;
         Ok((up.w, up.u))
     }
@@ -773,6 +781,37 @@ impl DualActiveSet {
     }
 }
 
+impl crate::confidence::RowCaps for DualActiveSet {
+    /// Re-solves from `μ = 0` (a cold start over the cached working rows and their block of
+    /// `M`: lowering a cap can make the old multipliers infeasible for the dual). On `Err` the
+    /// learner is as before.
+    fn solve_with_caps(&mut self, caps: &[f64]) -> Result<Update, LearnError> {
+        let start = Instant::now();
+        let before = self.st.clone();
+        self.st.caps = caps.to_vec();
+        self.st.active.clear();
+        self.st.saturated.clear();
+        self.st.chol = Chol::default();
+        self.st.mu.iter_mut().for_each(|m| *m = 0.0);
+        match self.st.solve(
+            &self.factor,
+            &mut self.scratch,
+            &self.shape,
+            self.lambda,
+            true,
+        ) {
+            Ok(mut up) => {
+                up.solve_time = start.elapsed();
+                Ok(up)
+            }
+            Err(e) => {
+                self.st = before;
+                Err(e)
+            }
+        }
+    }
+}
+
 impl WeightUpdate for DualActiveSet {
     fn push(&mut self, c: &Correction) -> Result<Update, LearnError> {
         let start = Instant::now();
@@ -780,6 +819,9 @@ impl WeightUpdate for DualActiveSet {
         let mark = self.st.mark();
         let k = self.st.rows.len();
         self.st.rows.push(row);
+        if let Some(c) = self.slack {
+            self.st.caps.push(c);
+        }
         let res = self
             .st
             .add_work(
@@ -794,7 +836,7 @@ impl WeightUpdate for DualActiveSet {
                     &mut self.scratch,
                     &self.shape,
                     self.lambda,
-                    self.slack,
+                    self.slack.is_some(),
                 )
             });
         match res {
@@ -814,6 +856,9 @@ impl WeightUpdate for DualActiveSet {
         let rows = crate::problem::rows_of(&self.shape, rows)?;
         let mut st = State::fresh(&self.shape);
         let kinds: Vec<Kind> = (0..rows.len()).map(Kind::Row).collect();
+        if let Some(c) = self.slack {
+            st.caps = vec![c; rows.len()];
+        }
         st.rows = rows;
         st.add_work(&self.factor, &mut self.scratch, &kinds, &self.shape)?;
         let mut up = st.solve(
@@ -821,7 +866,7 @@ impl WeightUpdate for DualActiveSet {
             &mut self.scratch,
             &self.shape,
             self.lambda,
-            self.slack,
+            self.slack.is_some(),
         )?;
         up.solve_time = start.elapsed();
         self.st = st;

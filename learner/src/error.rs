@@ -70,6 +70,9 @@ pub enum LearnError {
     /// `--slack C` with `C` not finite and positive.
     #[error("--slack {0}: expected a finite penalty C > 0 per unit of slack")]
     InvalidSlack(f64),
+    /// `--confidence adaptive` without `--slack C`.
+    #[error("--confidence adaptive needs --slack C (the penalty of a fully trusted correction)")]
+    AdaptiveNeedsSlack,
     /// `--slack` with a method that solves no QP.
     #[error("--slack needs a QP method (dual or clarabel), not {0}")]
     SlackUnsupported(crate::Method),

@@ -89,13 +89,38 @@ pub fn check_soft(
     u: &[f64],
 ) -> Result<KktReport, LearnError> {
     crate::Slack::Penalty(c).validate()?;
-    check_inner(shape, lambda, Some(c), corrections, w, u, 1e-7)
+    let caps = vec![c; corrections.len()];
+    check_inner(shape, lambda, Some(&caps), corrections, w, u, 1e-7)
+}
+
+/// [`check_soft`] with a penalty `C_k` of its own for every correction's slack (`caps`, one per
+/// correction, each finite and `> 0`; `--confidence adaptive`): a violated row's multiplier is
+/// its `C_k`, a fitted one must lie in `[0, C_k]`.
+pub fn check_soft_caps(
+    shape: &QpShape,
+    lambda: f64,
+    caps: &[f64],
+    corrections: &[Correction],
+    w: &[f64],
+    u: &[f64],
+) -> Result<KktReport, LearnError> {
+    if caps.len() != corrections.len() {
+        return Err(LearnError::ShapeMismatch {
+            what: "slack penalties (one per correction)".to_string(),
+            expected: corrections.len(),
+            got: caps.len(),
+        });
+    }
+    for &c in caps {
+        crate::Slack::Penalty(c).validate()?;
+    }
+    check_inner(shape, lambda, Some(caps), corrections, w, u, 1e-7)
 }
 
 fn check_inner(
     shape: &QpShape,
     lambda: f64,
-    slack_c: Option<f64>,
+    slack_c: Option<&[f64]>,
     corrections: &[Correction],
     w: &[f64],
     u: &[f64],
@@ -153,10 +178,10 @@ fn check_inner(
     if let Some(c) = slack_c {
         for &k in &saturated {
             for &(j, g) in &rows[k].env {
-                gw[j] += c * g;
+                gw[j] += c[k] * g;
             }
             for (l, &g) in rows[k].motion.iter().enumerate() {
-                gu[l] += c * g;
+                gu[l] += c[k] * g;
             }
         }
     }
@@ -201,7 +226,10 @@ fn check_inner(
     let mut stationarity = 0.0f64;
     let mut dual = mu.iter().fold(0.0f64, |a, &x| a.max(-x));
     if let Some(c) = slack_c {
-        dual = mu.iter().fold(dual, |a, &x| a.max(x - c));
+        dual = active
+            .iter()
+            .zip(&mu)
+            .fold(dual, |a, (&k, &x)| a.max(x - c[k]));
     }
     let mut complementarity = 0.0f64;
     for (&k, &x) in active.iter().zip(&mu) {

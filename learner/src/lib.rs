@@ -19,6 +19,7 @@
 //! the corrections (perturb-and-MAP over the dual solver), for the active selection of tasks.
 
 mod clarabel_qp;
+mod confidence;
 mod dense;
 mod dual;
 mod error;
@@ -35,13 +36,15 @@ use std::str::FromStr;
 use std::time::Duration;
 
 pub use clarabel_qp::ClarabelQp;
+use confidence::AdaptiveConfidence;
+pub use confidence::Confidence;
 pub use dual::DualActiveSet;
 pub use error::LearnError;
 pub use naive::Naive;
 pub use planner::PathFeatures;
 pub use problem::{
-    objective, roughness, Correction, Margin, QpShape, DEFAULT_EPSILON, DEFAULT_LAMBDA,
-    DEFAULT_MARGIN,
+    objective, roughness, unshared_cells, Correction, Margin, QpShape, DEFAULT_EPSILON,
+    DEFAULT_LAMBDA, DEFAULT_MARGIN,
 };
 pub use sample::{SampleSet, Sampler, DEFAULT_SAMPLE_SCALE, MAX_SAMPLES};
 pub use service::LearnerService;
@@ -205,8 +208,9 @@ pub fn new_update(
     })
 }
 
-/// [`new_update`] with soft correction rows ([`Slack`], `--slack C`); [`Slack::Hard`] is
-/// [`new_update`] itself. The naive method solves no QP and refuses slack.
+/// [`new_update`] with soft correction rows ([`Slack`], `--slack C`, and with
+/// `--confidence adaptive` a learned penalty per correction, [`Confidence`]);
+/// [`Slack::Hard`] is [`new_update`] itself. The naive method solves no QP and refuses slack.
 pub fn new_update_with_slack(
     method: Method,
     shape: QpShape,
@@ -219,7 +223,18 @@ pub fn new_update_with_slack(
     };
     problem::validate_lambda(lambda)?;
     shape.validate()?;
+    let adaptive = matches!(slack, Slack::Adaptive(_));
     Ok(match method {
+        Method::Dual if adaptive => Box::new(AdaptiveConfidence::new(
+            dual::DualActiveSet::new(shape, lambda)?.with_slack(c),
+            shape,
+            c,
+        )),
+        Method::Clarabel if adaptive => Box::new(AdaptiveConfidence::new(
+            clarabel_qp::ClarabelQp::new(shape, lambda)?.with_slack(c),
+            shape,
+            c,
+        )),
         Method::Dual => Box::new(dual::DualActiveSet::new(shape, lambda)?.with_slack(c)),
         Method::Clarabel => Box::new(clarabel_qp::ClarabelQp::new(shape, lambda)?.with_slack(c)),
         Method::Naive => return Err(LearnError::SlackUnsupported(method)),

@@ -39,12 +39,18 @@ struct Args {
     #[arg(long, conflicts_with = "epsilon_relative")]
     epsilon: Option<f64>,
     /// Margin as a share of the presented path's cost: ε_k = r · C(P^k, w^k, u^k).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "margin_loss")]
     epsilon_relative: Option<f64>,
+    /// Margin of A cost units per cell only one of P^k, Q^k crosses (loss-augmented).
+    #[arg(long, value_name = "A", conflicts_with = "epsilon")]
+    margin_loss: Option<f64>,
     /// Soft correction rows: a slack ξ_k ≥ 0 per correction, penalised by C · Σ ξ_k (without
     /// it, the paper's hard rows).
     #[arg(long, value_name = "C")]
     slack: Option<f64>,
+    /// `fixed` (one C for all) or `adaptive` (a learned C_k ≤ C per correction; needs --slack).
+    #[arg(long, value_enum, default_value_t = learner::Confidence::default())]
+    confidence: learner::Confidence,
 }
 
 /// The learner's update from the flags (an error here is bad input, exit 2).
@@ -58,21 +64,21 @@ fn setup(args: Args) -> Result<(RunId, Method, LearnerService)> {
     )
     .with_context(|| format!("--map {} --primitives {}", args.map, args.primitives))?;
     let method = args.method;
-    let margin = match (args.epsilon, args.epsilon_relative) {
-        (_, Some(r)) if r > 0.0 && r.is_finite() => Margin::RelativeToPresented(r),
-        (_, Some(r)) => bail!("--epsilon-relative {r}: expected a positive number"),
-        (Some(e), None) if e > 0.0 && e.is_finite() => Margin::Absolute(e),
-        (Some(e), None) => bail!("--epsilon {e}: expected a positive number"),
-        (None, None) => learner::DEFAULT_MARGIN,
+    let margin = match (args.epsilon, args.epsilon_relative, args.margin_loss) {
+        (_, _, Some(a)) => Margin::Loss(a),
+        (_, Some(r), None) => Margin::RelativeToPresented(r),
+        (Some(e), None, None) => Margin::Absolute(e),
+        (None, None, None) => learner::DEFAULT_MARGIN,
     };
+    if let Err(e) = margin.validate() {
+        bail!(e);
+    }
     let shape = QpShape {
         width: map.width(),
         height: map.height(),
         primitives: set.len(),
     };
-    let slack = args
-        .slack
-        .map_or(learner::Slack::Hard, learner::Slack::Penalty);
+    let slack = learner::Slack::from_flags(args.slack, args.confidence)?;
     slack.validate()?;
     let update = learner::new_update_with_slack(method, shape, args.lambda, slack)
         .context("--lambda / --method / --slack")?;

@@ -114,6 +114,11 @@ pub enum Margin {
     /// `ε_k` = this fraction of `C(P^k, w^k, u^k)` (eq. 5) at the weights the path was planned with.
     #[serde(rename = "Relative")]
     RelativeToPresented(f64),
+    /// `ε_k = a · max(1, |cells(P^k) △ cells(Q^k)|)`: this many cost units per cell that only one
+    /// of the two paths crosses (`--margin-loss A`; Ratliff et al.'s loss-augmented margin, a
+    /// Hamming loss over cells). A small correction asks for a small step, a large one for a
+    /// large step; two paths over the same cells (they differ only in motions) count as one.
+    Loss(f64),
 }
 
 /// λ when none is given: generalisation and regularisation weighed equally (SPEC §7, §9).
@@ -127,18 +132,59 @@ pub const DEFAULT_EPSILON: f64 = 3.0;
 pub const DEFAULT_MARGIN: Margin = Margin::Absolute(DEFAULT_EPSILON);
 
 impl Margin {
-    /// The margin `ε_k` for presented path `presented`, planned with the current weights `w`, `u`.
-    pub fn resolve(&self, presented: &PathFeatures, w: &[f64], u: &[f64]) -> f64 {
-        self.for_cost(presented.cost(w, u))
+    /// The margin `ε_k` of correction `(presented, corrected)`, the presented path planned with
+    /// the current weights `w`, `u`.
+    pub fn resolve(
+        &self,
+        presented: &PathFeatures,
+        corrected: &PathFeatures,
+        w: &[f64],
+        u: &[f64],
+    ) -> f64 {
+        self.of(presented, corrected, presented.cost(w, u))
     }
 
-    /// The margin `ε_k` for a presented path whose cost `C(P^k, w^k, u^k)` is already known.
-    pub fn for_cost(&self, presented_cost: f64) -> f64 {
+    /// The margin `ε_k` of correction `(presented, corrected)` whose presented path's cost
+    /// `C(P^k, w^k, u^k)` is already known.
+    pub fn of(
+        &self,
+        presented: &PathFeatures,
+        corrected: &PathFeatures,
+        presented_cost: f64,
+    ) -> f64 {
         match *self {
             Margin::Absolute(e) => e,
             Margin::RelativeToPresented(f) => f * presented_cost,
+            Margin::Loss(a) => a * unshared_cells(presented, corrected).max(1) as f64,
         }
     }
+
+    /// The margin's value (`ε`, `r` or `a`) must be finite and `> 0`; the error names the flag.
+    pub fn validate(&self) -> Result<(), String> {
+        let (flag, v) = match *self {
+            Margin::Absolute(e) => ("--epsilon", e),
+            Margin::RelativeToPresented(r) => ("--epsilon-relative", r),
+            Margin::Loss(a) => ("--margin-loss", a),
+        };
+        if v > 0.0 && v.is_finite() {
+            Ok(())
+        } else {
+            Err(format!("{flag} {v}: expected a positive number"))
+        }
+    }
+}
+
+/// `|cells(P) △ cells(Q)|`: the number of cells that exactly one of the two paths crosses (with
+/// a positive length), the loss of the loss-augmented margin ([`Margin::Loss`]).
+pub fn unshared_cells(p: &PathFeatures, q: &PathFeatures) -> usize {
+    let cells = |f: &PathFeatures| -> std::collections::BTreeSet<u32> {
+        f.env
+            .iter()
+            .filter(|&&(_, len)| len > 0.0)
+            .map(|&(j, _)| j)
+            .collect()
+    };
+    cells(p).symmetric_difference(&cells(q)).count()
 }
 
 /// The constraint row of one correction in `d = x − 1` form: `g_k·d ≤ b_k` (eq. 10, 11), with
@@ -384,6 +430,27 @@ mod tests {
         for (a, b) in hw.iter().zip(&hw2) {
             assert!((a - b).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn loss_margin_counts_unshared_cells() {
+        let f = |cells: &[u32]| PathFeatures {
+            env: cells.iter().map(|&j| (j, 1.0)).collect(),
+            motion: vec![1.0],
+        };
+        let (p, q) = (f(&[0, 1, 2, 5]), f(&[0, 2, 3, 4]));
+        assert_eq!(unshared_cells(&p, &q), 4);
+        assert_eq!(Margin::Loss(0.5).of(&p, &q, 100.0), 2.0);
+        // the same cells: one cell's worth, never 0
+        assert_eq!(Margin::Loss(0.5).of(&p, &p, 100.0), 0.5);
+        // the other rules ignore the corrected path
+        assert_eq!(Margin::Absolute(3.0).of(&p, &q, 100.0), 3.0);
+        assert_eq!(Margin::RelativeToPresented(0.1).of(&p, &q, 100.0), 10.0);
+        assert!(Margin::Loss(0.0)
+            .validate()
+            .unwrap_err()
+            .contains("--margin-loss"));
+        assert!(Margin::Loss(f64::NAN).validate().is_err());
     }
 
     #[test]

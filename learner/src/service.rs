@@ -128,7 +128,8 @@ impl Handler for LearnerService {
                 use messages::update::*;
                 let p = read_features(r, P_CELLS, P_LENGTHS, P_MOTION, m).map_err(bad)?;
                 let q = read_features(r, Q_CELLS, Q_LENGTHS, Q_MOTION, m).map_err(bad)?;
-                let c = Correction::new(p, q, self.margin.for_cost(header.scalars[0]));
+                let margin = self.margin.of(&p, &q, header.scalars[0]);
+                let c = Correction::new(p, q, margin);
                 let result = self.update.push(&c);
                 if let (Ok(_), Some(s)) = (&result, self.sampler.as_mut()) {
                     s.push(&c);
@@ -139,7 +140,10 @@ impl Handler for LearnerService {
                 let pairs = messages::reset::read_request(r, m).map_err(bad)?;
                 let rows: Vec<Correction> = pairs
                     .into_iter()
-                    .map(|(p, q, cost)| Correction::new(p, q, self.margin.for_cost(cost)))
+                    .map(|(p, q, cost)| {
+                        let margin = self.margin.of(&p, &q, cost);
+                        Correction::new(p, q, margin)
+                    })
                     .collect();
                 let result = self.update.reset(&rows);
                 if let (Ok(_), Some(s)) = (&result, self.sampler.as_mut()) {

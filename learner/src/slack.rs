@@ -21,6 +21,10 @@ pub enum Slack {
     Hard,
     /// Soft rows with penalty `C > 0` per unit of slack (`--slack C`).
     Penalty(f64),
+    /// Soft rows whose penalty `C_k ≤ C` per correction is learned from how consistent the
+    /// correction is with the others (`--slack C --confidence adaptive`,
+    /// [`crate::Confidence::Adaptive`]).
+    Adaptive(f64),
 }
 
 impl Slack {
@@ -28,14 +32,38 @@ impl Slack {
     pub fn penalty(&self) -> Option<f64> {
         match *self {
             Slack::Hard => None,
-            Slack::Penalty(c) => Some(c),
+            Slack::Penalty(c) | Slack::Adaptive(c) => Some(c),
+        }
+    }
+
+    /// The rows of `--slack` and `--confidence`: no `--slack` is the hard QP, and an adaptive
+    /// confidence needs the `C` of a fully trusted correction (the error names both flags).
+    pub fn from_flags(
+        slack: Option<f64>,
+        confidence: crate::Confidence,
+    ) -> Result<Self, LearnError> {
+        match (slack, confidence) {
+            (None, crate::Confidence::Fixed) => Ok(Slack::Hard),
+            (None, crate::Confidence::Adaptive) => Err(LearnError::AdaptiveNeedsSlack),
+            (Some(c), crate::Confidence::Fixed) => Ok(Slack::Penalty(c)),
+            (Some(c), crate::Confidence::Adaptive) => Ok(Slack::Adaptive(c)),
+        }
+    }
+
+    /// How far each correction is trusted: adaptive or one fixed `C` (hard rows: fixed).
+    pub fn confidence(&self) -> crate::Confidence {
+        match self {
+            Slack::Adaptive(_) => crate::Confidence::Adaptive,
+            _ => crate::Confidence::Fixed,
         }
     }
 
     /// `C` must be finite and `> 0`; the error names `--slack`.
     pub fn validate(&self) -> Result<(), LearnError> {
         match *self {
-            Slack::Penalty(c) if !(c.is_finite() && c > 0.0) => Err(LearnError::InvalidSlack(c)),
+            Slack::Penalty(c) | Slack::Adaptive(c) if !(c.is_finite() && c > 0.0) => {
+                Err(LearnError::InvalidSlack(c))
+            }
             _ => Ok(()),
         }
     }
@@ -46,6 +74,7 @@ impl std::fmt::Display for Slack {
         match self {
             Slack::Hard => f.write_str("hard"),
             Slack::Penalty(c) => write!(f, "slack C = {c}"),
+            Slack::Adaptive(c) => write!(f, "slack C = {c}, adaptive confidence"),
         }
     }
 }
