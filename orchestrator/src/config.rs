@@ -265,17 +265,7 @@ impl TrialConfig {
                 self.lambda
             ));
         }
-        match self.margin {
-            learner::Margin::Absolute(e) if !(e > 0.0 && e.is_finite()) => {
-                return bad(format!("--epsilon {e}: expected a positive number"))
-            }
-            learner::Margin::RelativeToPresented(r) if !(r > 0.0 && r.is_finite()) => {
-                return bad(format!(
-                    "--epsilon-relative {r}: expected a positive number"
-                ))
-            }
-            _ => {}
-        }
+        self.margin.validate().map_err(InputError)?;
         if self.downsample == 0 {
             return bad("--downsample 0: expected a whole number of at least 1".into());
         }

@@ -37,7 +37,12 @@ pub const PAPER_PRESETS: &[&str] = &["exp1", "exp2", "exp3"];
 pub const DEFAULT_TRIALS: usize = 24;
 
 /// Options of which one excludes the other (as their flags conflict, or one hides the other).
-const EXCLUSIVE: &[(&str, &str)] = &[("epsilon", "epsilon-relative"), ("user", "user-cmd")];
+const EXCLUSIVE: &[(&str, &str)] = &[
+    ("epsilon", "epsilon-relative"),
+    ("epsilon", "margin-loss"),
+    ("epsilon-relative", "margin-loss"),
+    ("user", "user-cmd"),
+];
 
 /// An experiment file; `O` is [`RunArgs`] for the first reading (which checks every key and value
 /// and reports the line) and [`Mapping`] for the second (which keeps only what the file sets).
@@ -207,6 +212,8 @@ pub fn parse(text: &str, origin: &str, given: &Mapping) -> Result<Experiment, In
             }
             let args: RunArgs = serde_yaml_ng::from_value(Value::Mapping(merged))
                 .map_err(|e| bad(format!("arm {name}: {e}")))?;
+            args.check_update_flags()
+                .map_err(|e| bad(format!("arm {name}: {}", e.0)))?;
             let config = args.config();
             config
                 .validate()

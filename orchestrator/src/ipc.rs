@@ -680,9 +680,13 @@ impl Children {
             learner::Margin::RelativeToPresented(r) => {
                 cmd.args(["--epsilon-relative".to_string(), r.to_string()])
             }
+            learner::Margin::Loss(a) => cmd.args(["--margin-loss".to_string(), a.to_string()]),
         };
         if let Some(c) = config.slack.penalty() {
             cmd.args(["--slack".to_string(), c.to_string()]);
+        }
+        if config.slack.confidence() == learner::Confidence::Adaptive {
+            cmd.args(["--confidence", "adaptive"]);
         }
         let learner = Peer::start("learner", cmd, &run, LEARNER, timeout)?;
 

@@ -153,7 +153,7 @@ impl LearnerPort for LocalLearner {
         let c = Correction::new(
             presented.clone(),
             corrected.clone(),
-            self.margin.for_cost(presented_cost),
+            self.margin.of(presented, corrected, presented_cost),
         );
         let r = self.update.push(&c);
         if r.is_ok() {
@@ -168,7 +168,7 @@ impl LearnerPort for LocalLearner {
     ) -> Result<std::result::Result<LearnedWeights, String>> {
         let rows: Vec<Correction> = pairs
             .iter()
-            .map(|(p, q, cost)| Correction::new(p.clone(), q.clone(), self.margin.for_cost(*cost)))
+            .map(|(p, q, cost)| Correction::new(p.clone(), q.clone(), self.margin.of(p, q, *cost)))
             .collect();
         let r = self.update.reset(&rows);
         if r.is_ok() {

@@ -84,7 +84,7 @@ fn plan_and_update_over_ipc_equal_in_process() {
             .push(&Correction::new(
                 p.features.clone(),
                 q.features.clone(),
-                eps.resolve(&p.features, &prior.0, &prior.1),
+                eps.resolve(&p.features, &q.features, &prior.0, &prior.1),
             ))
             .unwrap();
         let diff = remote

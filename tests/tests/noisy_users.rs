@@ -126,6 +126,14 @@ fn bad_noise_and_slack_flags_exit_2_naming_the_flag() {
         (&["--user", "mistaken", "--p=-0.1"][..], "--p"),
         (&["--beta", "5"][..], "--beta"),
         (&["--user", "boltzmann", "--p", "0.5"][..], "--p"),
+        (&["--margin-loss", "0"][..], "--margin-loss"),
+        (&["--margin-loss=-0.5"][..], "--margin-loss"),
+        (
+            &["--margin-loss", "0.2", "--epsilon", "3"][..],
+            "--margin-loss",
+        ),
+        (&["--confidence", "adaptive"][..], "--confidence adaptive"),
+        (&["--confidence", "adaptive", "--slack", "0"][..], "--slack"),
     ] {
         let out = Command::new(&orchestrator)
             .args([
@@ -167,11 +175,54 @@ fn bad_noise_and_slack_flags_exit_2_naming_the_flag() {
         assert!(stderr.contains(flag), "user_sim {args:?}: {stderr}");
     }
     let learner = find_binary("learner").expect("learner binary");
-    let out = Command::new(&learner)
-        .args(["--run-id", "noisyflags", "--slack", "0"])
-        .output()
-        .expect("run learner");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "learner --slack 0: {stderr}");
-    assert!(stderr.contains("--slack"), "{stderr}");
+    for (args, flag) in [
+        (&["--slack", "0"][..], "--slack"),
+        (&["--margin-loss", "0"][..], "--margin-loss"),
+        (&["--confidence", "adaptive"][..], "--confidence adaptive"),
+    ] {
+        let out = Command::new(&learner)
+            .args(["--run-id", "noisyflags"])
+            .args(args)
+            .output()
+            .expect("run learner");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "learner {args:?}: {stderr}");
+        assert!(stderr.contains(flag), "learner {args:?}: {stderr}");
+    }
+}
+
+#[test]
+fn margin_loss_and_adaptive_confidence_over_ipc_match_the_in_process_trial() {
+    // `--margin-loss` and `--confidence adaptive` reach the learner process: the trial over
+    // iceoryx2 ends where the in-process one does, and both differ from the default trial
+    let noise = NoiseParams { beta: 5.0, p: 0.5 };
+    let base = config(UserKind::Mistaken, noise, learner::Slack::Adaptive(1.0), 44);
+    let config = TrialConfig {
+        margin: learner::Margin::Loss(0.2),
+        ..base.clone()
+    };
+    let world = World::load(&config).expect("world");
+    let mut ipc = start_state(&world, &config, &key(), None, false).expect("state");
+    run_over_ipc(&world, &mut ipc, &key(), None).expect("trial over IPC");
+    let mut local = start_state(&world, &config, &key(), None, false).expect("state");
+    run_in_process(&world, &mut local, &key(), None).expect("trial in process");
+    assert_eq!(ipc.answers, local.answers);
+    let diff = |a: &orchestrator::TrialState, b: &orchestrator::TrialState| {
+        a.w.iter()
+            .zip(&b.w)
+            .chain(a.u.iter().zip(&b.u))
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+    };
+    assert!(diff(&ipc, &local) <= 1e-12, "{:.2e}", diff(&ipc, &local));
+    for other in [
+        base.clone(),
+        TrialConfig {
+            slack: learner::Slack::Penalty(1.0),
+            ..config.clone()
+        },
+    ] {
+        let mut s = start_state(&world, &other, &key(), None, false).expect("state");
+        run_in_process(&world, &mut s, &key(), None).expect("trial");
+        assert!(diff(&s, &local) > 1e-6, "the option changed nothing");
+    }
 }

@@ -18,7 +18,11 @@ pub fn qp_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
             learner::Correction::new(
                 p.presented_features.clone(),
                 p.corrected_features.clone(),
-                config.margin.for_cost(p.presented_cost),
+                config.margin.of(
+                    &p.presented_features,
+                    &p.corrected_features,
+                    p.presented_cost,
+                ),
             )
         })
         .collect();

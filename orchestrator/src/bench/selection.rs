@@ -26,7 +26,11 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
         sampler.push(&learner::Correction::new(
             p.presented_features.clone(),
             p.corrected_features.clone(),
-            config.margin.for_cost(p.presented_cost),
+            config.margin.of(
+                &p.presented_features,
+                &p.corrected_features,
+                p.presented_cost,
+            ),
         ));
     }
     let reps = if quick { 2 } else { 5 };

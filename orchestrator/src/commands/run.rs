@@ -50,8 +50,13 @@ pub struct RunArgs {
     #[arg(long, default_value_t = learner::DEFAULT_EPSILON, conflicts_with = "epsilon_relative")]
     pub epsilon: f64,
     /// Margin as a share of the presented path's cost instead: ε_k = r · C(P^k, w^k, u^k).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "margin_loss")]
     pub epsilon_relative: Option<f64>,
+    /// Margin that grows with how much the correction changes the path (Ratliff et al.'s
+    /// loss-augmented margin): ε_k = A · max(1, cells only one of P^k, Q^k crosses), in cost
+    /// units per cell.
+    #[arg(long, value_name = "A", conflicts_with = "epsilon")]
+    pub margin_loss: Option<f64>,
     /// The weight update: `dual` (exact dual active set), `clarabel` (interior point) or
     /// `naive` (eq. 13).
     #[arg(long, value_enum, default_value_t = learner::Method::default())]
@@ -70,6 +75,11 @@ pub struct RunArgs {
     /// it, the paper's hard rows, with which contradicting corrections make the QP infeasible).
     #[arg(long, value_name = "C")]
     pub slack: Option<f64>,
+    /// How far each correction is trusted with `--slack C`: `fixed` (every slack costs C) or
+    /// `adaptive` (a penalty C_k ≤ C per correction, learned from how consistent it is with
+    /// the others: an iteratively reweighted hinge).
+    #[arg(long, value_enum, default_value_t = learner::Confidence::default())]
+    pub confidence: learner::Confidence,
     /// The web user's port (`--user web`; 0: any free port).
     #[arg(long, default_value_t = web_user::DEFAULT_PORT)]
     pub port: u16,
@@ -167,9 +177,10 @@ impl RunArgs {
             test: self.test,
             constraints: self.constraints,
             lambda: self.lambda,
-            margin: match self.epsilon_relative {
-                Some(r) => learner::Margin::RelativeToPresented(r),
-                None => learner::Margin::Absolute(self.epsilon),
+            margin: match (self.margin_loss, self.epsilon_relative) {
+                (Some(a), _) => learner::Margin::Loss(a),
+                (None, Some(r)) => learner::Margin::RelativeToPresented(r),
+                (None, None) => learner::Margin::Absolute(self.epsilon),
             },
             method: self.method,
             user: match (&self.user_cmd, self.user) {
@@ -190,15 +201,22 @@ impl RunArgs {
                 beta: self.beta.unwrap_or(user_sim::DEFAULT_BETA),
                 p: self.p.unwrap_or(user_sim::DEFAULT_MISTAKE_P),
             },
-            slack: self
-                .slack
-                .map_or(learner::Slack::Hard, learner::Slack::Penalty),
+            // `check_update_flags` refuses --confidence adaptive without --slack
+            slack: learner::Slack::from_flags(self.slack, self.confidence)
+                .unwrap_or(learner::Slack::Hard),
             select: self.select,
             query_pool: self.query_pool,
             samples: self.samples,
             primitives: self.primitives.clone(),
             angular_speed: self.angular_speed,
         }
+    }
+
+    /// `--confidence adaptive` needs `--slack C` (exit 2 otherwise).
+    pub fn check_update_flags(&self) -> Result<(), InputError> {
+        learner::Slack::from_flags(self.slack, self.confidence)
+            .map(|_| ())
+            .map_err(|e| InputError(e.to_string()))
     }
 
     /// Flags that only one user kind reads must come with that kind (exit 2 otherwise).
@@ -247,6 +265,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
         }
         None => {
             args.check_user_flags()?;
+            args.check_update_flags()?;
             let config = args.config();
             config.validate()?;
             let root = match &args.out {
