@@ -11,15 +11,14 @@
 //! resumed trial answers as the uninterrupted one.
 
 use planner::{Lattice, Task, VertexId};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 
 use crate::error::UserError;
 use crate::noise::check_beta;
 use crate::oracle::Oracle;
 use crate::partial::window_corrections;
 use crate::preferences::HiddenPreferences;
-use crate::user::{draw_between, Answer, User};
+use crate::user::{Answer, Draws, User};
 
 /// Uniform-user draws among the Boltzmann user's candidates.
 pub const UNIFORM_CANDIDATES: usize = 8;
@@ -31,9 +30,7 @@ pub const PARTIAL_CANDIDATES: usize = 3;
 pub struct BoltzmannUser {
     oracle: Oracle,
     beta: f64,
-    rng: ChaCha8Rng,
-    w_bar: Vec<f64>,
-    u_bar: Vec<f64>,
+    random: Draws,
 }
 
 impl BoltzmannUser {
@@ -49,15 +46,13 @@ impl BoltzmannUser {
         Ok(Self {
             oracle: Oracle::new(lattice, hidden)?,
             beta,
-            rng: ChaCha8Rng::seed_from_u64(seed),
-            w_bar: Vec::new(),
-            u_bar: Vec::new(),
+            random: Draws::new(seed),
         })
     }
 
     /// Restart the random choices from `seed` (see [`crate::UniformUser::reseed`]).
     pub fn reseed(&mut self, seed: u64) {
-        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.random.reseed(seed);
     }
 }
 
@@ -95,21 +90,10 @@ impl User for BoltzmannUser {
         let mut paths: Vec<Vec<VertexId>> = vec![presented.to_vec(), best.path.clone()];
         let mut costs = vec![c_p, best.cost];
         for _ in 0..UNIFORM_CANDIDATES {
-            let Self {
-                oracle,
-                rng,
-                w_bar,
-                u_bar,
-                ..
-            } = self;
-            draw_between(rng, w, oracle.hidden.w(), w_bar);
-            draw_between(rng, u, oracle.hidden.u(), u_bar);
-            let q = oracle
-                .planner
-                .plan_checked(w_bar, u_bar, task.start, task.goal, true)?;
-            if !paths.contains(&q.vertices) {
-                costs.push(oracle.hidden.cost(&q.features));
-                paths.push(q.vertices);
+            let (q, c_q) = self.random.uniform_path(&mut self.oracle, task, w, u)?;
+            if !paths.contains(&q) {
+                costs.push(c_q);
+                paths.push(q);
             }
         }
         for q in window_corrections(&mut self.oracle, presented, PARTIAL_CANDIDATES)? {
@@ -119,7 +103,7 @@ impl User for BoltzmannUser {
                 paths.push(q.path);
             }
         }
-        let r: f64 = self.rng.random();
+        let r: f64 = self.random.rng.random();
         let pick = boltzmann_pick(&costs, self.beta, best.cost, r);
         Ok(if pick == 0 {
             Answer::Accept

@@ -9,14 +9,13 @@
 //! by the session, so a resumed trial answers as the uninterrupted one.
 
 use planner::{Lattice, Task, VertexId};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 
 use crate::error::UserError;
 use crate::noise::check_p;
 use crate::oracle::Oracle;
 use crate::preferences::HiddenPreferences;
-use crate::user::{Answer, User};
+use crate::user::{optimal_answer, Answer, Draws, User};
 
 /// Mixed into the trial seed to draw the second person's areas.
 pub const OTHER_PERSON_SEED: u64 = 0x0711_E250_2D00_0001;
@@ -27,7 +26,7 @@ pub struct MistakenUser {
     own: Oracle,
     other: Oracle,
     p: f64,
-    rng: ChaCha8Rng,
+    random: Draws,
     mistakes: u64,
 }
 
@@ -46,14 +45,14 @@ impl MistakenUser {
             own: Oracle::new(lattice.clone(), hidden)?,
             other: Oracle::new(lattice, other)?,
             p,
-            rng: ChaCha8Rng::seed_from_u64(seed),
+            random: Draws::new(seed),
             mistakes: 0,
         })
     }
 
     /// Restart the random choices from `seed` (see [`crate::UniformUser::reseed`]).
     pub fn reseed(&mut self, seed: u64) {
-        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.random.reseed(seed);
     }
 
     /// Answers given as the other person so far.
@@ -71,18 +70,14 @@ impl User for MistakenUser {
         u: &[f64],
     ) -> Result<Answer, UserError> {
         // validate the request against the user's own view first, whoever answers
-        let own = self.own.assess(task, presented, w, u)?;
-        let r: f64 = self.rng.random();
-        let answer = if r < self.p {
+        let own = optimal_answer(&mut self.own, task, presented, w, u)?;
+        let r: f64 = self.random.rng.random();
+        if r < self.p {
             self.mistakes += 1;
-            self.other.assess(task, presented, w, u)?
+            optimal_answer(&mut self.other, task, presented, w, u)
         } else {
-            own
-        };
-        Ok(match answer {
-            None => Answer::Accept,
-            Some((_, best)) => Answer::Correction(best.path),
-        })
+            Ok(own)
+        }
     }
 
     fn name(&self) -> &str {

@@ -71,14 +71,73 @@ impl User for OptimalUser {
         w: &[f64],
         u: &[f64],
     ) -> Result<Answer, UserError> {
-        Ok(match self.oracle.assess(task, presented, w, u)? {
-            None => Answer::Accept,
-            Some((_, best)) => Answer::Correction(best.path),
-        })
+        optimal_answer(&mut self.oracle, task, presented, w, u)
     }
 
     fn name(&self) -> &str {
         "optimal"
+    }
+}
+
+/// The optimal user's answer under `oracle`'s preferences: accept an optimal `P`, else `P*`
+/// (also the mistaken user's answer, as either person).
+pub(crate) fn optimal_answer(
+    oracle: &mut Oracle,
+    task: Task,
+    presented: &[VertexId],
+    w: &[f64],
+    u: &[f64],
+) -> Result<Answer, UserError> {
+    Ok(match oracle.assess(task, presented, w, u)? {
+        None => Answer::Accept,
+        Some((_, best)) => Answer::Correction(best.path),
+    })
+}
+
+/// The random choices of a user that draws: a ChaCha8 generator the session reseeds before
+/// every correction from the trial seed and the iteration (so a resumed run answers as the
+/// uninterrupted one would), and the scratch weights of its draws.
+#[derive(Debug, Clone)]
+pub(crate) struct Draws {
+    /// The generator.
+    pub rng: ChaCha8Rng,
+    w_bar: Vec<f64>,
+    u_bar: Vec<f64>,
+}
+
+impl Draws {
+    /// Choices from `seed`.
+    pub fn new(seed: u64) -> Self {
+        Self {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            w_bar: Vec::new(),
+            u_bar: Vec::new(),
+        }
+    }
+
+    /// Restart the choices from `seed`.
+    pub fn reseed(&mut self, seed: u64) {
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+    }
+
+    /// The uniform user's draw: the shortest path for `task` under weights `(w̄, ū)` uniform in
+    /// the box between the planner's `(w, u)` and `oracle`'s hidden ones, with its cost under
+    /// the hidden weights.
+    pub fn uniform_path(
+        &mut self,
+        oracle: &mut Oracle,
+        task: Task,
+        w: &[f64],
+        u: &[f64],
+    ) -> Result<(Vec<VertexId>, f64), UserError> {
+        draw_between(&mut self.rng, w, oracle.hidden.w(), &mut self.w_bar);
+        draw_between(&mut self.rng, u, oracle.hidden.u(), &mut self.u_bar);
+        // Both ends are checked (w, w* ≥ 0; u, u* finite), so the box is too.
+        let q =
+            oracle
+                .planner
+                .plan_checked(&self.w_bar, &self.u_bar, task.start, task.goal, true)?;
+        Ok((q.vertices, oracle.hidden.cost(&q.features)))
     }
 }
 
@@ -87,11 +146,9 @@ impl User for OptimalUser {
 #[derive(Debug, Clone)]
 pub struct UniformUser {
     oracle: Oracle,
-    rng: ChaCha8Rng,
+    random: Draws,
     draws: u64,
     fallbacks: u64,
-    w_bar: Vec<f64>,
-    u_bar: Vec<f64>,
 }
 
 impl UniformUser {
@@ -100,11 +157,9 @@ impl UniformUser {
     pub fn new(lattice: Lattice, hidden: HiddenPreferences, seed: u64) -> Result<Self, UserError> {
         Ok(Self {
             oracle: Oracle::new(lattice, hidden)?,
-            rng: ChaCha8Rng::seed_from_u64(seed),
+            random: Draws::new(seed),
             draws: 0,
             fallbacks: 0,
-            w_bar: Vec::new(),
-            u_bar: Vec::new(),
         })
     }
 
@@ -112,7 +167,7 @@ impl UniformUser {
     /// correction from the trial seed and the iteration, so a resumed run answers as the
     /// uninterrupted one would.
     pub fn reseed(&mut self, seed: u64) {
-        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.random.reseed(seed);
     }
 
     /// Weight draws `(w̄, ū)` made so far (one shortest-path search each).
@@ -128,7 +183,7 @@ impl UniformUser {
 }
 
 /// `x + r (y − x)` per component, `r` uniform in [0, 1): uniform in the box between `x` and `y`.
-pub(crate) fn draw_between<R: Rng>(rng: &mut R, x: &[f64], y: &[f64], out: &mut Vec<f64>) {
+fn draw_between<R: Rng>(rng: &mut R, x: &[f64], y: &[f64], out: &mut Vec<f64>) {
     out.clear();
     out.extend(
         x.iter()
@@ -153,21 +208,9 @@ impl User for UniformUser {
         let bound = c_p - OPTIMALITY_TOLERANCE * best.cost;
         for _ in 0..MAX_DRAWS {
             self.draws += 1;
-            let Self {
-                oracle,
-                rng,
-                w_bar,
-                u_bar,
-                ..
-            } = self;
-            draw_between(rng, w, oracle.hidden.w(), w_bar);
-            draw_between(rng, u, oracle.hidden.u(), u_bar);
-            // Both ends are checked (w, w* ≥ 0; u, u* finite), so the box is too.
-            let q = oracle
-                .planner
-                .plan_checked(w_bar, u_bar, task.start, task.goal, true)?;
-            if q.vertices != presented && oracle.hidden.cost(&q.features) < bound {
-                return Ok(Answer::Correction(q.vertices));
+            let (q, c_q) = self.random.uniform_path(&mut self.oracle, task, w, u)?;
+            if q != presented && c_q < bound {
+                return Ok(Answer::Correction(q));
             }
         }
         self.fallbacks += 1;
