@@ -1,6 +1,7 @@
 # Experiment 4 (issue 19, not the paper's): users who are not perfect × the paper's hard update
 # and the soft one (a slack per correction, penalty C = 1), in exp2's setting (λ = 0.5, 10
-# training tasks, the dual solver), and a sweep of C for the mistaken user with p = 0.2.
+# training tasks, the dual solver), a sweep of C for the mistaken user with p = 0.2, and the
+# adaptive per-correction confidence (`--slack C --confidence adaptive`).
 # `orchestrator experiment --preset exp4` runs this file. The `paper` column holds the final
 # medians (train / test) of our independent Python reference where it has them.
 name: exp4
@@ -56,3 +57,17 @@ arms:
   - name: mist0.2_C10
     options: { user: mistaken, p: 0.2, slack: 10 }
     paper: { text: "ref as hard" }
+  # The adaptive per-correction confidence: a penalty C_k <= C per correction, learned from
+  # how consistent it is with the others (`--confidence adaptive`).
+  - name: optimal_adaptive_C1
+    options: { user: optimal, slack: 1, confidence: adaptive }
+  - name: partial_adaptive_C1
+    options: { user: partial, slack: 1, confidence: adaptive }
+  - name: boltz5_adaptive_C1
+    options: { user: boltzmann, beta: 5, slack: 1, confidence: adaptive }
+  - name: mist0.1_adaptive_C1
+    options: { user: mistaken, p: 0.1, slack: 1, confidence: adaptive }
+  - name: mist0.2_adaptive_C1
+    options: { user: mistaken, p: 0.2, slack: 1, confidence: adaptive }
+  - name: mist0.2_adaptive_C3
+    options: { user: mistaken, p: 0.2, slack: 3, confidence: adaptive }

@@ -6,8 +6,8 @@
 //! An arm's options are [`RunArgs`] read by their flag names, so every option `run` has (today's
 //! and any added later) can be set in a file. A trial's configuration is built in layers, each
 //! later one winning: `run`'s defaults, the file's `options`, the flags given on the command
-//! line, the arm's `options`, the arm's sweep point. Within one layer `epsilon` and
-//! `epsilon-relative` (and `user` and `user-cmd`) exclude each other; a later layer's one
+//! line, the arm's `options`, the arm's sweep point. Within one layer `epsilon`,
+//! `epsilon-relative` and `margin-loss` (and `user` and `user-cmd`) exclude each other; a later layer's one
 //! replaces an earlier layer's other. Paths in a file (a map, `preferences`) are relative to the
 //! working directory, as on the command line.
 
