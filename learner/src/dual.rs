@@ -809,22 +809,44 @@ impl WeightUpdate for DualActiveSet {
         }
     }
 
+    /// Replays the rows one push at a time, in their order: the very operations of the run that
+    /// learned them, so a resumed trial's weights (and the later updates, which start from this
+    /// state) are those of the uninterrupted run to the last bit. (Adding every row at once and
+    /// solving from scratch reaches the same optimum by other roundings.)
     fn reset(&mut self, rows: &[Correction]) -> Result<Update, LearnError> {
         let start = Instant::now();
-        let rows = crate::problem::rows_of(&self.shape, rows)?;
-        let mut st = State::fresh(&self.shape);
-        let kinds: Vec<Kind> = (0..rows.len()).map(Kind::Row).collect();
-        st.rows = rows;
-        st.add_work(&self.factor, &mut self.scratch, &kinds, &self.shape)?;
-        let mut up = st.solve(
-            &self.factor,
-            &mut self.scratch,
-            &self.shape,
-            self.lambda,
-            self.slack,
-        )?;
+        crate::problem::rows_of(&self.shape, rows)?;
+        let before = std::mem::replace(&mut self.st, State::fresh(&self.shape));
+        let mut last = None;
+        for c in rows {
+            match self.push(c) {
+                Ok(up) => last = Some(up),
+                Err(e) => {
+                    self.st = before;
+                    return Err(e);
+                }
+            }
+        }
+        let mut up = match last {
+            Some(up) => up,
+            None => {
+                let st = &mut self.st;
+                match st.solve(
+                    &self.factor,
+                    &mut self.scratch,
+                    &self.shape,
+                    self.lambda,
+                    self.slack,
+                ) {
+                    Ok(up) => up,
+                    Err(e) => {
+                        self.st = before;
+                        return Err(e);
+                    }
+                }
+            }
+        };
         up.solve_time = start.elapsed();
-        self.st = st;
         Ok(up)
     }
 

@@ -266,8 +266,8 @@ fn a_killed_child_stops_the_run_with_exit_3_and_resume_finishes_it_exactly() {
         );
         // the resumed run keeps --save-weights every (from its saved configuration) and writes
         // the uninterrupted run's weight files: the same files, the same numbers to 1e-12 (the
-        // resumed learner re-solves its saved corrections from scratch, which can move the
-        // last bits of a weight; the errors and answers above are the same)
+        // resumed learner replays its saved corrections in order, which gives the very bits;
+        // tests/tests/resume_exact.rs checks that exactly)
         let weights = |d: &Path| -> Vec<(String, String)> {
             let w = d.join("weights/run-run-0");
             let mut files: Vec<(String, String)> = ["", "iterations"]

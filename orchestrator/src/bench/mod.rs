@@ -39,19 +39,44 @@ pub struct Options {
     pub peer_script: PathBuf,
     /// Python with the `lfc_user` package for the Python-user rows.
     pub user_python: PathBuf,
+    /// The primitive set of the set rows (`--primitives`); without it the Nav2 `diff` file in
+    /// `../shared/primitives` beside `maps`. The paper's set has the other rows.
+    pub primitives: Option<planner::PrimitiveChoice>,
+    /// `--angular-speed` of that set's turns in place.
+    pub angular_speed: f64,
+    /// Only the rows of that set (`--set-rows-only`).
+    pub set_rows_only: bool,
 }
 
 /// Run every benchmark, print the table and write `bench.json`.
 pub fn run(opts: &Options) -> Result<()> {
+    let set = primitive_rows::bench_set(opts.primitives.as_ref(), opts.angular_speed, &opts.maps)?;
+    if opts.set_rows_only {
+        let Some(set) = &set else {
+            return Err(crate::exit::input(
+                "--set-rows-only: no primitive set to measure (give --primitives)",
+            ));
+        };
+        let mut rows = primitive_rows::primitive_rows(opts.quick, set)?;
+        rows.extend(scaling::set_scaling_rows(opts.quick, &opts.maps, set)?);
+        return write_table(opts, &rows);
+    }
     let trial = LearnedTrial::run().context("running the default trial the rows measure on")?;
     let mut rows = planner_rows::planner_rows(opts.quick, &trial)?;
-    rows.extend(primitive_rows::primitive_rows(opts.quick, &opts.maps)?);
+    if let Some(set) = &set {
+        rows.extend(primitive_rows::primitive_rows(opts.quick, set)?);
+    }
     rows.extend(qp::qp_rows(opts.quick, &trial)?);
     rows.extend(selection::selection_rows(opts.quick, &trial)?);
     rows.extend(snap::snap_rows(opts.quick, &trial)?);
     rows.extend(ipc::ipc_rows(opts.quick)?);
     rows.extend(transport::transport_rows(opts.quick)?);
-    rows.extend(scaling::scaling_rows(opts.quick, &opts.out, &opts.maps)?);
+    rows.extend(scaling::scaling_rows(
+        opts.quick,
+        &opts.out,
+        &opts.maps,
+        set.as_ref(),
+    )?);
     rows.extend(peer::peer_rows(opts, &trial)?);
     rows.extend(python_user::python_user_rows(opts)?);
     if !opts.quick {
@@ -93,11 +118,16 @@ pub fn run(opts: &Options) -> Result<()> {
                 .against("target < 1 s", 1000.0),
         );
     }
-    print_table(&rows)?;
+    write_table(opts, &rows)
+}
+
+/// Print the table and write it as `bench.json` in `--out`.
+fn write_table(opts: &Options, rows: &[Row]) -> Result<()> {
+    print_table(rows)?;
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("creating {}", opts.out.display()))?;
     let path = opts.out.join("bench.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&rows)?)
+    std::fs::write(&path, serde_json::to_string_pretty(rows)?)
         .with_context(|| format!("writing {}", path.display()))?;
     crate::outln!("\nwrote {}", path.display())?;
     Ok(())

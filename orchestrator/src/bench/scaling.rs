@@ -7,6 +7,7 @@ use planner::{draw_tasks, CostMap, Lattice, Planner, PrimitiveSet};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use super::primitive_rows::BenchSet;
 use super::{proc_status_bytes, random_weights, Row};
 
 /// The real map the scaling rows are measured on (Moving AI, 256², in `--maps`).
@@ -15,8 +16,14 @@ use crate::stats::fit_exponent;
 
 /// Scaling rows: lattice build, one long A* query and a 20-step `dual` sequence on square maps
 /// of growing size, with resident memory; the fitted growth exponent of each; and the log-log
-/// plot `bench_scaling.png`.
-pub fn scaling_rows(quick: bool, out: &Path, maps: &Path) -> Result<Vec<Row>> {
+/// plot `bench_scaling.png`; then, with `set` (`bench --primitives`), the same rows with that
+/// primitive set, named by it (the plot keeps the paper's set).
+pub fn scaling_rows(
+    quick: bool,
+    out: &Path,
+    maps: &Path,
+    set: Option<&BenchSet>,
+) -> Result<Vec<Row>> {
     let berlin = maps.join(BERLIN);
     if !berlin.is_file() {
         crate::outln!(
@@ -25,10 +32,51 @@ pub fn scaling_rows(quick: bool, out: &Path, maps: &Path) -> Result<Vec<Row>> {
         )?;
         return Ok(Vec::new());
     }
-    let sides: &[usize] = if quick {
-        &[64, 128, 256]
+    let (mut rows, series) = scaling_series(&sides_of(quick), maps, None)?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    if let Err(e) = crate::figures::scaling_plot(&out.join("bench_scaling.png"), &series) {
+        tracing::warn!("bench_scaling.png not drawn: {e:#}");
+    }
+    if let Some(set) = set {
+        rows.extend(scaling_series(&sides_of(quick), maps, Some(set))?.0);
+    }
+    Ok(rows)
+}
+
+/// The scaling rows with `set` alone (`bench --set-rows-only`).
+pub fn set_scaling_rows(quick: bool, maps: &Path, set: &BenchSet) -> Result<Vec<Row>> {
+    if !maps.join(BERLIN).is_file() {
+        crate::outln!(
+            "scaling rows skipped: {} is missing",
+            maps.join(BERLIN).display()
+        )?;
+        return Ok(Vec::new());
+    }
+    Ok(scaling_series(&sides_of(quick), maps, Some(set))?.0)
+}
+
+/// The map sides of the scaling rows (1000 is measured as 1024², four times 256).
+fn sides_of(quick: bool) -> Vec<usize> {
+    if quick {
+        vec![64, 128, 256]
     } else {
-        &[64, 128, 256, 512, 1000]
+        vec![64, 128, 256, 512, 1000]
+    }
+}
+
+/// A measured series of the scaling rows.
+type Series = Vec<(&'static str, Vec<(f64, f64)>)>;
+
+/// The scaling rows of one primitive set (`None`: the paper's, with the rows' old names), each
+/// side in its own process, and the fitted exponents; with the points for the plot.
+fn scaling_series(
+    sides: &[usize],
+    maps: &Path,
+    set: Option<&BenchSet>,
+) -> Result<(Vec<Row>, Series)> {
+    let prefix = match set {
+        None => "scaling".to_string(),
+        Some(s) => format!("scaling with {}", s.label),
     };
     let mut rows = Vec::new();
     let mut series: Vec<(&str, Vec<(f64, f64)>)> = vec![
@@ -47,6 +95,7 @@ pub fn scaling_rows(quick: bool, out: &Path, maps: &Path) -> Result<Vec<Row>> {
                 "--maps",
             ])
             .arg(maps)
+            .args(set.map(BenchSet::args).unwrap_or_default())
             .output()
             .context("running a scaling case")?;
         if !output.status.success() {
@@ -68,19 +117,19 @@ pub fn scaling_rows(quick: bool, out: &Path, maps: &Path) -> Result<Vec<Row>> {
         );
         let ms = |k: &str| Duration::from_secs_f64(num(k) / 1e3);
         rows.push(Row::timing(
-            format!("scaling: lattice build, {tag}"),
+            format!("{prefix}: lattice build, {tag}"),
             &[ms("build_ms")],
         ));
         rows.push(Row::timing(
-            format!("scaling: one A* query, {tag}"),
+            format!("{prefix}: one A* query, {tag}"),
             &[ms("query_ms")],
         ));
         rows.push(Row::timing(
-            format!("scaling: 20-step dual QP, synthetic rows, {tag}"),
+            format!("{prefix}: 20-step dual QP, synthetic rows, {tag}"),
             &[ms("qp_ms")],
         ));
         rows.push(Row::quantity(
-            format!("scaling: peak resident memory of the case, {tag}"),
+            format!("{prefix}: peak resident memory of the case, {tag}"),
             num("peak_mib"),
             "MiB",
         ));
@@ -90,22 +139,17 @@ pub fn scaling_rows(quick: bool, out: &Path, maps: &Path) -> Result<Vec<Row>> {
     }
     for (name, pts) in &series {
         rows.push(Row::quantity(
-            format!("scaling: fitted growth exponent of {name} (time ∝ cells^k)"),
+            format!("{prefix}: fitted growth exponent of {name} (time ∝ cells^k)"),
             fit_exponent(pts),
             "",
         ));
     }
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    if let Err(e) = crate::figures::scaling_plot(&out.join("bench_scaling.png"), &series) {
-        tracing::warn!("bench_scaling.png not drawn: {e:#}");
-    }
-    Ok(rows)
+    Ok((rows, series))
 }
 
 /// One size of the scaling benchmark, measured in this process: build, one A* query, a 20-step
 /// `dual` sequence, and the process's peak resident memory, as JSON on stdout.
-pub fn scaling_case(side: usize, maps: &Path) -> Result<()> {
-    let set = PrimitiveSet::paper();
+pub fn scaling_case(side: usize, maps: &Path, set: &PrimitiveSet) -> Result<()> {
     let mut rng = ChaCha8Rng::seed_from_u64(9 + side as u64);
     // The real Berlin street map, downsampled or upsampled to the side.
     let path = maps.join(BERLIN).display().to_string();
@@ -118,7 +162,7 @@ pub fn scaling_case(side: usize, maps: &Path) -> Result<()> {
     let source = "Berlin_1_256";
     let cells = map.cells();
     let t = Instant::now();
-    let lattice = Lattice::build(&map, &set);
+    let lattice = Lattice::build(&map, set);
     let build = t.elapsed();
     let mut planner = Planner::new(lattice);
     let tasks = draw_tasks(&mut planner, &mut rng, 1, &[]).context("drawing a task")?;
@@ -131,7 +175,8 @@ pub fn scaling_case(side: usize, maps: &Path) -> Result<()> {
         height: map.height(),
         primitives: set.len(),
     };
-    let qp_rows = super::workload::synthetic_rows(map.width(), map.height(), 20, &mut rng);
+    let qp_rows =
+        super::workload::synthetic_rows(map.width(), map.height(), 20, set.len(), &mut rng);
     let t = Instant::now();
     let mut up = learner::new_update(learner::Method::Dual, shape, 0.5)?;
     for r in &qp_rows {

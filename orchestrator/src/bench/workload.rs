@@ -40,10 +40,13 @@ pub fn random_weights(rng: &mut ChaCha8Rng, cells: usize, prims: usize) -> (Vec<
 /// along a row two cells away and back (the shape of real corrections, without planning them).
 /// Presented paths lie on rows `4k`, corrections on rows `4k + 1` and `4k + 2`, so a hidden
 /// weight vector that penalises the former satisfies every row: the sequence is feasible.
+/// `classes` is the length of `u` (7 for the paper's set); the corrections' two turns are
+/// motions 1 and 4 (the last class where there are fewer).
 pub(super) fn synthetic_rows(
     w: usize,
     h: usize,
     n: usize,
+    classes: usize,
     rng: &mut ChaCha8Rng,
 ) -> Vec<learner::Correction> {
     let len = (w / 3).max(2);
@@ -59,11 +62,11 @@ pub(super) fn synthetic_rows(
             let mut q = cells((y + 2).min(h - 1));
             q.push((((y + 1).min(h - 1) * w + x0) as u32, 1.0));
             let q = planner::merge_cells(q);
-            let mut motion_p = vec![0.0; 7];
+            let mut motion_p = vec![0.0; classes];
             motion_p[0] = len as f64;
             let mut motion_q = motion_p.clone();
-            motion_q[1] = 1.57;
-            motion_q[4] = 1.57;
+            motion_q[1.min(classes - 1)] += 1.57;
+            motion_q[4.min(classes - 1)] += 1.57;
             learner::Correction::new(
                 planner::PathFeatures {
                     env: cells(y),

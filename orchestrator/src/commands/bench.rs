@@ -28,6 +28,19 @@ pub struct BenchArgs {
     /// are skipped with a message.
     #[arg(long, default_value = "python/.venv/bin/python")]
     pub user_python: PathBuf,
+    /// The primitive set of the rows that measure one against the targets (lattice
+    /// build, 10-task query and one trial over IPC on campus) and of a second series of the
+    /// scaling rows: `paper`, a Nav2 `.json` or an SBPL `.mprim` file [default: the Nav2 `diff`
+    /// file `nav2_diff_r0.5_res0.05.json` in `../primitives` beside `--maps`; without it those
+    /// rows are skipped with a message]. Every other row uses the paper's set.
+    #[arg(long, value_name = "paper|FILE.json|FILE.mprim")]
+    pub primitives: Option<planner::PrimitiveChoice>,
+    /// Angular speed ω of that set's turns in place, rad/s.
+    #[arg(long, value_name = "RAD/S", default_value_t = planner::DEFAULT_ANGULAR_SPEED)]
+    pub angular_speed: f64,
+    /// Only the rows of that primitive set (on campus and its scaling series), not the table.
+    #[arg(long)]
+    pub set_rows_only: bool,
     /// Internal: measure one size of the scaling benchmark in this process and print it as JSON
     /// (the parent runs each size in its own process, so each peak memory is its own).
     #[arg(long, hide = true)]
@@ -43,7 +56,14 @@ pub struct BenchArgs {
 /// Run the benchmarks (or one of the internal child modes).
 pub fn run(args: &BenchArgs) -> Result<()> {
     if let Some(side) = args.scaling_case {
-        return crate::bench::scaling_case(side, &args.maps);
+        // the paper's set unless a set is given (the parent gives the set series' one)
+        let set = args
+            .primitives
+            .clone()
+            .unwrap_or_default()
+            .load(args.angular_speed)
+            .map_err(crate::exit::input)?;
+        return crate::bench::scaling_case(side, &args.maps, &set);
     }
     if let Some(run) = &args.iox_server {
         let run = lfc_shared::RunId::new(run).map_err(crate::exit::input)?;
@@ -59,5 +79,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         peer_python: args.peer_python.clone(),
         peer_script: args.peer_script.clone(),
         user_python: args.user_python.clone(),
+        primitives: args.primitives.clone(),
+        angular_speed: args.angular_speed,
+        set_rows_only: args.set_rows_only,
     })
 }
