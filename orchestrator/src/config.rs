@@ -92,8 +92,10 @@ impl UserSpec {
 /// then has no limit).
 pub const DEFAULT_TIMEOUT_S: f64 = 30.0;
 
-/// The primitive-set flags of `map`, `plan`, `run`, `experiment` and `bench`.
-#[derive(Debug, Clone, PartialEq, clap::Args)]
+/// The primitive-set flags of `map`, `plan`, `run` and `experiment` (and, for `run`, keys of an
+/// experiment file's options, by the flags' names).
+#[derive(Debug, Clone, PartialEq, clap::Args, Serialize, Deserialize)]
+#[serde(default, rename_all = "kebab-case")]
 pub struct PrimitiveArgs {
     /// The lattice's motions: `paper` (the paper's seven at four headings), a Nav2 Smac lattice
     /// `.json` file or an SBPL `.mprim` file (any heading count; one file cell is one cost
@@ -107,6 +109,16 @@ pub struct PrimitiveArgs {
     /// Angular speed ω of turns in place, rad/s: their travel time is `|Δθ| / ω`.
     #[arg(long, value_name = "RAD/S", default_value_t = planner::DEFAULT_ANGULAR_SPEED)]
     pub angular_speed: f64,
+}
+
+impl Default for PrimitiveArgs {
+    /// The flags' defaults: the paper's set, ω = 1 rad/s.
+    fn default() -> Self {
+        Self {
+            primitives: planner::PrimitiveChoice::Paper,
+            angular_speed: planner::DEFAULT_ANGULAR_SPEED,
+        }
+    }
 }
 
 impl PrimitiveArgs {

@@ -497,6 +497,38 @@ mod tests {
         assert_eq!(tasks, [(2, 6, 3), (9, 6, 3)]);
     }
 
+    #[test]
+    fn the_primitive_flags_are_options_and_unknown_keys_beside_them_are_refused() {
+        let text = "name: x\noptions: {primitives: set.mprim, angular-speed: 2}\narms:\n  - {name: a}\n  - {name: b, options: {primitives: paper}}\n";
+        let exp = parse(text, "t.yaml", &Mapping::new()).expect("parses");
+        let sets: Vec<(String, f64)> = exp
+            .arms
+            .iter()
+            .map(|a| (a.config.primitives.to_string(), a.config.angular_speed))
+            .collect();
+        assert_eq!(sets, [("set.mprim".into(), 2.0), ("paper".into(), 2.0)]);
+        // serialised, the flattened flags are keys like the others (what `given_options` layers)
+        let args = RunArgs::default();
+        let g = given_options(&args, &["angular_speed".into()]);
+        assert_eq!(g.len(), 1, "{g:?}");
+        for text in [
+            "name: x\noptions: {primitive: paper}\narms: [{name: a}]\n",
+            "name: x\narms: [{name: a, options: {angular_speed: 2}}]\n",
+        ] {
+            let e = error(text);
+            assert!(
+                e.contains("unknown field")
+                    && e.contains("expected one of")
+                    && e.contains("`primitives`")
+                    && e.contains("`angular-speed`")
+                    && e.contains("`map`"),
+                "{e}"
+            );
+        }
+        let e = error("name: x\narms: [{name: a, options: {angular-speed: fast}}]\n");
+        assert!(e.contains("angular-speed") || e.contains("f64"), "{e}");
+    }
+
     fn error(text: &str) -> String {
         parse(text, "bad.yaml", &Mapping::new())
             .map(|_| ())

@@ -22,6 +22,7 @@ mod shard;
 mod slurm;
 mod stats;
 mod status;
+mod strict_keys;
 mod trial;
 mod web;
 mod weights;

@@ -6,12 +6,13 @@ use anyhow::Result;
 use serde_json::json;
 
 use crate::config::{
-    SaveWeights, Selection, TrialConfig, UserSpec, DEFAULT_SAMPLES, DEFAULT_SAVE_WEIGHTS,
-    DEFAULT_TIMEOUT_S,
+    PrimitiveArgs, SaveWeights, Selection, TrialConfig, UserSpec, DEFAULT_SAMPLES,
+    DEFAULT_SAVE_WEIGHTS, DEFAULT_TIMEOUT_S,
 };
 use crate::exit::InputError;
 use crate::results::{fresh_out_dir, load_state_file, OutDir, TrialKey, DEFAULT_OUT_PARENT};
 use crate::runner::{run_in_process, run_over_ipc, start_state, World};
+use crate::strict_keys::{KnownKeys, NoOtherKeys};
 use crate::trial::TrialState;
 use crate::web::{UserChoice, WebUserSpec};
 use crate::weights::{finish_trial, Comparison};
@@ -22,7 +23,7 @@ use crate::weights::{finish_trial, Comparison};
 /// is refused naming the keys there are. Where a run's folder is (`out`, `overwrite`, `resume`)
 /// and how it runs (`in-process`) are not a trial's options and are given on the command line.
 #[derive(Debug, Clone, clap::Args, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+#[serde(default, rename_all = "kebab-case")]
 pub struct RunArgs {
     /// `campus`, a Moving AI `.map` file or a ROS map_server `.yaml` file.
     #[arg(long, default_value = "campus")]
@@ -130,18 +131,17 @@ pub struct RunArgs {
     #[arg(long)]
     #[serde(skip)]
     pub in_process: bool,
-    /// The lattice's motions: `paper` (the paper's seven at four headings), a Nav2 Smac lattice
-    /// `.json` file or an SBPL `.mprim` file (recorded in the configuration; `--resume` uses
-    /// the saved one), as `PrimitiveArgs` gives the other commands.
-    #[arg(
-        long,
-        value_name = "paper|FILE.json|FILE.mprim",
-        default_value = "paper"
-    )]
-    pub primitives: planner::PrimitiveChoice,
-    /// Angular speed ω of turns in place, rad/s: their travel time is `|Δθ| / ω`.
-    #[arg(long, value_name = "RAD/S", default_value_t = planner::DEFAULT_ANGULAR_SPEED)]
-    pub angular_speed: f64,
+    /// The lattice's motions, `--primitives` and `--angular-speed` (recorded in the
+    /// configuration; `--resume` uses the saved ones), read by their flag names like the
+    /// other options.
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub primitives: PrimitiveArgs,
+    /// Refuses a key that is no option of `run`, naming the ones there are (what
+    /// `deny_unknown_fields` would do, which serde does not combine with a flattened field).
+    #[arg(skip)]
+    #[serde(flatten)]
+    pub other_keys: NoOtherKeys<RunArgs>,
 }
 
 impl Default for RunArgs {
@@ -153,6 +153,21 @@ impl Default for RunArgs {
             .try_get_matches_from(["run"])
             .and_then(|m| RunArgs::from_arg_matches(&m))
             .expect("every flag of `run` has a default")
+    }
+}
+
+impl KnownKeys for RunArgs {
+    /// The keys an experiment file's options take: those `RunArgs` writes.
+    fn known_keys() -> &'static [&'static str] {
+        static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
+        KEYS.get_or_init(|| match serde_yaml_ng::to_value(RunArgs::default()) {
+            Ok(serde_yaml_ng::Value::Mapping(m)) => m
+                .keys()
+                .filter_map(|k| k.as_str())
+                .map(|k| &*Box::leak(k.to_owned().into_boxed_str()))
+                .collect(),
+            _ => Vec::new(),
+        })
     }
 }
 
@@ -196,8 +211,8 @@ impl RunArgs {
             select: self.select,
             query_pool: self.query_pool,
             samples: self.samples,
-            primitives: self.primitives.clone(),
-            angular_speed: self.angular_speed,
+            primitives: self.primitives.primitives.clone(),
+            angular_speed: self.primitives.angular_speed,
         }
     }
 
