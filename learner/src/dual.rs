@@ -715,10 +715,10 @@ impl DualActiveSet {
     /// The solution of the QP with its centre moved from `d = 0` to `d₀ = (d0w, d0u)`:
     /// `min ½ (d − d₀)ᵀH(d − d₀)` under the same rows and bounds, i.e. eq. (12) with the linear
     /// term `−(Hd₀)ᵀd` added (one perturb-and-MAP sample, `crate::sample`). Reuses the rows'
-    /// half-solves and their block of `M`; the learner's own state is left as it is. Returns
-    /// the weights `(w, u)`.
+    /// half-solves and their block of `M`; the learner's own state is left as it is (so it takes
+    /// `&self`, and many centres can be solved at once). Returns the weights `(w, u)`.
     pub(crate) fn solve_centred(
-        &mut self,
+        &self,
         d0w: Vec<f64>,
         d0u: Vec<f64>,
     ) -> Result<(Vec<f64>, Vec<f64>), LearnError> {
@@ -746,13 +746,9 @@ impl DualActiveSet {
             st.mu.push(0.0);
         }
         st.centre = Some(Centre { w: d0w, u: d0u });
-        let up = st.solve(
-            &self.factor,
-            &mut self.scratch,
-            &self.shape,
-            self.lambda,
-            None,
-        )?;
+        // scratch of its own, so that samples are solved in parallel
+        let mut scratch = vec![0.0; self.shape.cells()];
+        let up = st.solve(&self.factor, &mut scratch, &self.shape, self.lambda, None)?;
         Ok((up.w, up.u))
     }
 

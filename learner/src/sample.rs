@@ -17,6 +17,7 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 
 use crate::dual::DualActiveSet;
 use crate::{Correction, LearnError, QpShape, WeightUpdate};
@@ -149,16 +150,32 @@ impl Sampler {
             cells = (0..n).collect();
         }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        // The draws in order from the one rng, then the solves in parallel (each is a function
+        // of its draw alone): the same samples as one after the other.
+        let draws: Vec<(Vec<f64>, Vec<f64>)> = (0..count)
+            .map(|_| {
+                let xi: Vec<f64> = (0..n).map(|_| scale * normal(&mut rng)).collect();
+                let d0u: Vec<f64> = (0..m)
+                    .map(|_| scale * normal(&mut rng) / std::f64::consts::SQRT_2)
+                    .collect();
+                (xi, d0u)
+            })
+            .collect();
+        let dual: &DualActiveSet = dual;
+        let solved: Vec<Result<_, LearnError>> = draws
+            .into_par_iter()
+            .map(|(xi, d0u)| {
+                let d0w = dual.gaussian_w(xi)?;
+                let prior: Vec<f64> = d0w.iter().map(|d| 1.0 + d).collect();
+                Ok((prior, dual.solve_centred(d0w, d0u)))
+            })
+            .collect();
         let (mut w, mut u, mut prior) = (Vec::new(), Vec::new(), Vec::new());
         let (mut drawn, mut failed) = (0, 0);
-        for _ in 0..count {
-            let xi: Vec<f64> = (0..n).map(|_| scale * normal(&mut rng)).collect();
-            let d0u: Vec<f64> = (0..m)
-                .map(|_| scale * normal(&mut rng) / std::f64::consts::SQRT_2)
-                .collect();
-            let d0w = dual.gaussian_w(xi)?;
-            prior.extend(d0w.iter().map(|d| 1.0 + d));
-            match dual.solve_centred(d0w, d0u) {
+        for one in solved {
+            let (p, result) = one?;
+            prior.extend(p);
+            match result {
                 Ok((ws, us)) => {
                     w.extend(ws);
                     u.extend(us);
@@ -235,6 +252,12 @@ mod tests {
         );
         // Seeded: the same seed gives the same samples, another seed others.
         assert_eq!(s.sample(40, 7, 1.0).unwrap(), set);
+        // solved in parallel, drawn in order: the first 5 of 40 are the 5 of a request of 5
+        let five = s.sample(5, 7, 1.0).unwrap();
+        assert_eq!(
+            (&five.w[..], &five.u[..]),
+            (&set.w[..5 * n], &set.u[..5 * m])
+        );
         assert_ne!(s.sample(40, 8, 1.0).unwrap().w, set.w);
     }
 

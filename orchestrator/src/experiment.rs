@@ -161,6 +161,14 @@ pub struct ArmSummary {
     /// score (`None`: no answer was judged).
     #[serde(default)]
     pub assumption1_broken_share: Option<f64>,
+    /// Share of trials whose learned motion weights put every left turn above every right turn
+    /// (hidden: 4 against 1.5; `None`: no hidden truth known).
+    #[serde(default)]
+    pub left_above_right_share: Option<f64>,
+    /// This arm's final errors against random selection on the same seeds
+    /// (`crate::paired`; `None` for a random arm or where no such arm ran).
+    #[serde(default)]
+    pub paired_vs_random: Option<crate::paired::PairedDifference>,
 }
 
 /// Summarise the finished trials of one arm.
@@ -219,6 +227,8 @@ pub fn summarise(experiment: &str, arm: &Arm, trials: &[FinishedTrial]) -> ArmSu
             let broken: usize = trials.iter().map(|t| t.answers_broken).sum();
             (judged > 0).then(|| broken as f64 / judged as f64)
         },
+        left_above_right_share: crate::weights::left_above_right_share(&comparisons),
+        paired_vs_random: None,
         trial_weights: trials
             .iter()
             .map(|t| TrialWeights {

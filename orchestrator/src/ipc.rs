@@ -660,7 +660,13 @@ impl Children {
     ) -> Result<Self> {
         let report = cleanup_dead_nodes(&run, Duration::from_secs(1));
         tracing::debug!("dead-node cleanup before start: {report:?}");
-        lfc_shared::check_room(cells).map_err(ProcessError)?;
+        let selection = if config.select.needs_samples() {
+            let candidates = config.query_pool.unwrap_or(0).max(config.train);
+            lfc_shared::selection_needs(cells, primitives, config.samples, candidates)
+        } else {
+            0
+        };
+        lfc_shared::check_room_with(cells, selection).map_err(ProcessError)?;
         let timeout = Duration::from_secs_f64(config.timeout_s);
         let base = base_args(&run, config);
 

@@ -13,6 +13,7 @@ mod ipc;
 mod local;
 mod merge;
 mod output;
+mod paired;
 mod plan;
 mod ports;
 mod results;

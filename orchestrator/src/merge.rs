@@ -263,13 +263,14 @@ pub fn merge(dirs: &[PathBuf], out_dir: &Path, overwrite: bool) -> Result<(OutDi
     let walls = shard_walls(&inputs, &experiments);
     let mut summaries = Vec::new();
     for (exp, arms) in experiments.iter().zip(&records) {
-        summaries.push(
-            exp.arms
-                .iter()
-                .zip(arms)
-                .map(|(arm, trials)| summarise(&exp.name, arm, trials))
-                .collect::<Vec<_>>(),
-        );
+        let mut these: Vec<ArmSummary> = exp
+            .arms
+            .iter()
+            .zip(arms)
+            .map(|(arm, trials)| summarise(&exp.name, arm, trials))
+            .collect();
+        crate::paired::annotate(exp, arms, &mut these);
+        summaries.push(these);
     }
     let all: Vec<&ArmSummary> = summaries.iter().flatten().collect();
     out.write_json(

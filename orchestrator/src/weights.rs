@@ -102,6 +102,10 @@ pub struct Comparison {
     /// Whether the learned motion weights order the primitives as the hidden ones do: every
     /// left turn above every right turn above straight ([`motion_order_right`]).
     pub motion_order_right: Option<bool>,
+    /// Whether the learned motion weights put every left turn above every right turn (hidden:
+    /// 4 against 1.5; [`left_above_right`]).
+    #[serde(default)]
+    pub left_above_right: Option<bool>,
 }
 
 /// Pearson's correlation of `x` and `y` (of equal length); `None` for fewer than two pairs or
@@ -149,6 +153,36 @@ pub fn motion_order_right(primitives: &PrimitiveSet, u: &[f64]) -> Option<bool> 
     Some(min(&left) > max(&right) + ORDER_MARGIN && min(&right) > max(&straight) + ORDER_MARGIN)
 }
 
+/// Whether every left turn's weight is above every right turn's by more than `ORDER_MARGIN`;
+/// `None` when the set lacks left or right turns.
+pub fn left_above_right(primitives: &PrimitiveSet, u: &[f64]) -> Option<bool> {
+    let class = |t: Turn| -> Vec<f64> {
+        primitives
+            .iter()
+            .zip(u)
+            .filter(|(p, _)| p.turn() == t)
+            .map(|(_, &w)| w)
+            .collect()
+    };
+    let (left, right) = (class(Turn::Left), class(Turn::Right));
+    if left.is_empty() || right.is_empty() {
+        return None;
+    }
+    let min_left = left.iter().copied().fold(f64::INFINITY, f64::min);
+    let max_right = right.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    Some(min_left > max_right + ORDER_MARGIN)
+}
+
+/// Share of the comparisons whose learned left turns outweigh the right ones (of those where
+/// it is known).
+pub fn left_above_right_share(comparisons: &[Comparison]) -> Option<f64> {
+    let known: Vec<bool> = comparisons
+        .iter()
+        .filter_map(|c| c.left_above_right)
+        .collect();
+    (!known.is_empty()).then(|| known.iter().filter(|&&b| b).count() as f64 / known.len() as f64)
+}
+
 /// Per cell, the total length of every presented path and every correction the trial learned
 /// from inside it (cell sides).
 pub fn path_lengths(state: &TrialState, cells: usize) -> Vec<f64> {
@@ -188,6 +222,7 @@ pub fn compare(
         cell_weight_correlation: pearson(&learned, &truth),
         cells_compared: learned.len(),
         motion_order_right: motion_order_right(primitives, &state.u),
+        left_above_right: left_above_right(primitives, &state.u),
     }
 }
 
@@ -345,6 +380,7 @@ mod tests {
             cell_weight_correlation: r,
             cells_compared: 0,
             motion_order_right: o,
+            left_above_right: o,
         };
         let all = [
             c(Some(0.2), Some(true)),
@@ -353,6 +389,7 @@ mod tests {
             c(Some(0.4), Some(true)),
         ];
         let (share, median) = arm_figures(&all);
+        assert_eq!(left_above_right_share(&all), Some(2.0 / 3.0));
         assert!((share.unwrap() - 2.0 / 3.0).abs() < 1e-12);
         assert!((median.unwrap() - 0.4).abs() < 1e-12);
         assert_eq!(arm_figures(&[c(None, None)]), (None, None));

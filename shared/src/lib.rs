@@ -40,7 +40,7 @@ pub use rpc::{
     prepare_service, wait_ready, Client, Handler, PreparedService, Reply, Response, RpcError,
     Server, ServiceError, StopReason, EVENT_DATA, EVENT_DEAD, EVENT_DROPPED, EVENT_ID_MAX,
 };
-pub use shm::{check_room, explain_signal, report_own_sigbus};
+pub use shm::{check_room, check_room_with, explain_signal, report_own_sigbus, selection_needs};
 pub use supervise::{
     cleanup_dead_nodes, describe_status, parent_watch, ChildProcess, CleanupReport, ParentWatch,
     SuperviseError, PARENT_PID_ENV,

@@ -19,6 +19,21 @@ pub fn trial_needs(cells: usize) -> u64 {
     256 * 1024 + 64 * cells as u64
 }
 
+/// Bytes the active selection adds to a trial's need (`--select disagreement|max-regret`):
+/// `samples` weight vectors of `cells + prims` weights travel twice, out of the learner in
+/// `SAMPLE`'s response and into the planner in `PLAN_BATCH`'s request, and `samples ×
+/// candidates` paths come back (each bounded by `4 √cells` vertices); slices grow by powers of
+/// two. 0 without samples.
+pub fn selection_needs(cells: usize, prims: usize, samples: usize, candidates: usize) -> u64 {
+    if samples == 0 {
+        return 0;
+    }
+    let weights = 8 * (samples * (cells + prims)) as u64;
+    let path = 12 + 16 * (cells as f64).sqrt().ceil() as u64;
+    let paths = (samples * candidates) as u64 * path;
+    2 * weights.next_power_of_two() + paths.next_power_of_two()
+}
+
 /// Bytes free in `/dev/shm` for this process, or `None` where it cannot be read.
 pub fn free_bytes() -> Option<u64> {
     // SAFETY: statfs(2) writes into a zeroed struct of the right type; the path is a valid C
@@ -47,7 +62,13 @@ fn mib_text(bytes: u64) -> String {
 /// `Err` with `full_message` and what the trial needs when `/dev/shm` has less free than a
 /// trial on `cells` cells needs; `Ok` when there is room or the space cannot be read.
 pub fn check_room(cells: usize) -> Result<(), String> {
-    let need = trial_needs(cells);
+    check_room_with(cells, 0)
+}
+
+/// [`check_room`] for a trial that needs `extra` bytes more (its active selection's messages,
+/// [`selection_needs`]).
+pub fn check_room_with(cells: usize, extra: u64) -> Result<(), String> {
+    let need = trial_needs(cells) + extra;
     match free_bytes() {
         Some(free) if free < need => Err(format!(
             "{}; a trial on this map needs about {} MiB: free some, or give the container a larger /dev/shm",
@@ -144,6 +165,10 @@ extern "C" fn on_sigbus(_signal: libc::c_int) {
 mod tests {
     use super::*;
 
+    /// The peak of one campus trial with `--select max-regret --query-pool 40 --samples 32`
+    /// (the `du` of its run's files, polled every 0.1 s: 2,572 KiB).
+    const MEASURED_SELECTION_PEAK: u64 = 2572 * 1024;
+
     #[test]
     fn the_message_names_the_free_space_in_mib() {
         assert_eq!(
@@ -157,6 +182,11 @@ mod tests {
         assert!(
             trial_needs(65_536) > 2780 * 1024,
             "Berlin peak measured 2.7 MiB"
+        );
+        assert_eq!(selection_needs(2752, 7, 0, 40), 0);
+        assert!(
+            trial_needs(2752) + selection_needs(2752, 7, 32, 40) > MEASURED_SELECTION_PEAK,
+            "campus peak with 32 samples and a pool of 40"
         );
     }
 

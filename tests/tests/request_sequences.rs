@@ -4,6 +4,11 @@
 //! sequence is answered exactly as when it is sent alone to a fresh server, and the server
 //! answers every request (a panic shows up as "the server dropped the request").
 //!
+//! The active selection's requests are in it too: the planner's PLAN_BATCH is a valid request
+//! like PLAN; the learner's SAMPLE, whose answer depends on the corrections held, is sent
+//! damaged inside the sequences and, after every sequence, valid behind a RESET: the samples
+//! must be those a fresh learner draws after the same RESET.
+//!
 //! Found as: a PLAN with the wrong number of cell weights, then HELLO, made the planner panic.
 
 use std::cell::RefCell;
@@ -244,6 +249,8 @@ fn kinds() -> impl Strategy<Value = u32> {
         Just(RequestKind::RESET),
         Just(RequestKind::CORRECT),
         Just(RequestKind::SCORE),
+        Just(RequestKind::PLAN_BATCH),
+        Just(RequestKind::SAMPLE),
         Just(999u32),
         any::<u32>(),
     ]
@@ -274,19 +281,29 @@ fn steps(valid: usize) -> impl Strategy<Value = Vec<Step>> {
 }
 
 /// Runs random sequences against one server: each valid request must get the answer it gets
-/// alone from a fresh server; nothing may go unanswered. `only_damaged`, if given, is a request
-/// that changes the server's state when valid (the learner's UPDATE): it is only ever sent
-/// damaged, up to five times before each sequence, and must leave nothing behind.
+/// alone from a fresh server; nothing may go unanswered. `only_damaged` are requests whose
+/// valid answer depends on the server's state (the learner's UPDATE changes it, its SAMPLE
+/// reads it): they are only ever sent damaged, up to five times before each sequence, and must
+/// leave nothing behind. `after` is sent in order after every sequence and must be answered as
+/// a fresh server answers it.
 fn check_sequences(
     start: &dyn Fn() -> Served,
     valid: &[Request],
-    only_damaged: Option<&Request>,
+    only_damaged: &[Request],
+    after: &[Request],
     cases: u32,
 ) {
     let alone: Vec<Answer> = valid.iter().map(|r| start().send(r)).collect();
+    let after_alone: Vec<Answer> = {
+        let mut fresh = start();
+        after.iter().map(|r| fresh.send(r)).collect()
+    };
     assert!(
-        alone.iter().all(|a| matches!(a, Answer::Ok { .. })),
-        "every valid request is answered: {alone:?}"
+        alone
+            .iter()
+            .chain(&after_alone)
+            .all(|a| matches!(a, Answer::Ok { .. })),
+        "every valid request is answered: {alone:?} {after_alone:?}"
     );
     let served = RefCell::new(start());
     let mut runner = TestRunner::new(Config {
@@ -294,7 +311,10 @@ fn check_sequences(
         failure_persistence: None,
         ..Config::default()
     });
-    let strategy = (steps(valid.len()), prop::collection::vec(damages(), 0..6));
+    let strategy = (
+        steps(valid.len()),
+        prop::collection::vec((any::<usize>(), damages()), 0..6),
+    );
     let result = runner.run(&strategy, |(seq, before)| {
         let mut s = served.borrow_mut();
         let send_damaged = |s: &mut Served, r: &Request, d: Damage| {
@@ -303,9 +323,9 @@ fn check_sequences(
                 let _ = s.send(&bad);
             }
         };
-        if let Some(r) = only_damaged {
-            for d in before {
-                send_damaged(&mut s, r, d);
+        if !only_damaged.is_empty() {
+            for (i, d) in before {
+                send_damaged(&mut s, &only_damaged[i % only_damaged.len()], d);
             }
         }
         for step in seq {
@@ -317,6 +337,10 @@ fn check_sequences(
                 }
                 Step::Damaged(i, d) => send_damaged(&mut s, &valid[i], d),
             }
+        }
+        for (i, r) in after.iter().enumerate() {
+            let got = s.send(r);
+            prop_assert_eq!(&got, &after_alone[i], "request {} after the sequence", i);
         }
         // and HELLO after whatever came last
         s.hello();
@@ -394,6 +418,25 @@ fn planner_answers_valid_requests_alike_whatever_came_before() {
                 (messages::features::PATH, Data::U32(path)),
             ],
         },
+        // two weight vectors, two tasks
+        Request {
+            kind: RequestKind::PLAN_BATCH,
+            scalars: [0.0; 4],
+            sections: vec![
+                (
+                    messages::plan_batch::W,
+                    Data::F64([vec![1.0; n], ramp(n)].concat()),
+                ),
+                (
+                    messages::plan_batch::U,
+                    Data::F64([vec![1.0; m], vec![1.0, 4.0, 4.0, 4.0, 1.5, 1.5, 1.5]].concat()),
+                ),
+                (
+                    messages::plan_batch::TASKS,
+                    Data::U32(vec![START, GOAL, START, GOAL2]),
+                ),
+            ],
+        },
     ];
     let start = || {
         Served::start(
@@ -403,7 +446,7 @@ fn planner_answers_valid_requests_alike_whatever_came_before() {
             false,
         )
     };
-    check_sequences(&start, &valid, None, cases());
+    check_sequences(&start, &valid, &[], &[], cases());
 }
 
 /// Pairs of features with a correction the hidden `(w, u)` prefers (a feasible set of rows).
@@ -490,7 +533,22 @@ fn learner_answers_valid_requests_alike_whatever_came_before() {
         )
     };
     let update = update_request(&all[0].0, &all[0].1, all[0].2);
-    check_sequences(&start, &valid, Some(&update), cases());
+    let sample = |seed: u64| Request {
+        kind: RequestKind::SAMPLE,
+        scalars: [4.0, 1.0, 0.0, 0.0],
+        sections: vec![(
+            messages::sample::SEED,
+            Data::U32(vec![seed as u32, (seed >> 32) as u32]),
+        )],
+    };
+    // after a sequence: the samples of every row, then those of the first row only
+    let after = [
+        reset_request(&all, m),
+        sample(9),
+        reset_request(&all[..1], m),
+        sample(1 << 40),
+    ];
+    check_sequences(&start, &valid, &[update, sample(9)], &after, cases());
 }
 
 fn user_requests(planner: &mut Planner, n: usize, m: usize) -> Vec<Request> {
@@ -554,7 +612,7 @@ fn user_sim_answers_valid_requests_alike_whatever_came_before() {
             false,
         )
     };
-    check_sequences(&start, &valid, None, cases());
+    check_sequences(&start, &valid, &[], &[], cases());
 }
 
 #[test]
@@ -608,5 +666,5 @@ fn python_user_answers_valid_requests_alike_whatever_came_before() {
         )
     };
     // Python's answers are slower: fewer sequences.
-    check_sequences(&start, &valid, None, cases().div_ceil(3));
+    check_sequences(&start, &valid, &[], &[], cases().div_ceil(3));
 }

@@ -9,8 +9,12 @@ use rand_chacha::ChaCha8Rng;
 use super::{random_weights, Row};
 use crate::stats::median_iqr;
 
+/// Weight vectors of the batched-plan row (the active selection's default sample count).
+const BATCH_VECTORS: usize = 32;
+
 /// The IPC rows: a plan request for 10 tasks with the default map's weight vector (2,759 f64)
-/// and ten paths back, over iceoryx2 to the planner process and in this process; and a whole
+/// and ten paths back, over iceoryx2 to the planner process and in this process; one batched
+/// plan request of the 10 tasks under 32 weight vectors against 32 plan requests; and a whole
 /// default trial both ways.
 pub fn ipc_rows(quick: bool) -> Result<Vec<Row>> {
     use crate::ports::PlannerPort;
@@ -45,6 +49,44 @@ pub fn ipc_rows(quick: bool) -> Result<Vec<Row>> {
         std::hint::black_box(local.plan(&w, &u, &tasks)?);
         inproc.push(t.elapsed());
     }
+    // the active selection's batched request against the same plans one PLAN per vector
+    let vectors: Vec<(Vec<f64>, Vec<f64>)> = (0..BATCH_VECTORS)
+        .map(|_| random_weights(&mut rng, cells, prims))
+        .collect();
+    let weights: Vec<(&[f64], &[f64])> = vectors
+        .iter()
+        .map(|(w, u)| (w.as_slice(), u.as_slice()))
+        .collect();
+    children.planner.plan_batch(&weights, &tasks)?;
+    let batch_reps = if quick { 3 } else { 10 };
+    let (mut batched, mut singly) = (Vec::new(), Vec::new());
+    for _ in 0..batch_reps {
+        let t = Instant::now();
+        let b = std::hint::black_box(children.planner.plan_batch(&weights, &tasks)?);
+        batched.push(t.elapsed());
+        let t = Instant::now();
+        for (v, (w, u)) in weights.iter().enumerate() {
+            let one = children.planner.plan(w, u, &tasks)?;
+            if one.iter().zip(&b[v]).any(|(a, p)| a.vertices != p.vertices) {
+                anyhow::bail!("a batched plan differs from the same plan requested alone");
+            }
+        }
+        singly.push(t.elapsed());
+    }
+    let one_by_one = Row::timing(
+        format!("{BATCH_VECTORS} plan requests of 10 tasks, one weight vector each, over iceoryx2"),
+        &singly,
+    );
+    rows.push(
+        Row::timing(
+            format!(
+                "batched plan request, 10 tasks × {BATCH_VECTORS} weight vectors, over iceoryx2"
+            ),
+            &batched,
+        )
+        .against("one request per vector", one_by_one.value),
+    );
+    rows.push(one_by_one);
     children.shutdown()?;
     drop(children);
     let us = |d: &[Duration]| -> Vec<f64> { d.iter().map(|x| x.as_secs_f64() * 1e6).collect() };

@@ -67,6 +67,55 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
             Ok(t.elapsed())
         })
         .collect::<Result<_>>()?;
+    // Where the batched plans' time goes: pricing the edges of every vector, and how many of
+    // the (sample, task) pairs keep the current path optimal (the only pairs a search that
+    // stops once it proves the current path optimal could cut short).
+    let lattice = &world.lattice;
+    let pricing: Vec<Duration> = (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            let mut costs = vec![0.0; lattice.num_edges()];
+            for (w, u) in &weights {
+                for v in 0..lattice.num_vertices() as planner::VertexId {
+                    for (e, _, l) in lattice.out_edges(v) {
+                        costs[e] = lattice.edge_cost(v, l, w, u);
+                    }
+                }
+            }
+            std::hint::black_box(costs);
+            t.elapsed()
+        })
+        .collect();
+    let current = single.plan_many(&state.w, &state.u, &pool)?;
+    let plans = batch.plan(&weights, &pool)?;
+    let (mut same, mut pairs, mut expanded) = (0usize, 0usize, 0usize);
+    for vector in &plans {
+        for (p, c) in vector.iter().zip(&current) {
+            if let (Ok(p), Ok(c)) = (p, c) {
+                pairs += 1;
+                expanded += p.expanded;
+                same += usize::from(p.vertices == c.vertices);
+            }
+        }
+    }
+    let pairs = pairs.max(1);
+    let pricing_row = Row::timing(
+        format!("selection: edge costs of {SAMPLES} vectors (part of the batched plans, 1 thread)"),
+        &pricing,
+    );
+    let agree_row = Row::quantity(
+        "selection: sample-task pairs whose optimal path is the current one",
+        100.0 * same as f64 / pairs as f64,
+        "%",
+    );
+    let expanded_row = Row::quantity(
+        format!(
+            "selection: vertices expanded per search (of {})",
+            lattice.num_vertices()
+        ),
+        expanded as f64 / pairs as f64,
+        "",
+    );
     let sample_row = Row::timing(
         format!(
             "selection: {SAMPLES} weight samples of a real trial's {} corrections (perturb-and-MAP)",
@@ -92,5 +141,13 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
         "ms",
     )
     .against("target", TARGET_MS);
-    Ok(vec![sample_row, batch_row, loose, overhead])
+    Ok(vec![
+        sample_row,
+        batch_row,
+        loose,
+        pricing_row,
+        agree_row,
+        expanded_row,
+        overhead,
+    ])
 }

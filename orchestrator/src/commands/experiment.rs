@@ -150,13 +150,14 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
         let t = Instant::now();
         let trials = run_experiment(exp, &out, &opts)?;
         let wall = t.elapsed().as_secs_f64();
-        let summaries: Vec<ArmSummary> = exp
+        let mut summaries: Vec<ArmSummary> = exp
             .arms
             .iter()
             .zip(&trials)
             .filter(|(_, s)| !s.is_empty())
             .map(|(arm, s)| summarise(&exp.name, arm, s))
             .collect();
+        crate::paired::annotate(exp, &trials, &mut summaries);
         walls.push(json!({"experiment": exp.name, "wall_s": wall}));
         all.extend(summaries.iter().cloned());
         // Saved before it is printed: a reader that goes away ends the printing, not the results.
@@ -224,6 +225,49 @@ pub fn print_table(
     crate::outln!(
         "L>R>S u: share of trials whose learned motion weights put every left turn above every right turn above straight (hidden: 4, 1.5, 1); median r: median Pearson correlation of learned and hidden cell weights over the cells the trial's paths and corrections touched"
     )?;
+    if arms.iter().any(|a| a.paired_vs_random.is_some()) {
+        crate::outln!(
+            "{:<26} {:<16} {:>6} {:>12} {:>12} {:>14} {:>7}",
+            "arm",
+            "against",
+            "pairs",
+            "Δ train",
+            "Δ test",
+            "test better",
+            "L>R u"
+        )?;
+        for a in arms {
+            let Some(d) = &a.paired_vs_random else {
+                continue;
+            };
+            crate::outln!(
+                "{:<26} {:<16} {:>6} {:>+12.4} {:>+12.4} {:>8}/{:<5} {:>7}",
+                a.arm,
+                d.reference,
+                d.pairs,
+                d.train_median,
+                d.test_median,
+                d.test_better,
+                d.pairs,
+                share(a.left_above_right_share)
+            )?;
+        }
+        for a in arms.iter().filter(|a| a.paired_vs_random.is_none()) {
+            crate::outln!(
+                "{:<26} {:<16} {:>6} {:>12} {:>12} {:>14} {:>7}",
+                a.arm,
+                "(reference)",
+                a.trials,
+                "",
+                "",
+                "",
+                share(a.left_above_right_share)
+            )?;
+        }
+        crate::outln!(
+            "Δ: median over the same seeds of (this arm's final error − the reference's, random selection from the training tasks); test better: trials whose final test error is below the reference's; L>R u: share of trials whose learned left turns outweigh the right turns (hidden: 4 against 1.5)"
+        )?;
+    }
     let noisy = arms.iter().any(|a| {
         a.infeasible_share.is_some_and(|s| s > 0.0)
             || a.assumption1_broken_share.is_some_and(|s| s > 0.0)

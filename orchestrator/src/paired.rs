@@ -1,0 +1,134 @@
+//! Paired comparison of an experiment's selection rules with random selection on the same
+//! trial seeds (issue 20, `exp5`): each arm whose `--select` is not `random` against the arm
+//! that differs from it only by choosing at random from the training tasks (no pool, the
+//! paper's Algorithm 1 line 5).
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::{Selection, TrialConfig};
+use crate::experiment::{ArmSummary, Experiment, FinishedTrial};
+use crate::stats::median_iqr;
+
+/// An arm's final errors minus its reference arm's, trial by trial (same seeds).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PairedDifference {
+    /// The reference arm (random selection, no pool, otherwise the same options).
+    pub reference: String,
+    /// Trials present in both arms with a final error.
+    pub pairs: usize,
+    /// Median over those trials of (this arm's final training error − the reference's).
+    pub train_median: f64,
+    /// Median of the final test error differences.
+    pub test_median: f64,
+    /// Trials whose final test error is below the reference's.
+    pub test_better: usize,
+    /// Trials whose final test error is above the reference's.
+    pub test_worse: usize,
+}
+
+/// The configuration an arm's reference arm has: random selection over the training tasks.
+fn reference_config(c: &TrialConfig) -> TrialConfig {
+    TrialConfig {
+        select: Selection::Random,
+        query_pool: None,
+        samples: crate::config::DEFAULT_SAMPLES,
+        ..c.clone()
+    }
+}
+
+/// Final error of a trial, training or test.
+fn final_error(t: &FinishedTrial, train: bool) -> Option<f64> {
+    let e = if train {
+        &t.train_errors
+    } else {
+        &t.test_errors
+    };
+    e.last().copied().flatten()
+}
+
+/// This arm's trials against the reference's, paired by trial number.
+fn difference(reference: &str, arm: &[FinishedTrial], base: &[FinishedTrial]) -> PairedDifference {
+    let (mut train, mut test) = (Vec::new(), Vec::new());
+    for t in arm {
+        let Some(b) = base.iter().find(|b| b.trial == t.trial && b.seed == t.seed) else {
+            continue;
+        };
+        if let (Some(x), Some(y)) = (final_error(t, true), final_error(b, true)) {
+            train.push(x - y);
+        }
+        if let (Some(x), Some(y)) = (final_error(t, false), final_error(b, false)) {
+            test.push(x - y);
+        }
+    }
+    let median = |v: &[f64]| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            median_iqr(v).0
+        }
+    };
+    PairedDifference {
+        reference: reference.into(),
+        pairs: test.len(),
+        train_median: median(&train),
+        test_median: median(&test),
+        test_better: test.iter().filter(|&&d| d < 0.0).count(),
+        test_worse: test.iter().filter(|&&d| d > 0.0).count(),
+    }
+}
+
+/// Fill in `paired_vs_random` of every summary of `exp` whose arm selects other than at random
+/// from the training tasks and has a reference arm among `exp`'s (`trials[a]`: arm `a`'s
+/// finished trials). Experiments without such arms (the paper's) are left as they are.
+pub fn annotate(exp: &Experiment, trials: &[Vec<FinishedTrial>], summaries: &mut [ArmSummary]) {
+    for s in summaries.iter_mut() {
+        let Some(a) = exp.arms.iter().position(|arm| arm.name == s.arm) else {
+            continue;
+        };
+        let config = &exp.arms[a].config;
+        if config.select == Selection::Random && config.query_pool.unwrap_or(0) == 0 {
+            continue;
+        }
+        let want = reference_config(config);
+        let Some(r) = exp.arms.iter().position(|arm| {
+            arm.config.select == Selection::Random
+                && arm.config.query_pool.unwrap_or(0) == 0
+                && reference_config(&arm.config) == want
+        }) else {
+            continue;
+        };
+        let (Some(mine), Some(base)) = (trials.get(a), trials.get(r)) else {
+            continue;
+        };
+        s.paired_vs_random = Some(difference(&exp.arms[r].name, mine, base));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::weights::Comparison;
+
+    fn trial(trial: usize, train: f64, test: f64) -> FinishedTrial {
+        FinishedTrial {
+            trial,
+            seed: 100 + trial as u64,
+            train_errors: vec![Some(1.0), Some(train)],
+            test_errors: vec![Some(1.0), Some(test)],
+            comparison: Comparison::default(),
+            infeasible: false,
+            answers_judged: 0,
+            answers_broken: 0,
+        }
+    }
+
+    #[test]
+    fn differences_pair_trials_by_seed_and_count_the_better_ones() {
+        let base = [trial(0, 0.2, 0.3), trial(1, 0.2, 0.3), trial(2, 0.1, 0.1)];
+        let arm = [trial(0, 0.1, 0.1), trial(1, 0.2, 0.4), trial(2, 0.0, 0.0)];
+        let d = difference("random", &arm, &base);
+        assert_eq!((d.pairs, d.test_better, d.test_worse), (3, 2, 1));
+        assert!((d.test_median - -0.1).abs() < 1e-12, "{d:?}");
+        assert!((d.train_median - -0.1).abs() < 1e-12, "{d:?}");
+    }
+}
