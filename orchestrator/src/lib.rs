@@ -43,5 +43,5 @@ pub use select::SelectionState;
 pub use shard::Shard;
 pub use slurm::{on_path, read_jobs, shard_dir, Jobs as SlurmJobs};
 pub use trial::{AnswerKind, Event, TrialState};
-pub use web::{parse_user, UserChoice, WebUserSpec, ACTIONS_FILE};
+pub use web::{parse_user, UserChoice, WebUserSpec, ACTIONS_FILE, FINAL_WEIGHTS_FILE};
 pub use weights::{motion_order_right, pearson, MotionWeightsFile};

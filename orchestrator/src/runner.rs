@@ -139,7 +139,13 @@ pub fn run_over_ipc(
         drive(world, state, &mut ports, key, out)
     };
     match result {
-        Ok(()) => children.shutdown(),
+        Ok(()) => {
+            if let (crate::config::UserSpec::Web(_), Some(out)) = (&config.user, out) {
+                // before SHUTDOWN: the web user's summary shows w^K from it
+                crate::web::leave_final_weights(out, world.map.width(), &state.w)?;
+            }
+            children.shutdown()
+        }
         Err(e) => Err(e),
     }
 }

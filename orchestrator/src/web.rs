@@ -70,6 +70,10 @@ pub struct WebUserSpec {
     /// Seconds the person may take for one answer; `None`: no limit (a person takes minutes).
     #[serde(default)]
     pub timeout_s: Option<f64>,
+    /// Study mode (`--show-preferences`): the page shows the hidden preferences of the
+    /// simulated trial of this seed as the instruction, and the web user scores with them.
+    #[serde(default)]
+    pub show_preferences: bool,
 }
 
 impl Default for WebUserSpec {
@@ -78,12 +82,24 @@ impl Default for WebUserSpec {
             bind: web_user::DEFAULT_BIND,
             port: web_user::DEFAULT_PORT,
             timeout_s: None,
+            show_preferences: false,
         }
     }
 }
 
 /// Where, in a results folder, the web user records what the person did.
 pub const ACTIONS_FILE: &str = "web/actions.jsonl";
+
+/// Where, in a results folder, the orchestrator leaves the final learned cell weights `w^K`
+/// (a weight grid file) for the web user's end-of-run summary, before it shuts the user down.
+pub const FINAL_WEIGHTS_FILE: &str = "web/final_weights.csv";
+
+/// Leave `w^K` in [`FINAL_WEIGHTS_FILE`] of `out` for the web user's summary.
+pub fn leave_final_weights(out: &crate::results::OutDir, width: usize, w: &[f64]) -> Result<()> {
+    use anyhow::Context as _;
+    let grid = user_sim::format_grid(w, width).context("formatting w^K as a weight grid")?;
+    out.write_text(Path::new(FINAL_WEIGHTS_FILE), &grid)
+}
 
 impl WebUserSpec {
     /// How long the orchestrator waits for one answer of the person.
@@ -95,7 +111,9 @@ impl WebUserSpec {
     }
 
     /// The `web_user` command: the documented user arguments (`user_args`, `--lattice`), then
-    /// its own (`--bind`, `--port`, `--iterations`, and `--record` into the results folder).
+    /// its own (`--bind`, `--port`, `--iterations`, `--record` and `--final-weights` into the
+    /// results folder, and in study mode `--show-preferences` with the hidden preferences'
+    /// flags).
     pub fn command(
         &self,
         program: &Path,
@@ -114,6 +132,14 @@ impl WebUserSpec {
         if let Some(dir) = out {
             let record: PathBuf = dir.join(ACTIONS_FILE);
             cmd.arg("--record").arg(record);
+            cmd.arg("--final-weights").arg(dir.join(FINAL_WEIGHTS_FILE));
+        }
+        if self.show_preferences {
+            cmd.arg("--show-preferences")
+                .args(["--constraints".into(), config.constraints.to_string()]);
+            if let Some(p) = &config.preferences {
+                cmd.args(["--preferences", p]);
+            }
         }
         cmd
     }

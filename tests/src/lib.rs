@@ -39,27 +39,7 @@ pub fn campus_lattice_file(dir: &Path) -> PathBuf {
     path
 }
 
-/// Random weights for planner tests: one cell in ten at weight 0 (the heuristic's hardest
-/// case), the others in [0.2, 4); motion weights in [1, 4).
-pub fn random_weights(
-    rng: &mut rand_chacha::ChaCha8Rng,
-    n: usize,
-    m: usize,
-) -> (Vec<f64>, Vec<f64>) {
-    use rand::Rng;
-    (
-        (0..n)
-            .map(|_| {
-                if rng.random_bool(0.1) {
-                    0.0
-                } else {
-                    rng.random_range(0.2..4.0)
-                }
-            })
-            .collect(),
-        (0..m).map(|_| rng.random_range(1.0..4.0)).collect(),
-    )
-}
+pub use lfc_shared::testkit::random_weights;
 
 /// The columns of `iterations.csv` that are measured times (they differ between any two runs).
 const TIMING_COLUMNS: &[&str] = &[

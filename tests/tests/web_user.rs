@@ -281,26 +281,14 @@ fn passes_in_order(cells: &[(i64, i64)], via: &[(i64, i64)]) -> bool {
     true
 }
 
-#[test]
-fn a_person_corrects_five_paths_in_a_real_browser() {
-    if !browser_available() {
-        return;
-    }
-    let out = lfc_tests::fresh_dir("web_user", "run");
-    let run_dir = out.join("run");
+/// `orchestrator run --user web --port 0 --out DIR ARGS…`, and the address it prints.
+fn start_web_run(dir: &Path, args: &[&str]) -> (Reaped, String) {
     let mut orchestrator = Command::new(bin("orchestrator"));
     orchestrator
-        .args(["run", "--user", "web", "--port", "0", "--seed", "3"])
-        .args([
-            "--iterations",
-            &K.to_string(),
-            "--train",
-            "5",
-            "--test",
-            "3",
-        ])
+        .args(["run", "--user", "web", "--port", "0"])
+        .args(args)
         .arg("--out")
-        .arg(&run_dir)
+        .arg(dir)
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit());
     let mut orchestrator = Reaped(orchestrator.spawn().expect("start the orchestrator"));
@@ -315,12 +303,73 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
     });
     let url = loop {
         let line = lines
-            .recv_timeout(Duration::from_secs(60))
+            .recv_timeout(Duration::from_secs(120))
             .expect("the orchestrator prints `open http://…`");
         if let Some(u) = line.strip_prefix("open ") {
             break u.to_string();
         }
     };
+    (orchestrator, url)
+}
+
+/// chromedriver on a free port.
+fn start_chromedriver() -> (Reaped, u16) {
+    let port = free_port();
+    let driver = Command::new(CHROMEDRIVER)
+        .arg(format!("--port={port}"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start chromedriver");
+    (Reaped(driver), port)
+}
+
+/// A WebDriver session with headless Chromium.
+async fn webdriver(port: u16) -> Client {
+    let started = Instant::now();
+    loop {
+        let mut caps = serde_json::Map::new();
+        caps.insert("browserName".into(), json!("chrome"));
+        caps.insert(
+            "goog:chromeOptions".into(),
+            json!({"binary": CHROMIUM, "args": ["--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1400,900"]}),
+        );
+        let connector = hyper_util::client::legacy::connect::HttpConnector::new();
+        match ClientBuilder::new(connector)
+            .capabilities(caps)
+            .connect(&format!("http://127.0.0.1:{port}"))
+            .await
+        {
+            Ok(c) => return c,
+            Err(_) if started.elapsed() < Duration::from_secs(20) => {
+                tokio::time::sleep(Duration::from_millis(100)).await;
+            }
+            Err(e) => panic!("no WebDriver session with chromedriver: {e}"),
+        }
+    }
+}
+
+#[test]
+fn a_person_corrects_five_paths_in_a_real_browser() {
+    if !browser_available() {
+        return;
+    }
+    let out = lfc_tests::fresh_dir("web_user", "run");
+    let run_dir = out.join("run");
+    let (mut orchestrator, url) = start_web_run(
+        &run_dir,
+        &[
+            "--seed",
+            "3",
+            "--show-preferences",
+            "--iterations",
+            &K.to_string(),
+            "--train",
+            "5",
+            "--test",
+            "3",
+        ],
+    );
     assert!(
         url.starts_with("http://127.0.0.1:") && url.contains("/?token="),
         "{url}"
@@ -344,14 +393,7 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
     }
     assert_eq!(http_status(&host, &format!("/map.png?token={token}")), 200);
 
-    let port = free_port();
-    let driver = Command::new(CHROMEDRIVER)
-        .arg(format!("--port={port}"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("start chromedriver");
-    let _driver = Reaped(driver);
+    let (_driver, port) = start_chromedriver();
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -363,41 +405,32 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
         .expect("the run's lattice file");
 
     let (via1, stroke_through, via5, timings) = runtime.block_on(async {
-        let started = Instant::now();
-        let client = loop {
-            let mut caps = serde_json::Map::new();
-            caps.insert("browserName".into(), json!("chrome"));
-            caps.insert(
-                "goog:chromeOptions".into(),
-                json!({"binary": CHROMIUM, "args": ["--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1400,900"]}),
-            );
-            let connector = hyper_util::client::legacy::connect::HttpConnector::new();
-            match ClientBuilder::new(connector)
-                .capabilities(caps)
-                .connect(&format!("http://127.0.0.1:{port}"))
-                .await
-            {
-                Ok(c) => break c,
-                Err(e) if started.elapsed() < Duration::from_secs(20) => {
-                    let _ = e;
-                    tokio::time::sleep(Duration::from_millis(100)).await;
-                }
-                Err(e) => panic!("no WebDriver session with chromedriver: {e}"),
-            }
-        };
+        let client = webdriver(port).await;
         let c = &client;
         c.goto(&url).await.expect("open the page");
 
         // Iteration 1: the map is drawn; two via-points on given cells; Enter submits.
         let id1 = presented_after(c, 0).await;
+        // Study mode: the hidden preferences of seed 3 are the instruction on the page.
+        let motions = js(c, "return document.getElementById('study').hidden ? '' : document.getElementById('study-motions').textContent;").await;
+        let motions = motions.as_str().unwrap_or_default().to_string();
+        assert!(motions.contains("left turns cost 4") && motions.contains("right turns 1.5") && motions.contains("straight motions 1"), "the motion costs shown: {motions:?}");
+        let cells_text = js(c, "return document.getElementById('study-cells').textContent;").await;
+        assert!(cells_text.as_str().is_some_and(|t| t.contains("red areas") && t.contains("green areas")), "the areas explained: {cells_text}");
+        let prefs_width = wait_for(c, "lfc.state.prefsImg && lfc.state.prefsImg.naturalWidth", "the preferences layer").await;
+        assert_eq!(prefs_width, json!(map.width()), "the preferences layer is one pixel per cell");
         let path = path_points(c).await;
         let obstacle = (0..map.height() as i64)
             .flat_map(|r| (0..map.width() as i64).map(move |c| (c, r)))
             .find(|&(col, row)| (-1..=1).all(|d| (-1..=1).all(|e| !map.is_free(col + e, row + d))))
             .expect("an obstacle cell inside an obstacle");
         let free = cell_beside(&map, &path, 0.1);
+        // the map itself, under the preferences layer (switched off for this)
+        js(c, "document.getElementById('show-prefs').click(); return 1;").await;
         assert_eq!(pixel(c, obstacle.0, obstacle.1).await, web_user::OBSTACLE_RGB, "obstacle cell {obstacle:?} drawn");
         assert_eq!(pixel(c, free.0, free.1).await, web_user::FREE_RGB, "free cell {free:?} drawn");
+        js(c, "document.getElementById('show-prefs').click(); return 1;").await;
+        assert_eq!(js(c, "return lfc.state.showPrefs;").await, json!(true));
         let a = cell_beside(&map, &path, 0.33);
         let b = cell_beside(&map, &path, 0.66);
         click_cell(c, a.0, a.1, MOUSE_BUTTON_LEFT).await;
@@ -431,7 +464,9 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
         stroke.push(g);
         drag_through(c, &stroke).await;
         wait_for(c, "lfc.state.stroke && lfc.state.stroke.length > 10", "the drawn stroke").await;
-        assert!(previewed(c).await, "the stroke snaps to a path");
+        let snapped = previewed(c).await;
+        let why = js(c, "return document.getElementById('error').textContent;").await;
+        assert!(snapped, "the stroke snaps to a path: {why}");
         c.find(Locator::Id("submit")).await.expect("submit").click().await.expect("click");
 
         // Iteration 4: a second tab is read-only; close and reopen; a malformed message.
@@ -446,10 +481,15 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
         assert!(js(c, "return document.getElementById('role').textContent;").await.as_str().is_some_and(|t| t.contains("another tab")));
         js(c, &format!("lfc.ws.send(JSON.stringify({{type: 'accept', id: {id4}}})); return 1;")).await;
         wait_for(c, "document.getElementById('error').textContent.includes('read-only')", "the refusal of the read-only tab").await;
+        // The controlling tab goes away: the read-only tab takes control by itself.
+        c.switch_to_window(main.clone()).await.expect("to the first tab");
+        let timings_first = js(c, "return lfc.timings;").await;
+        c.goto("about:blank").await.expect("leave the page in the first tab");
+        c.switch_to_window(tab.handle.clone()).await.expect("to the second tab");
+        wait_for(c, "lfc.state.role === 'control' && !document.getElementById('accept').disabled", "the second tab taking control").await;
         c.close_window().await.expect("close the second tab");
         c.switch_to_window(main).await.expect("back to the first tab");
-        let timings_before = js(c, "return lfc.timings;").await;
-        c.goto("about:blank").await.expect("leave the page");
+        let timings_before = timings_first;
         c.goto(&url).await.expect("reopen the page");
         let reopened = Instant::now();
         while js(c, "return lfc.state.role;").await != json!("control") {
@@ -460,6 +500,10 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
         }
         assert_eq!(presented_after(c, 0).await, id4, "the same path after reopening");
         assert_eq!(path_points(c).await, before, "the same path drawn after reopening");
+        // A dropped WebSocket: the page reconnects by itself and keeps control.
+        js(c, "lfc.ws.close(); return 1;").await;
+        wait_for(c, "lfc.reconnects >= 1 && lfc.state.connected && lfc.state.role === 'control' && lfc.state.present", "the page reconnecting by itself").await;
+        assert_eq!(js(c, "return lfc.state.present.id;").await, json!(id4), "the same path after reconnecting");
         js(c, "lfc.ws.send('{\"type\": \"submit\", \"id\": '); return 1;").await;
         wait_for(c, "document.getElementById('error').textContent.includes('malformed')", "the refusal of a malformed message").await;
         assert_eq!(js(c, "return lfc.state.present.id;").await, json!(id4), "a malformed message changes nothing");
@@ -488,6 +532,9 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
         let _ = id5;
 
         wait_for(c, "lfc.state.done", "the end of the run").await;
+        // The summary shows w^K, which the orchestrator left before the end.
+        wait_for(c, "lfc.state.weightsFor === 'final' && lfc.state.weightsImg && lfc.state.weightsImg.naturalWidth", "the final learned weights in the summary").await;
+        assert!(js(c, "return document.getElementById('legend').textContent;").await.as_str().is_some_and(|t| t.starts_with("final cell weights")));
         save_screenshot(c, &run_dir.join("web_user-done.png")).await;
         let timings = json!([timings_before, js(c, "return lfc.timings;").await]);
         client.close().await.expect("end the WebDriver session");
@@ -582,12 +629,82 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
         .iter()
         .all(|a| a.display_to_submit_ms > 0.0 && a.page_display_to_submit_ms.is_some()));
 
+    // Study mode: the web user scored with the hidden preferences of seed 3, so every row has
+    // errors, and before any answer (the prior, row 0) they are the optimal user's on that seed.
+    let rows = |dir: &Path| -> Vec<Vec<String>> {
+        let text = std::fs::read_to_string(dir.join("iterations.csv")).expect("iterations.csv");
+        text.lines()
+            .skip(1)
+            .map(|l| l.split(',').map(str::to_string).collect())
+            .collect()
+    };
+    let web_rows = rows(&run_dir);
+    assert_eq!(web_rows.len(), K + 1);
+    for r in &web_rows {
+        assert!(
+            r[6].parse::<f64>().is_ok() && r[7].parse::<f64>().is_ok(),
+            "train and test errors filled in: {r:?}"
+        );
+    }
+    let optimal_dir = out.join("optimal");
+    let optimal = Command::new(bin("orchestrator"))
+        .args([
+            "--quiet",
+            "run",
+            "--in-process",
+            "--user",
+            "optimal",
+            "--seed",
+            "3",
+        ])
+        .args([
+            "--iterations",
+            &K.to_string(),
+            "--train",
+            "5",
+            "--test",
+            "3",
+        ])
+        .arg("--out")
+        .arg(&optimal_dir)
+        .stdout(Stdio::null())
+        .status()
+        .expect("the optimal user's run");
+    assert!(optimal.success());
+    let optimal_rows = rows(&optimal_dir);
+    assert_eq!(
+        web_rows[0][6..8],
+        optimal_rows[0][6..8],
+        "the prior's errors under the same hidden preferences"
+    );
+    println!(
+        "train/test error by iteration, person (study mode) vs the optimal user, seed 3: {:?}",
+        web_rows
+            .iter()
+            .zip(&optimal_rows)
+            .map(|(w, o)| format!("{}: {}/{} vs {}/{}", w[3], w[6], w[7], o[6], o[7]))
+            .collect::<Vec<_>>()
+    );
+    let final_w = user_sim::read_grid_file(
+        &run_dir.join(orchestrator::FINAL_WEIGHTS_FILE),
+        map.width(),
+        map.height(),
+    )
+    .expect("the final weights left for the web user");
+
     // The weights were learned from these corrections: three pairs, and under the final
     // weights every correction is cheaper than the path it corrected (eq. 11).
     assert_eq!(state.pairs.len(), 3);
     assert!(
         state.w.iter().any(|&x| (x - 1.0).abs() > 1e-6),
         "cell weights moved from the prior"
+    );
+    assert!(
+        final_w
+            .iter()
+            .zip(&state.w)
+            .all(|(a, b)| (a - b).abs() <= 1e-9 * b.abs().max(1.0)),
+        "the summary's weights are w^K"
     );
     let cost = |p: &[VertexId]| web_user::path_cost(&lattice, p, &state.w, &state.u);
     for a in actions.iter().filter(|a| a.correction.is_some()) {
@@ -598,4 +715,109 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
             a.iteration
         );
     }
+}
+
+/// On a 1024 × 1024 map (the real Berlin street map, 256², upsampled 4 ×, as the scaling
+/// bench makes it) the page still opens and draws, and the weight layer comes as a PNG of one
+/// pixel per cell, not as a cell list: the largest WebSocket message stays small.
+#[test]
+fn a_1024_square_map_opens_and_its_weights_come_as_an_image() {
+    if !browser_available() {
+        return;
+    }
+    let Some(berlin) = lfc_shared::testkit::shared_map("Berlin_1_256.map") else {
+        return;
+    };
+    let out = lfc_tests::fresh_dir("web_user", "map1024");
+    let big = CostMap::load(&berlin.display().to_string(), 1)
+        .and_then(|m| m.upsample(4))
+        .expect("Berlin upsampled to 1024²");
+    assert_eq!((big.width(), big.height()), (1024, 1024));
+    let mut text = format!(
+        "type octile\nheight {}\nwidth {}\nmap\n",
+        big.height(),
+        big.width()
+    );
+    for row in 0..big.height() as i64 {
+        for col in 0..big.width() as i64 {
+            text.push(if big.is_free(col, row) { '.' } else { '@' });
+        }
+        text.push('\n');
+    }
+    let map_file = out.join("berlin-1024.map");
+    std::fs::write(&map_file, text).expect("write the 1024² map");
+    let run_dir = out.join("run");
+    let map_arg = map_file.display().to_string();
+    let (mut orchestrator, url) = start_web_run(
+        &run_dir,
+        &[
+            "--map",
+            &map_arg,
+            "--iterations",
+            "1",
+            "--train",
+            "1",
+            "--test",
+            "1",
+            "--seed",
+            "2",
+        ],
+    );
+    let (_driver, port) = start_chromedriver();
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .expect("a tokio runtime");
+    let report = runtime.block_on(async {
+        let client = webdriver(port).await;
+        let c = &client;
+        c.goto(&url).await.expect("open the page");
+        wait_for(c, "lfc.timings.firstDrawMs !== null", "the page drawn").await;
+        let first_draw = js(c, "return lfc.timings.firstDrawMs;").await;
+        presented_after(c, 0).await;
+        let weights = js(c, "return lfc.state.present.weights;").await;
+        assert!(
+            weights["url"]
+                .as_str()
+                .is_some_and(|u| u.starts_with("weights.png")),
+            "the weight layer is an image: {weights}"
+        );
+        js(
+            c,
+            "document.getElementById('show-weights').click(); return 1;",
+        )
+        .await;
+        let width = wait_for(
+            c,
+            "lfc.state.weightsImg && lfc.state.weightsImg.naturalWidth",
+            "the weight image",
+        )
+        .await;
+        assert_eq!(width, json!(1024), "one pixel per cell");
+        let bytes = js(c, "return lfc.messageBytes;").await;
+        let largest = bytes
+            .as_object()
+            .expect("sizes")
+            .values()
+            .filter_map(Value::as_u64)
+            .max()
+            .expect("messages");
+        // a list of 1024² weights would take at least 2 bytes a cell (a digit and a comma);
+        // the largest message is the presented path's polyline
+        assert!(
+            largest < 1_000_000,
+            "the largest message is {largest} bytes: {bytes}"
+        );
+        press(c, "a").await;
+        wait_for(c, "lfc.state.done", "the end of the run").await;
+        client.close().await.expect("end the WebDriver session");
+        json!({"first_draw_ms": first_draw, "message_bytes": bytes})
+    });
+    let status = orchestrator.0.wait().expect("the orchestrator's exit");
+    assert!(
+        status.success(),
+        "orchestrator run --user web on 1024²: {status}"
+    );
+    println!("1024² map: {report}");
 }

@@ -26,6 +26,7 @@ mod score;
 mod service;
 mod session;
 mod user;
+mod world;
 
 pub use boltzmann::{boltzmann_pick, BoltzmannUser, PARTIAL_CANDIDATES, UNIFORM_CANDIDATES};
 pub use constraints::{
@@ -42,6 +43,7 @@ pub use oracle::OPTIMALITY_TOLERANCE;
 pub use partial::{PartialUser, WINDOW_SHARE};
 pub use preferences::HiddenPreferences;
 pub use score::Scorer;
-pub use service::{setup, SetupError, SimulatedUser, UserArgs};
+pub use service::{setup, user_error, SimulatedUser, UserArgs};
 pub use session::{hidden_preferences, Session, Source, UserKind, LIBRARY_SEED};
 pub use user::{Answer, OptimalUser, UniformUser, User, MAX_DRAWS};
+pub use world::{HiddenArgs, SetupError, WorldArgs};

@@ -6,15 +6,14 @@
 //! [`setup`] turns them into a run id and a [`SimulatedUser`]. Only paths (vertex ids) and
 //! relative errors leave it, never the hidden weights.
 
-use std::path::PathBuf;
-
 use lfc_shared::ServiceError;
 use lfc_shared::{Answer, CorrectRequest, Limits, UserModel};
 use lfc_shared::{ErrorCode, RunId};
 use planner::{Lattice, PlanError, Task};
 
 use crate::error::UserError;
-use crate::session::{Session, Source, UserKind};
+use crate::session::{Session, UserKind};
+use crate::world::{HiddenArgs, SetupError, WorldArgs};
 
 /// Command line of the user process. The orchestrator appends `--run-id --map --downsample
 /// --seed` to any user command; the other flags have defaults.
@@ -25,116 +24,37 @@ use crate::session::{Session, Source, UserKind};
     about = "A simulated user with hidden preferences, served over iceoryx2 (docs/USER_PROTOCOL.md)."
 )]
 pub struct UserArgs {
-    /// The run id: the user service is `lfc/<run-id>/user`.
-    #[arg(long, value_name = "ID")]
-    pub run_id: String,
-    /// Map: `campus`, a Moving AI `.map` file or a ROS map_server `.yaml` file.
-    #[arg(long, value_name = "MAP")]
-    pub map: String,
-    /// Cost cells of N × N map pixels.
-    #[arg(long, value_name = "N")]
-    pub downsample: usize,
-    /// The trial seed: the hidden weights and the uniform user's random choices derive from it.
-    #[arg(long, value_name = "S")]
-    pub seed: u64,
+    /// The run, the map, the lattice and the seed (shared with every Rust user process).
+    #[command(flatten)]
+    pub world: WorldArgs,
     /// Which simulated user.
     #[arg(long, value_enum, value_name = "KIND", default_value_t = UserKind::Optimal)]
     pub kind: UserKind,
-    /// Areas drawn from the map's constraint library of 60.
-    #[arg(long, value_name = "N", default_value_t = 25)]
-    pub constraints: usize,
+    /// Where the hidden preferences come from.
+    #[command(flatten)]
+    pub hidden: HiddenArgs,
     /// Rationality β > 0 of `--kind boltzmann` (small is noisy).
     #[arg(long, value_name = "B", default_value_t = crate::noise::DEFAULT_BETA)]
     pub beta: f64,
     /// Probability in [0, 1] that `--kind mistaken` answers as the other person.
     #[arg(long, value_name = "P", default_value_t = crate::noise::DEFAULT_MISTAKE_P)]
     pub p: f64,
-    /// Hidden cell weights from a weight grid file instead of the constraint library.
-    #[arg(long, value_name = "FILE")]
-    pub preferences: Option<PathBuf>,
-    /// The run's lattice file (the orchestrator appends it to a `--user-cmd` user's arguments):
-    /// the map and the lattice come from it instead of from `--map` and `--downsample`.
-    #[arg(long, value_name = "FILE")]
-    pub lattice: Option<PathBuf>,
-    /// `paper`, or a Nav2 lattice `.json` / SBPL `.mprim` primitive file.
-    #[arg(long, value_name = "SET", default_value = "paper")]
-    pub primitives: planner::PrimitiveChoice,
-    /// Angular speed of turns in place, rad/s.
-    #[arg(long, value_name = "RAD/S", default_value_t = planner::DEFAULT_ANGULAR_SPEED)]
-    pub angular_speed: f64,
-}
-
-/// Why [`setup`] failed: the flag or file concerned and the error (every one is bad input).
-#[derive(Debug, thiserror::Error)]
-#[error("{what}")]
-pub struct SetupError {
-    /// The flags or file concerned.
-    pub what: String,
-    /// What was wrong.
-    #[source]
-    pub source: Box<dyn std::error::Error + Send + Sync + 'static>,
-}
-
-fn at<E: std::error::Error + Send + Sync + 'static>(
-    what: impl Into<String>,
-) -> impl FnOnce(E) -> SetupError {
-    let what = what.into();
-    move |e| SetupError {
-        what,
-        source: Box::new(e),
-    }
 }
 
 /// The run id and the simulated user the flags ask for: the map loaded, the lattice built, the
 /// hidden preferences drawn (or read).
 pub fn setup(args: &UserArgs) -> Result<(RunId, SimulatedUser), SetupError> {
-    let run = RunId::new(&args.run_id).map_err(at(format!("--run-id {:?}", args.run_id)))?;
     let noise = crate::noise::NoiseParams {
         beta: args.beta,
         p: args.p,
     };
-    noise.validate().map_err(at("the noise flags"))?;
-    if args.downsample == 0 {
-        return Err(at("--downsample 0")(UserError::Parameter(
-            "expected a whole number of at least 1".into(),
-        )));
-    }
-    let (map, lattice) = match &args.lattice {
-        Some(path) => planner::LatticeFile::read(path)
-            .and_then(|f| f.lattice(path))
-            .map_err(at(format!("--lattice {}", path.display())))?,
-        None => {
-            let (map, set) = planner::load_world(
-                &args.map,
-                args.downsample,
-                &args.primitives,
-                args.angular_speed,
-            )
-            .map_err(at(format!(
-                "--map {} --downsample {} --primitives {}",
-                args.map, args.downsample, args.primitives
-            )))?;
-            let lattice = Lattice::build(&map, &set);
-            (map, lattice)
-        }
-    };
-    let (source, what) = match &args.preferences {
-        Some(path) => (
-            Source::GridFile(path),
-            format!("hidden preferences from --preferences {}", path.display()),
-        ),
-        None => (
-            Source::Library {
-                count: args.constraints,
-            },
-            format!(
-                "hidden preferences from --constraints {} with --seed {}",
-                args.constraints, args.seed
-            ),
-        ),
-    };
-    let session = Session::with_noise(&map, &lattice, args.kind, source, args.seed, noise)
-        .map_err(at(what))?;
+    noise
+        .validate()
+        .map_err(SetupError::at("the noise flags"))?;
+    let (run, map, lattice) = args.world.load()?;
+    let seed = args.world.seed;
+    let session = Session::with_noise(&map, &lattice, args.kind, args.hidden.source(), seed, noise)
+        .map_err(SetupError::at(args.hidden.describe(seed)))?;
     Ok((run, SimulatedUser::new(session, &lattice)))
 }
 

@@ -284,18 +284,22 @@ fn mistaken_user_mixes_two_people() {
 
 fn args(kind: UserKind, beta: f64, p: f64) -> UserArgs {
     UserArgs {
-        run_id: "in-process".into(),
-        map: "campus".into(),
-        downsample: 1,
-        seed: 1,
+        world: user_sim::WorldArgs {
+            run_id: "in-process".into(),
+            map: "campus".into(),
+            downsample: 1,
+            seed: 1,
+            lattice: None,
+            primitives: planner::PrimitiveChoice::Paper,
+            angular_speed: planner::DEFAULT_ANGULAR_SPEED,
+        },
         kind,
-        constraints: 25,
+        hidden: user_sim::HiddenArgs {
+            constraints: 25,
+            preferences: None,
+        },
         beta,
         p,
-        preferences: None,
-        lattice: None,
-        primitives: planner::PrimitiveChoice::Paper,
-        angular_speed: planner::DEFAULT_ANGULAR_SPEED,
     }
 }
 

@@ -18,18 +18,22 @@ use user_sim::{Session, Source, UserKind};
 
 fn args(kind: UserKind, seed: u64) -> UserArgs {
     UserArgs {
-        run_id: "in-process".into(),
-        map: "campus".into(),
-        downsample: 1,
-        seed,
+        world: user_sim::WorldArgs {
+            run_id: "in-process".into(),
+            map: "campus".into(),
+            downsample: 1,
+            seed,
+            lattice: None,
+            primitives: planner::PrimitiveChoice::Paper,
+            angular_speed: planner::DEFAULT_ANGULAR_SPEED,
+        },
         kind,
-        constraints: 25,
+        hidden: user_sim::HiddenArgs {
+            constraints: 25,
+            preferences: None,
+        },
         beta: user_sim::DEFAULT_BETA,
         p: user_sim::DEFAULT_MISTAKE_P,
-        preferences: None,
-        lattice: None,
-        primitives: planner::PrimitiveChoice::Paper,
-        angular_speed: planner::DEFAULT_ANGULAR_SPEED,
     }
 }
 

@@ -10,6 +10,7 @@
 //! * `snap`: via-points and strokes → lattice paths, shortest under the presented weights.
 //! * `picture`: the map and the weight layer as PNG images, paths as polylines.
 //! * `record`: what the person did, one JSON line per answer.
+//! * `study`: study mode (`--show-preferences`): the hidden preferences shown, SCORE answered.
 //! * `model`: the person as a `UserModel`: each CORRECT waits for the page's answer.
 //! * `assets/`: the page's HTML, JavaScript and CSS, embedded in the binary (no build step,
 //!   no CDN).
@@ -22,16 +23,23 @@ mod server;
 mod session;
 mod setup;
 mod snap;
+mod study;
 
 pub use model::WebUser;
 pub use page::{Board, FromPage};
 pub use picture::{
-    map_png, path_points, weight_range, weights_png, PictureError, FREE_RGB, OBSTACLE_RGB,
+    map_png, path_points, preferences_png, weight_range, weights_png, PictureError, FREE_RGB,
+    OBSTACLE_RGB,
 };
 pub use record::{read_records, Action, ActionRecord, RecordError, Recorder};
 pub use server::{
     bind, open_url, router, spawn as serve_http, App, Token, DEFAULT_BIND, DEFAULT_PORT,
 };
 pub use session::{AnswerError, PersonAnswer, Presented, Role, Session, Tally, View, WAIT_TICK};
-pub use setup::{setup, SetupError, WebArgs, WebSetup};
-pub use snap::{path_cost, Edit, SnapError, Snapped, Snapper, CORRIDOR_PENALTY, CORRIDOR_RADIUS};
+pub use setup::{setup, WebArgs, WebSetup};
+pub use snap::{
+    path_cost, Edit, SnapError, Snapped, Snapper, CHECKPOINT_RADIUS, CHECKPOINT_SPACING,
+    CORRIDOR_PENALTY, CORRIDOR_RADIUS,
+};
+pub use study::{cell_text, motion_text, score, Study, StudyError};
+pub use user_sim::SetupError;

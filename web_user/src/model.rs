@@ -1,14 +1,18 @@
 //! The person as a [`UserModel`]: each CORRECT request is presented on the page and answered
-//! when the person accepts or submits a correction, however long that takes. There is no
-//! hidden truth, so SCORE is answered `UNSUPPORTED` (the trait's default).
+//! when the person accepts or submits a correction, however long that takes. A person has no
+//! hidden truth, so SCORE is answered `UNSUPPORTED`, except in study mode
+//! (`--show-preferences`), where the person follows the hidden preferences shown and SCORE is
+//! answered with them.
 
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use lfc_shared::{Answer, CorrectRequest, Limits, ParentWatch, ServiceError, UserModel};
 use planner::{CostMap, Lattice};
+use user_sim::Scorer;
 
-use crate::picture::weights_png;
-use crate::session::{PersonAnswer, Session};
+use crate::picture::{weight_range, weights_png};
+use crate::session::{FinalWeights, PersonAnswer, Session};
 use crate::snap::path_cost;
 
 /// The web user's model: presents each path in the [`Session`] and waits for the answer.
@@ -17,6 +21,8 @@ pub struct WebUser {
     map: Arc<CostMap>,
     lattice: Arc<Lattice>,
     watch: ParentWatch,
+    scorer: Option<Scorer>,
+    final_weights: Option<PathBuf>,
 }
 
 impl std::fmt::Debug for WebUser {
@@ -41,6 +47,46 @@ impl WebUser {
             map,
             lattice,
             watch,
+            scorer: None,
+            final_weights: None,
+        }
+    }
+
+    /// Study mode: SCORE answered with the hidden preferences `scorer` holds.
+    pub fn with_scorer(mut self, scorer: Scorer) -> Self {
+        self.scorer = Some(scorer);
+        self
+    }
+
+    /// At SHUTDOWN, read the final learned cell weights `w^K` from this weight grid file (the
+    /// orchestrator writes it first) for the end-of-run summary.
+    pub fn with_final_weights(mut self, path: PathBuf) -> Self {
+        self.final_weights = Some(path);
+        self
+    }
+
+    /// `w^K` from the final-weights file as a layer image with its range; `None` (and a
+    /// warning) when there is none or it cannot be read.
+    fn final_layer(&self) -> Option<FinalWeights> {
+        let path = self.final_weights.as_ref()?;
+        let read = user_sim::read_grid_file(path, self.map.width(), self.map.height())
+            .map_err(|e| e.to_string())
+            .and_then(|w| {
+                let png = weights_png(&self.map, &w).map_err(|e| e.to_string())?;
+                Ok(FinalWeights {
+                    png,
+                    range: weight_range(&self.map, &w),
+                })
+            });
+        match read {
+            Ok(f) => Some(f),
+            Err(e) => {
+                tracing::warn!(
+                    "the summary shows the last weights presented: the final weights {}: {e}",
+                    path.display()
+                );
+                None
+            }
         }
     }
 }
@@ -92,7 +138,21 @@ impl UserModel for WebUser {
         }
     }
 
+    fn score(
+        &mut self,
+        tasks: &[(u32, u32)],
+        paths: &[Vec<u32>],
+    ) -> Result<Vec<f64>, ServiceError> {
+        match &mut self.scorer {
+            Some(scorer) => crate::study::score(scorer, tasks, paths),
+            None => Err(ServiceError::unsupported(
+                "a person has no hidden score (start web_user with --show-preferences for one)",
+            )),
+        }
+    }
+
     fn on_shutdown(&mut self) {
-        self.session.finish();
+        let last = self.final_layer();
+        self.session.finish(last);
     }
 }

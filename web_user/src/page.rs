@@ -14,7 +14,9 @@
 //!
 //! To the page: `hello` (the map, the primitives, the tab's role), `present` (a path to
 //! answer), `waiting` (the robot is learning and planning), `done` (the run ended: the
-//! summary), `preview`, `answered`, `error`.
+//! summary, with the final learned cell weights `w^K` as an inline PNG when the orchestrator
+//! left them), `preview`, `answered`, `error`. In study mode `hello` carries the instruction
+//! (`study`).
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -70,6 +72,8 @@ pub struct Board {
     pub snapper: Snapper,
     /// The iterations `K` of the run, when known (`--iterations`).
     pub iterations: Option<u64>,
+    /// Study mode: the instruction to follow ([`crate::Study`]).
+    pub instruction: Option<Value>,
 }
 
 fn pose(lattice: &Lattice, v: VertexId) -> Value {
@@ -95,6 +99,10 @@ impl Board {
             "height": self.map.height(),
             "primitives": primitives,
             "iterations": self.iterations,
+            "study": self.instruction.as_ref().map(|i| json!({
+                "instruction": i,
+                "url": "preferences.png",
+            })),
         })
     }
 
@@ -102,7 +110,15 @@ impl Board {
     pub fn state(&self, view: &View, role: Role) -> Value {
         let tally = json!({"accepted": view.tally.accepted, "corrected": view.tally.corrected});
         if view.done {
-            return json!({"type": "done", "role": role.as_str(), "tally": tally});
+            // w^K inline: the process ends soon after SHUTDOWN, so the page cannot ask later.
+            let learned = view.final_weights.as_ref().map(|f| {
+                use base64::Engine as _;
+                let b64 = base64::engine::general_purpose::STANDARD.encode(&f.png);
+                json!({"png": format!("data:image/png;base64,{b64}"),
+                    "low": f.range.0, "high": f.range.1})
+            });
+            return json!({"type": "done", "role": role.as_str(), "tally": tally,
+                "final_weights": learned});
         }
         let Some(p) = &view.presented else {
             return json!({"type": "waiting", "role": role.as_str(), "tally": tally});

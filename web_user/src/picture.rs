@@ -77,6 +77,27 @@ pub fn weights_png(map: &CostMap, w: &[f64]) -> Result<Vec<u8>, PictureError> {
     png("weights", |out| img.write_to(out, ImageFormat::Png))
 }
 
+/// Hidden cell weights (study mode) as a PNG layer, one pixel per cell: penalty cells
+/// (`w* > 1`) red, more opaque the heavier (up to `user_sim::W_MAX`), reward cells (`w* < 1`)
+/// green, more opaque the lighter; cells at 1 and obstacles transparent.
+pub fn preferences_png(map: &CostMap, w: &[f64]) -> Result<Vec<u8>, PictureError> {
+    let img = RgbaImage::from_fn(map.width() as u32, map.height() as u32, |x, y| {
+        let j = map.index(x as usize, y as usize);
+        match w.get(j) {
+            Some(&v) if !map.is_obstacle(j) && v > 1.0 => {
+                let t = ((v - 1.0) / (user_sim::W_MAX - 1.0)).clamp(0.0, 1.0);
+                Rgba([214, 40, 40, (90.0 + 130.0 * t) as u8])
+            }
+            Some(&v) if !map.is_obstacle(j) && v < 1.0 => {
+                let t = (1.0 - v).clamp(0.0, 1.0);
+                Rgba([30, 150, 60, (90.0 + 130.0 * t) as u8])
+            }
+            _ => Rgba([0, 0, 0, 0]),
+        }
+    });
+    png("preferences", |out| img.write_to(out, ImageFormat::Png))
+}
+
 /// A lattice path as a polyline in cell units (`x = col + 0.5` is the centre of column
 /// `col`), each edge drawn along its primitive's swept path.
 pub fn path_points(lattice: &Lattice, path: &[VertexId]) -> Vec<[f64; 2]> {

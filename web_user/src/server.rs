@@ -5,6 +5,7 @@
 //! | `/?token=T` | the page (HTML with its JavaScript and CSS, embedded in the binary) |
 //! | `/map.png?token=T` | the map, one pixel per cell |
 //! | `/weights.png?token=T&id=N` | the cell weights `w^k` of path `N` (the one presented now) |
+//! | `/preferences.png?token=T` | study mode: the hidden cell weights to follow (404 otherwise) |
 //! | `/ws?token=T` | the WebSocket of the page (`page.rs`) |
 //!
 //! Every request without the token (as the `token` query parameter) gets 403 Forbidden.
@@ -78,6 +79,8 @@ pub struct App {
     page: String,
     /// The map image.
     map_png: Vec<u8>,
+    /// Study mode: the hidden cell weights' layer image.
+    preferences_png: Option<Vec<u8>>,
 }
 
 impl App {
@@ -92,7 +95,14 @@ impl App {
             token,
             page,
             map_png,
+            preferences_png: None,
         }
+    }
+
+    /// Study mode: serve this layer of the hidden cell weights at `/preferences.png`.
+    pub fn with_preferences(mut self, png: Vec<u8>) -> Self {
+        self.preferences_png = Some(png);
+        self
     }
 }
 
@@ -114,6 +124,7 @@ pub fn router(app: Arc<App>) -> Router {
         .route("/", get(index))
         .route("/map.png", get(map_image))
         .route("/weights.png", get(weights_image))
+        .route("/preferences.png", get(preferences_image))
         .route("/ws", get(websocket))
         .layer(middleware::from_fn_with_state(
             Arc::clone(&app),
@@ -184,6 +195,17 @@ async fn map_image(State(app): State<Arc<App>>) -> Response {
         .into_response()
 }
 
+async fn preferences_image(State(app): State<Arc<App>>) -> Response {
+    match &app.preferences_png {
+        Some(png) => ([(header::CONTENT_TYPE, "image/png"), NO_STORE], png.clone()).into_response(),
+        None => (
+            StatusCode::NOT_FOUND,
+            "not in study mode (--show-preferences)\n",
+        )
+            .into_response(),
+    }
+}
+
 async fn weights_image(State(app): State<Arc<App>>, req: Request) -> Response {
     let view = app.session.view();
     let wanted = query_value(req.uri().query(), "id").and_then(|v| v.parse::<u64>().ok());
@@ -213,7 +235,8 @@ async fn send(socket: &mut WebSocket, value: &Value) -> bool {
         .is_ok()
 }
 
-/// One tab: told its role and what to show, then told every change; its messages handled.
+/// One tab: told its role and what to show, then told every change (its role too: it may take
+/// control over when the controlling tab closes); its messages handled.
 async fn connection(mut socket: WebSocket, app: Arc<App>) {
     let (id, role) = app.session.connect();
     tracing::info!(connection = id, role = role.as_str(), "a tab connected");
@@ -246,6 +269,7 @@ async fn connection(mut socket: WebSocket, app: Arc<App>) {
                     if changed.is_err() {
                         break;
                     }
+                    let role = app.session.role(id);
                     if !send(&mut socket, &app.board.state(&app.session.view(), role)).await {
                         break;
                     }

@@ -2,9 +2,9 @@
 //! the answer) and the web side (every open tab).
 //!
 //! One tab controls the session: the first to connect while no other does. Any other tab is
-//! told the session is in use elsewhere and stays read-only. Closing the controlling tab frees
-//! control and changes nothing else: the presented path stays until it is answered, so
-//! reopening the address shows it again.
+//! told the session is in use elsewhere and stays read-only. Closing the controlling tab hands
+//! control to the read-only tab open longest (if any) and changes nothing else: the presented
+//! path stays until it is answered, so reopening the address shows it again.
 
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -78,6 +78,15 @@ pub struct Tally {
     pub corrected: u64,
 }
 
+/// The final learned cell weights `w^K` for the end-of-run summary.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FinalWeights {
+    /// The layer image (as [`crate::weights_png`] draws it).
+    pub png: Vec<u8>,
+    /// The lowest and highest weight of a free cell.
+    pub range: (f64, f64),
+}
+
 /// What a tab shows now.
 #[derive(Debug, Clone)]
 pub struct View {
@@ -87,8 +96,10 @@ pub struct View {
     pub done: bool,
     /// Answers so far.
     pub tally: Tally,
-    /// The last weight layer shown (for the summary).
+    /// The last weight layer shown.
     pub last_weights: Option<Arc<Vec<u8>>>,
+    /// `w^K`, once the run has ended and the orchestrator left it (for the summary).
+    pub final_weights: Option<Arc<FinalWeights>>,
 }
 
 #[derive(Debug, Default)]
@@ -97,7 +108,9 @@ struct Inner {
     answer: Option<(u64, PersonAnswer)>,
     next_id: u64,
     controller: Option<u64>,
+    connected: Vec<u64>,
     next_connection: u64,
+    final_weights: Option<Arc<FinalWeights>>,
     done: bool,
     tally: Tally,
     last_weights: Option<Arc<Vec<u8>>>,
@@ -281,6 +294,7 @@ impl Session {
         let mut inner = self.lock();
         inner.next_connection += 1;
         let id = inner.next_connection;
+        inner.connected.push(id);
         let role = if inner.controller.is_none() {
             inner.controller = Some(id);
             inner.opens += 1;
@@ -291,17 +305,37 @@ impl Session {
         (id, role)
     }
 
-    /// A tab went away; if it had control, control is free for the next tab that opens.
-    pub fn disconnect(&self, connection: u64) {
-        let mut inner = self.lock();
-        if inner.controller == Some(connection) {
-            inner.controller = None;
+    /// The role of tab `connection` now (control passes on when the controlling tab closes).
+    pub fn role(&self, connection: u64) -> Role {
+        if self.lock().controller == Some(connection) {
+            Role::Control
+        } else {
+            Role::View
         }
     }
 
-    /// The run has ended (SHUTDOWN): tabs show the summary.
-    pub fn finish(&self) {
-        self.lock().done = true;
+    /// A tab went away; if it had control, the read-only tab open longest takes it over (every
+    /// tab is told), else control is free for the next tab that opens.
+    pub fn disconnect(&self, connection: u64) {
+        let mut inner = self.lock();
+        inner.connected.retain(|&c| c != connection);
+        if inner.controller == Some(connection) {
+            inner.controller = inner.connected.first().copied();
+            if inner.controller.is_some() {
+                inner.opens += 1;
+                drop(inner);
+                self.bump();
+            }
+        }
+    }
+
+    /// The run has ended (SHUTDOWN): tabs show the summary, with the final learned cell
+    /// weights when the orchestrator left them.
+    pub fn finish(&self, final_weights: Option<FinalWeights>) {
+        let mut inner = self.lock();
+        inner.done = true;
+        inner.final_weights = final_weights.map(Arc::new);
+        drop(inner);
         self.bump();
     }
 
@@ -313,6 +347,7 @@ impl Session {
             done: inner.done,
             tally: inner.tally,
             last_weights: inner.last_weights.clone(),
+            final_weights: inner.final_weights.clone(),
         }
     }
 

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use lfc_shared::{ParentWatch, RunId};
-use planner::{CostMap, Lattice, PrimitiveSet};
+use user_sim::{HiddenArgs, SetupError, WorldArgs};
 
 use crate::model::WebUser;
 use crate::page::Board;
@@ -16,10 +16,12 @@ use crate::record::Recorder;
 use crate::server::{self, App, Token, DEFAULT_BIND, DEFAULT_PORT};
 use crate::session::Session;
 use crate::snap::Snapper;
+use crate::study::Study;
 
 /// Command line of the web user. The orchestrator appends `--run-id --map --downsample --seed
 /// --lattice` to any user command; `orchestrator run --user web` adds `--bind`, `--port`,
-/// `--iterations` and `--record`.
+/// `--iterations`, `--record` and `--final-weights` (and, with `--show-preferences`,
+/// `--constraints` or `--preferences`).
 #[derive(Debug, Clone, clap::Parser)]
 #[command(
     name = "web_user",
@@ -27,22 +29,17 @@ use crate::snap::Snapper;
     about = "A person as the user: the user protocol over iceoryx2 on one side, a web page on the other (docs/WEB_USER.md)."
 )]
 pub struct WebArgs {
-    /// The run id: the user service is `lfc/<run-id>/user`.
-    #[arg(long, value_name = "ID")]
-    pub run_id: String,
-    /// Map: `campus`, a Moving AI `.map` file or a ROS map_server `.yaml` file (used when no
-    /// `--lattice` is given).
-    #[arg(long, value_name = "MAP")]
-    pub map: String,
-    /// Cost cells of N × N map pixels.
-    #[arg(long, value_name = "N")]
-    pub downsample: usize,
-    /// The trial seed (informational: a person has no random choices).
-    #[arg(long, value_name = "S")]
-    pub seed: u64,
-    /// The run's lattice file: the map and the lattice come from it.
-    #[arg(long, value_name = "FILE")]
-    pub lattice: Option<PathBuf>,
+    /// The run, the map, the lattice and the seed (shared with `user_sim`).
+    #[command(flatten)]
+    pub world: WorldArgs,
+    /// Study mode: show the person the hidden preferences of the simulated trial of this seed
+    /// (its penalty and reward areas on the map, its motion costs as text) as the instruction
+    /// to follow, and answer SCORE with them, so the run records errors.
+    #[arg(long)]
+    pub show_preferences: bool,
+    /// Where the hidden preferences shown with `--show-preferences` come from.
+    #[command(flatten)]
+    pub hidden: HiddenArgs,
     /// Address to listen on; anything but loopback makes the page reachable from the network
     /// (it still needs the token).
     #[arg(long, value_name = "ADDR", default_value_t = DEFAULT_BIND)]
@@ -56,27 +53,16 @@ pub struct WebArgs {
     /// Append what the person did, one JSON line per answer, to this file.
     #[arg(long, value_name = "FILE")]
     pub record: Option<PathBuf>,
-}
-
-/// Why the web user could not start (all bad input: exit code 2).
-#[derive(Debug, thiserror::Error)]
-#[error("{what}")]
-pub struct SetupError {
-    /// The flag or file concerned.
-    pub what: String,
-    /// What was wrong.
-    #[source]
-    pub source: Box<dyn std::error::Error + Send + Sync + 'static>,
+    /// The weight grid file in which the orchestrator leaves the final learned cell weights
+    /// `w^K` before it shuts the user down; the end-of-run summary shows them.
+    #[arg(long, value_name = "FILE")]
+    pub final_weights: Option<PathBuf>,
 }
 
 fn at<E: Into<Box<dyn std::error::Error + Send + Sync + 'static>>>(
     what: impl Into<String>,
 ) -> impl FnOnce(E) -> SetupError {
-    let what = what.into();
-    move |e| SetupError {
-        what,
-        source: e.into(),
-    }
+    SetupError::at(what)
 }
 
 /// Everything the web user serves: the run, the model, the socket and the server's state.
@@ -98,24 +84,12 @@ pub struct WebSetup {
 /// with the address to open (`open http://…/?token=…`) on stdout.
 pub fn setup(args: &WebArgs) -> Result<WebSetup, SetupError> {
     let watch = ParentWatch::new();
-    let run = RunId::new(&args.run_id).map_err(at(format!("--run-id {:?}", args.run_id)))?;
-    if args.downsample == 0 {
-        return Err(at("--downsample 0")(
-            "expected a whole number of at least 1",
-        ));
-    }
-    let (map, lattice) = match &args.lattice {
-        Some(path) => planner::LatticeFile::read(path)
-            .and_then(|f| f.lattice(path))
-            .map_err(at(format!("--lattice {}", path.display())))?,
-        None => {
-            let map = CostMap::load(&args.map, args.downsample).map_err(at(format!(
-                "--map {} --downsample {}",
-                args.map, args.downsample
-            )))?;
-            let lattice = Lattice::build(&map, &PrimitiveSet::paper());
-            (map, lattice)
-        }
+    let (run, map, lattice) = args.world.load()?;
+    let study = if args.show_preferences {
+        let hidden = args.hidden.hidden(&map, &lattice, args.world.seed)?;
+        Some(Study::new(&map, &lattice, hidden).map_err(at("the hidden preferences to show"))?)
+    } else {
+        None
     };
     let (map, lattice) = (Arc::new(map), Arc::new(lattice));
     let recorder = match &args.record {
@@ -135,8 +109,15 @@ pub fn setup(args: &WebArgs) -> Result<WebSetup, SetupError> {
         lattice: Arc::clone(&lattice),
         snapper: Snapper::new(Arc::clone(&map), Arc::clone(&lattice)),
         iterations: args.iterations,
+        instruction: study.as_ref().map(|s| s.instruction.clone()),
     };
-    let app = Arc::new(App::new(Arc::clone(&session), board, token.clone(), png));
+    let mut app = App::new(Arc::clone(&session), board, token.clone(), png);
+    let mut scorer = None;
+    if let Some(study) = study {
+        app = app.with_preferences(study.png);
+        scorer = Some(study.scorer);
+    }
+    let app = Arc::new(app);
     if !args.bind.is_loopback() {
         tracing::warn!(
             "web_user listens on {addr}: reachable from the network (the token is still needed)"
@@ -146,7 +127,13 @@ pub fn setup(args: &WebArgs) -> Result<WebSetup, SetupError> {
     writeln!(out, "open {}", server::open_url(addr, &token))
         .and_then(|()| out.flush())
         .map_err(at("printing the address to open"))?;
-    let model = WebUser::new(session, map, lattice, watch);
+    let mut model = WebUser::new(session, map, lattice, watch);
+    if let Some(scorer) = scorer {
+        model = model.with_scorer(scorer);
+    }
+    if let Some(path) = &args.final_weights {
+        model = model.with_final_weights(path.clone());
+    }
     Ok(WebSetup {
         run,
         model,

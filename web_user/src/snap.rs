@@ -6,16 +6,22 @@
 //!   via-point is the one that minimises the whole path, not each leg.
 //! * **A stroke** (a polyline in cell coordinates): the correction runs from the start to the
 //!   stroke's first cell, along the stroke to its last cell, and on to the goal. Along the
-//!   stroke each cell farther than [`CORRIDOR_RADIUS`] from it costs
-//!   [`CORRIDOR_PENALTY`] × `max w` more per unit of length, so the shortest path keeps to a
-//!   corridor around the stroke where the lattice can; the legs to the start and the goal are
-//!   shortest under the presented weights.
+//!   stroke it passes, in order, checkpoints every [`CHECKPOINT_SPACING`] cells of the
+//!   stroke's length (each passed by a vertex within [`CHECKPOINT_RADIUS`] of it), so a
+//!   stroke that doubles back or loops is followed as drawn; and each cell farther than
+//!   [`CORRIDOR_RADIUS`] from the stroke costs [`CORRIDOR_PENALTY`] × `max w` more per unit
+//!   of length, so between checkpoints the path keeps to a corridor around the stroke where
+//!   the lattice can. The legs to the start and the goal are shortest under the presented
+//!   weights.
 //!
 //! Both are one A* over the *layered* lattice: state `(stage, vertex)`, stage `i` meaning
 //! "via-points `1 … i` passed". A vertex in the cell of via-point `i + 1` moves to stage
 //! `i + 1` at no cost; the search ends at `(n, goal)`. The heuristic is the straight-line
 //! distance through the remaining via-points scaled by `min w + min u`, consistent across
-//! stage changes, so the path found is optimal over every choice of headings at once.
+//! stage changes, so the path found is optimal over every choice of headings at once. For a
+//! stroke's checkpoints the bound subtracts their radii (and chains the best lower bound over
+//! later checkpoints); it stays admissible but may be inconsistent, so a closed state is
+//! reopened when a cheaper way to it appears, and the path is still the cheapest.
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
@@ -33,6 +39,14 @@ pub const CORRIDOR_PENALTY: f64 = 10.0;
 
 /// Stroke points closer than this (cells) to the previous kept point are dropped.
 const STROKE_MIN_STEP: f64 = 0.25;
+
+/// A stroke is cut into ordered checkpoints this far apart (cells, along the stroke): the
+/// correction passes them in order, so a stroke that runs out and back, or loops, is followed
+/// as drawn rather than as the set of cells it covers.
+pub const CHECKPOINT_SPACING: f64 = 3.0;
+
+/// A checkpoint is passed by any vertex whose cell centre lies this close (cells) to it.
+pub const CHECKPOINT_RADIUS: f64 = 1.5;
 
 /// Dense search state up to this many `(stage, vertex)` states; a hash map beyond.
 const DENSE_STATES: usize = 1 << 22;
@@ -215,6 +229,15 @@ enum LegWeights<'a> {
     Own(&'a [f64]),
 }
 
+/// Where a stage of the layered search ends: a vertex in `cell` (radius 0), or one whose cell
+/// centre lies within `radius` of `point`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Stop {
+    cell: usize,
+    point: (f64, f64),
+    radius: f64,
+}
+
 impl Snapper {
     /// A snapper for the lattice of `map`.
     pub fn new(map: Arc<CostMap>, lattice: Arc<Lattice>) -> Self {
@@ -254,7 +277,7 @@ impl Snapper {
         }
         let mut stops = Vec::with_capacity(cells.len());
         for (i, &[col, row]) in cells.iter().enumerate() {
-            stops.push(self.passable(&format!("via-point {}", i + 1), col, row)?);
+            stops.push(self.cell_stop(self.passable(&format!("via-point {}", i + 1), col, row)?));
         }
         let legs: Vec<LegWeights<'_>> = (0..=stops.len()).map(|_| LegWeights::Presented).collect();
         let names: Vec<String> = (1..=stops.len())
@@ -289,13 +312,69 @@ impl Snapper {
         let b = self.passable("the stroke's end", cell(last)[0], cell(last)[1])?;
         self.check(w, u)?;
         let corridor = self.corridor_weights(&kept, w);
-        let legs = [
-            LegWeights::Presented,
-            LegWeights::Own(&corridor),
-            LegWeights::Presented,
-        ];
-        let names = ["the stroke's start".to_string(), "the stroke's end".into()];
-        self.through(task, &[a, b], &names, &legs, w, u)
+        // start cell, the checkpoints in order, end cell; every leg between them in the
+        // corridor
+        // (a checkpoint with no cell a path can pass near it, over an obstacle, is left out)
+        let mut stops = vec![self.cell_stop(a)];
+        let mut names = vec!["the stroke's start".to_string()];
+        for (x, y) in checkpoints(&kept, CHECKPOINT_SPACING) {
+            let point = (x - 0.5, y - 0.5);
+            if !self.passable_near(point, CHECKPOINT_RADIUS) {
+                continue;
+            }
+            stops.push(Stop {
+                cell: usize::MAX,
+                point,
+                radius: CHECKPOINT_RADIUS,
+            });
+            names.push(format!("the stroke near column {x:.0}, row {y:.0}"));
+        }
+        stops.push(self.cell_stop(b));
+        names.push("the stroke's end".into());
+        let legs_for = |stops: usize| {
+            let mut legs = vec![LegWeights::Presented];
+            legs.extend((1..stops).map(|_| LegWeights::Own(&corridor)));
+            legs.push(LegWeights::Presented);
+            legs
+        };
+        match self.through(task, &stops, &names, &legs_for(stops.len()), w, u) {
+            // No path passes every checkpoint in order (a stroke the robot cannot follow
+            // there): the corridor alone, from the stroke's start to its end.
+            Err(SnapError::Unreachable { .. }) if stops.len() > 2 => {
+                let ends = [stops[0], stops[stops.len() - 1]];
+                let names = [names[0].clone(), names[names.len() - 1].clone()];
+                self.through(task, &ends, &names, &legs_for(2), w, u)
+            }
+            other => other,
+        }
+    }
+
+    /// Whether some cell whose centre lies within `radius` of `point` can be passed (has a
+    /// motion leaving it).
+    fn passable_near(&self, point: (f64, f64), radius: f64) -> bool {
+        let lat = &self.lattice;
+        let (width, height) = (lat.width() as i64, lat.height() as i64);
+        let r = radius.ceil() as i64;
+        let (pc, pr) = (point.0.round() as i64, point.1.round() as i64);
+        (pr - r..=pr + r).any(|row| {
+            (pc - r..=pc + r).any(|col| {
+                let inside = col >= 0 && row >= 0 && col < width && row < height;
+                inside && (col as f64 - point.0).hypot(row as f64 - point.1) <= radius && {
+                    let first = ((row * width + col) as usize * HEADINGS) as VertexId;
+                    (0..HEADINGS as VertexId).any(|h| lat.out_degree(first + h) > 0)
+                }
+            })
+        })
+    }
+
+    /// The stop of a via-point or stroke end: its cell.
+    fn cell_stop(&self, cell: usize) -> Stop {
+        let width = self.lattice.width();
+        Stop {
+            cell,
+            point: ((cell % width) as f64, (cell / width) as f64),
+            radius: 0.0,
+        }
     }
 
     fn check(&self, w: &[f64], u: &[f64]) -> Result<(), SnapError> {
@@ -373,7 +452,7 @@ impl Snapper {
     fn through(
         &self,
         (start, goal): (VertexId, VertexId),
-        stops: &[usize],
+        stops: &[Stop],
         names: &[String],
         legs: &[LegWeights<'_>],
         w: &[f64],
@@ -393,20 +472,42 @@ impl Snapper {
         let width = lat.width();
         let centre = |cell: usize| ((cell % width) as f64, (cell / width) as f64);
         let dist = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).hypot(a.1 - b.1);
-        // targets[i]: the cell stage i heads for; rest[i]: the distance from it to the goal
-        // through the later stops.
+        // targets[i], radii[i]: where stage i heads for (within that distance); rest[i]: a
+        // lower bound on the distance from there to the goal through the later stops.
         let goal_cell = lat.cell_of(goal);
-        let mut targets: Vec<(f64, f64)> = stops.iter().map(|&c| centre(c)).collect();
+        let mut targets: Vec<(f64, f64)> = stops.iter().map(|s| s.point).collect();
         targets.push(centre(goal_cell));
+        let mut radii: Vec<f64> = stops.iter().map(|s| s.radius).collect();
+        radii.push(0.0);
+        // Passing within radii[i] of targets[i], then within radii[j] of targets[j] (j > i),
+        // takes at least d(t_i, t_j) − r_i − r_j; the best chain over every later j is the
+        // tightest such bound (for a straight stroke nearly its length, where summing
+        // consecutive gaps would give nothing once the radii reach half the spacing).
         let mut rest = vec![0.0; n + 1];
         for i in (0..n).rev() {
-            rest[i] = rest[i + 1] + dist(targets[i], targets[i + 1]);
+            rest[i] = (i + 1..=n)
+                .map(|j| (dist(targets[i], targets[j]) - radii[i] - radii[j]).max(0.0) + rest[j])
+                .fold(0.0, f64::max);
         }
+        let reached = |stage: usize, v: VertexId| {
+            let s = &stops[stage];
+            let c = lat.cell_of(v);
+            if s.radius == 0.0 {
+                c == s.cell
+            } else {
+                dist(centre(c), s.point) <= s.radius
+            }
+        };
         let min_w = w.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
         let min_u = u.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
         let scale = min_w + min_u;
+        // Admissible; consistent for via-points (radius 0). Checkpoints with a radius can make
+        // it inconsistent across a stage change, so a closed state is reopened when a cheaper
+        // way to it is found, and the path found is still the cheapest.
         let h = |stage: usize, v: VertexId| {
-            scale * (dist(centre(lat.cell_of(v)), targets[stage]) + rest[stage])
+            scale
+                * ((dist(centre(lat.cell_of(v)), targets[stage]) - radii[stage]).max(0.0)
+                    + rest[stage])
         };
         let v_count = n_vertices as u64;
         let key = |stage: usize, v: VertexId| stage as u64 * v_count + v as u64;
@@ -448,7 +549,7 @@ impl Snapper {
             deepest = deepest.max(stage);
             let mut relax = |nodes: &mut Nodes, t_key: u64, t_stage: usize, t: VertexId, g| {
                 let old = nodes.get(t_key);
-                if !old.closed && g < old.g {
+                if g < old.g {
                     nodes.set(
                         t_key,
                         Node {
@@ -464,7 +565,7 @@ impl Snapper {
                     });
                 }
             };
-            if stage < n && lat.cell_of(v) == stops[stage] {
+            if stage < n && reached(stage, v) {
                 relax(&mut nodes, key(stage + 1, v), stage + 1, v, node.g);
             }
             let leg_w = match legs[stage] {
@@ -521,6 +622,35 @@ pub fn path_cost(lat: &Lattice, path: &[VertexId], w: &[f64], u: &[f64]) -> f64 
                 .map(|l| lat.edge_cost(p[0], l, w, u))
         })
         .sum()
+}
+
+/// Points every `spacing` cells along a polyline, from `spacing` after its start to before its
+/// end (the ends are stops of their own).
+fn checkpoints(line: &[(f64, f64)], spacing: f64) -> Vec<(f64, f64)> {
+    let total: f64 = line
+        .windows(2)
+        .map(|s| (s[1].0 - s[0].0).hypot(s[1].1 - s[0].1))
+        .sum();
+    let mut out = Vec::new();
+    let mut next = spacing;
+    let mut walked = 0.0;
+    for s in line.windows(2) {
+        let len = (s[1].0 - s[0].0).hypot(s[1].1 - s[0].1);
+        while next <= walked + len && next < total - spacing / 2.0 {
+            let t = if len > 0.0 {
+                (next - walked) / len
+            } else {
+                0.0
+            };
+            out.push((
+                s[0].0 + t * (s[1].0 - s[0].0),
+                s[0].1 + t * (s[1].1 - s[0].1),
+            ));
+            next += spacing;
+        }
+        walked += len;
+    }
+    out
 }
 
 /// Distance from `p` to the segment `a → b`.

@@ -4,6 +4,7 @@
 
 use std::sync::Arc;
 
+use lfc_shared::testkit::random_weights;
 use planner::{CostMap, Lattice, Planner, Pose, PrimitiveSet, VertexId, HEADINGS};
 use rand::{Rng, SeedableRng};
 use web_user::{path_cost, Edit, SnapError, Snapper};
@@ -89,7 +90,7 @@ fn via_points_are_passed_in_order_at_the_least_cost_over_all_headings() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(15);
     let mut checked = 0;
     for trial in 0..12 {
-        let (w, u) = lfc_tests_weights(&mut rng, lat.cells(), lat.primitives().len());
+        let (w, u) = random_weights(&mut rng, lat.cells(), lat.primitives().len());
         let ends = interior_cells(&map, &mut rng, 2);
         let task = (
             vertex(
@@ -135,26 +136,6 @@ fn via_points_are_passed_in_order_at_the_least_cost_over_all_headings() {
         }
     }
     assert!(checked >= 8, "only {checked} of 12 trials had a path");
-}
-
-/// Weights as the planner tests draw them: some cells at 0, the rest in [0.2, 4).
-fn lfc_tests_weights(
-    rng: &mut rand_chacha::ChaCha8Rng,
-    n: usize,
-    m: usize,
-) -> (Vec<f64>, Vec<f64>) {
-    (
-        (0..n)
-            .map(|_| {
-                if rng.random_bool(0.1) {
-                    0.0
-                } else {
-                    rng.random_range(0.2..4.0)
-                }
-            })
-            .collect(),
-        (0..m).map(|_| rng.random_range(1.0..4.0)).collect(),
-    )
 }
 
 #[test]
@@ -272,7 +253,10 @@ fn a_stroke_is_followed_and_joined_to_the_start_and_goal() {
         snapped >= 10,
         "only {snapped} strokes through free space snapped"
     );
-    // Known gap (reported with issue 15): only about half of these strokes are followed
-    // within 2 cells of their middle point; the corridor cost needs work.
-    assert!(followed > 0, "no stroke was followed near its middle point");
+    // The checkpoints keep the correction on the stroke in order (a corridor alone let 11 of
+    // these 20 strokes be cut short, issue 15).
+    assert!(
+        followed * 10 >= snapped * 9,
+        "only {followed} of {snapped} strokes were followed near their middle point"
+    );
 }

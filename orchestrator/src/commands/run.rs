@@ -77,6 +77,11 @@ pub struct RunArgs {
     /// page reachable from the network, still behind the token.
     #[arg(long, default_value_t = web_user::DEFAULT_BIND)]
     pub bind: std::net::IpAddr,
+    /// Study mode of `--user web`: show the person the hidden preferences of the simulated
+    /// trial of this seed (areas on the map, motion costs as text) as the instruction to
+    /// follow; the web user then scores paths with them, so the error columns fill in.
+    #[arg(long)]
+    pub show_preferences: bool,
     /// Any other user process, by its command line; `--run-id ID --map MAP --downsample N
     /// --seed S` are appended.
     #[arg(long)]
@@ -179,6 +184,7 @@ impl RunArgs {
                     bind: self.bind,
                     port: self.port,
                     timeout_s: self.timeout,
+                    show_preferences: self.show_preferences,
                 }),
             },
             preferences: self.preferences.clone(),
@@ -213,6 +219,11 @@ impl RunArgs {
         }
         if self.p.is_some() && kind != Some(UserChoice::Simulated(user_sim::UserKind::Mistaken)) {
             return Err(InputError("--p applies only to --user mistaken".into()));
+        }
+        if self.show_preferences && kind != Some(UserChoice::Web) {
+            return Err(InputError(
+                "--show-preferences applies only to --user web".into(),
+            ));
         }
         Ok(())
     }

@@ -12,6 +12,7 @@
   const S = {
     info: null, role: null, present: null, done: false, connected: false,
     mapImg: null, weightsImg: null, weightsFor: null, showWeights: false, cell: 10,
+    prefsImg: null, showPrefs: true, reconnectDelay: 250,
     via: [], stroke: null, selected: -1, undo: [],
     drag: null, press: null,
     seq: 0, inFlight: false, dirty: false, preview: null, previewError: null, previewSeq: -1,
@@ -20,7 +21,7 @@
   // For tests and curious people: the state, the timings measured here, and cell → page
   // coordinates.
   const lfc = {
-    state: S, ws: null, draws: 0,
+    state: S, ws: null, draws: 0, reconnects: 0, messageBytes: {},
     timings: { firstDrawMs: null, submitToDrawnMs: [], previewMs: [] },
     cellToClient(col, row) {
       const r = canvas.getBoundingClientRect();
@@ -38,21 +39,29 @@
     const proto = location.protocol === "https:" ? "wss:" : "ws:";
     const ws = new WebSocket(proto + "//" + location.host + withToken("/ws"));
     lfc.ws = ws;
-    ws.onopen = () => { S.connected = true; };
+    ws.onopen = () => { S.connected = true; S.reconnectDelay = 250; };
     ws.onmessage = (ev) => {
       let m;
       try { m = JSON.parse(ev.data); } catch (e) { setError("a message from the server could not be read"); return; }
+      const n = typeof ev.data === "string" ? ev.data.length : 0;
+      lfc.messageBytes[m.type] = Math.max(lfc.messageBytes[m.type] || 0, n);
       handle(m);
     };
     ws.onclose = () => {
+      if (lfc.ws !== ws) return;
       S.connected = false;
-      $("status").textContent = S.done ? "the run has ended" : "disconnected: reload the page to reconnect";
       updateControls();
+      if (S.done) { $("status").textContent = "the run has ended"; return; }
+      // A dropped connection: try again by itself, waiting longer each time (up to 4 s).
+      $("status").textContent = "connection lost: reconnecting…";
+      const delay = S.reconnectDelay;
+      S.reconnectDelay = Math.min(4000, delay * 2);
+      setTimeout(() => { if (!S.done && lfc.ws === ws) { lfc.reconnects += 1; connect(); } }, delay);
     };
   }
   function send(obj) {
     if (lfc.ws && lfc.ws.readyState === WebSocket.OPEN) { lfc.ws.send(JSON.stringify(obj)); return true; }
-    setError("not connected: reload the page");
+    setError("not connected: reconnecting…");
     return false;
   }
 
@@ -86,6 +95,17 @@
     const img = new Image();
     img.onload = () => { S.mapImg = img; draw(); };
     img.src = withToken("map.png");
+    if (m.study) {
+      const box = $("study");
+      box.hidden = false;
+      $("study-cells").textContent = m.study.instruction.cells;
+      $("study-motions").textContent = m.study.instruction.motions;
+      $("show-prefs-label").hidden = false;
+      $("show-prefs").checked = S.showPrefs;
+      const p = new Image();
+      p.onload = () => { S.prefsImg = p; draw(); };
+      p.src = withToken(m.study.url);
+    }
     draw();
   }
 
@@ -124,10 +144,13 @@
     S.done = true; S.present = null; resetEdit();
     $("status").textContent = "the run has ended";
     $("info").textContent = "";
+    const f = m.final_weights;
     $("summary").textContent = `Thank you. Corrections given: ${m.tally.corrected}; paths accepted: ${m.tally.accepted}. ` +
-      "The map shows what the robot learned (cell weights).";
+      (f ? "The map shows what the robot learned: its final cell weights." : "The map shows the cell weights the robot last planned with.");
+    if (f) $("legend").textContent = `final cell weights: green ${f.low.toFixed(2)} (preferred) … red ${f.high.toFixed(2)} (avoided)`;
     S.showWeights = true; $("show-weights").checked = true;
-    loadWeights("weights.png", "last");
+    S.showPrefs = false; $("show-prefs").checked = false;
+    if (f) loadWeights(f.png, "final"); else loadWeights("weights.png", "last");
     draw(); updateControls();
   }
 
@@ -136,7 +159,7 @@
     S.weightsFor = key;
     const img = new Image();
     img.onload = () => { if (S.weightsFor === key) { S.weightsImg = img; draw(); } };
-    img.src = withToken(url);
+    img.src = url.startsWith("data:") ? url : withToken(url);
   }
 
   function drawMotions(u) {
@@ -293,6 +316,7 @@
   $("undo").onclick = undo;
   $("clear").onclick = clearEdit;
   $("show-weights").onchange = (ev) => { S.showWeights = ev.target.checked; draw(); };
+  $("show-prefs").onchange = (ev) => { S.showPrefs = ev.target.checked; draw(); };
 
   function updateControls() {
     const on = canControl();
@@ -331,6 +355,7 @@
     ctx.clearRect(0, 0, canvas.width, canvas.height);
     ctx.imageSmoothingEnabled = false;
     if (S.mapImg) ctx.drawImage(S.mapImg, 0, 0, canvas.width, canvas.height);
+    if (S.showPrefs && S.prefsImg) ctx.drawImage(S.prefsImg, 0, 0, canvas.width, canvas.height);
     if (S.showWeights && S.weightsImg) ctx.drawImage(S.weightsImg, 0, 0, canvas.width, canvas.height);
     const w = Math.max(2, S.cell / 4);
     if (S.present) {
