@@ -21,8 +21,8 @@
 //!
 //! from the slacks of the previous round, starting from `C_k = C`. Each round lowers the robust
 //! objective; the rounds stop when no `C_k` moves by more than [`CAP_TOL`]` · C` (or after
-//! [`MAX_ROUNDS`]). The starting point is always `C_k = C` for every row, so pushing rows one by
-//! one and resetting to them give the same answer (resume). A correction consistent with the
+//! [`MAX_ROUNDS`]). The starting point is always `C_k = C` for every row; a reset replays the
+//! pushes, so resetting to the rows gives the pushes' answer to the bit (resume). A correction consistent with the
 //! others keeps `C_k = C`; with a large `C` those rows are nearly hard.
 
 use crate::problem::{ConstraintRow, QpShape};
@@ -151,17 +151,34 @@ impl<S: RowCaps> WeightUpdate for AdaptiveConfidence<S> {
         })
     }
 
+    /// Replays the rows one push at a time from an empty learner: the very operations of the
+    /// run that learned them, so a resumed trial continues bit for bit.
     fn reset(&mut self, rows: &[Correction]) -> Result<Update, LearnError> {
         let start = std::time::Instant::now();
-        let new_rows = crate::problem::rows_of(&self.shape, rows)?;
-        self.inner.reset(rows)?;
-        let old_rows = std::mem::replace(&mut self.rows, new_rows);
-        let old = std::mem::replace(&mut self.corrections, rows.to_vec());
-        self.fit(start).inspect_err(|_| {
-            self.rows = old_rows;
-            self.corrections = old;
-            self.restore();
-        })
+        crate::problem::rows_of(&self.shape, rows)?;
+        let old_rows = std::mem::take(&mut self.rows);
+        let old = std::mem::take(&mut self.corrections);
+        let old_caps = std::mem::take(&mut self.caps);
+        let mut replay = || -> Result<Update, LearnError> {
+            let mut last = self.inner.reset(&[])?;
+            for c in rows {
+                last = self.push(c)?;
+            }
+            Ok(last)
+        };
+        match replay() {
+            Ok(mut up) => {
+                up.solve_time = start.elapsed();
+                Ok(up)
+            }
+            Err(e) => {
+                self.rows = old_rows;
+                self.corrections = old;
+                self.caps = old_caps;
+                self.restore();
+                Err(e)
+            }
+        }
     }
 
     fn weights(&self) -> (&[f64], &[f64]) {

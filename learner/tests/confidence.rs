@@ -140,11 +140,12 @@ fn adaptive_confidence_agrees_and_distrusts_contradictions() {
         // pushing row by row equals a reset to the rows (resume)
         let mut again =
             new_update_with_slack(Method::Dual, DEFAULT, 0.5, Slack::Adaptive(c)).unwrap();
+        again.push(&rows[rows.len() - 1]).unwrap();
         let r = again.reset(&rows).unwrap();
-        let diff = max_abs_diff(&r.w, &w).max(max_abs_diff(&r.u, &u));
         assert!(
-            diff <= AGREE,
-            "seed {seed}: reset differs from the pushes by {diff:.3e}"
+            r.w == w && r.u == u,
+            "seed {seed}: reset differs from the pushes by {:.3e}",
+            max_abs_diff(&r.w, &w).max(max_abs_diff(&r.u, &u))
         );
     }
 }

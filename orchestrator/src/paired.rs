@@ -46,8 +46,13 @@ fn final_error(t: &FinishedTrial, train: bool) -> Option<f64> {
     e.last().copied().flatten()
 }
 
-/// This arm's trials against the reference's, paired by trial number.
-fn difference(reference: &str, arm: &[FinishedTrial], base: &[FinishedTrial]) -> PairedDifference {
+/// This arm's trials against the reference's, paired by trial number; `None` when no trial has
+/// final errors in both (nothing to compare).
+fn difference(
+    reference: &str,
+    arm: &[FinishedTrial],
+    base: &[FinishedTrial],
+) -> Option<PairedDifference> {
     let (mut train, mut test) = (Vec::new(), Vec::new());
     for t in arm {
         let Some(b) = base.iter().find(|b| b.trial == t.trial && b.seed == t.seed) else {
@@ -60,21 +65,17 @@ fn difference(reference: &str, arm: &[FinishedTrial], base: &[FinishedTrial]) ->
             test.push(x - y);
         }
     }
-    let median = |v: &[f64]| {
-        if v.is_empty() {
-            f64::NAN
-        } else {
-            median_iqr(v).0
-        }
-    };
-    PairedDifference {
+    if train.is_empty() || test.is_empty() {
+        return None;
+    }
+    Some(PairedDifference {
         reference: reference.into(),
         pairs: test.len(),
-        train_median: median(&train),
-        test_median: median(&test),
+        train_median: median_iqr(&train).0,
+        test_median: median_iqr(&test).0,
         test_better: test.iter().filter(|&&d| d < 0.0).count(),
         test_worse: test.iter().filter(|&&d| d > 0.0).count(),
-    }
+    })
 }
 
 /// Fill in `paired_vs_random` of every summary of `exp` whose arm selects other than at random
@@ -100,7 +101,7 @@ pub fn annotate(exp: &Experiment, trials: &[Vec<FinishedTrial>], summaries: &mut
         let (Some(mine), Some(base)) = (trials.get(a), trials.get(r)) else {
             continue;
         };
-        s.paired_vs_random = Some(difference(&exp.arms[r].name, mine, base));
+        s.paired_vs_random = difference(&exp.arms[r].name, mine, base);
     }
 }
 
@@ -126,9 +127,11 @@ mod tests {
     fn differences_pair_trials_by_seed_and_count_the_better_ones() {
         let base = [trial(0, 0.2, 0.3), trial(1, 0.2, 0.3), trial(2, 0.1, 0.1)];
         let arm = [trial(0, 0.1, 0.1), trial(1, 0.2, 0.4), trial(2, 0.0, 0.0)];
-        let d = difference("random", &arm, &base);
+        let d = difference("random", &arm, &base).expect("three pairs");
         assert_eq!((d.pairs, d.test_better, d.test_worse), (3, 2, 1));
         assert!((d.test_median - -0.1).abs() < 1e-12, "{d:?}");
         assert!((d.train_median - -0.1).abs() < 1e-12, "{d:?}");
+        // no trial in common: nothing to compare, rather than a NaN in the summary
+        assert_eq!(difference("random", &arm[..1], &base[1..]), None);
     }
 }

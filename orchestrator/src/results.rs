@@ -2,10 +2,11 @@
 //! each trial's state after every iteration (bincode), so a run can be resumed, and any text
 //! file (the weight files of `crate::weights`). `docs/RESULTS.md` describes every file.
 
+use std::collections::HashMap;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::SystemTime;
 
 use anyhow::{Context, Result};
@@ -32,6 +33,11 @@ impl TrialKey {
     pub fn stem(&self) -> String {
         format!("{}-{}-{}", self.experiment, self.arm, self.trial)
     }
+}
+
+/// How a trial's rows of `iterations.csv` begin: `experiment,arm,trial,`.
+fn row_prefix(key: &TrialKey) -> String {
+    format!("{},{},{},", key.experiment, key.arm, key.trial)
 }
 
 /// One CSV line for a record.
@@ -86,6 +92,9 @@ fn csv_line_before_assumption1(key: &TrialKey, r: &IterationRecord) -> String {
 pub struct OutDir {
     root: PathBuf,
     _lock: Arc<File>,
+    /// Rows of `iterations.csv` per trial (by [`row_prefix`]), once counted: the file is read once per trial
+    /// (on its first save), not at every iteration (it grows to megabytes in an experiment).
+    rows: Arc<Mutex<HashMap<String, usize>>>,
 }
 
 /// Where the default results folders are made (relative to the working directory).
@@ -119,6 +128,7 @@ impl OutDir {
         Ok(Self {
             root: root.to_path_buf(),
             _lock: Arc::new(lock),
+            rows: Arc::default(),
         })
     }
 
@@ -233,7 +243,11 @@ impl OutDir {
         }
         f.write_all(text.as_bytes())
             .and_then(|_| f.flush())
-            .with_context(|| format!("writing {}", path.display()))
+            .with_context(|| format!("writing {}", path.display()))?;
+        if let Some(n) = self.row_counts().get_mut(&row_prefix(key)) {
+            *n += records.len();
+        }
+        Ok(())
     }
 
     /// The file a trial's state is saved in.
@@ -281,16 +295,27 @@ impl OutDir {
 
     /// The CSV rows already written for a trial (to drop them when its iterations are redone).
     pub fn recorded_iterations(&self, key: &TrialKey) -> Result<usize> {
+        let prefix = row_prefix(key);
+        if let Some(&n) = self.row_counts().get(&prefix) {
+            return Ok(n);
+        }
         let path = self.root.join("iterations.csv");
-        let Ok(f) = File::open(&path) else {
-            return Ok(0);
+        let n = match File::open(&path) {
+            Ok(f) => BufReader::new(f)
+                .lines()
+                .map_while(|l| l.ok())
+                .filter(|l| l.starts_with(&prefix))
+                .count(),
+            Err(_) => 0,
         };
-        let prefix = format!("{},{},{},", key.experiment, key.arm, key.trial);
-        Ok(BufReader::new(f)
-            .lines()
-            .map_while(|l| l.ok())
-            .filter(|l| l.starts_with(&prefix))
-            .count())
+        self.row_counts().insert(prefix, n);
+        Ok(n)
+    }
+
+    /// The row counts already known (a poisoned lock only means another job panicked; the
+    /// counts it holds were written before).
+    fn row_counts(&self) -> std::sync::MutexGuard<'_, HashMap<String, usize>> {
+        self.rows.lock().unwrap_or_else(|e| e.into_inner())
     }
 }
 

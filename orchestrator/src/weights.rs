@@ -136,41 +136,35 @@ pub fn pearson(x: &[f64], y: &[f64]) -> Option<f64> {
 /// (left 4, right 1.5, straight 1) satisfy it; ties (an untouched right turn left at the prior
 /// 1, the weight of straight) do not. `None` when the set lacks one of the three classes.
 pub fn motion_order_right(primitives: &PrimitiveSet, u: &[f64]) -> Option<bool> {
-    let class = |t: Turn| -> Vec<f64> {
-        primitives
-            .iter()
-            .zip(u)
-            .filter(|(p, _)| p.turn() == t)
-            .map(|(_, &w)| w)
-            .collect()
-    };
-    let (left, right, straight) = (class(Turn::Left), class(Turn::Right), class(Turn::Straight));
-    if left.is_empty() || right.is_empty() || straight.is_empty() {
-        return None;
-    }
-    let min = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
-    let max = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    Some(min(&left) > max(&right) + ORDER_MARGIN && min(&right) > max(&straight) + ORDER_MARGIN)
+    let (left, right, straight) = (
+        turn_range(primitives, u, Turn::Left)?,
+        turn_range(primitives, u, Turn::Right)?,
+        turn_range(primitives, u, Turn::Straight)?,
+    );
+    Some(left.0 > right.1 + ORDER_MARGIN && right.0 > straight.1 + ORDER_MARGIN)
 }
 
 /// Whether every left turn's weight is above every right turn's by more than `ORDER_MARGIN`;
 /// `None` when the set lacks left or right turns.
 pub fn left_above_right(primitives: &PrimitiveSet, u: &[f64]) -> Option<bool> {
-    let class = |t: Turn| -> Vec<f64> {
-        primitives
-            .iter()
-            .zip(u)
-            .filter(|(p, _)| p.turn() == t)
-            .map(|(_, &w)| w)
-            .collect()
-    };
-    let (left, right) = (class(Turn::Left), class(Turn::Right));
-    if left.is_empty() || right.is_empty() {
-        return None;
-    }
-    let min_left = left.iter().copied().fold(f64::INFINITY, f64::min);
-    let max_right = right.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    Some(min_left > max_right + ORDER_MARGIN)
+    let (left, right) = (
+        turn_range(primitives, u, Turn::Left)?,
+        turn_range(primitives, u, Turn::Right)?,
+    );
+    Some(left.0 > right.1 + ORDER_MARGIN)
+}
+
+/// The least and greatest weight of the motions that turn `turn`; `None` when the set has none.
+fn turn_range(primitives: &PrimitiveSet, u: &[f64], turn: Turn) -> Option<(f64, f64)> {
+    primitives
+        .iter()
+        .zip(u)
+        .filter(|(p, _)| p.turn() == turn)
+        .map(|(_, &w)| w)
+        .fold(None, |r, w| match r {
+            None => Some((w, w)),
+            Some((lo, hi)) => Some((f64::min(lo, w), f64::max(hi, w))),
+        })
 }
 
 /// Share of the comparisons whose learned left turns outweigh the right ones (of those where

@@ -39,6 +39,7 @@ pub use protocol::{
 pub use rpc::{
     prepare_service, wait_ready, Client, Handler, PreparedService, Reply, Response, RpcError,
     Server, ServiceError, StopReason, EVENT_DATA, EVENT_DEAD, EVENT_DROPPED, EVENT_ID_MAX,
+    POLL_ENV,
 };
 pub use shm::{check_room, check_room_with, explain_signal, report_own_sigbus, selection_needs};
 pub use supervise::{

@@ -43,7 +43,7 @@ pub use oracle::OPTIMALITY_TOLERANCE;
 pub use partial::{PartialUser, WINDOW_SHARE};
 pub use preferences::HiddenPreferences;
 pub use score::Scorer;
-pub use service::{setup, user_error, SimulatedUser, UserArgs};
+pub use service::{score_each, setup, user_error, SimulatedUser, UserArgs};
 pub use session::{hidden_preferences, Session, Source, UserKind, LIBRARY_SEED};
 pub use user::{Answer, OptimalUser, UniformUser, User, MAX_DRAWS};
 pub use world::{HiddenArgs, SetupError, WorldArgs};

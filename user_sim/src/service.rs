@@ -93,6 +93,33 @@ impl SimulatedUser {
     }
 }
 
+/// SCORE's answer (SPEC §8): `one(task, path)`, the relative error of one path, for every task
+/// in order; the lists must be as long as each other, and an error names its task.
+pub fn score_each(
+    tasks: &[(u32, u32)],
+    paths: &[Vec<u32>],
+    mut one: impl FnMut(Task, &[u32]) -> Result<f64, UserError>,
+) -> Result<Vec<f64>, ServiceError> {
+    if tasks.len() != paths.len() {
+        return Err(user_error(UserError::Length {
+            what: format!("the path list for {} tasks", tasks.len()),
+            got: paths.len(),
+            expected: tasks.len(),
+        }));
+    }
+    tasks
+        .iter()
+        .zip(paths)
+        .enumerate()
+        .map(|(k, (&(start, goal), path))| {
+            one(Task { start, goal }, path).map_err(|e| {
+                let e = user_error(e);
+                ServiceError::new(e.code, format!("task {k}: {}", e.message))
+            })
+        })
+        .collect()
+}
+
 /// The error code of a user error caused by the request.
 pub fn user_error(e: UserError) -> ServiceError {
     let code = match &e {
@@ -144,18 +171,9 @@ impl UserModel for SimulatedUser {
         tasks: &[(u32, u32)],
         paths: &[Vec<u32>],
     ) -> Result<Vec<f64>, ServiceError> {
-        let mut errors = Vec::with_capacity(tasks.len());
-        for (k, (&(start, goal), path)) in tasks.iter().zip(paths).enumerate() {
-            let e = self
-                .session
-                .score(&[Task { start, goal }], std::slice::from_ref(path))
-                .map_err(|e| {
-                    let e = user_error(e);
-                    ServiceError::new(e.code, format!("task {k}: {}", e.message))
-                })?;
-            errors.extend(e);
-        }
-        Ok(errors)
+        score_each(tasks, paths, |task, path| {
+            self.session.score_one(task, path)
+        })
     }
 
     fn fallbacks(&self) -> u64 {

@@ -265,4 +265,9 @@ impl Session {
     ) -> Result<Vec<f64>, UserError> {
         self.scorer.relative_errors(tasks, paths)
     }
+
+    /// SCORE for one task: the relative error of `path`.
+    pub fn score_one(&mut self, task: Task, path: &[VertexId]) -> Result<f64, UserError> {
+        self.scorer.relative_error(task, path)
+    }
 }

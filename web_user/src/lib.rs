@@ -39,7 +39,7 @@ pub use session::{AnswerError, PersonAnswer, Presented, Role, Session, Tally, Vi
 pub use setup::{setup, WebArgs, WebSetup};
 pub use snap::{
     path_cost, Edit, SnapError, Snapped, Snapper, CHECKPOINT_RADIUS, CHECKPOINT_SPACING,
-    CORRIDOR_PENALTY, CORRIDOR_RADIUS,
+    CORRIDOR_PENALTY, CORRIDOR_RADIUS, MAX_CHECKPOINTS, MAX_STROKE_POINTS, MAX_VIA_POINTS,
 };
 pub use study::{cell_text, motion_text, score, Study, StudyError};
 pub use user_sim::SetupError;

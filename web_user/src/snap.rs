@@ -27,7 +27,7 @@ use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::Arc;
 
-use planner::{CostMap, Lattice, VertexId, HEADINGS};
+use planner::{CostMap, Lattice, VertexId};
 
 /// How far (in cells, from the cell centre) a cell may lie from a stroke and still be inside
 /// its corridor.
@@ -50,6 +50,16 @@ pub const CHECKPOINT_RADIUS: f64 = 1.5;
 
 /// Dense search state up to this many `(stage, vertex)` states; a hash map beyond.
 const DENSE_STATES: usize = 1 << 22;
+
+/// The most via-points one edit may hold (every one is a stage of the layered search).
+pub const MAX_VIA_POINTS: usize = 64;
+
+/// The most points one stroke may hold (the page samples a drag at most once per pointer event).
+pub const MAX_STROKE_POINTS: usize = 20_000;
+
+/// The most checkpoints a stroke is followed through; a longer stroke spaces them wider than
+/// [`CHECKPOINT_SPACING`].
+pub const MAX_CHECKPOINTS: usize = 64;
 
 /// A correction as the person edits it.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -123,6 +133,16 @@ pub enum SnapError {
     BadPoint {
         /// Its position in the stroke.
         index: usize,
+    },
+    /// More via-points or stroke points than one edit may hold.
+    #[error("{what}: {count} given, at most {max} allowed")]
+    TooMany {
+        /// `via-points` or `stroke points`.
+        what: &'static str,
+        /// How many the edit holds.
+        count: usize,
+        /// The limit.
+        max: usize,
     },
     /// Weights that do not fit the lattice.
     #[error("{0}")]
@@ -275,6 +295,13 @@ impl Snapper {
         if cells.is_empty() {
             return Err(SnapError::Empty);
         }
+        if cells.len() > MAX_VIA_POINTS {
+            return Err(SnapError::TooMany {
+                what: "via-points",
+                count: cells.len(),
+                max: MAX_VIA_POINTS,
+            });
+        }
         let mut stops = Vec::with_capacity(cells.len());
         for (i, &[col, row]) in cells.iter().enumerate() {
             stops.push(self.cell_stop(self.passable(&format!("via-point {}", i + 1), col, row)?));
@@ -294,10 +321,27 @@ impl Snapper {
         w: &[f64],
         u: &[f64],
     ) -> Result<Snapped, SnapError> {
+        if points.len() > MAX_STROKE_POINTS {
+            return Err(SnapError::TooMany {
+                what: "stroke points",
+                count: points.len(),
+                max: MAX_STROKE_POINTS,
+            });
+        }
+        let (width, height) = (self.lattice.width(), self.lattice.height());
         let mut kept: Vec<(f64, f64)> = Vec::with_capacity(points.len());
         for (index, &[x, y]) in points.iter().enumerate() {
             if !(x.is_finite() && y.is_finite()) {
                 return Err(SnapError::BadPoint { index });
+            }
+            if !(0.0..=width as f64).contains(&x) || !(0.0..=height as f64).contains(&y) {
+                return Err(SnapError::OffMap {
+                    what: format!("stroke point {index}"),
+                    col: x.floor() as i64,
+                    row: y.floor() as i64,
+                    width,
+                    height,
+                });
             }
             match kept.last() {
                 Some(&(px, py)) if (x - px).hypot(y - py) < STROKE_MIN_STEP => {}
@@ -317,7 +361,7 @@ impl Snapper {
         // (a checkpoint with no cell a path can pass near it, over an obstacle, is left out)
         let mut stops = vec![self.cell_stop(a)];
         let mut names = vec!["the stroke's start".to_string()];
-        for (x, y) in checkpoints(&kept, CHECKPOINT_SPACING) {
+        for (x, y) in checkpoints(&kept, CHECKPOINT_SPACING, MAX_CHECKPOINTS) {
             let point = (x - 0.5, y - 0.5);
             if !self.passable_near(point, CHECKPOINT_RADIUS) {
                 continue;
@@ -360,8 +404,9 @@ impl Snapper {
             (pc - r..=pc + r).any(|col| {
                 let inside = col >= 0 && row >= 0 && col < width && row < height;
                 inside && (col as f64 - point.0).hypot(row as f64 - point.1) <= radius && {
-                    let first = ((row * width + col) as usize * HEADINGS) as VertexId;
-                    (0..HEADINGS as VertexId).any(|h| lat.out_degree(first + h) > 0)
+                    let headings = lat.headings();
+                    let first = ((row * width + col) as usize * headings) as VertexId;
+                    (0..headings as VertexId).any(|h| lat.out_degree(first + h) > 0)
                 }
             })
         })
@@ -395,8 +440,9 @@ impl Snapper {
             });
         }
         let cell = row as usize * width + col as usize;
-        let first = (cell * HEADINGS) as VertexId;
-        if (0..HEADINGS as VertexId).all(|h| lat.out_degree(first + h) == 0) {
+        let headings = lat.headings();
+        let first = (cell * headings) as VertexId;
+        if (0..headings as VertexId).all(|h| lat.out_degree(first + h) == 0) {
             // An obstacle has no edges; neither has a free cell hemmed in by obstacles.
             return Err(if self.map.is_obstacle(cell) {
                 SnapError::Obstacle {
@@ -625,12 +671,13 @@ pub fn path_cost(lat: &Lattice, path: &[VertexId], w: &[f64], u: &[f64]) -> f64 
 }
 
 /// Points every `spacing` cells along a polyline, from `spacing` after its start to before its
-/// end (the ends are stops of their own).
-fn checkpoints(line: &[(f64, f64)], spacing: f64) -> Vec<(f64, f64)> {
+/// end (the ends are stops of their own); at most `max` of them, spaced wider on a long line.
+fn checkpoints(line: &[(f64, f64)], spacing: f64, max: usize) -> Vec<(f64, f64)> {
     let total: f64 = line
         .windows(2)
         .map(|s| (s[1].0 - s[0].0).hypot(s[1].1 - s[0].1))
         .sum();
+    let spacing = spacing.max(total / (max + 1) as f64);
     let mut out = Vec::new();
     let mut next = spacing;
     let mut walked = 0.0;

@@ -3,9 +3,9 @@
 //! areas drawn on the map and the motion costs as text, and SCORE is answered with them, so
 //! the run records train and test errors that compare with a simulated user's on that seed.
 
-use planner::{CostMap, Lattice, Task, Turn, VertexId};
+use planner::{CostMap, Lattice, Turn, VertexId};
 use serde_json::{json, Value};
-use user_sim::{user_error, HiddenPreferences, Scorer, UserError};
+use user_sim::{HiddenPreferences, Scorer, UserError};
 
 use crate::picture::{preferences_png, PictureError};
 
@@ -61,19 +61,7 @@ pub fn score(
     tasks: &[(VertexId, VertexId)],
     paths: &[Vec<VertexId>],
 ) -> Result<Vec<f64>, lfc_shared::ServiceError> {
-    tasks
-        .iter()
-        .zip(paths)
-        .enumerate()
-        .map(|(k, (&(start, goal), path))| {
-            scorer
-                .relative_error(Task { start, goal }, path)
-                .map_err(|e| {
-                    let e = user_error(e);
-                    lfc_shared::ServiceError::new(e.code, format!("task {k}: {}", e.message))
-                })
-        })
-        .collect()
+    user_sim::score_each(tasks, paths, |task, path| scorer.relative_error(task, path))
 }
 
 fn number(x: f64) -> String {

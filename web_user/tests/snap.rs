@@ -260,3 +260,107 @@ fn a_stroke_is_followed_and_joined_to_the_start_and_goal() {
         "only {followed} of {snapped} strokes were followed near their middle point"
     );
 }
+
+#[test]
+fn edits_too_large_or_off_the_map_are_refused_before_any_search() {
+    let (map, lat) = campus();
+    let snapper = Snapper::new(Arc::clone(&map), Arc::clone(&lat));
+    let (w, u) = (vec![1.0; lat.cells()], vec![1.0; lat.primitives().len()]);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let pts = interior_cells(&map, &mut rng, 2);
+    let task = (
+        vertex(&lat, pts[0][0] as usize, pts[0][1] as usize, 0),
+        vertex(&lat, pts[1][0] as usize, pts[1][1] as usize, 0),
+    );
+    let centre = |p: [i64; 2]| [p[0] as f64 + 0.5, p[1] as f64 + 0.5];
+    // a middle point far off the map (its length would make millions of checkpoints)
+    let e = snapper
+        .snap(
+            &Edit::Stroke(vec![centre(pts[0]), [1e9, 0.0], centre(pts[1])]),
+            task,
+            &w,
+            &u,
+        )
+        .unwrap_err();
+    assert!(matches!(e, SnapError::OffMap { .. }), "{e}");
+    assert!(e.to_string().contains("stroke point 1"), "{e}");
+    let e = snapper
+        .snap(
+            &Edit::Stroke(vec![[0.5, 0.5]; web_user::MAX_STROKE_POINTS + 1]),
+            task,
+            &w,
+            &u,
+        )
+        .unwrap_err();
+    assert!(matches!(e, SnapError::TooMany { .. }), "{e}");
+    let e = snapper
+        .snap(
+            &Edit::Via(vec![pts[0]; web_user::MAX_VIA_POINTS + 1]),
+            task,
+            &w,
+            &u,
+        )
+        .unwrap_err();
+    assert!(e.to_string().contains("via-points"), "{e}");
+    // A long zigzag over the whole map is followed through a bounded number of checkpoints:
+    // it snaps (or is refused as unreachable) instead of growing the search without limit.
+    let (wd, ht) = (map.width() as f64, map.height() as f64);
+    let zigzag: Vec<[f64; 2]> = (0..2_000)
+        .map(|i| {
+            let x = (i % 200) as f64 / 200.0 * (wd - 1.0) + 0.5;
+            let y = if (i / 200) % 2 == 0 { 0.5 } else { ht - 0.5 };
+            [x, y]
+        })
+        .collect();
+    if let Ok(s) = snapper.snap(&Edit::Stroke(zigzag), task, &w, &u) {
+        assert!(
+            s.expanded <= (web_user::MAX_CHECKPOINTS + 2) * lat.num_vertices(),
+            "{} states expanded",
+            s.expanded
+        );
+    }
+}
+
+#[test]
+fn via_points_snap_on_a_sixteen_heading_lattice() {
+    let Some(file) = lfc_shared::testkit::shared_primitives("nav2_diff_r0.5_res0.05.json") else {
+        return;
+    };
+    let set =
+        planner::load_primitive_file(&file, planner::DEFAULT_ANGULAR_SPEED).expect("Nav2 set");
+    let map = Arc::new(CostMap::campus());
+    let lat = Arc::new(Lattice::build(&map, &set));
+    assert_eq!(lat.headings(), 16);
+    let snapper = Snapper::new(Arc::clone(&map), Arc::clone(&lat));
+    let mut planner = Planner::shared(Arc::clone(&lat));
+    let (w, u) = (vec![1.0; lat.cells()], vec![1.0; lat.primitives().len()]);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let mut passed = 0;
+    for _ in 0..40 {
+        let pts = interior_cells(&map, &mut rng, 3);
+        let task = (
+            vertex(&lat, pts[0][0] as usize, pts[0][1] as usize, 0),
+            vertex(&lat, pts[2][0] as usize, pts[2][1] as usize, 0),
+        );
+        if planner.plan(&w, &u, task.0, task.1).is_err() {
+            continue;
+        }
+        let leaves = (0..16)
+            .any(|h| lat.out_degree(vertex(&lat, pts[1][0] as usize, pts[1][1] as usize, h)) > 0);
+        match snapper.snap(&Edit::Via(vec![pts[1]]), task, &w, &u) {
+            Ok(s) => {
+                assert!(leaves, "a cell no motion leaves was accepted: {:?}", pts[1]);
+                lat.path_features(&s.vertices).expect("a lattice path");
+                assert!(cells(&lat, &s.vertices).contains(&pts[1]));
+                passed += 1;
+            }
+            Err(SnapError::Unreachable { .. }) => {}
+            Err(e) => assert!(
+                !leaves,
+                "cell {:?} has motions but was refused: {e}",
+                pts[1]
+            ),
+        }
+    }
+    assert!(passed >= 10, "only {passed} via-points snapped");
+}

@@ -85,6 +85,20 @@ pub fn source_of(args: &ExperimentArgs) -> String {
     }
 }
 
+/// With at least as many jobs as cores, every process blocks at once for its next message
+/// instead of polling for it ([`lfc_shared::POLL_ENV`] = 0, unless the variable is set): each
+/// job is four processes, and the idle ones polling take the cores from those with work.
+/// Measured on the 2-core machine with `--jobs 2`: exp4 at 6 trials 50.2 s polling, 44.1 s
+/// blocking; exp2 at 24 trials 13.6 s and 12.6 s. One job keeps the polling, which halves a
+/// single trial's transport overhead.
+fn block_when_jobs_fill_the_cores(jobs: usize) {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if jobs >= cores && std::env::var_os(lfc_shared::POLL_ENV).is_none() {
+        // Before any thread or child process exists: the children inherit it.
+        std::env::set_var(lfc_shared::POLL_ENV, "0");
+    }
+}
+
 /// Run the experiments (or a shard of them) and print their tables.
 pub fn run(args: &ExperimentArgs) -> Result<()> {
     if args.trials == Some(0) {
@@ -93,6 +107,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
     if args.jobs == 0 {
         return Err(InputError("--jobs 0: expected at least 1".into()).into());
     }
+    block_when_jobs_fill_the_cores(args.jobs);
     let experiments = experiments_of(args)?;
     if args.slurm.slurm {
         return crate::slurm::submit(args, &experiments);
