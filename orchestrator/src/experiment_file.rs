@@ -20,6 +20,7 @@ use serde_yaml_ng::{Mapping, Value};
 use crate::commands::run::RunArgs;
 use crate::exit::InputError;
 use crate::experiment::{Arm, Experiment};
+use crate::strict_keys::KnownKeys;
 
 /// The presets: the paper's experiments, as shipped in `experiments/`.
 pub const PRESETS: &[(&str, &str)] = &[
@@ -147,14 +148,16 @@ pub fn given_options(args: &RunArgs, ids: &[String]) -> Mapping {
 
 /// Parse an experiment file's text (`origin` names it in errors).
 pub fn parse(text: &str, origin: &str, given: &Mapping) -> Result<Experiment, InputError> {
-    // First reading: every key and value checked, errors with their line and the allowed values.
-    let typed: ExperimentFile<RunArgs> =
-        serde_yaml_ng::from_str(text).map_err(|e| InputError(format!("{origin}: {e}")))?;
-    // Second: what the file sets, to be layered.
+    // First reading: what the file sets, to be layered.
     let file: ExperimentFile<Mapping> =
         serde_yaml_ng::from_str(text).map_err(|e| InputError(format!("{origin}: {e}")))?;
-    drop(typed);
     let bad = |m: String| InputError(format!("{origin}: {m}"));
+    // Second: every key and value checked, errors with their line and the allowed values.
+    // serde reads `RunArgs` through flattened parts, so it places an error in options at the
+    // start of their mapping: look for the key itself first.
+    if let Err(e) = serde_yaml_ng::from_str::<ExperimentFile<RunArgs>>(text) {
+        return Err(bad(option_error(text, &file).unwrap_or_else(|| e.to_string())));
+    }
     check_name("name", &file.name).map_err(bad)?;
     let trials = file.trials.unwrap_or(DEFAULT_TRIALS);
     if trials == 0 {
@@ -335,28 +338,81 @@ fn value_label(v: &Value) -> String {
     }
 }
 
+/// The first option, of the shared ones then of each arm's, that `RunArgs` refuses (an unknown
+/// key, or a value of the wrong kind), with the line of its key.
+fn option_error(text: &str, file: &ExperimentFile<Mapping>) -> Option<String> {
+    let lines: &[&str] = &text.lines().collect::<Vec<_>>();
+    let top = |k: &str| {
+        lines
+            .iter()
+            .position(|l| !l.starts_with([' ', '\t', '#']) && sets_key(l, k))
+    };
+    let shared = top("options").map(|from| ("options".to_string(), from, &file.options));
+    let arms = top("arms").into_iter().flat_map(|from| {
+        file.arms.iter().map(move |a| {
+            // the arm's own lines begin at its name
+            let at = lines
+                .iter()
+                .enumerate()
+                .skip(from)
+                .find(|(_, l)| l.contains(&format!("name: {}", a.name)))
+                .map_or(from, |(i, _)| i);
+            (format!("arm {}: options", a.name), at, &a.options)
+        })
+    });
+    for (what, from, options) in shared.into_iter().chain(arms) {
+        for (k, v) in options {
+            let Some(key) = k.as_str() else { continue };
+            let line = lines
+                .iter()
+                .enumerate()
+                .skip(from)
+                .find(|(_, l)| sets_key(l, key))
+                .map_or(from + 1, |(i, _)| i + 1);
+            if !RunArgs::known_keys().contains(&key) {
+                let known = RunArgs::known_keys()
+                    .iter()
+                    .map(|k| format!("`{k}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                return Some(format!(
+                    "line {line}: {what}: unknown field `{key}`, expected one of {known}"
+                ));
+            }
+            let mut one = Mapping::new();
+            one.insert(k.clone(), v.clone());
+            if let Err(e) = serde_yaml_ng::from_value::<RunArgs>(Value::Mapping(one)) {
+                return Some(format!("line {line}: {what}.{key}: {e}"));
+            }
+        }
+    }
+    None
+}
+
+/// Whether a line of YAML sets `key` (in block or flow style).
+fn sets_key(line: &str, key: &str) -> bool {
+    let t = line.trim_start().trim_start_matches("- ");
+    t.starts_with(&format!("{key}:"))
+        || t.starts_with(&format!("\"{key}\":"))
+        || t.contains(&format!("{{{key}:"))
+        || t.contains(&format!(" {key}:"))
+}
+
 /// The line (1-based) of `key:` inside the block of `parent:` (or at the top), for errors about
 /// values the typed reading does not see (a sweep's).
 fn key_line(text: &str, parent: Option<&str>, key: &str) -> Option<usize> {
     let lines: Vec<&str> = text.lines().collect();
-    let starts = |l: &str, k: &str| {
-        let t = l.trim_start().trim_start_matches("- ");
-        t.starts_with(&format!("{k}:"))
-            || t.starts_with(&format!("\"{k}\":"))
-            || t.contains(&format!("{{{k}:"))
-            || t.contains(&format!(" {k}:"))
-    };
     let from = match parent {
         None => 0,
         Some(p) => lines
             .iter()
-            .position(|l| !l.starts_with([' ', '\t', '#']) && starts(l, p))?,
+            .position(|l| !l.starts_with([' ', '\t', '#']) && sets_key(l, p))?,
     };
     lines
         .iter()
         .enumerate()
         .skip(from)
-        .find(|(_, l)| starts(l, key))
+        .find(|(_, l)| sets_key(l, key))
         .map(|(i, _)| i + 1)
 }
 
@@ -562,6 +618,16 @@ mod tests {
         let e = error("name: x\ntrails: 3\narms: [{name: a}]\n");
         assert!(
             e.contains("trails") && e.contains("line 2") && e.contains("trials"),
+            "{e}"
+        );
+        // the bad key on the second line of its block, and in the second arm
+        let e = error("name: x\noptions:\n  lambda: 0.5\n  lamda: 0.3\narms: [{name: a}]\n");
+        assert!(e.contains("lamda") && e.contains("line 4"), "{e}");
+        let e = error(
+            "name: x\narms:\n  - name: a\n    options:\n      seed: 1\n  - name: b\n    options:\n      seed: 2\n      slack: [1]\n",
+        );
+        assert!(
+            e.contains("arm b") && e.contains("slack") && e.contains("line 9"),
             "{e}"
         );
         let e = error("name: x\narms: [{name: a}, {name: a}]\n");
