@@ -57,17 +57,23 @@ impl Scorer {
         tasks: &[Task],
         paths: &[Vec<VertexId>],
     ) -> Result<Vec<f64>, UserError> {
-        if tasks.len() != paths.len() {
-            return Err(UserError::Length {
-                what: format!("the path list for {} tasks", tasks.len()),
-                got: paths.len(),
-                expected: tasks.len(),
-            });
-        }
+        one_path_per_task(tasks.len(), paths.len())?;
         tasks
             .iter()
             .zip(paths)
             .map(|(&t, p)| self.relative_error(t, p))
             .collect()
     }
+}
+
+/// SCORE's lists must be as long as each other: one path per task.
+pub(crate) fn one_path_per_task(tasks: usize, paths: usize) -> Result<(), UserError> {
+    if tasks != paths {
+        return Err(UserError::Length {
+            what: format!("the path list for {tasks} tasks"),
+            got: paths,
+            expected: tasks,
+        });
+    }
+    Ok(())
 }

@@ -100,13 +100,7 @@ pub fn score_each(
     paths: &[Vec<u32>],
     mut one: impl FnMut(Task, &[u32]) -> Result<f64, UserError>,
 ) -> Result<Vec<f64>, ServiceError> {
-    if tasks.len() != paths.len() {
-        return Err(user_error(UserError::Length {
-            what: format!("the path list for {} tasks", tasks.len()),
-            got: paths.len(),
-            expected: tasks.len(),
-        }));
-    }
+    crate::score::one_path_per_task(tasks.len(), paths.len()).map_err(user_error)?;
     tasks
         .iter()
         .zip(paths)
