@@ -156,7 +156,9 @@ pub fn parse(text: &str, origin: &str, given: &Mapping) -> Result<Experiment, In
     // serde reads `RunArgs` through flattened parts, so it places an error in options at the
     // start of their mapping: look for the key itself first.
     if let Err(e) = serde_yaml_ng::from_str::<ExperimentFile<RunArgs>>(text) {
-        return Err(bad(option_error(text, &file).unwrap_or_else(|| e.to_string())));
+        return Err(bad(
+            option_error(text, &file).unwrap_or_else(|| e.to_string())
+        ));
     }
     check_name("name", &file.name).map_err(bad)?;
     let trials = file.trials.unwrap_or(DEFAULT_TRIALS);
