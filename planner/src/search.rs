@@ -104,6 +104,17 @@ fn heuristic_scale(lattice: &Lattice, w: &[f64], u: &[f64]) -> f64 {
     min_w + min_u * lattice.time_per_length()
 }
 
+/// The cost of every edge of the lattice under `w`, `u` (eq. 1), into `costs` (indexed by edge).
+pub(crate) fn price_edges(lattice: &Lattice, w: &[f64], u: &[f64], costs: &mut Vec<f64>) {
+    costs.clear();
+    costs.resize(lattice.num_edges(), 0.0);
+    for v in 0..lattice.num_vertices() as VertexId {
+        for (e, _, l) in lattice.out_edges(v) {
+            costs[e] = lattice.edge_cost(v, l, w, u);
+        }
+    }
+}
+
 /// Search state of one vertex.
 #[derive(Debug, Clone, Copy)]
 struct Node {
@@ -213,13 +224,7 @@ impl Planner {
         check_weights(&self.lattice, w, u)?;
         let lat = Arc::clone(&self.lattice);
         let mut costs = std::mem::take(&mut self.edge_costs);
-        costs.clear();
-        costs.resize(lat.num_edges(), 0.0);
-        for v in 0..lat.num_vertices() as VertexId {
-            for (e, _, l) in lat.out_edges(v) {
-                costs[e] = lat.edge_cost(v, l, w, u);
-            }
-        }
+        price_edges(&lat, w, u, &mut costs);
         let scale = heuristic_scale(&self.lattice, w, u);
         let plans = tasks
             .iter()
@@ -236,6 +241,40 @@ impl Planner {
         start: VertexId,
         goal: VertexId,
         scale: f64,
+        cost: impl Fn(usize, VertexId, usize) -> f64,
+    ) -> Result<Plan, PlanError> {
+        let lat = Arc::clone(&self.lattice);
+        let width = lat.width();
+        let headings = lat.headings();
+        let goal_cell = goal as usize / headings;
+        let (gx, gy) = ((goal_cell % width) as f64, (goal_cell / width) as f64);
+        let h = |v: VertexId| {
+            let c = v as usize / headings;
+            let (dx, dy) = ((c % width) as f64 - gx, (c / width) as f64 - gy);
+            scale * (dx * dx + dy * dy).sqrt()
+        };
+        self.search_with(start, goal, h, cost)
+    }
+
+    /// Plan `task` over edge costs priced already (`costs[e]`, every one ≥ 0) with the
+    /// heuristic `h[v]`, which must be consistent for them (`h[v] ≤ costs[e] + h[t]` on every
+    /// edge `e = (v, t)`, and `h[goal] = 0`; `∞` where the goal cannot be reached), as
+    /// [`crate::BatchPlanner`]'s per-task lower bounds are.
+    pub(crate) fn plan_priced(
+        &mut self,
+        costs: &[f64],
+        task: &crate::tasks::Task,
+        h: &[f64],
+    ) -> Result<Plan, PlanError> {
+        self.search_with(task.start, task.goal, |v| h[v as usize], |e, _, _| costs[e])
+    }
+
+    /// A* from `start` to `goal` with the heuristic `h` and edge costs from `cost`.
+    fn search_with(
+        &mut self,
+        start: VertexId,
+        goal: VertexId,
+        h: impl Fn(VertexId) -> f64,
         cost: impl Fn(usize, VertexId, usize) -> f64,
     ) -> Result<Plan, PlanError> {
         let lat = Arc::clone(&self.lattice);
@@ -256,15 +295,6 @@ impl Planner {
                 return Err(PlanError::Blocked { what, vertex: v });
             }
         }
-        let width = lat.width();
-        let headings = lat.headings();
-        let goal_cell = goal as usize / headings;
-        let (gx, gy) = ((goal_cell % width) as f64, (goal_cell / width) as f64);
-        let h = |v: VertexId| {
-            let c = v as usize / headings;
-            let (dx, dy) = ((c % width) as f64 - gx, (c / width) as f64 - gy);
-            scale * (dx * dx + dy * dy).sqrt()
-        };
         let gen = self.next_generation();
         self.open.clear();
         self.nodes[start as usize] = Node {
