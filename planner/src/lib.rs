@@ -41,6 +41,6 @@ pub use primitive_file::{
 };
 pub use ros::{load as load_ros_map, RosMap};
 pub use sbpl::parse as parse_sbpl;
-pub use search::{check_weights, Plan, PlanError, Planner};
+pub use search::{check_weights, price_edges, Plan, PlanError, Planner};
 pub use service::PlannerService;
 pub use tasks::{draw_tasks, Task, TaskError};

@@ -105,7 +105,7 @@ fn heuristic_scale(lattice: &Lattice, w: &[f64], u: &[f64]) -> f64 {
 }
 
 /// The cost of every edge of the lattice under `w`, `u` (eq. 1), into `costs` (indexed by edge).
-pub(crate) fn price_edges(lattice: &Lattice, w: &[f64], u: &[f64], costs: &mut Vec<f64>) {
+pub fn price_edges(lattice: &Lattice, w: &[f64], u: &[f64], costs: &mut Vec<f64>) {
     costs.clear();
     costs.resize(lattice.num_edges(), 0.0);
     for v in 0..lattice.num_vertices() as VertexId {

@@ -118,21 +118,12 @@ pub fn ipc_rows(quick: bool) -> Result<Vec<Row>> {
     let mut inside = Vec::new();
     let mut share = Vec::new();
     for t in 0..trials {
-        let mut c = config.clone();
-        c.seed = 100 + t as u64;
-        let key = crate::results::TrialKey {
-            experiment: "bench".into(),
-            arm: "trial".into(),
-            trial: t,
-        };
-        let mut a = crate::runner::start_state(&world, &c, &key, None, false)?;
-        let started = Instant::now();
-        crate::runner::run_over_ipc(&world, &mut a, &key, None)?;
-        over.push(started.elapsed());
+        let (wall, key, a) = super::trial_over_ipc(&world, &config, "trial", t)?;
+        over.push(wall);
         let total: f64 = a.records.iter().map(|r| r.total_ms).sum();
         let ipc_ms: f64 = a.records.iter().map(|r| r.ipc_ms).sum();
         share.push(100.0 * ipc_ms / total);
-        let mut b = crate::runner::start_state(&world, &c, &key, None, false)?;
+        let mut b = crate::runner::start_state(&world, &a.config, &key, None, false)?;
         let started = Instant::now();
         crate::runner::run_in_process(&world, &mut b, &key, None)?;
         inside.push(started.elapsed());

@@ -21,7 +21,7 @@ use anyhow::{Context, Result};
 
 pub use row::{print_table, proc_status_bytes, repeat, resident_bytes, Row};
 pub use scaling::scaling_case;
-pub use workload::{random_weights, LearnedTrial};
+pub use workload::{random_weights, trial_over_ipc, LearnedTrial};
 
 /// What `orchestrator bench` measures and where it finds its inputs.
 #[derive(Debug, Clone)]

@@ -121,17 +121,7 @@ pub fn primitive_rows(quick: bool, bench: &BenchSet) -> Result<Vec<Row>> {
     let trials = if quick { 1 } else { 3 };
     let mut over = Vec::new();
     for t in 0..trials {
-        let mut c = config.clone();
-        c.seed = 100 + t as u64;
-        let key = crate::results::TrialKey {
-            experiment: "bench".into(),
-            arm: "set-trial".into(),
-            trial: t,
-        };
-        let mut state = crate::runner::start_state(&world, &c, &key, None, false)?;
-        let started = Instant::now();
-        crate::runner::run_over_ipc(&world, &mut state, &key, None)?;
-        over.push(started.elapsed());
+        over.push(super::trial_over_ipc(&world, &config, "set-trial", t)?.0);
     }
     rows.push(
         Row::timing(

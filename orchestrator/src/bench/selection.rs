@@ -78,13 +78,9 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
     let pricing: Vec<Duration> = (0..reps)
         .map(|_| {
             let t = Instant::now();
-            let mut costs = vec![0.0; lattice.num_edges()];
+            let mut costs = Vec::new();
             for (w, u) in &weights {
-                for v in 0..lattice.num_vertices() as planner::VertexId {
-                    for (e, _, l) in lattice.out_edges(v) {
-                        costs[e] = lattice.edge_cost(v, l, w, u);
-                    }
-                }
+                planner::price_edges(lattice, w, u, &mut costs);
             }
             std::hint::black_box(costs);
             t.elapsed()

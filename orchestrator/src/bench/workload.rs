@@ -29,6 +29,32 @@ impl LearnedTrial {
     }
 }
 
+/// Trial `t` of `config` (seed `100 + t`, arm `arm` of experiment `bench`) over the processes,
+/// timed with their start-up; with its key, so it can be run again another way, and its final
+/// state (whose `config` is the trial's).
+pub fn trial_over_ipc(
+    world: &crate::runner::World,
+    config: &crate::config::TrialConfig,
+    arm: &str,
+    t: usize,
+) -> Result<(
+    std::time::Duration,
+    crate::results::TrialKey,
+    crate::trial::TrialState,
+)> {
+    let mut c = config.clone();
+    c.seed = 100 + t as u64;
+    let key = crate::results::TrialKey {
+        experiment: "bench".into(),
+        arm: arm.into(),
+        trial: t,
+    };
+    let mut state = crate::runner::start_state(world, &c, &key, None, false)?;
+    let started = std::time::Instant::now();
+    crate::runner::run_over_ipc(world, &mut state, &key, None)?;
+    Ok((started.elapsed(), key, state))
+}
+
 /// Random weights around the prior, as after a few learning steps.
 pub fn random_weights(rng: &mut ChaCha8Rng, cells: usize, prims: usize) -> (Vec<f64>, Vec<f64>) {
     let w = (0..cells).map(|_| rng.random_range(0.2..3.0)).collect();
