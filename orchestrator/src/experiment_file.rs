@@ -344,13 +344,9 @@ fn value_label(v: &Value) -> String {
 /// key, or a value of the wrong kind), with the line of its key.
 fn option_error(text: &str, file: &ExperimentFile<Mapping>) -> Option<String> {
     let lines: &[&str] = &text.lines().collect::<Vec<_>>();
-    let top = |k: &str| {
-        lines
-            .iter()
-            .position(|l| !l.starts_with([' ', '\t', '#']) && sets_key(l, k))
-    };
-    let shared = top("options").map(|from| ("options".to_string(), from, &file.options));
-    let arms = top("arms").into_iter().flat_map(|from| {
+    let shared =
+        top_level(lines, "options").map(|from| ("options".to_string(), from, &file.options));
+    let arms = top_level(lines, "arms").into_iter().flat_map(|from| {
         file.arms.iter().map(move |a| {
             // the arm's own lines begin at its name
             let at = lines
@@ -365,12 +361,7 @@ fn option_error(text: &str, file: &ExperimentFile<Mapping>) -> Option<String> {
     for (what, from, options) in shared.into_iter().chain(arms) {
         for (k, v) in options {
             let Some(key) = k.as_str() else { continue };
-            let line = lines
-                .iter()
-                .enumerate()
-                .skip(from)
-                .find(|(_, l)| sets_key(l, key))
-                .map_or(from + 1, |(i, _)| i + 1);
+            let line = line_from(lines, from, key).unwrap_or(from + 1);
             if !RunArgs::known_keys().contains(&key) {
                 let known = RunArgs::known_keys()
                     .iter()
@@ -406,10 +397,20 @@ fn key_line(text: &str, parent: Option<&str>, key: &str) -> Option<usize> {
     let lines: Vec<&str> = text.lines().collect();
     let from = match parent {
         None => 0,
-        Some(p) => lines
-            .iter()
-            .position(|l| !l.starts_with([' ', '\t', '#']) && sets_key(l, p))?,
+        Some(p) => top_level(&lines, p)?,
     };
+    line_from(&lines, from, key)
+}
+
+/// The index of the unindented line that sets `key`.
+fn top_level(lines: &[&str], key: &str) -> Option<usize> {
+    lines
+        .iter()
+        .position(|l| !l.starts_with([' ', '\t', '#']) && sets_key(l, key))
+}
+
+/// The line (1-based) of the first line from index `from` on that sets `key`.
+fn line_from(lines: &[&str], from: usize, key: &str) -> Option<usize> {
     lines
         .iter()
         .enumerate()

@@ -403,13 +403,18 @@ impl Snapper {
         (pr - r..=pr + r).any(|row| {
             (pc - r..=pc + r).any(|col| {
                 let inside = col >= 0 && row >= 0 && col < width && row < height;
-                inside && (col as f64 - point.0).hypot(row as f64 - point.1) <= radius && {
-                    let headings = lat.headings();
-                    let first = ((row * width + col) as usize * headings) as VertexId;
-                    (0..headings as VertexId).any(|h| lat.out_degree(first + h) > 0)
-                }
+                inside
+                    && (col as f64 - point.0).hypot(row as f64 - point.1) <= radius
+                    && self.motion_leaves((row * width + col) as usize)
             })
         })
+    }
+
+    /// Whether some motion leaves `cell` at some heading (a path can pass it).
+    fn motion_leaves(&self, cell: usize) -> bool {
+        let headings = self.lattice.headings();
+        let first = (cell * headings) as VertexId;
+        (0..headings as VertexId).any(|h| self.lattice.out_degree(first + h) > 0)
     }
 
     /// The stop of a via-point or stroke end: its cell.
@@ -440,9 +445,7 @@ impl Snapper {
             });
         }
         let cell = row as usize * width + col as usize;
-        let headings = lat.headings();
-        let first = (cell * headings) as VertexId;
-        if (0..headings as VertexId).all(|h| lat.out_degree(first + h) == 0) {
+        if !self.motion_leaves(cell) {
             // An obstacle has no edges; neither has a free cell hemmed in by obstacles.
             return Err(if self.map.is_obstacle(cell) {
                 SnapError::Obstacle {
