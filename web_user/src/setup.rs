@@ -59,12 +59,6 @@ pub struct WebArgs {
     pub final_weights: Option<PathBuf>,
 }
 
-fn at<E: Into<Box<dyn std::error::Error + Send + Sync + 'static>>>(
-    what: impl Into<String>,
-) -> impl FnOnce(E) -> SetupError {
-    SetupError::at(what)
-}
-
 /// Everything the web user serves: the run, the model, the socket and the server's state.
 #[derive(Debug)]
 pub struct WebSetup {
@@ -87,22 +81,30 @@ pub fn setup(args: &WebArgs) -> Result<WebSetup, SetupError> {
     let (run, map, lattice) = args.world.load()?;
     let study = if args.show_preferences {
         let hidden = args.hidden.hidden(&map, &lattice, args.world.seed)?;
-        Some(Study::new(&map, &lattice, hidden).map_err(at("the hidden preferences to show"))?)
+        Some(
+            Study::new(&map, &lattice, hidden)
+                .map_err(SetupError::at("the hidden preferences to show"))?,
+        )
     } else {
         None
     };
     let (map, lattice) = (Arc::new(map), Arc::new(lattice));
     let recorder = match &args.record {
-        Some(p) => Some(Recorder::open(p).map_err(at(format!("--record {}", p.display())))?),
+        Some(p) => {
+            Some(Recorder::open(p).map_err(SetupError::at(format!("--record {}", p.display())))?)
+        }
         None => None,
     };
-    let listener = server::bind(args.bind, args.port)
-        .map_err(at(format!("--bind {} --port {}", args.bind, args.port)))?;
-    let addr = listener
-        .local_addr()
-        .map_err(at(format!("--bind {} --port {}", args.bind, args.port)))?;
+    let listener = server::bind(args.bind, args.port).map_err(SetupError::at(format!(
+        "--bind {} --port {}",
+        args.bind, args.port
+    )))?;
+    let addr = listener.local_addr().map_err(SetupError::at(format!(
+        "--bind {} --port {}",
+        args.bind, args.port
+    )))?;
     let token = Token::random();
-    let png = map_png(&map).map_err(at("the map image"))?;
+    let png = map_png(&map).map_err(SetupError::at("the map image"))?;
     let session = Arc::new(Session::new(recorder));
     let board = Board {
         map: Arc::clone(&map),
@@ -126,7 +128,7 @@ pub fn setup(args: &WebArgs) -> Result<WebSetup, SetupError> {
     let mut out = std::io::stdout().lock();
     writeln!(out, "open {}", server::open_url(addr, &token))
         .and_then(|()| out.flush())
-        .map_err(at("printing the address to open"))?;
+        .map_err(SetupError::at("printing the address to open"))?;
     let mut model = WebUser::new(session, map, lattice, watch);
     if let Some(scorer) = scorer {
         model = model.with_scorer(scorer);
