@@ -349,6 +349,23 @@ async fn webdriver(port: u16) -> Client {
     }
 }
 
+/// The trial the person and then the optimal user run: the same seed and tasks, so their errors
+/// compare iteration by iteration.
+fn same_trial() -> Vec<String> {
+    [
+        "--seed",
+        "3",
+        "--iterations",
+        &K.to_string(),
+        "--train",
+        "5",
+        "--test",
+        "3",
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
 #[test]
 fn a_person_corrects_five_paths_in_a_real_browser() {
     if !browser_available() {
@@ -356,20 +373,10 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
     }
     let out = lfc_tests::fresh_dir("web_user", "run");
     let run_dir = out.join("run");
-    let (mut orchestrator, url) = start_web_run(
-        &run_dir,
-        &[
-            "--seed",
-            "3",
-            "--show-preferences",
-            "--iterations",
-            &K.to_string(),
-            "--train",
-            "5",
-            "--test",
-            "3",
-        ],
-    );
+    let mut flags = same_trial();
+    flags.push("--show-preferences".into());
+    let flags: Vec<&str> = flags.iter().map(String::as_str).collect();
+    let (mut orchestrator, url) = start_web_run(&run_dir, &flags);
     assert!(
         url.starts_with("http://127.0.0.1:") && url.contains("/?token="),
         "{url}"
@@ -648,23 +655,8 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
     }
     let optimal_dir = out.join("optimal");
     let optimal = Command::new(bin("orchestrator"))
-        .args([
-            "--quiet",
-            "run",
-            "--in-process",
-            "--user",
-            "optimal",
-            "--seed",
-            "3",
-        ])
-        .args([
-            "--iterations",
-            &K.to_string(),
-            "--train",
-            "5",
-            "--test",
-            "3",
-        ])
+        .args(["--quiet", "run", "--in-process", "--user", "optimal"])
+        .args(same_trial())
         .arg("--out")
         .arg(&optimal_dir)
         .stdout(Stdio::null())
