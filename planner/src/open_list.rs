@@ -29,11 +29,17 @@ impl Key {
         self.v
     }
 
-    /// Whether `self` is to be expanded before `other`.
+    /// Whether `self` is to be expanded before `other`: `(f, −g, v)` in lexicographic order,
+    /// computed without branches (which of two `f` is lower is a coin toss a branch predictor
+    /// loses half the time).
     #[inline]
     fn before(&self, other: &Self) -> bool {
-        self.f < other.f
-            || (self.f == other.f && (self.g > other.g || (self.g == other.g && self.v < other.v)))
+        let f_lt = self.f < other.f;
+        let f_eq = self.f == other.f;
+        let g_gt = self.g > other.g;
+        let g_eq = self.g == other.g;
+        let v_lt = self.v < other.v;
+        f_lt | (f_eq & (g_gt | (g_eq & v_lt)))
     }
 }
 
@@ -118,9 +124,12 @@ impl OpenList {
             }
             let mut best = first;
             for c in first + 1..(first + 4).min(n) {
-                if self.heap[c].before(&self.heap[best]) {
-                    best = c;
-                }
+                // a select, not a branch
+                best = if self.heap[c].before(&self.heap[best]) {
+                    c
+                } else {
+                    best
+                };
             }
             if !self.heap[best].before(&key) {
                 break;
