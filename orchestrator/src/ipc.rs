@@ -262,18 +262,33 @@ impl PlannerPort for IpcPlanner {
         &mut self,
         weights: &[(&[f64], &[f64])],
         tasks: &[Task],
+        regret_of: Option<&[&[VertexId]]>,
     ) -> Result<Vec<Vec<BatchPath>>> {
         use messages::plan_batch::*;
         let (cells, prims) = weights.first().map_or((0, 0), |(w, u)| (w.len(), u.len()));
         let pairs: Vec<(u32, u32)> = tasks.iter().map(|t| (t.start, t.goal)).collect();
         let (vectors, n) = (weights.len(), tasks.len());
-        let layout = request_layout(cells, prims, vectors, n);
+        let (layout, rule) = match regret_of {
+            None => (
+                request_layout(cells, prims, vectors, n),
+                BatchRule::EveryPair,
+            ),
+            Some(refs) => (
+                regret_request_layout(cells, prims, vectors, n, refs.iter().map(|p| p.len()).sum()),
+                BatchRule::MaxRegret,
+            ),
+        };
         let r = call(
             &mut self.peer,
             RequestKind::PLAN_BATCH,
-            [0.0; 4],
+            [rule.scalar(), 0.0, 0.0, 0.0],
             &layout,
-            |out| write_request(out, weights, &pairs),
+            |out| {
+                write_request(out, weights, &pairs);
+                if let Some(refs) = regret_of {
+                    write_references(out, refs);
+                }
+            },
             |resp| read_response(&resp.payload(), vectors, n).map_err(|e| e.to_string()),
         )?;
         match r {

@@ -70,9 +70,13 @@ impl PlannerPort for LocalPlanner {
         &mut self,
         weights: &[(&[f64], &[f64])],
         tasks: &[Task],
+        regret_of: Option<&[&[VertexId]]>,
     ) -> Result<Vec<Vec<BatchPath>>> {
         let t = Instant::now();
-        let plans = self.batch.plan(weights, tasks)?;
+        let plans = match regret_of {
+            None => self.batch.plan(weights, tasks)?,
+            Some(refs) => self.batch.plan_max_regret(weights, tasks, refs)?,
+        };
         let out = plans
             .into_iter()
             .map(|vector| {
@@ -80,7 +84,7 @@ impl PlannerPort for LocalPlanner {
                     .into_iter()
                     .map(|p| {
                         p.map(|p| BatchPath {
-                            vertices: p.vertices,
+                            vertices: p.path.unwrap_or_default(),
                             cost: p.cost,
                         })
                         .map_err(anyhow::Error::from)

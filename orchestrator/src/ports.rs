@@ -55,11 +55,14 @@ pub trait PlannerPort {
         u: &[f64],
     ) -> Result<std::result::Result<(PathFeatures, f64), String>>;
     /// Plan every task under each weight vector `(w_v, u_v)`: `paths[v][t]`, vertices and cost
-    /// (the active selection's candidates under the learner's samples).
+    /// (the active selection's candidates under the learner's samples). With `regret_of`, each
+    /// task's current path, only enough pairs to find the largest relative regret of those
+    /// paths (`max-regret`): the others come back pruned ([`BatchPath::is_pruned`]).
     fn plan_batch(
         &mut self,
         weights: &[(&[f64], &[f64])],
         tasks: &[Task],
+        regret_of: Option<&[&[VertexId]]>,
     ) -> Result<Vec<Vec<BatchPath>>>;
     /// Milliseconds the planner spent computing since the last call of this (for the IPC share).
     fn take_compute_ms(&mut self) -> f64;

@@ -12,7 +12,8 @@
 //!   (`SAMPLE`, then one `PLAN_BATCH` of the candidates under every sample); 0 when every
 //!   sample agrees with the current path;
 //! - `max-regret`: the largest relative regret `C(P, w_s, u_s) / C(P*_s, w_s, u_s) − 1` of the
-//!   current path `P` under some sample `s`;
+//!   current path `P` under some sample `s` (the planner plans only the pairs that could hold
+//!   the largest: `PLAN_BATCH`'s max-regret rule, branch and bound);
 //! - `oracle`: the largest relative error under the user's hidden truth (`SCORE`): a diagnostic
 //!   upper bound.
 //!
@@ -199,8 +200,11 @@ pub(crate) fn choose(
                 .map(|s| (&set.w[s * n..(s + 1) * n], &set.u[s * m..(s + 1) * m]))
                 .collect();
             let tasks: Vec<Task> = open.iter().map(|&i| candidates[i]).collect();
+            // max-regret needs only the pairs that could hold the largest regret
+            let current: Vec<&[u32]> = open.iter().map(|&i| paths[i].vertices.as_slice()).collect();
+            let regret_of = (rule == Selection::MaxRegret).then_some(current.as_slice());
             let t = Instant::now();
-            let plans = ports.planner.plan_batch(&weights, &tasks)?;
+            let plans = ports.planner.plan_batch(&weights, &tasks, regret_of)?;
             clock.planner_ms += t.elapsed().as_secs_f64() * 1e3;
             let scores: Vec<f64> = open
                 .iter()
@@ -215,17 +219,14 @@ pub(crate) fn choose(
                         }
                         (distinct.len() - 1) as f64
                     } else {
+                        // a pair left unplanned has a regret below the largest: it is not the
+                        // largest of a task that could be chosen
                         weights
                             .iter()
                             .zip(&plans)
+                            .filter(|(_, p)| !p[c].is_pruned())
                             .map(|((w, u), p)| {
-                                let here = current.features.cost(w, u);
-                                let opt = p[c].cost;
-                                if opt > 0.0 {
-                                    (here / opt - 1.0).max(0.0)
-                                } else {
-                                    0.0
-                                }
+                                planner::relative_regret(current.features.cost(w, u), p[c].cost)
                             })
                             .fold(0.0, f64::max)
                     }

@@ -9,19 +9,78 @@
 //! Tasks are spread over rayon's threads, each thread with planners of its own. When the costs of
 //! every vector would not fit in [`STORED_COSTS_MAX`] entries (a large map), the vectors are
 //! planned one at a time with the distance heuristic ([`Planner::plan_many`]) instead.
+//!
+//! [`BatchPlanner::plan_max_regret`] answers the `max-regret` rule's question with less work:
+//! given each task's reference path (the robot's current path), only the pairs that could have
+//! the largest relative regret of it need their cheapest cost (branch and bound). Each task's
+//! pair of the largest upper bound on its regret is planned first; its path, priced under every
+//! other vector, gives each pair a regret it has at least. Then every other pair's search, in
+//! order of those, gives up as soon as it proves its regret below the largest found so far.
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
 use std::sync::Arc;
 
 use rayon::prelude::*;
 
 use crate::lattice::{Lattice, VertexId};
-use crate::search::{check_weights, price_edges, Plan, PlanError, Planner};
+use crate::open_list::{Key, OpenList};
+use crate::search::{check_endpoints, check_weights, price_edges, PlanError, Planner, Searched};
 use crate::tasks::Task;
 
+/// One task under one weight vector, as a batch answers it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatchPlan {
+    /// The cheapest path under the vector, start to goal; `None` for a pair
+    /// [`BatchPlanner::plan_max_regret`] left unplanned.
+    pub path: Option<Vec<VertexId>>,
+    /// `C(P, w_v, u_v)` of the path, summed along it as the search found it; for a pair left
+    /// unplanned, a lower bound on the cheapest path's cost.
+    pub cost: f64,
+    /// Vertices the search expanded.
+    pub expanded: usize,
+}
+
 /// Plans of every task under every vector: `plans[v][t]` is task `t` under vector `v`.
-pub type BatchPlans = Vec<Vec<Result<Plan, PlanError>>>;
+pub type BatchPlans = Vec<Vec<Result<BatchPlan, PlanError>>>;
+
+/// Pairs in a round of [`BatchPlanner::plan_max_regret`]'s second part: the largest regret
+/// known is brought up to date between rounds.
+const REGRET_ROUND: usize = 16;
+
+/// How far below the largest regret found a pair's regret must be proven before
+/// [`BatchPlanner::plan_max_regret`] leaves it unplanned: every pair within this fraction of
+/// the largest regret is planned exactly (the selection's ties are within `1e-12` of it).
+pub const REGRET_MARGIN: f64 = 1e-9;
+
+/// The relative regret `C(R) / C(P*) − 1` of a path `R` of cost `cost` against the cheapest
+/// path's cost `optimal` (`max-regret`'s score of a sample; 0 when the cheapest costs nothing).
+pub fn relative_regret(cost: f64, optimal: f64) -> f64 {
+    if optimal > 0.0 {
+        (cost / optimal - 1.0).max(0.0)
+    } else {
+        0.0
+    }
+}
+
+impl From<Searched> for BatchPlan {
+    fn from(s: Searched) -> Self {
+        match s {
+            Searched::Path {
+                vertices,
+                cost,
+                expanded,
+            } => Self {
+                path: Some(vertices),
+                cost,
+                expanded,
+            },
+            Searched::AtLeast { bound, expanded } => Self {
+                path: None,
+                cost: bound,
+                expanded,
+            },
+        }
+    }
+}
 
 /// The most edge costs (vectors × edges) a batch keeps at once: 2²⁵ (256 MiB).
 pub const STORED_COSTS_MAX: usize = 1 << 25;
@@ -30,8 +89,10 @@ pub const STORED_COSTS_MAX: usize = 1 << 25;
 #[derive(Debug, Clone)]
 struct InEdges {
     offsets: Vec<usize>,
-    /// `(source vertex, edge index)`.
-    edges: Vec<(VertexId, usize)>,
+    /// The source vertex of each entering edge.
+    sources: Vec<VertexId>,
+    /// The index of each entering edge.
+    edges: Vec<usize>,
 }
 
 impl InEdges {
@@ -47,45 +108,46 @@ impl InEdges {
             offsets[i + 1] += offsets[i];
         }
         let mut next = offsets.clone();
-        let mut edges = vec![(0, 0); lattice.num_edges()];
+        let mut sources = vec![0; lattice.num_edges()];
+        let mut edges = vec![0; lattice.num_edges()];
         for v in 0..n as VertexId {
             for (e, t, _) in lattice.out_edges(v) {
-                edges[next[t as usize]] = (v, e);
+                sources[next[t as usize]] = v;
+                edges[next[t as usize]] = e;
                 next[t as usize] += 1;
             }
         }
-        Self { offsets, edges }
+        Self {
+            offsets,
+            sources,
+            edges,
+        }
     }
 
-    fn entering(&self, v: VertexId) -> &[(VertexId, usize)] {
-        &self.edges[self.offsets[v as usize]..self.offsets[v as usize + 1]]
+    /// Edge costs `costs[e]` in the order of the entering edges, for [`cost_to_goal`].
+    fn in_order(&self, costs: &[f64]) -> Vec<f64> {
+        self.edges.iter().map(|&e| costs[e]).collect()
     }
 }
 
-/// `h[v]`: the cheapest cost from `v` to `goal` over the edge costs `lower` (Dijkstra backwards
-/// from the goal; `∞` where the goal cannot be reached).
-fn cost_to_goal(
-    into: &InEdges,
-    lower: &[f64],
-    goal: VertexId,
-    h: &mut [f64],
-    heap: &mut BinaryHeap<Reverse<(u64, VertexId)>>,
-) {
+/// `h[v]`: the cheapest cost from `v` to `goal` over the edge costs `lower` (in the order of
+/// [`InEdges::in_order`]): Dijkstra backwards from the goal; `∞` where the goal cannot be
+/// reached.
+fn cost_to_goal(into: &InEdges, lower: &[f64], goal: VertexId, h: &mut [f64], open: &mut OpenList) {
     h.fill(f64::INFINITY);
-    heap.clear();
+    open.clear();
     h[goal as usize] = 0.0;
-    // non-negative f64s order like their bit patterns
-    heap.push(Reverse((0.0f64.to_bits(), goal)));
-    while let Some(Reverse((bits, v))) = heap.pop() {
-        let d = f64::from_bits(bits);
-        if d > h[v as usize] {
-            continue;
-        }
-        for &(s, e) in into.entering(v) {
-            let nd = d + lower[e];
-            if nd < h[s as usize] {
+    open.push_or_decrease(Key::new(0.0, 0.0, goal), true);
+    while let Some(key) = open.pop() {
+        let v = key.vertex() as usize;
+        let d = h[v];
+        let (a, b) = (into.offsets[v], into.offsets[v + 1]);
+        for (&s, &c) in into.sources[a..b].iter().zip(&lower[a..b]) {
+            let nd = d + c;
+            let old = h[s as usize];
+            if nd < old {
                 h[s as usize] = nd;
-                heap.push(Reverse(((nd + 0.0).to_bits(), s)));
+                open.push_or_decrease(Key::new(nd, 0.0, s), old == f64::INFINITY);
             }
         }
     }
@@ -121,73 +183,265 @@ impl BatchPlanner {
         weights: &[(&[f64], &[f64])],
         tasks: &[Task],
     ) -> Result<BatchPlans, PlanError> {
+        self.check(weights)?;
         if weights.is_empty() {
             return Ok(Vec::new());
-        }
-        for (i, (w, u)) in weights.iter().enumerate() {
-            check_weights(&self.lattice, w, u)
-                .map_err(|e| PlanError::Weights(format!("weight vector {i}: {e}")))?;
         }
         if tasks.is_empty() {
             return Ok(vec![Vec::new(); weights.len()]);
         }
-        if weights.len().saturating_mul(self.lattice.num_edges()) > self.stored_costs_max {
+        let Some((costs, lower)) = self.price(weights) else {
             return self.plan_vector_by_vector(weights, tasks);
-        }
-        let lattice = Arc::clone(&self.lattice);
-        let costs: Vec<Vec<f64>> = weights
-            .par_iter()
-            .map(|(w, u)| {
-                let mut c = Vec::new();
-                price_edges(&lattice, w, u, &mut c);
-                c
-            })
-            .collect();
-        let mut lower = costs[0].clone();
-        for c in &costs[1..] {
-            for (l, &x) in lower.iter_mut().zip(c) {
-                *l = l.min(x);
-            }
-        }
-        let into = Arc::clone(
-            self.into
-                .get_or_insert_with(|| Arc::new(InEdges::of(&lattice))),
-        );
+        };
+        let into = self.in_edges();
+        let lower = into.in_order(&lower);
         let threads = self.threads(tasks.len());
         let chunk = tasks.len().div_ceil(threads);
-        let n = lattice.num_vertices();
+        let n = self.lattice.num_vertices();
         // by_task[t][v]: task t under vector v
-        let by_task: Vec<Vec<Result<Plan, PlanError>>> = self.planners[..threads]
+        let by_task: Vec<Vec<Result<BatchPlan, PlanError>>> = self.planners[..threads]
             .par_iter_mut()
             .zip(tasks.par_chunks(chunk))
             .flat_map_iter(|(planner, part)| {
                 let mut h = vec![f64::INFINITY; n];
-                let mut heap = BinaryHeap::new();
+                let mut open = OpenList::new(n);
                 let costs = &costs;
                 let (into, lower) = (&into, &lower);
                 part.iter()
                     .map(move |task| {
                         // a goal off the lattice is refused by each search, naming it
                         if (task.goal as usize) < n {
-                            cost_to_goal(into, lower, task.goal, &mut h, &mut heap);
+                            cost_to_goal(into, lower, task.goal, &mut h, &mut open);
                         }
                         costs
                             .iter()
-                            .map(|c| planner.plan_priced(c, task, &h))
+                            .map(|c| {
+                                planner
+                                    .plan_priced(c, task, &h, f64::INFINITY)
+                                    .map(BatchPlan::from)
+                            })
                             .collect::<Vec<_>>()
                     })
                     .collect::<Vec<_>>()
             })
             .collect();
-        let mut out: BatchPlans = (0..weights.len())
-            .map(|_| Vec::with_capacity(tasks.len()))
+        Ok(vector_major(by_task, weights.len()))
+    }
+
+    /// [`BatchPlanner::plan`] for the `max-regret` rule: `references[t]` is task `t`'s
+    /// reference path `R_t` (the robot's current path, start to goal), and a pair may be left
+    /// unplanned ([`BatchPlan::path`] `None`, its cost a lower bound) once its relative regret
+    /// [`relative_regret`]`(C(R_t, w_v, u_v), C(P*))` is proven below `1 − `[`REGRET_MARGIN`]
+    /// times the largest regret of a planned pair. So the pairs of the largest regret, and every
+    /// pair within the margin of it, are always planned, and the largest regret of each task's
+    /// planned pairs is its true largest whenever that could be the batch's largest. Which
+    /// pairs are planned depends on the request alone (not on the threads). A reference that
+    /// is not a lattice path from its task's start to its goal fails the whole batch, naming
+    /// the task.
+    pub fn plan_max_regret(
+        &mut self,
+        weights: &[(&[f64], &[f64])],
+        tasks: &[Task],
+        references: &[&[VertexId]],
+    ) -> Result<BatchPlans, PlanError> {
+        self.check(weights)?;
+        if references.len() != tasks.len() {
+            return Err(PlanError::Reference(format!(
+                "{} reference paths for {} tasks: expected one per task",
+                references.len(),
+                tasks.len()
+            )));
+        }
+        let n = self.lattice.num_vertices();
+        // the edges of each reference, or why every search of its task is refused
+        let edges: Vec<Result<Vec<usize>, PlanError>> = tasks
+            .iter()
+            .zip(references)
+            .enumerate()
+            .map(
+                |(i, (task, path))| match check_endpoints(&self.lattice, task.start, task.goal) {
+                    Ok(()) => reference_edges(&self.lattice, task, path)
+                        .map(Ok)
+                        .map_err(|e| PlanError::Reference(format!("task {i}: {e}"))),
+                    Err(refused) => Ok(Err(refused)),
+                },
+            )
+            .collect::<Result<_, _>>()?;
+        if weights.is_empty() {
+            return Ok(Vec::new());
+        }
+        if tasks.is_empty() {
+            return Ok(vec![Vec::new(); weights.len()]);
+        }
+        let Some((costs, lower)) = self.price(weights) else {
+            return self.plan_vector_by_vector(weights, tasks);
+        };
+        let into = self.in_edges();
+        let lower = into.in_order(&lower);
+        let threads = self.threads(tasks.len());
+        let chunk = tasks.len().div_ceil(threads);
+        let vectors = weights.len();
+        // First, per task: the reference's cost under each vector, the shared heuristic, and the
+        // pair of the largest upper bound `C(R) / h(start) − 1` on the regret planned exactly.
+        let bounds: Vec<TaskBound> = self.planners[..threads]
+            .par_iter_mut()
+            .zip(tasks.par_chunks(chunk).zip(edges.par_chunks(chunk)))
+            .flat_map_iter(|(planner, (part, part_edges))| {
+                let mut open = OpenList::new(n);
+                let (costs, into, lower) = (&costs, &into, &lower);
+                part.iter().zip(part_edges).map(move |(task, e)| {
+                    let e = match e {
+                        Ok(e) => e,
+                        Err(refused) => return TaskBound::refused(refused.clone()),
+                    };
+                    let reference: Vec<f64> = costs
+                        .iter()
+                        .map(|c| e.iter().map(|&e| c[e]).sum())
+                        .collect();
+                    let mut h = vec![f64::INFINITY; n];
+                    cost_to_goal(into, lower, task.goal, &mut h, &mut open);
+                    let from = h[task.start as usize];
+                    let upper: Vec<f64> = reference
+                        .iter()
+                        .map(|&c| if from > 0.0 { c / from } else { f64::INFINITY })
+                        .collect();
+                    let first = (0..upper.len())
+                        .max_by(|&a, &b| upper[a].total_cmp(&upper[b]).then(b.cmp(&a)))
+                        .unwrap_or(0);
+                    let plan = planner
+                        .plan_priced(&costs[first], task, &h, f64::INFINITY)
+                        .map(BatchPlan::from);
+                    // its path costs every vector at least its cheapest: a regret each pair has
+                    let found = plan.as_ref().ok().and_then(|p| p.path.as_ref());
+                    let least = match found.map(|p| reference_edges(planner.lattice(), task, p)) {
+                        Some(Ok(found)) => costs
+                            .iter()
+                            .zip(&reference)
+                            .map(|(c, &r)| relative_regret(r, found.iter().map(|&e| c[e]).sum()))
+                            .collect(),
+                        _ => vec![0.0; costs.len()],
+                    };
+                    TaskBound {
+                        reference,
+                        upper,
+                        least,
+                        h,
+                        first: Some((first, plan)),
+                        refused: None,
+                    }
+                })
+            })
             .collect();
-        for per_vector in by_task {
-            for (v, plan) in per_vector.into_iter().enumerate() {
-                out[v].push(plan);
+        let mut largest = 0.0f64;
+        let mut out: Vec<Vec<Option<Result<BatchPlan, PlanError>>>> =
+            (0..vectors).map(|_| vec![None; tasks.len()]).collect();
+        let mut pairs: Vec<(usize, usize)> = Vec::new();
+        for (t, b) in bounds.iter().enumerate() {
+            if let Some(e) = &b.refused {
+                (0..vectors).for_each(|v| out[v][t] = Some(Err(e.clone())));
+                continue;
+            }
+            let Some((first, plan)) = &b.first else {
+                continue;
+            };
+            if let Ok(p) = plan {
+                largest = largest.max(relative_regret(b.reference[*first], p.cost));
+            }
+            largest = b.least.iter().copied().fold(largest, f64::max);
+            out[*first][t] = Some(plan.clone());
+            pairs.extend((0..vectors).filter(|v| v != first).map(|v| (v, t)));
+        }
+        // Then every other pair, the largest known regret first, in rounds: the pairs of a
+        // round are searched in parallel under the largest regret known when it starts, so the
+        // answer does not depend on the threads.
+        pairs.sort_by(|&(va, ta), &(vb, tb)| {
+            let (a, b) = (&bounds[ta], &bounds[tb]);
+            (b.least[vb].total_cmp(&a.least[va]))
+                .then(b.upper[vb].total_cmp(&a.upper[va]))
+                .then((ta, va).cmp(&(tb, vb)))
+        });
+        let mut best = largest;
+        for round in pairs.chunks(REGRET_ROUND) {
+            let searched: Vec<Vec<PairPlan>> = self.planners[..threads]
+                .par_iter_mut()
+                .enumerate()
+                .map(|(i, planner)| {
+                    round
+                        .iter()
+                        .skip(i)
+                        .step_by(threads)
+                        .map(|&(v, t)| {
+                            let b = &bounds[t];
+                            // C(P*) ≥ cap proves C(R)/C(P*) − 1 ≤ best·(1 − margin)
+                            let cap = b.reference[v] / (1.0 + best * (1.0 - REGRET_MARGIN));
+                            let plan = planner
+                                .plan_priced(&costs[v], &tasks[t], &b.h, cap)
+                                .map(BatchPlan::from);
+                            (v, t, plan)
+                        })
+                        .collect()
+                })
+                .collect();
+            for (v, t, plan) in searched.into_iter().flatten() {
+                if let Ok(p @ BatchPlan { path: Some(_), .. }) = &plan {
+                    best = best.max(relative_regret(bounds[t].reference[v], p.cost));
+                }
+                out[v][t] = Some(plan);
             }
         }
-        Ok(out)
+        Ok(out
+            .into_iter()
+            .map(|per_task| {
+                per_task
+                    .into_iter()
+                    .map(|p| {
+                        p.unwrap_or(Err(PlanError::Weights("internal: a pair left out".into())))
+                    })
+                    .collect()
+            })
+            .collect())
+    }
+
+    /// Refuse the batch if a vector's weights do not fit the lattice, naming the vector.
+    fn check(&self, weights: &[(&[f64], &[f64])]) -> Result<(), PlanError> {
+        for (i, (w, u)) in weights.iter().enumerate() {
+            check_weights(&self.lattice, w, u)
+                .map_err(|e| PlanError::Weights(format!("weight vector {i}: {e}")))?;
+        }
+        Ok(())
+    }
+
+    /// Every vector's edge costs and their least over the vectors; `None` when they would not
+    /// fit in [`STORED_COSTS_MAX`] entries.
+    fn price(&self, weights: &[(&[f64], &[f64])]) -> Option<(Vec<Vec<f64>>, Vec<f64>)> {
+        if weights.len().saturating_mul(self.lattice.num_edges()) > self.stored_costs_max {
+            return None;
+        }
+        let lattice = &self.lattice;
+        let costs: Vec<Vec<f64>> = weights
+            .par_iter()
+            .map(|(w, u)| {
+                let mut c = Vec::new();
+                price_edges(lattice, w, u, &mut c);
+                c
+            })
+            .collect();
+        let mut lower = costs.first()?.clone();
+        for c in &costs[1..] {
+            for (l, &x) in lower.iter_mut().zip(c) {
+                *l = l.min(x);
+            }
+        }
+        Some((costs, lower))
+    }
+
+    /// The lattice's edges by their target, built at the first batch.
+    fn in_edges(&mut self) -> Arc<InEdges> {
+        let lattice = &self.lattice;
+        Arc::clone(
+            self.into
+                .get_or_insert_with(|| Arc::new(InEdges::of(lattice))),
+        )
     }
 
     /// Planners for up to `jobs` threads at once; how many there are.
@@ -217,9 +471,19 @@ impl BatchPlanner {
                 part.iter()
                     .enumerate()
                     .map(|(i, (w, u))| {
-                        planner.plan_many(w, u, tasks).map_err(|e| {
+                        let plans = planner.plan_many(w, u, tasks).map_err(|e| {
                             PlanError::Weights(format!("weight vector {}: {e}", c * chunk + i))
-                        })
+                        })?;
+                        Ok(plans
+                            .into_iter()
+                            .map(|p| {
+                                p.map(|p| BatchPlan {
+                                    path: Some(p.vertices),
+                                    cost: p.cost,
+                                    expanded: p.expanded,
+                                })
+                            })
+                            .collect())
                     })
                     .collect()
             })
@@ -232,6 +496,92 @@ impl BatchPlanner {
     }
 }
 
+/// A pair `(vector, task)` and its plan.
+type PairPlan = (usize, usize, Result<BatchPlan, PlanError>);
+
+/// What [`BatchPlanner::plan_max_regret`] keeps of a task between its two rounds.
+struct TaskBound {
+    /// `C(R_t, w_v, u_v)` per vector.
+    reference: Vec<f64>,
+    /// The upper bound `C(R_t) / h(start)` on `1 +` the regret, per vector.
+    upper: Vec<f64>,
+    /// A lower bound on the regret, per vector: against the path planned first.
+    least: Vec<f64>,
+    /// The task's heuristic.
+    h: Vec<f64>,
+    /// The vector planned first and its plan.
+    first: Option<(usize, Result<BatchPlan, PlanError>)>,
+    /// Why every search of the task is refused (a start or goal off the lattice).
+    refused: Option<PlanError>,
+}
+
+impl TaskBound {
+    fn refused(e: PlanError) -> Self {
+        Self {
+            reference: Vec::new(),
+            upper: Vec::new(),
+            least: Vec::new(),
+            h: Vec::new(),
+            first: None,
+            refused: Some(e),
+        }
+    }
+}
+
+/// The edges of `path` if it is a lattice path from `task.start` to `task.goal` (the first
+/// edge joining each pair, as [`Lattice::path_features`] takes it).
+fn reference_edges(
+    lattice: &Lattice,
+    task: &Task,
+    path: &[VertexId],
+) -> Result<Vec<usize>, String> {
+    let (Some(&first), Some(&last)) = (path.first(), path.last()) else {
+        return Err("the reference path is empty".into());
+    };
+    if (first, last) != (task.start, task.goal) {
+        return Err(format!(
+            "the reference path runs from {first} to {last}, the task from {} to {}",
+            task.start, task.goal
+        ));
+    }
+    path.windows(2)
+        .enumerate()
+        .map(|(i, pair)| {
+            if pair[0] as usize >= lattice.num_vertices() {
+                return Err(format!(
+                    "reference vertex {i} ({}) is off the lattice",
+                    pair[0]
+                ));
+            }
+            lattice
+                .out_edges(pair[0])
+                .find(|&(_, t, _)| t == pair[1])
+                .map(|(e, _, _)| e)
+                .ok_or_else(|| {
+                    format!(
+                        "no lattice edge joins reference vertices {i} and {} ({} to {})",
+                        i + 1,
+                        pair[0],
+                        pair[1]
+                    )
+                })
+        })
+        .collect()
+}
+
+/// `by_task[t][v]` turned vector-major.
+fn vector_major(by_task: Vec<Vec<Result<BatchPlan, PlanError>>>, vectors: usize) -> BatchPlans {
+    let mut out: BatchPlans = (0..vectors)
+        .map(|_| Vec::with_capacity(by_task.len()))
+        .collect();
+    for per_vector in by_task {
+        for (v, plan) in per_vector.into_iter().enumerate() {
+            out[v].push(plan);
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -240,7 +590,7 @@ mod tests {
 
     /// Weight vectors around a common centre, as the learner's samples are: every cell and
     /// motion weight perturbed independently (some cells down to 0).
-    fn vectors(lattice: &Lattice, n: usize, seed: u64) -> Vec<(Vec<f64>, Vec<f64>)> {
+    pub(super) fn vectors(lattice: &Lattice, n: usize, seed: u64) -> Vec<(Vec<f64>, Vec<f64>)> {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         (0..n)
             .map(|_| {
@@ -278,13 +628,22 @@ mod tests {
         let (mut expanded, mut expanded_each) = (0, 0);
         for (v, (w, u)) in weights.iter().enumerate() {
             // the other way is exactly the planner's own, one vector at a time
-            assert_eq!(
-                each[v],
-                single.plan_many(w, u, &tasks).unwrap(),
-                "vector {v}"
-            );
+            let own: Vec<_> = single
+                .plan_many(w, u, &tasks)
+                .unwrap()
+                .into_iter()
+                .map(|p| {
+                    p.map(|p| BatchPlan {
+                        path: Some(p.vertices),
+                        cost: p.cost,
+                        expanded: p.expanded,
+                    })
+                })
+                .collect();
+            assert_eq!(each[v], own, "vector {v}");
             for (t, task) in tasks.iter().enumerate() {
                 let (p, q) = (batch[v][t].as_ref().unwrap(), each[v][t].as_ref().unwrap());
+                let (path, _) = (p.path.as_ref().unwrap(), q.path.as_ref().unwrap());
                 let d = single.dijkstra(w, u, task.start, task.goal).unwrap();
                 assert!(
                     (p.cost - d.cost).abs() <= 1e-9 * d.cost.max(1.0),
@@ -292,12 +651,8 @@ mod tests {
                     p.cost,
                     d.cost
                 );
-                assert_eq!(
-                    (p.vertices[0], *p.vertices.last().unwrap()),
-                    (task.start, task.goal)
-                );
-                let recomputed: f64 = p
-                    .vertices
+                assert_eq!((path[0], *path.last().unwrap()), (task.start, task.goal));
+                let recomputed: f64 = path
                     .windows(2)
                     .map(|e| {
                         let l = lattice.edge_between(e[0], e[1]).expect("a lattice edge");
@@ -326,6 +681,11 @@ mod tests {
         );
         assert!(a[0][0].is_ok() && matches!(a[0][1], Err(PlanError::OutOfRange { .. })));
         assert_eq!(a[0][1], b[0][1]);
+        let refs: Vec<&[VertexId]> = vec![&[]; 2];
+        assert!(matches!(
+            shared_bound.plan_max_regret(&weights, &with_off, &refs[..1]),
+            Err(PlanError::Reference(_))
+        ));
         let mut bad = vectors[0].0.clone();
         bad[3] = -1.0;
         for mut planner in [shared_bound, by_vector] {
@@ -334,5 +694,141 @@ mod tests {
                 .unwrap_err();
             assert!(e.to_string().contains("weight vector 1"), "{e}");
         }
+    }
+}
+
+#[cfg(test)]
+mod regret_tests {
+    use super::*;
+    use crate::{draw_tasks, CostMap, PrimitiveSet};
+    use rand::SeedableRng;
+
+    /// The largest regret of each task over the pairs planned (0 when none is).
+    fn per_task(plans: &BatchPlans, refs: &[f64], tasks: usize) -> Vec<f64> {
+        (0..tasks)
+            .map(|t| {
+                plans
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(v, p)| {
+                        let p = p[t].as_ref().unwrap();
+                        p.path
+                            .as_ref()
+                            .map(|_| relative_regret(refs[v * tasks + t], p.cost))
+                    })
+                    .fold(0.0, f64::max)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_regret_rule_finds_the_largest_regret_of_every_pair_planned() {
+        let map = CostMap::load("campus", 1).unwrap();
+        let lattice = Arc::new(Lattice::build(&map, &PrimitiveSet::paper()));
+        let mut single = Planner::shared(Arc::clone(&lattice));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let tasks = draw_tasks(&mut single, &mut rng, 16, &[]).unwrap();
+        // the reference: each task's path under uniform weights, as a robot's current path
+        let (w0, u0) = (
+            vec![1.0; lattice.cells()],
+            vec![1.0; lattice.primitives().len()],
+        );
+        let current: Vec<Vec<VertexId>> = single
+            .plan_many(&w0, &u0, &tasks)
+            .unwrap()
+            .into_iter()
+            .map(|p| p.unwrap().vertices)
+            .collect();
+        let refs: Vec<&[VertexId]> = current.iter().map(|p| p.as_slice()).collect();
+        let vectors = super::tests::vectors(&lattice, 24, 9);
+        let weights: Vec<(&[f64], &[f64])> = vectors
+            .iter()
+            .map(|(w, u)| (w.as_slice(), u.as_slice()))
+            .collect();
+        let reference_costs: Vec<f64> = weights
+            .iter()
+            .flat_map(|(w, u)| {
+                current
+                    .iter()
+                    .map(|p| lattice.path_features(p).unwrap().cost(w, u))
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        let mut batch = BatchPlanner::new(Arc::clone(&lattice));
+        let all = batch.plan(&weights, &tasks).unwrap();
+        let pruned = batch.plan_max_regret(&weights, &tasks, &refs).unwrap();
+        let (exact, found) = (
+            per_task(&all, &reference_costs, tasks.len()),
+            per_task(&pruned, &reference_costs, tasks.len()),
+        );
+        let top = exact.iter().copied().fold(0.0, f64::max);
+        assert!(
+            top > 0.05,
+            "a test that cannot fail: the largest regret is {top}"
+        );
+        let (mut left, mut expanded, mut expanded_all) = (0, 0, 0);
+        for (v, (p, q)) in pruned.iter().zip(&all).enumerate() {
+            for (t, (p, q)) in p.iter().zip(q).enumerate() {
+                let (p, q) = (p.as_ref().unwrap(), q.as_ref().unwrap());
+                expanded += p.expanded;
+                expanded_all += q.expanded;
+                let r = reference_costs[v * tasks.len() + t];
+                match &p.path {
+                    Some(_) => assert!((p.cost - q.cost).abs() <= 1e-9 * q.cost, "{v}, {t}"),
+                    None => {
+                        left += 1;
+                        // the bound holds, and proves the pair's regret below the largest
+                        assert!(p.cost <= q.cost * (1.0 + 1e-12), "{v}, {t}");
+                        assert!(relative_regret(r, p.cost) < top * (1.0 - 1e-12), "{v}, {t}");
+                    }
+                }
+            }
+        }
+        // every task that could be chosen has its true largest regret
+        for (t, (&e, &f)) in exact.iter().zip(&found).enumerate() {
+            if e >= top * (1.0 - 1e-9) {
+                assert!((e - f).abs() <= 1e-12 * e, "task {t}: {f} against {e}");
+            } else {
+                assert!(f <= e * (1.0 + 1e-12), "task {t}");
+            }
+        }
+        assert_eq!(found.iter().copied().fold(0.0, f64::max), top);
+        // the answer is the request's alone: again, and on one thread
+        assert_eq!(
+            batch.plan_max_regret(&weights, &tasks, &refs).unwrap(),
+            pruned
+        );
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let mut alone = BatchPlanner::new(Arc::clone(&lattice));
+        let on_one = one.install(|| alone.plan_max_regret(&weights, &tasks, &refs).unwrap());
+        assert_eq!(on_one, pruned);
+        // the point: most pairs are cut short
+        let pairs = weights.len() * tasks.len();
+        assert!(2 * left > pairs, "{left} of {pairs} pairs left unplanned");
+        assert!(
+            3 * expanded < expanded_all,
+            "{expanded} against {expanded_all}"
+        );
+        // a reference that is not a path of its task is refused, naming the task
+        let mut bad = current.clone();
+        bad[3].swap(1, 2);
+        let bad_refs: Vec<&[VertexId]> = bad.iter().map(|p| p.as_slice()).collect();
+        let e = batch
+            .plan_max_regret(&weights, &tasks, &bad_refs)
+            .unwrap_err();
+        assert!(e.to_string().contains("task 3"), "{e}");
+        let mut moved = current.clone();
+        moved[5].remove(0);
+        let moved_refs: Vec<&[VertexId]> = moved.iter().map(|p| p.as_slice()).collect();
+        let e = batch
+            .plan_max_regret(&weights, &tasks, &moved_refs)
+            .unwrap_err();
+        assert!(
+            e.to_string().contains("task 5") && e.to_string().contains("runs from"),
+            "{e}"
+        );
     }
 }

@@ -276,6 +276,21 @@ impl Lattice {
         (a..b).map(move |e| (e, self.targets[e], self.edge_primitive[e] as usize))
     }
 
+    /// The out-edges of `v` for a search's inner loop: the index of the first, and the targets
+    /// of all (edge `first + i` enters `targets[i]`).
+    #[inline]
+    pub(crate) fn out_targets(&self, v: VertexId) -> (usize, &[VertexId]) {
+        let v = v as usize;
+        let (a, b) = (self.offsets[v] as usize, self.offsets[v + 1] as usize);
+        (a, &self.targets[a..b])
+    }
+
+    /// The motion (index into the source vertex's heading's motions) of edge `e`.
+    #[inline]
+    pub(crate) fn edge_motion(&self, e: usize) -> usize {
+        self.edge_primitive[e] as usize
+    }
+
     /// Number of out-edges of `v`.
     pub fn out_degree(&self, v: VertexId) -> usize {
         let v = v as usize;

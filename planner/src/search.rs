@@ -53,6 +53,10 @@ pub enum PlanError {
         /// The id.
         vertex: VertexId,
     },
+    /// A batch's reference path is not a lattice path of its task
+    /// ([`crate::BatchPlanner::plan_max_regret`]).
+    #[error("reference path of {0}")]
+    Reference(String),
     /// No lattice path joins start and goal.
     #[error("the goal {goal} cannot be reached from the start {start}")]
     Unreachable {
@@ -95,6 +99,32 @@ pub fn check_weights(lattice: &Lattice, w: &[f64], u: &[f64]) -> Result<(), Plan
     Ok(())
 }
 
+/// Refuse a start or goal off the lattice or in an obstacle, as a search does.
+pub(crate) fn check_endpoints(
+    lat: &Lattice,
+    start: VertexId,
+    goal: VertexId,
+) -> Result<(), PlanError> {
+    let n = lat.num_vertices();
+    for (what, v) in [("start", start), ("goal", goal)] {
+        if v as usize >= n {
+            return Err(PlanError::OutOfRange {
+                what,
+                vertex: v,
+                vertices: n,
+            });
+        }
+    }
+    for (what, v) in [("start", start), ("goal", goal)] {
+        if lat.out_degree(v) == 0 && !(what == "goal" && v == start) {
+            // A goal with no out-edges lies in an obstacle (a free cell hemmed in so that no
+            // primitive leaves it cannot be entered either).
+            return Err(PlanError::Blocked { what, vertex: v });
+        }
+    }
+    Ok(())
+}
+
 /// The heuristic's factor: every edge costs at least `(min w + min u · r)` per unit of length,
 /// `r` the lattice's least travel time per cell of length ([`Lattice::time_per_length`], 1 for
 /// the paper's set, where a travel time is the length).
@@ -113,6 +143,33 @@ pub fn price_edges(lattice: &Lattice, w: &[f64], u: &[f64], costs: &mut Vec<f64>
             costs[e] = lattice.edge_cost(v, l, w, u);
         }
     }
+}
+
+/// How a search over priced edges ended ([`Planner::plan_priced`]).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Searched {
+    /// The cheapest path.
+    Path {
+        /// Vertex ids from start to goal.
+        vertices: Vec<VertexId>,
+        /// Its cost.
+        cost: f64,
+        /// Vertices expanded.
+        expanded: usize,
+    },
+    /// No path costs less than `bound` (the search's cap was reached first).
+    AtLeast {
+        /// A lower bound on the cheapest path's cost, at least the cap.
+        bound: f64,
+        /// Vertices expanded.
+        expanded: usize,
+    },
+}
+
+/// How [`Planner::search_core`] ended.
+enum Reached {
+    Goal { cost: f64, expanded: usize },
+    AtLeast { bound: f64, expanded: usize },
 }
 
 /// Search state of one vertex.
@@ -210,7 +267,9 @@ impl Planner {
             0.0
         };
         let lat = Arc::clone(&self.lattice);
-        self.search(start, goal, scale, |_, v, l| lat.edge_cost(v, l, w, u))
+        self.search(start, goal, scale, |e, v| {
+            lat.edge_cost(v, lat.edge_motion(e), w, u)
+        })
     }
 
     /// Plan every task under the same weights: the edge costs of eq. (1) are computed once for
@@ -228,20 +287,20 @@ impl Planner {
         let scale = heuristic_scale(&self.lattice, w, u);
         let plans = tasks
             .iter()
-            .map(|t| self.search(t.start, t.goal, scale, |e, _, _| costs[e]))
+            .map(|t| self.search(t.start, t.goal, scale, |e, _| costs[e]))
             .collect();
         self.edge_costs = costs;
         Ok(plans)
     }
 
     /// A* from `start` to `goal` with heuristic `scale × distance` and edge costs from `cost`
-    /// (called with edge index, source vertex and primitive).
+    /// (called with edge index and source vertex).
     fn search(
         &mut self,
         start: VertexId,
         goal: VertexId,
         scale: f64,
-        cost: impl Fn(usize, VertexId, usize) -> f64,
+        cost: impl Fn(usize, VertexId) -> f64,
     ) -> Result<Plan, PlanError> {
         let lat = Arc::clone(&self.lattice);
         let width = lat.width();
@@ -259,14 +318,26 @@ impl Planner {
     /// Plan `task` over edge costs priced already (`costs[e]`, every one ≥ 0) with the
     /// heuristic `h[v]`, which must be consistent for them (`h[v] ≤ costs[e] + h[t]` on every
     /// edge `e = (v, t)`, and `h[goal] = 0`; `∞` where the goal cannot be reached), as
-    /// [`crate::BatchPlanner`]'s per-task lower bounds are.
+    /// [`crate::BatchPlanner`]'s per-task lower bounds are. The search gives up once it proves
+    /// that no path costs less than `cap` (`f64::INFINITY`: never): then
+    /// [`Searched::AtLeast`]. No features are computed.
     pub(crate) fn plan_priced(
         &mut self,
         costs: &[f64],
         task: &crate::tasks::Task,
         h: &[f64],
-    ) -> Result<Plan, PlanError> {
-        self.search_with(task.start, task.goal, |v| h[v as usize], |e, _, _| costs[e])
+        cap: f64,
+    ) -> Result<Searched, PlanError> {
+        let (start, goal) = (task.start, task.goal);
+        let reached = self.search_core(start, goal, |v| h[v as usize], |e, _| costs[e], cap)?;
+        Ok(match reached {
+            Reached::Goal { cost, expanded } => Searched::Path {
+                vertices: self.path_to(start, goal),
+                cost,
+                expanded,
+            },
+            Reached::AtLeast { bound, expanded } => Searched::AtLeast { bound, expanded },
+        })
     }
 
     /// A* from `start` to `goal` with the heuristic `h` and edge costs from `cost`.
@@ -275,73 +346,16 @@ impl Planner {
         start: VertexId,
         goal: VertexId,
         h: impl Fn(VertexId) -> f64,
-        cost: impl Fn(usize, VertexId, usize) -> f64,
+        cost: impl Fn(usize, VertexId) -> f64,
     ) -> Result<Plan, PlanError> {
-        let lat = Arc::clone(&self.lattice);
-        let n = lat.num_vertices();
-        for (what, v) in [("start", start), ("goal", goal)] {
-            if v as usize >= n {
-                return Err(PlanError::OutOfRange {
-                    what,
-                    vertex: v,
-                    vertices: n,
-                });
-            }
-        }
-        for (what, v) in [("start", start), ("goal", goal)] {
-            if lat.out_degree(v) == 0 && !(what == "goal" && v == start) {
-                // A goal with no out-edges lies in an obstacle (a free cell hemmed in so that no
-                // primitive leaves it cannot be entered either).
-                return Err(PlanError::Blocked { what, vertex: v });
-            }
-        }
-        let gen = self.next_generation();
-        self.open.clear();
-        self.nodes[start as usize] = Node {
-            g: 0.0,
-            parent: start,
-            stamp: gen,
-        };
-        self.open
-            .push_or_decrease(Key::new(h(start), 0.0, start), true);
-        let mut expanded = 0;
-        let mut found = false;
-        while let Some(key) = self.open.pop() {
-            let v = key.vertex();
-            let g = self.nodes[v as usize].g;
-            if v == goal {
-                found = true;
-                break;
-            }
-            expanded += 1;
-            for (e, t, l) in lat.out_edges(v) {
-                let ng = g + cost(e, v, l);
-                let ti = t as usize;
-                let node = &mut self.nodes[ti];
-                let fresh = node.stamp != gen;
-                if fresh || ng < node.g {
-                    *node = Node {
-                        g: ng,
-                        parent: v,
-                        stamp: gen,
-                    };
-                    self.open
-                        .push_or_decrease(Key::new(ng + h(t), ng, t), fresh);
-                }
-            }
-        }
-        if !found {
+        let Reached::Goal { cost, expanded } =
+            self.search_core(start, goal, h, cost, f64::INFINITY)?
+        else {
             return Err(PlanError::Unreachable { start, goal });
-        }
-        let cost = self.nodes[goal as usize].g;
-        let mut vertices = vec![goal];
-        let mut v = goal;
-        while v != start {
-            v = self.nodes[v as usize].parent;
-            vertices.push(v);
-        }
-        vertices.reverse();
-        let features = lat
+        };
+        let vertices = self.path_to(start, goal);
+        let features = self
+            .lattice
             .path_features(&vertices)
             .map_err(|e| PlanError::Weights(format!("internal: planned path invalid: {e}")))?;
         Ok(Plan {
@@ -350,6 +364,86 @@ impl Planner {
             cost,
             expanded,
         })
+    }
+
+    /// A* from `start` to `goal` with the heuristic `h` and edge costs from `cost`, giving up
+    /// once every path left costs at least `cap` (a vertex whose `f` reaches `cap` is never
+    /// queued). With `cap = ∞` it either reaches the goal or fails `Unreachable`.
+    fn search_core(
+        &mut self,
+        start: VertexId,
+        goal: VertexId,
+        h: impl Fn(VertexId) -> f64,
+        cost: impl Fn(usize, VertexId) -> f64,
+        cap: f64,
+    ) -> Result<Reached, PlanError> {
+        check_endpoints(&self.lattice, start, goal)?;
+        let lat = Arc::clone(&self.lattice);
+        let gen = self.next_generation();
+        self.open.clear();
+        self.nodes[start as usize] = Node {
+            g: 0.0,
+            parent: start,
+            stamp: gen,
+        };
+        let mut expanded = 0;
+        let f0 = h(start);
+        if f0 >= cap {
+            return Ok(Reached::AtLeast {
+                bound: f0,
+                expanded,
+            });
+        }
+        self.open.push_or_decrease(Key::new(f0, 0.0, start), true);
+        while let Some(key) = self.open.pop() {
+            let v = key.vertex();
+            let g = self.nodes[v as usize].g;
+            if v == goal {
+                return Ok(Reached::Goal { cost: g, expanded });
+            }
+            expanded += 1;
+            let (first, targets) = lat.out_targets(v);
+            for (i, &t) in targets.iter().enumerate() {
+                let e = first + i;
+                let ng = g + cost(e, v);
+                let ti = t as usize;
+                let node = &mut self.nodes[ti];
+                let fresh = node.stamp != gen;
+                if fresh || ng < node.g {
+                    let f = ng + h(t);
+                    if f >= cap {
+                        // never expanded before the search gives up
+                        continue;
+                    }
+                    *node = Node {
+                        g: ng,
+                        parent: v,
+                        stamp: gen,
+                    };
+                    self.open.push_or_decrease(Key::new(f, ng, t), fresh);
+                }
+            }
+        }
+        if cap.is_finite() {
+            Ok(Reached::AtLeast {
+                bound: cap,
+                expanded,
+            })
+        } else {
+            Err(PlanError::Unreachable { start, goal })
+        }
+    }
+
+    /// The path the last search found from `start` to `goal`, from the predecessors.
+    fn path_to(&self, start: VertexId, goal: VertexId) -> Vec<VertexId> {
+        let mut vertices = vec![goal];
+        let mut v = goal;
+        while v != start {
+            v = self.nodes[v as usize].parent;
+            vertices.push(v);
+        }
+        vertices.reverse();
+        vertices
     }
 
     fn next_generation(&mut self) -> u32 {

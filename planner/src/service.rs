@@ -124,31 +124,45 @@ impl Handler for PlannerService {
                 })
             }
             RequestKind::PLAN_BATCH => {
+                use messages::plan_batch::{self, BatchRule};
                 let lat = self.planner.lattice();
+                let rule = BatchRule::from_scalar(header.scalars[0])
+                    .map_err(ServiceError::invalid_value)?;
                 let (weights, raw) =
-                    messages::plan_batch::read_request(r, lat.cells(), lat.primitives().len())?;
+                    plan_batch::read_request(r, lat.cells(), lat.primitives().len())?;
                 let tasks: Vec<Task> = raw
                     .into_iter()
                     .map(|(start, goal)| Task { start, goal })
                     .collect();
-                let plans = self
-                    .batch
-                    .plan(&weights, &tasks)
-                    .map_err(|e| ServiceError::invalid_value(e.to_string()))?;
+                let plans = match rule {
+                    BatchRule::EveryPair => self.batch.plan(&weights, &tasks),
+                    BatchRule::MaxRegret => {
+                        let references = plan_batch::read_references(r, tasks.len())?;
+                        self.batch.plan_max_regret(&weights, &tasks, &references)
+                    }
+                }
+                .map_err(|e| ServiceError::invalid_value(e.to_string()))?;
+                let mut pruned = 0;
                 for (v, vector) in plans.into_iter().enumerate() {
                     for (i, p) in vector.into_iter().enumerate() {
                         let p = p.map_err(|e| {
                             ServiceError::out_of_range(format!("vector {v}, task {i}: {e}"))
                         })?;
-                        self.batch_paths.push(messages::plan_batch::BatchPath {
-                            vertices: p.vertices,
+                        pruned += usize::from(p.path.is_none());
+                        self.batch_paths.push(plan_batch::BatchPath {
+                            vertices: p.path.unwrap_or_default(),
                             cost: p.cost,
                         });
                     }
                 }
                 Ok(Reply {
-                    layout: messages::plan_batch::response_layout(&self.batch_paths),
-                    scalars: [started.elapsed().as_secs_f64() * 1e3, 0.0, 0.0, 0.0],
+                    layout: plan_batch::response_layout(&self.batch_paths),
+                    scalars: [
+                        started.elapsed().as_secs_f64() * 1e3,
+                        pruned as f64,
+                        0.0,
+                        0.0,
+                    ],
                     flags: 0,
                 })
             }

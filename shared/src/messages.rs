@@ -367,7 +367,9 @@ pub mod reset {
 /// `PLAN_BATCH`: `V` weight vectors and `T` tasks in; the cheapest path of every task under
 /// every vector out, vector-major (path `v × T + t` is task `t` under vector `v`). Only the
 /// vertices and costs travel: the features of a path the orchestrator needs it asks with
-/// `FEATURES` or reads from `PLAN`.
+/// `FEATURES` or reads from `PLAN`. Under [`BatchRule::MaxRegret`] the request also carries
+/// each task's reference path, and a pair whose regret is proven below the largest comes back
+/// without vertices ([`BatchPath::is_pruned`]).
 pub mod plan_batch {
     use super::*;
 
@@ -377,6 +379,45 @@ pub mod plan_batch {
     pub const U: usize = 1;
     /// Request slot: tasks (u32 pairs `start, goal`).
     pub const TASKS: usize = 2;
+    /// Request slot ([`BatchRule::MaxRegret`] only): offsets of the reference paths into
+    /// [`REF_VERTICES`] (u32, tasks + 1).
+    pub const REF_OFFSETS: usize = 3;
+    /// Request slot ([`BatchRule::MaxRegret`] only): the reference paths' vertex ids (u32).
+    pub const REF_VERTICES: usize = 4;
+
+    /// Which pairs a batch plans (request `scalars[0]`).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub enum BatchRule {
+        /// Every task under every vector (0).
+        EveryPair,
+        /// Enough pairs to find the largest relative regret `C(R_t, w_v, u_v) / C(P*_tv) − 1`
+        /// of each task's reference path `R_t` (1): a pair whose regret is proven more than a
+        /// fraction `1e-9` below the largest one planned may be left unplanned.
+        MaxRegret,
+    }
+
+    impl BatchRule {
+        /// The rule's value in `scalars[0]`.
+        pub fn scalar(self) -> f64 {
+            match self {
+                Self::EveryPair => 0.0,
+                Self::MaxRegret => 1.0,
+            }
+        }
+
+        /// The rule of `scalars[0]`, or what was expected.
+        pub fn from_scalar(x: f64) -> Result<Self, String> {
+            if x == 0.0 {
+                Ok(Self::EveryPair)
+            } else if x == 1.0 {
+                Ok(Self::MaxRegret)
+            } else {
+                Err(format!(
+                    "batch rule (scalars[0]) {x}: expected 0 (every pair) or 1 (max regret)"
+                ))
+            }
+        }
+    }
 
     /// Response slot: path offsets into `VERTICES` (u32, vectors × tasks + 1).
     pub const PATH_OFFSETS: usize = 0;
@@ -388,10 +429,18 @@ pub mod plan_batch {
     /// A path of the batch: its vertices and its cost under the vector it was planned with.
     #[derive(Debug, Clone, PartialEq)]
     pub struct BatchPath {
-        /// Vertex ids from start to goal.
+        /// Vertex ids from start to goal; none for a pair left unplanned
+        /// ([`BatchRule::MaxRegret`]).
         pub vertices: Vec<u32>,
-        /// `C(P, w_v, u_v)`.
+        /// `C(P, w_v, u_v)`; for a pair left unplanned, a lower bound on the cheapest cost.
         pub cost: f64,
+    }
+
+    impl BatchPath {
+        /// Whether the pair was left unplanned (a path has at least one vertex).
+        pub fn is_pruned(&self) -> bool {
+            self.vertices.is_empty()
+        }
     }
 
     /// Layout of a request for `vectors` weight vectors and `tasks` tasks.
@@ -400,6 +449,50 @@ pub mod plan_batch {
             .f64(W, vectors * cells)
             .f64(U, vectors * prims)
             .u32(TASKS, 2 * tasks)
+    }
+
+    /// Layout of a [`BatchRule::MaxRegret`] request: [`request_layout`] and the reference
+    /// paths, one per task, `vertices` vertex ids in all.
+    pub fn regret_request_layout(
+        cells: usize,
+        prims: usize,
+        vectors: usize,
+        tasks: usize,
+        vertices: usize,
+    ) -> Layout {
+        request_layout(cells, prims, vectors, tasks)
+            .u32(REF_OFFSETS, tasks + 1)
+            .u32(REF_VERTICES, vertices)
+    }
+
+    /// Write the reference paths of a request laid out by [`regret_request_layout`].
+    pub fn write_references(out: &mut PayloadWriter<'_>, references: &[&[u32]]) {
+        write_offsets(out.u32_mut(REF_OFFSETS), references.iter().map(|p| p.len()));
+        let mut at = 0;
+        let verts = out.u32_mut(REF_VERTICES);
+        for p in references {
+            verts[at..at + p.len()].copy_from_slice(p);
+            at += p.len();
+        }
+    }
+
+    /// The reference paths of a request of `tasks` tasks, borrowed from the payload.
+    pub fn read_references<'a>(
+        r: &PayloadReader<'a>,
+        tasks: usize,
+    ) -> Result<Vec<&'a [u32]>, SectionError> {
+        let what = "reference offsets (slot 3, u32, tasks + 1)";
+        let off = r
+            .u32_exact(REF_OFFSETS, tasks + 1)
+            .map_err(SectionError::new(what))?;
+        let verts = r
+            .u32(REF_VERTICES)
+            .map_err(SectionError::new("reference vertices (slot 4, u32)"))?;
+        check_offsets(off, verts.len(), "reference paths").map_err(SectionError::new(what))?;
+        Ok(off
+            .windows(2)
+            .map(|w| &verts[w[0] as usize..w[1] as usize])
+            .collect())
     }
 
     /// Write a request: the weight vectors `(w_v, u_v)` one after the other, then the tasks.

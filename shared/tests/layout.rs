@@ -270,6 +270,27 @@ fn plan_batch_request_and_response_travel_vector_major() {
     // A cell section that is not a whole number of vectors names the slot.
     let e = read_request(&r, 4, 2).unwrap_err();
     assert!(e.to_string().contains("slot 0"), "{e}");
+    // The max-regret rule: the same, then the reference paths after the tasks.
+    let references: [&[u32]; 3] = [&[7, 8, 9], &[11, 13], &[2, 3, 5, 4]];
+    let layout = regret_request_layout(3, 2, 2, 3, 9);
+    assert_eq!((layout.len(REF_OFFSETS), layout.len(REF_VERTICES)), (4, 9));
+    let words = written(&layout, |out| {
+        write_request(out, &weights, &tasks);
+        write_references(out, &references);
+    });
+    let r = PayloadReader::new(&words, &layout.sections()).unwrap();
+    assert_eq!(read_request(&r, 3, 2).unwrap().1, tasks.to_vec());
+    assert_eq!(read_references(&r, 3).unwrap(), references.to_vec());
+    let e = read_references(&r, 2).unwrap_err();
+    assert!(e.to_string().contains("slot 3"), "{e}");
+    assert_eq!(
+        BatchRule::from_scalar(BatchRule::MaxRegret.scalar()),
+        Ok(BatchRule::MaxRegret)
+    );
+    assert_eq!(BatchRule::from_scalar(0.0), Ok(BatchRule::EveryPair));
+    assert!(BatchRule::from_scalar(2.0)
+        .unwrap_err()
+        .contains("scalars[0]"));
 
     let paths: Vec<BatchPath> = (0..6)
         .map(|i| BatchPath {
@@ -286,6 +307,8 @@ fn plan_batch_request_and_response_travel_vector_major() {
         read_response(&r, 2, 2).is_err(),
         "the path count must match"
     );
+    // a pair left unplanned travels as an empty path
+    assert!(paths[0].is_pruned() && !paths[1].is_pruned());
 }
 
 #[test]

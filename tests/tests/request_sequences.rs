@@ -393,6 +393,10 @@ fn planner_answers_valid_requests_alike_whatever_came_before() {
         .plan(&vec![1.0; n], &vec![1.0; m], START, GOAL)
         .expect("path")
         .vertices;
+    let path2 = planner
+        .plan(&vec![1.0; n], &vec![1.0; m], START, GOAL2)
+        .expect("path")
+        .vertices;
     let plan = |w: Vec<f64>, u: Vec<f64>, tasks: Vec<u32>| Request {
         kind: RequestKind::PLAN,
         scalars: [0.0; 4],
@@ -415,7 +419,7 @@ fn planner_answers_valid_requests_alike_whatever_came_before() {
             sections: vec![
                 (messages::features::W, Data::F64(ramp(n))),
                 (messages::features::U, Data::F64(vec![2.0; m])),
-                (messages::features::PATH, Data::U32(path)),
+                (messages::features::PATH, Data::U32(path.clone())),
             ],
         },
         // two weight vectors, two tasks
@@ -437,6 +441,44 @@ fn planner_answers_valid_requests_alike_whatever_came_before() {
                 ),
             ],
         },
+        // the max-regret rule, against each task's path under uniform weights
+        Request {
+            kind: RequestKind::PLAN_BATCH,
+            scalars: [1.0, 0.0, 0.0, 0.0],
+            sections: vec![
+                (
+                    messages::plan_batch::W,
+                    Data::F64([vec![1.0; n], ramp(n), vec![2.0; n]].concat()),
+                ),
+                (
+                    messages::plan_batch::U,
+                    Data::F64(
+                        [
+                            vec![1.0; m],
+                            vec![1.0, 4.0, 4.0, 4.0, 1.5, 1.5, 1.5],
+                            vec![1.0; m],
+                        ]
+                        .concat(),
+                    ),
+                ),
+                (
+                    messages::plan_batch::TASKS,
+                    Data::U32(vec![START, GOAL, START, GOAL2]),
+                ),
+                (
+                    messages::plan_batch::REF_OFFSETS,
+                    Data::U32(vec![
+                        0,
+                        path.len() as u32,
+                        (path.len() + path2.len()) as u32,
+                    ]),
+                ),
+                (
+                    messages::plan_batch::REF_VERTICES,
+                    Data::U32([path.clone(), path2.clone()].concat()),
+                ),
+            ],
+        },
     ];
     let start = || {
         Served::start(
@@ -447,6 +489,28 @@ fn planner_answers_valid_requests_alike_whatever_came_before() {
         )
     };
     check_sequences(&start, &valid, &[], &[], cases());
+    // The max-regret rule refuses a rule it does not know and a reference that is no path of
+    // its task, naming them.
+    let regret = valid.last().expect("the max-regret request").clone();
+    let mut bad_rule = regret.clone();
+    bad_rule.scalars[0] = 2.0;
+    let mut bad_reference = regret;
+    for (slot, data) in &mut bad_reference.sections {
+        if let (messages::plan_batch::REF_VERTICES, Data::U32(v)) = (*slot, data) {
+            let last = v.len() - 1;
+            v.swap(last - 1, last - 2);
+        }
+    }
+    let mut served = start();
+    for (request, needle) in [(bad_rule, "scalars[0]"), (bad_reference, "task 1")] {
+        match served.send(&request) {
+            Answer::Err { code, message } => {
+                assert_eq!(code, lfc_shared::ErrorCode::INVALID_VALUE, "{message}");
+                assert!(message.contains(needle), "{message}");
+            }
+            other => panic!("answered {other:?}"),
+        }
+    }
 }
 
 /// Pairs of features with a correction the hidden `(w, u)` prefers (a feasible set of rows).

@@ -136,6 +136,16 @@ fn a_pool_keeps_the_training_and_test_tasks_and_the_sampling_rules_run_over_ipc(
         }
         // the training tasks are never shown, so none was dropped
         assert!(state.in_play.iter().all(|&p| p));
+        // the planner process chooses as the planner in-process does (max-regret's pruned
+        // batch depends on the request alone)
+        let (_, local) = run(&config(rule, Some(6)), false);
+        let chosen = |s: &TrialState| -> Vec<_> {
+            s.records
+                .iter()
+                .map(|r| (r.task, r.select_note.clone()))
+                .collect()
+        };
+        assert_eq!(chosen(&state), chosen(&local), "{rule:?}");
     }
     // The default rule: random, as before.
     assert!(plain.records[1..]

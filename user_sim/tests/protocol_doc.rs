@@ -482,6 +482,14 @@ fn internal_message_slots_match_the_messages_module() {
         (("PLAN_BATCH", "request", "U"), (plan_batch::U, F64)),
         (("PLAN_BATCH", "request", "TASKS"), (plan_batch::TASKS, U32)),
         (
+            ("PLAN_BATCH", "request", "REF_OFFSETS"),
+            (plan_batch::REF_OFFSETS, U32),
+        ),
+        (
+            ("PLAN_BATCH", "request", "REF_VERTICES"),
+            (plan_batch::REF_VERTICES, U32),
+        ),
+        (
             ("PLAN_BATCH", "response", "PATH_OFFSETS"),
             (plan_batch::PATH_OFFSETS, U32),
         ),
@@ -498,7 +506,7 @@ fn internal_message_slots_match_the_messages_module() {
         (("SAMPLE", "response", "U"), (sample::U, F64)),
     ]);
     let plan_request = plan::request_layout(5, 7, 3);
-    let batch_request = plan_batch::request_layout(5, 7, 2, 3);
+    let batch_request = plan_batch::regret_request_layout(5, 7, 2, 3, 9);
     let sample_request = sample::request_layout();
     let rows = table("internal-slots");
     let mut seen = BTreeSet::new();

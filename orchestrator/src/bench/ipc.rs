@@ -57,12 +57,12 @@ pub fn ipc_rows(quick: bool) -> Result<Vec<Row>> {
         .iter()
         .map(|(w, u)| (w.as_slice(), u.as_slice()))
         .collect();
-    children.planner.plan_batch(&weights, &tasks)?;
+    children.planner.plan_batch(&weights, &tasks, None)?;
     let batch_reps = if quick { 3 } else { 10 };
     let (mut batched, mut singly) = (Vec::new(), Vec::new());
     for _ in 0..batch_reps {
         let t = Instant::now();
-        let b = std::hint::black_box(children.planner.plan_batch(&weights, &tasks)?);
+        let b = std::hint::black_box(children.planner.plan_batch(&weights, &tasks, None)?);
         batched.push(t.elapsed());
         let t = Instant::now();
         for (v, (w, u)) in weights.iter().enumerate() {

@@ -94,11 +94,33 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
             if let (Ok(p), Ok(c)) = (p, c) {
                 pairs += 1;
                 expanded += p.expanded;
-                same += usize::from(p.vertices == c.vertices);
+                same += usize::from(p.path.as_ref() == Some(&c.vertices));
             }
         }
     }
     let pairs = pairs.max(1);
+    // max-regret's batch: only the pairs that could hold the largest regret of the current paths
+    let references: Vec<&[planner::VertexId]> = current
+        .iter()
+        .map(|c| c.as_ref().map(|c| c.vertices.as_slice()).unwrap_or(&[]))
+        .collect();
+    let regret: Vec<Duration> = (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            batch.plan_max_regret(&weights, &pool, &references)?;
+            Ok(t.elapsed())
+        })
+        .collect::<Result<_>>()?;
+    let (mut left, mut regret_expanded) = (0usize, 0usize);
+    for p in batch
+        .plan_max_regret(&weights, &pool, &references)?
+        .iter()
+        .flatten()
+    {
+        let p = p.as_ref().map_err(|e| anyhow::anyhow!("{e}"))?;
+        left += usize::from(p.path.is_none());
+        regret_expanded += p.expanded;
+    }
     let pricing_row = Row::timing(
         format!("selection: edge costs of {SAMPLES} vectors (part of the batched plans, 1 thread)"),
         &pricing,
@@ -135,9 +157,33 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
         &batched,
     )
     .against("one vector at a time", loose.value);
+    let regret_row = Row::timing(
+        format!(
+            "selection: max-regret's batch, {POOL} pool tasks under {SAMPLES} samples, pruned ({} threads)",
+            rayon::current_num_threads()
+        ),
+        &regret,
+    )
+    .against("every pair", batch_row.value);
+    let left_row = Row::quantity(
+        "selection: max-regret's pairs left unplanned (regret proven below the largest)",
+        100.0 * left as f64 / pairs as f64,
+        "%",
+    );
+    let regret_expanded_row = Row::quantity(
+        "selection: max-regret's vertices expanded per pair",
+        regret_expanded as f64 / pairs as f64,
+        "",
+    );
     let overhead = Row::quantity(
-        "selection: overhead per iteration (samples + batched plans)",
+        "selection: overhead per iteration, disagreement (samples + every pair planned)",
         sample_row.value + batch_row.value,
+        "ms",
+    )
+    .against("target", TARGET_MS);
+    let regret_overhead = Row::quantity(
+        "selection: overhead per iteration, max-regret (samples + pruned batch)",
+        sample_row.value + regret_row.value,
         "ms",
     )
     .against("target", TARGET_MS);
@@ -148,6 +194,10 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
         pricing_row,
         agree_row,
         expanded_row,
+        regret_row,
+        left_row,
+        regret_expanded_row,
         overhead,
+        regret_overhead,
     ])
 }
