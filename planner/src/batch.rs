@@ -123,15 +123,10 @@ impl InEdges {
             edges,
         }
     }
-
-    /// Edge costs `costs[e]` in the order of the entering edges, for [`cost_to_goal`].
-    fn in_order(&self, costs: &[f64]) -> Vec<f64> {
-        self.edges.iter().map(|&e| costs[e]).collect()
-    }
 }
 
 /// `h[v]`: the cheapest cost from `v` to `goal` over the edge costs `lower` (in the order of
-/// [`InEdges::in_order`]): Dijkstra backwards from the goal; `∞` where the goal cannot be
+/// `into`'s entering edges): Dijkstra backwards from the goal; `∞` where the goal cannot be
 /// reached.
 fn cost_to_goal(into: &InEdges, lower: &[f64], goal: VertexId, h: &mut [f64], open: &mut OpenList) {
     h.fill(f64::INFINITY);
@@ -161,6 +156,13 @@ pub struct BatchPlanner {
     into: Option<Arc<InEdges>>,
     /// [`STORED_COSTS_MAX`] (lowered by tests to take the other way).
     stored_costs_max: usize,
+    /// Buffers kept between requests (fresh memory costs a page fault per page, every
+    /// request): each vector's edge costs, their least over the vectors by edge and in the
+    /// order of the entering edges, and one heuristic per task.
+    costs: Vec<Vec<f64>>,
+    least: Vec<f64>,
+    lower: Vec<f64>,
+    heuristics: Vec<Vec<f64>>,
 }
 
 impl BatchPlanner {
@@ -171,6 +173,10 @@ impl BatchPlanner {
             planners: Vec::new(),
             into: None,
             stored_costs_max: STORED_COSTS_MAX,
+            costs: Vec::new(),
+            least: Vec::new(),
+            lower: Vec::new(),
+            heuristics: Vec::new(),
         }
     }
 
@@ -190,34 +196,35 @@ impl BatchPlanner {
         if tasks.is_empty() {
             return Ok(vec![Vec::new(); weights.len()]);
         }
-        let Some((costs, lower)) = self.price(weights) else {
-            return self.plan_vector_by_vector(weights, tasks);
-        };
         let into = self.in_edges();
-        let lower = into.in_order(&lower);
+        if !self.price(weights, &into) {
+            return self.plan_vector_by_vector(weights, tasks);
+        }
         let threads = self.threads(tasks.len());
         let chunk = tasks.len().div_ceil(threads);
         let n = self.lattice.num_vertices();
+        let (costs, lower) = (&self.costs[..weights.len()], &self.lower);
+        self.heuristics.resize_with(threads, Vec::new);
         // by_task[t][v]: task t under vector v
         let by_task: Vec<Vec<Result<BatchPlan, PlanError>>> = self.planners[..threads]
             .par_iter_mut()
+            .zip(&mut self.heuristics[..threads])
             .zip(tasks.par_chunks(chunk))
-            .flat_map_iter(|(planner, part)| {
-                let mut h = vec![f64::INFINITY; n];
+            .flat_map_iter(|((planner, h), part)| {
+                h.resize(n, f64::INFINITY);
                 let mut open = OpenList::new(n);
-                let costs = &costs;
-                let (into, lower) = (&into, &lower);
+                let into = &into;
                 part.iter()
                     .map(move |task| {
                         // a goal off the lattice is refused by each search, naming it
                         if (task.goal as usize) < n {
-                            cost_to_goal(into, lower, task.goal, &mut h, &mut open);
+                            cost_to_goal(into, lower, task.goal, h, &mut open);
                         }
                         costs
                             .iter()
                             .map(|c| {
                                 planner
-                                    .plan_priced(c, task, &h, f64::INFINITY)
+                                    .plan_priced(c, task, h, f64::INFINITY)
                                     .map(BatchPlan::from)
                             })
                             .collect::<Vec<_>>()
@@ -273,63 +280,71 @@ impl BatchPlanner {
         if tasks.is_empty() {
             return Ok(vec![Vec::new(); weights.len()]);
         }
-        let Some((costs, lower)) = self.price(weights) else {
-            return self.plan_vector_by_vector(weights, tasks);
-        };
         let into = self.in_edges();
-        let lower = into.in_order(&lower);
+        if !self.price(weights, &into) {
+            return self.plan_vector_by_vector(weights, tasks);
+        }
         let threads = self.threads(tasks.len());
         let chunk = tasks.len().div_ceil(threads);
         let vectors = weights.len();
+        let (costs, lower) = (&self.costs[..vectors], &self.lower);
+        self.heuristics.resize_with(tasks.len(), Vec::new);
+        let heuristics = &mut self.heuristics[..tasks.len()];
         // First, per task: the reference's cost under each vector, the shared heuristic, and the
         // pair of the largest upper bound `C(R) / h(start) − 1` on the regret planned exactly.
         let bounds: Vec<TaskBound> = self.planners[..threads]
             .par_iter_mut()
+            .zip(heuristics.par_chunks_mut(chunk))
             .zip(tasks.par_chunks(chunk).zip(edges.par_chunks(chunk)))
-            .flat_map_iter(|(planner, (part, part_edges))| {
+            .flat_map_iter(|((planner, hs), (part, part_edges))| {
                 let mut open = OpenList::new(n);
-                let (costs, into, lower) = (&costs, &into, &lower);
-                part.iter().zip(part_edges).map(move |(task, e)| {
-                    let e = match e {
-                        Ok(e) => e,
-                        Err(refused) => return TaskBound::refused(refused.clone()),
-                    };
-                    let reference: Vec<f64> = costs
-                        .iter()
-                        .map(|c| e.iter().map(|&e| c[e]).sum())
-                        .collect();
-                    let mut h = vec![f64::INFINITY; n];
-                    cost_to_goal(into, lower, task.goal, &mut h, &mut open);
-                    let from = h[task.start as usize];
-                    let upper: Vec<f64> = reference
-                        .iter()
-                        .map(|&c| if from > 0.0 { c / from } else { f64::INFINITY })
-                        .collect();
-                    let first = (0..upper.len())
-                        .max_by(|&a, &b| upper[a].total_cmp(&upper[b]).then(b.cmp(&a)))
-                        .unwrap_or(0);
-                    let plan = planner
-                        .plan_priced(&costs[first], task, &h, f64::INFINITY)
-                        .map(BatchPlan::from);
-                    // its path costs every vector at least its cheapest: a regret each pair has
-                    let found = plan.as_ref().ok().and_then(|p| p.path.as_ref());
-                    let least = match found.map(|p| reference_edges(planner.lattice(), task, p)) {
-                        Some(Ok(found)) => costs
+                let into = &into;
+                part.iter()
+                    .zip(part_edges)
+                    .zip(hs)
+                    .map(move |((task, e), h)| {
+                        let e = match e {
+                            Ok(e) => e,
+                            Err(refused) => return TaskBound::refused(refused.clone()),
+                        };
+                        let reference: Vec<f64> = costs
                             .iter()
-                            .zip(&reference)
-                            .map(|(c, &r)| relative_regret(r, found.iter().map(|&e| c[e]).sum()))
-                            .collect(),
-                        _ => vec![0.0; costs.len()],
-                    };
-                    TaskBound {
-                        reference,
-                        upper,
-                        least,
-                        h,
-                        first: Some((first, plan)),
-                        refused: None,
-                    }
-                })
+                            .map(|c| e.iter().map(|&e| c[e]).sum())
+                            .collect();
+                        h.resize(n, f64::INFINITY);
+                        cost_to_goal(into, lower, task.goal, h, &mut open);
+                        let from = h[task.start as usize];
+                        let upper: Vec<f64> = reference
+                            .iter()
+                            .map(|&c| if from > 0.0 { c / from } else { f64::INFINITY })
+                            .collect();
+                        let first = (0..upper.len())
+                            .max_by(|&a, &b| upper[a].total_cmp(&upper[b]).then(b.cmp(&a)))
+                            .unwrap_or(0);
+                        let plan = planner
+                            .plan_priced(&costs[first], task, h, f64::INFINITY)
+                            .map(BatchPlan::from);
+                        // its path costs every vector at least its cheapest: a regret each pair has
+                        let found = plan.as_ref().ok().and_then(|p| p.path.as_ref());
+                        let least = match found.map(|p| reference_edges(planner.lattice(), task, p))
+                        {
+                            Some(Ok(found)) => costs
+                                .iter()
+                                .zip(&reference)
+                                .map(|(c, &r)| {
+                                    relative_regret(r, found.iter().map(|&e| c[e]).sum())
+                                })
+                                .collect(),
+                            _ => vec![0.0; costs.len()],
+                        };
+                        TaskBound {
+                            reference,
+                            upper,
+                            least,
+                            first: Some((first, plan)),
+                            refused: None,
+                        }
+                    })
             })
             .collect();
         let mut largest = 0.0f64;
@@ -361,6 +376,7 @@ impl BatchPlanner {
                 .then((ta, va).cmp(&(tb, vb)))
         });
         let mut best = largest;
+        let heuristics = &self.heuristics;
         for round in pairs.chunks(REGRET_ROUND) {
             let searched: Vec<Vec<PairPlan>> = self.planners[..threads]
                 .par_iter_mut()
@@ -375,7 +391,7 @@ impl BatchPlanner {
                             // C(P*) ≥ cap proves C(R)/C(P*) − 1 ≤ best·(1 − margin)
                             let cap = b.reference[v] / (1.0 + best * (1.0 - REGRET_MARGIN));
                             let plan = planner
-                                .plan_priced(&costs[v], &tasks[t], &b.h, cap)
+                                .plan_priced(&costs[v], &tasks[t], &heuristics[t], cap)
                                 .map(BatchPlan::from);
                             (v, t, plan)
                         })
@@ -411,28 +427,30 @@ impl BatchPlanner {
         Ok(())
     }
 
-    /// Every vector's edge costs and their least over the vectors; `None` when they would not
-    /// fit in [`STORED_COSTS_MAX`] entries.
-    fn price(&self, weights: &[(&[f64], &[f64])]) -> Option<(Vec<Vec<f64>>, Vec<f64>)> {
+    /// Every vector's edge costs into `costs`, and their least over the vectors into `lower`
+    /// (in the order of `into`'s entering edges); `false` when they would not fit in
+    /// [`STORED_COSTS_MAX`] entries.
+    fn price(&mut self, weights: &[(&[f64], &[f64])], into: &InEdges) -> bool {
         if weights.len().saturating_mul(self.lattice.num_edges()) > self.stored_costs_max {
-            return None;
+            return false;
         }
         let lattice = &self.lattice;
-        let costs: Vec<Vec<f64>> = weights
-            .par_iter()
-            .map(|(w, u)| {
-                let mut c = Vec::new();
-                price_edges(lattice, w, u, &mut c);
-                c
-            })
-            .collect();
-        let mut lower = costs.first()?.clone();
+        self.costs.resize_with(weights.len(), Vec::new);
+        self.costs
+            .par_iter_mut()
+            .zip(weights)
+            .for_each(|(c, (w, u))| price_edges(lattice, w, u, c));
+        let costs = &self.costs[..weights.len()];
+        self.least.clear();
+        self.least.extend_from_slice(&costs[0]);
         for c in &costs[1..] {
-            for (l, &x) in lower.iter_mut().zip(c) {
+            for (l, &x) in self.least.iter_mut().zip(c) {
                 *l = l.min(x);
             }
         }
-        Some((costs, lower))
+        self.lower.clear();
+        self.lower.extend(into.edges.iter().map(|&e| self.least[e]));
+        true
     }
 
     /// The lattice's edges by their target, built at the first batch.
@@ -507,8 +525,6 @@ struct TaskBound {
     upper: Vec<f64>,
     /// A lower bound on the regret, per vector: against the path planned first.
     least: Vec<f64>,
-    /// The task's heuristic.
-    h: Vec<f64>,
     /// The vector planned first and its plan.
     first: Option<(usize, Result<BatchPlan, PlanError>)>,
     /// Why every search of the task is refused (a start or goal off the lattice).
@@ -521,7 +537,6 @@ impl TaskBound {
             reference: Vec::new(),
             upper: Vec::new(),
             least: Vec::new(),
-            h: Vec::new(),
             first: None,
             refused: Some(e),
         }
