@@ -190,16 +190,10 @@ impl BatchPlanner {
         tasks: &[Task],
     ) -> Result<BatchPlans, PlanError> {
         self.check(weights)?;
-        if weights.is_empty() {
-            return Ok(Vec::new());
-        }
-        if tasks.is_empty() {
-            return Ok(vec![Vec::new(); weights.len()]);
-        }
-        let into = self.in_edges();
-        if !self.price(weights, &into) {
-            return self.plan_vector_by_vector(weights, tasks);
-        }
+        let into = match self.start(weights, tasks)? {
+            Start::Answered(plans) => return Ok(plans),
+            Start::Priced(into) => into,
+        };
         let threads = self.threads(tasks.len());
         let chunk = tasks.len().div_ceil(threads);
         let n = self.lattice.num_vertices();
@@ -274,16 +268,10 @@ impl BatchPlanner {
                 },
             )
             .collect::<Result<_, _>>()?;
-        if weights.is_empty() {
-            return Ok(Vec::new());
-        }
-        if tasks.is_empty() {
-            return Ok(vec![Vec::new(); weights.len()]);
-        }
-        let into = self.in_edges();
-        if !self.price(weights, &into) {
-            return self.plan_vector_by_vector(weights, tasks);
-        }
+        let into = match self.start(weights, tasks)? {
+            Start::Answered(plans) => return Ok(plans),
+            Start::Priced(into) => into,
+        };
         let threads = self.threads(tasks.len());
         let chunk = tasks.len().div_ceil(threads);
         let vectors = weights.len();
@@ -418,6 +406,25 @@ impl BatchPlanner {
             .collect())
     }
 
+    /// What every batch does first: answer one without vectors or tasks, or one whose edge
+    /// costs would not fit in [`STORED_COSTS_MAX`] entries (one vector at a time); else price
+    /// the edges of every vector.
+    fn start(&mut self, weights: &[(&[f64], &[f64])], tasks: &[Task]) -> Result<Start, PlanError> {
+        if weights.is_empty() {
+            return Ok(Start::Answered(Vec::new()));
+        }
+        if tasks.is_empty() {
+            return Ok(Start::Answered(vec![Vec::new(); weights.len()]));
+        }
+        let into = self.in_edges();
+        if !self.price(weights, &into) {
+            return self
+                .plan_vector_by_vector(weights, tasks)
+                .map(Start::Answered);
+        }
+        Ok(Start::Priced(into))
+    }
+
     /// Refuse the batch if a vector's weights do not fit the lattice, naming the vector.
     fn check(&self, weights: &[(&[f64], &[f64])]) -> Result<(), PlanError> {
         for (i, (w, u)) in weights.iter().enumerate() {
@@ -512,6 +519,14 @@ impl BatchPlanner {
         }
         Ok(out)
     }
+}
+
+/// How [`BatchPlanner::start`] left a batch.
+enum Start {
+    /// Answered already.
+    Answered(BatchPlans),
+    /// Every vector's edges priced; the lattice's edges by their target.
+    Priced(Arc<InEdges>),
 }
 
 /// A pair `(vector, task)` and its plan.
