@@ -47,9 +47,18 @@ pub type BatchPlans = Vec<Vec<Result<BatchPlan, PlanError>>>;
 const REGRET_ROUND: usize = 16;
 
 /// How far below the largest regret found a pair's regret must be proven before
-/// [`BatchPlanner::plan_max_regret`] leaves it unplanned: every pair within this fraction of
-/// the largest regret is planned exactly (the selection's ties are within `1e-12` of it).
+/// [`BatchPlanner::plan_max_regret`] leaves it unplanned, as a fraction of that regret; and
+/// at least [`REGRET_FLOOR`]. Every pair within this margin of the largest regret is planned
+/// exactly: the selection's ties, within `1e-12 · max(1, largest)` of it, are well inside.
 pub const REGRET_MARGIN: f64 = 1e-9;
+
+/// The least margin of [`REGRET_MARGIN`], for regrets near 0 (absolute).
+pub const REGRET_FLOOR: f64 = 1e-10;
+
+/// The regret below which a pair may be left unplanned when `best` is the largest found.
+fn prune_below(best: f64) -> f64 {
+    (best - (REGRET_MARGIN * best).max(REGRET_FLOOR)).max(0.0)
+}
 
 /// The relative regret `C(R) / C(P*) − 1` of a path `R` of cost `cost` against the cheapest
 /// path's cost `optimal` (`max-regret`'s score of a sample; 0 when the cheapest costs nothing).
@@ -82,7 +91,8 @@ impl From<Searched> for BatchPlan {
     }
 }
 
-/// The most edge costs (vectors × edges) a batch keeps at once: 2²⁵ (256 MiB).
+/// The most edge costs (vectors × edges) a batch keeps at once, and the most heuristic values
+/// (tasks × vertices for `max-regret`): 2²⁵ each (256 MiB).
 pub const STORED_COSTS_MAX: usize = 1 << 25;
 
 /// The lattice's edges by their target: for each vertex, the edges that enter it.
@@ -190,11 +200,11 @@ impl BatchPlanner {
         tasks: &[Task],
     ) -> Result<BatchPlans, PlanError> {
         self.check(weights)?;
-        let into = match self.start(weights, tasks)? {
+        let threads = self.threads(tasks.len());
+        let into = match self.start(weights, tasks, threads)? {
             Start::Answered(plans) => return Ok(plans),
             Start::Priced(into) => into,
         };
-        let threads = self.threads(tasks.len());
         let chunk = tasks.len().div_ceil(threads);
         let n = self.lattice.num_vertices();
         let (costs, lower) = (&self.costs[..weights.len()], &self.lower);
@@ -206,13 +216,12 @@ impl BatchPlanner {
             .zip(tasks.par_chunks(chunk))
             .flat_map_iter(|((planner, h), part)| {
                 h.resize(n, f64::INFINITY);
-                let mut open = OpenList::new(n);
                 let into = &into;
                 part.iter()
                     .map(move |task| {
                         // a goal off the lattice is refused by each search, naming it
                         if (task.goal as usize) < n {
-                            cost_to_goal(into, lower, task.goal, h, &mut open);
+                            cost_to_goal(into, lower, task.goal, h, planner.open_list());
                         }
                         costs
                             .iter()
@@ -232,10 +241,10 @@ impl BatchPlanner {
     /// [`BatchPlanner::plan`] for the `max-regret` rule: `references[t]` is task `t`'s
     /// reference path `R_t` (the robot's current path, start to goal), and a pair may be left
     /// unplanned ([`BatchPlan::path`] `None`, its cost a lower bound) once its relative regret
-    /// [`relative_regret`]`(C(R_t, w_v, u_v), C(P*))` is proven below `1 − `[`REGRET_MARGIN`]
-    /// times the largest regret of a planned pair. So the pairs of the largest regret, and every
-    /// pair within the margin of it, are always planned, and the largest regret of each task's
-    /// planned pairs is its true largest whenever that could be the batch's largest. Which
+    /// [`relative_regret`]`(C(R_t, w_v, u_v), C(P*))` is proven [`REGRET_MARGIN`] (at least
+    /// [`REGRET_FLOOR`]) below the largest regret known. So the pairs of the largest regret,
+    /// and every pair within the margin of it, are always planned, and the largest regret of
+    /// each task's planned pairs is its true largest whenever that could be the batch's. Which
     /// pairs are planned depends on the request alone (not on the threads). A reference that
     /// is not a lattice path from its task's start to its goal fails the whole batch, naming
     /// the task.
@@ -263,12 +272,14 @@ impl BatchPlanner {
                 |(i, (task, path))| match check_endpoints(&self.lattice, task.start, task.goal) {
                     Ok(()) => reference_edges(&self.lattice, task, path)
                         .map(Ok)
-                        .map_err(|e| PlanError::Reference(format!("task {i}: {e}"))),
+                        .map_err(|e| {
+                            PlanError::Reference(format!("reference path of task {i}: {e}"))
+                        }),
                     Err(refused) => Ok(Err(refused)),
                 },
             )
             .collect::<Result<_, _>>()?;
-        let into = match self.start(weights, tasks)? {
+        let into = match self.start(weights, tasks, tasks.len())? {
             Start::Answered(plans) => return Ok(plans),
             Start::Priced(into) => into,
         };
@@ -285,7 +296,6 @@ impl BatchPlanner {
             .zip(heuristics.par_chunks_mut(chunk))
             .zip(tasks.par_chunks(chunk).zip(edges.par_chunks(chunk)))
             .flat_map_iter(|((planner, hs), (part, part_edges))| {
-                let mut open = OpenList::new(n);
                 let into = &into;
                 part.iter()
                     .zip(part_edges)
@@ -300,7 +310,7 @@ impl BatchPlanner {
                             .map(|c| e.iter().map(|&e| c[e]).sum())
                             .collect();
                         h.resize(n, f64::INFINITY);
-                        cost_to_goal(into, lower, task.goal, h, &mut open);
+                        cost_to_goal(into, lower, task.goal, h, planner.open_list());
                         let from = h[task.start as usize];
                         let upper: Vec<f64> = reference
                             .iter()
@@ -376,8 +386,14 @@ impl BatchPlanner {
                         .step_by(threads)
                         .map(|&(v, t)| {
                             let b = &bounds[t];
-                            // C(P*) ≥ cap proves C(R)/C(P*) − 1 ≤ best·(1 − margin)
-                            let cap = b.reference[v] / (1.0 + best * (1.0 - REGRET_MARGIN));
+                            // C(P*) ≥ cap proves C(R)/C(P*) − 1 ≤ below; a pair known to be
+                            // above it is planned outright
+                            let below = prune_below(best);
+                            let cap = if b.least[v] >= below {
+                                f64::INFINITY
+                            } else {
+                                b.reference[v] / (1.0 + below)
+                            };
                             let plan = planner
                                 .plan_priced(&costs[v], &tasks[t], &heuristics[t], cap)
                                 .map(BatchPlan::from);
@@ -407,17 +423,23 @@ impl BatchPlanner {
     }
 
     /// What every batch does first: answer one without vectors or tasks, or one whose edge
-    /// costs would not fit in [`STORED_COSTS_MAX`] entries (one vector at a time); else price
-    /// the edges of every vector.
-    fn start(&mut self, weights: &[(&[f64], &[f64])], tasks: &[Task]) -> Result<Start, PlanError> {
+    /// costs or `heuristics` per-task heuristics would not fit in [`STORED_COSTS_MAX`] entries
+    /// (one vector at a time, every pair planned); else price the edges of every vector.
+    fn start(
+        &mut self,
+        weights: &[(&[f64], &[f64])],
+        tasks: &[Task],
+        heuristics: usize,
+    ) -> Result<Start, PlanError> {
         if weights.is_empty() {
             return Ok(Start::Answered(Vec::new()));
         }
         if tasks.is_empty() {
             return Ok(Start::Answered(vec![Vec::new(); weights.len()]));
         }
+        let vertices = heuristics.saturating_mul(self.lattice.num_vertices());
         let into = self.in_edges();
-        if !self.price(weights, &into) {
+        if vertices > self.stored_costs_max || !self.price(weights, &into) {
             return self
                 .plan_vector_by_vector(weights, tasks)
                 .map(Start::Answered);
@@ -542,7 +564,7 @@ struct TaskBound {
     least: Vec<f64>,
     /// The vector planned first and its plan.
     first: Option<(usize, Result<BatchPlan, PlanError>)>,
-    /// Why every search of the task is refused (a start or goal off the lattice).
+    /// Why every search of the task is refused (a start or goal off the lattice or blocked).
     refused: Option<PlanError>,
 }
 
@@ -558,45 +580,23 @@ impl TaskBound {
     }
 }
 
-/// The edges of `path` if it is a lattice path from `task.start` to `task.goal` (the first
-/// edge joining each pair, as [`Lattice::path_features`] takes it).
+/// The edges of `path` if it is a lattice path from `task.start` to `task.goal`
+/// ([`Lattice::path_edges`]).
 fn reference_edges(
     lattice: &Lattice,
     task: &Task,
     path: &[VertexId],
 ) -> Result<Vec<usize>, String> {
     let (Some(&first), Some(&last)) = (path.first(), path.last()) else {
-        return Err("the reference path is empty".into());
+        return Err("it is empty".into());
     };
     if (first, last) != (task.start, task.goal) {
         return Err(format!(
-            "the reference path runs from {first} to {last}, the task from {} to {}",
+            "it runs from {first} to {last}, the task from {} to {}",
             task.start, task.goal
         ));
     }
-    path.windows(2)
-        .enumerate()
-        .map(|(i, pair)| {
-            if pair[0] as usize >= lattice.num_vertices() {
-                return Err(format!(
-                    "reference vertex {i} ({}) is off the lattice",
-                    pair[0]
-                ));
-            }
-            lattice
-                .out_edges(pair[0])
-                .find(|&(_, t, _)| t == pair[1])
-                .map(|(e, _, _)| e)
-                .ok_or_else(|| {
-                    format!(
-                        "no lattice edge joins reference vertices {i} and {} ({} to {})",
-                        i + 1,
-                        pair[0],
-                        pair[1]
-                    )
-                })
-        })
-        .collect()
+    lattice.path_edges(path).map_err(|e| e.to_string())
 }
 
 /// `by_task[t][v]` turned vector-major.
@@ -731,7 +731,7 @@ mod tests {
 mod regret_tests {
     use super::*;
     use crate::{draw_tasks, CostMap, PrimitiveSet};
-    use rand::SeedableRng;
+    use rand::{Rng, SeedableRng};
 
     /// The largest regret of each task over the pairs planned (0 when none is).
     fn per_task(plans: &BatchPlans, refs: &[f64], tasks: usize) -> Vec<f64> {
@@ -751,26 +751,41 @@ mod regret_tests {
             .collect()
     }
 
-    #[test]
-    fn the_regret_rule_finds_the_largest_regret_of_every_pair_planned() {
-        let map = CostMap::load("campus", 1).unwrap();
-        let lattice = Arc::new(Lattice::build(&map, &PrimitiveSet::paper()));
-        let mut single = Planner::shared(Arc::clone(&lattice));
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-        let tasks = draw_tasks(&mut single, &mut rng, 16, &[]).unwrap();
-        // the reference: each task's path under uniform weights, as a robot's current path
+    /// Each task's path under uniform weights, as a robot's current path.
+    fn uniform_paths(lattice: &Arc<Lattice>, tasks: &[Task]) -> Vec<Vec<VertexId>> {
         let (w0, u0) = (
             vec![1.0; lattice.cells()],
             vec![1.0; lattice.primitives().len()],
         );
-        let current: Vec<Vec<VertexId>> = single
-            .plan_many(&w0, &u0, &tasks)
+        Planner::shared(Arc::clone(lattice))
+            .plan_many(&w0, &u0, tasks)
             .unwrap()
             .into_iter()
             .map(|p| p.unwrap().vertices)
-            .collect();
+            .collect()
+    }
+
+    /// What pruning left, against planning every pair.
+    struct Pruning {
+        pruned: BatchPlans,
+        top: f64,
+        left: usize,
+        pairs: usize,
+        expanded: usize,
+        expanded_all: usize,
+    }
+
+    /// The max-regret batch of `vectors` against `current`, checked against every pair
+    /// planned: every planned pair is optimal, every pruned pair's bound holds and proves it
+    /// below the largest regret, and every task the selection could choose (within its tie
+    /// window `1e-12 · max(1, top)` of the largest) has its true largest regret.
+    fn against_every_pair(
+        lattice: &Arc<Lattice>,
+        tasks: &[Task],
+        current: &[Vec<VertexId>],
+        vectors: &[(Vec<f64>, Vec<f64>)],
+    ) -> Pruning {
         let refs: Vec<&[VertexId]> = current.iter().map(|p| p.as_slice()).collect();
-        let vectors = super::tests::vectors(&lattice, 24, 9);
         let weights: Vec<(&[f64], &[f64])> = vectors
             .iter()
             .map(|(w, u)| (w.as_slice(), u.as_slice()))
@@ -784,18 +799,15 @@ mod regret_tests {
                     .collect::<Vec<_>>()
             })
             .collect();
-        let mut batch = BatchPlanner::new(Arc::clone(&lattice));
-        let all = batch.plan(&weights, &tasks).unwrap();
-        let pruned = batch.plan_max_regret(&weights, &tasks, &refs).unwrap();
+        let mut batch = BatchPlanner::new(Arc::clone(lattice));
+        let all = batch.plan(&weights, tasks).unwrap();
+        let pruned = batch.plan_max_regret(&weights, tasks, &refs).unwrap();
         let (exact, found) = (
             per_task(&all, &reference_costs, tasks.len()),
             per_task(&pruned, &reference_costs, tasks.len()),
         );
         let top = exact.iter().copied().fold(0.0, f64::max);
-        assert!(
-            top > 0.05,
-            "a test that cannot fail: the largest regret is {top}"
-        );
+        let window = 1e-12 * top.max(1.0);
         let (mut left, mut expanded, mut expanded_all) = (0, 0, 0);
         for (v, (p, q)) in pruned.iter().zip(&all).enumerate() {
             for (t, (p, q)) in p.iter().zip(q).enumerate() {
@@ -807,17 +819,18 @@ mod regret_tests {
                     Some(_) => assert!((p.cost - q.cost).abs() <= 1e-9 * q.cost, "{v}, {t}"),
                     None => {
                         left += 1;
-                        // the bound holds, and proves the pair's regret below the largest
                         assert!(p.cost <= q.cost * (1.0 + 1e-12), "{v}, {t}");
-                        assert!(relative_regret(r, p.cost) < top * (1.0 - 1e-12), "{v}, {t}");
+                        assert!(relative_regret(r, p.cost) < top - window, "{v}, {t}");
                     }
                 }
             }
         }
-        // every task that could be chosen has its true largest regret
         for (t, (&e, &f)) in exact.iter().zip(&found).enumerate() {
-            if e >= top * (1.0 - 1e-9) {
-                assert!((e - f).abs() <= 1e-12 * e, "task {t}: {f} against {e}");
+            if e >= top - window {
+                assert!(
+                    (e - f).abs() <= 1e-12 * e.max(1e-300),
+                    "task {t}: {f} against {e}"
+                );
             } else {
                 assert!(f <= e * (1.0 + 1e-12), "task {t}");
             }
@@ -825,24 +838,65 @@ mod regret_tests {
         assert_eq!(found.iter().copied().fold(0.0, f64::max), top);
         // the answer is the request's alone: again, and on one thread
         assert_eq!(
-            batch.plan_max_regret(&weights, &tasks, &refs).unwrap(),
+            batch.plan_max_regret(&weights, tasks, &refs).unwrap(),
             pruned
         );
         let one = rayon::ThreadPoolBuilder::new()
             .num_threads(1)
             .build()
             .unwrap();
-        let mut alone = BatchPlanner::new(Arc::clone(&lattice));
-        let on_one = one.install(|| alone.plan_max_regret(&weights, &tasks, &refs).unwrap());
+        let mut alone = BatchPlanner::new(Arc::clone(lattice));
+        let on_one = one.install(|| alone.plan_max_regret(&weights, tasks, &refs).unwrap());
         assert_eq!(on_one, pruned);
-        // the point: most pairs are cut short
-        let pairs = weights.len() * tasks.len();
-        assert!(2 * left > pairs, "{left} of {pairs} pairs left unplanned");
+        Pruning {
+            pruned,
+            top,
+            left,
+            pairs: weights.len() * tasks.len(),
+            expanded,
+            expanded_all,
+        }
+    }
+
+    fn campus_tasks(n: usize) -> (Arc<Lattice>, Vec<Task>) {
+        let map = CostMap::load("campus", 1).unwrap();
+        let lattice = Arc::new(Lattice::build(&map, &PrimitiveSet::paper()));
+        let mut single = Planner::shared(Arc::clone(&lattice));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let tasks = draw_tasks(&mut single, &mut rng, n, &[]).unwrap();
+        (lattice, tasks)
+    }
+
+    #[test]
+    fn the_regret_rule_finds_the_largest_regret_of_every_pair_planned() {
+        let (lattice, tasks) = campus_tasks(16);
+        let current = uniform_paths(&lattice, &tasks);
+        let vectors = super::tests::vectors(&lattice, 24, 9);
+        let p = against_every_pair(&lattice, &tasks, &current, &vectors);
         assert!(
-            3 * expanded < expanded_all,
-            "{expanded} against {expanded_all}"
+            p.top > 0.05,
+            "a test that cannot fail: the largest regret is {}",
+            p.top
+        );
+        // the point: most pairs are cut short
+        assert!(
+            2 * p.left > p.pairs,
+            "{} of {} pairs left unplanned",
+            p.left,
+            p.pairs
+        );
+        assert!(
+            3 * p.expanded < p.expanded_all,
+            "{} against {}",
+            p.expanded,
+            p.expanded_all
         );
         // a reference that is not a path of its task is refused, naming the task
+        let weights: Vec<(&[f64], &[f64])> = vectors
+            .iter()
+            .map(|(w, u)| (w.as_slice(), u.as_slice()))
+            .collect();
+        let mut batch = BatchPlanner::new(Arc::clone(&lattice));
         let mut bad = current.clone();
         bad[3].swap(1, 2);
         let bad_refs: Vec<&[VertexId]> = bad.iter().map(|p| p.as_slice()).collect();
@@ -860,5 +914,47 @@ mod regret_tests {
             e.to_string().contains("task 5") && e.to_string().contains("runs from"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn regrets_near_zero_keep_every_pair_the_selection_could_tie() {
+        // samples a hair apart around uniform weights, against the uniform paths: regrets of
+        // about 1e-7, where a margin relative to the largest alone would be below the
+        // selection's tie window
+        let (lattice, tasks) = campus_tasks(10);
+        let current = uniform_paths(&lattice, &tasks);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+        let vectors: Vec<(Vec<f64>, Vec<f64>)> = (0..12)
+            .map(|_| {
+                let w = (0..lattice.cells())
+                    .map(|_| 1.0 + 1e-7 * rng.random_range(-1.0..1.0))
+                    .collect();
+                (w, vec![1.0; lattice.primitives().len()])
+            })
+            .collect();
+        let p = against_every_pair(&lattice, &tasks, &current, &vectors);
+        assert!(
+            p.top > 0.0 && p.top < 1e-5,
+            "a test that cannot fail: the largest regret is {}",
+            p.top
+        );
+        assert!(p.pruned.iter().flatten().all(|p| p.is_ok()));
+    }
+
+    #[test]
+    fn a_goal_the_heuristic_rules_out_is_unreachable() {
+        let (lattice, tasks) = campus_tasks(1);
+        let mut planner = Planner::shared(Arc::clone(&lattice));
+        let mut costs = Vec::new();
+        let (w, u) = (
+            vec![1.0; lattice.cells()],
+            vec![1.0; lattice.primitives().len()],
+        );
+        price_edges(&lattice, &w, &u, &mut costs);
+        let h = vec![f64::INFINITY; lattice.num_vertices()];
+        assert!(matches!(
+            planner.plan_priced(&costs, &tasks[0], &h, f64::INFINITY),
+            Err(PlanError::Unreachable { .. })
+        ));
     }
 }

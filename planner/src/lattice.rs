@@ -287,7 +287,7 @@ impl Lattice {
 
     /// The motion (index into the source vertex's heading's motions) of edge `e`.
     #[inline]
-    pub(crate) fn edge_motion(&self, e: usize) -> usize {
+    pub fn edge_motion(&self, e: usize) -> usize {
         self.edge_primitive[e] as usize
     }
 
@@ -328,9 +328,10 @@ impl Lattice {
             .map(|(_, _, l)| l)
     }
 
-    /// Validate a vertex sequence as a lattice path and compute its features `φ(P)` and `η(P)`
-    /// (paper eq. 3–4). A single vertex is the empty path.
-    pub fn path_features(&self, path: &[VertexId]) -> Result<PathFeatures, PathError> {
+    /// Validate a vertex sequence as a lattice path and give the index of each of its edges
+    /// (the first in set order where several join two vertices). A single vertex is the empty
+    /// path.
+    pub fn path_edges(&self, path: &[VertexId]) -> Result<Vec<usize>, PathError> {
         let n = self.num_vertices();
         if path.is_empty() {
             return Err(PathError::Empty);
@@ -342,20 +343,33 @@ impl Lattice {
                 vertices: n,
             });
         }
+        path.windows(2)
+            .enumerate()
+            .map(|(index, pair)| {
+                self.out_edges(pair[0])
+                    .find(|&(_, t, _)| t == pair[1])
+                    .map(|(e, _, _)| e)
+                    .ok_or(PathError::NoEdge {
+                        index,
+                        from: pair[0],
+                        to: pair[1],
+                    })
+            })
+            .collect()
+    }
+
+    /// Validate a vertex sequence as a lattice path and compute its features `φ(P)` and `η(P)`
+    /// (paper eq. 3–4). A single vertex is the empty path.
+    pub fn path_features(&self, path: &[VertexId]) -> Result<PathFeatures, PathError> {
+        let edges = self.path_edges(path)?;
         let m = self.primitives.len();
         let mut motion = vec![0.0; m];
         let mut env: Vec<(u32, f64)> = Vec::with_capacity(path.len() * 3);
-        for (index, pair) in path.windows(2).enumerate() {
-            let l = self
-                .edge_between(pair[0], pair[1])
-                .ok_or(PathError::NoEdge {
-                    index,
-                    from: pair[0],
-                    to: pair[1],
-                })?;
-            let i = self.first[pair[0] as usize % self.headings] + l;
+        for (&from, &e) in path.iter().zip(&edges) {
+            let l = self.edge_motion(e);
+            let i = self.first[from as usize % self.headings] + l;
             motion[self.class[i] as usize] += self.times[i]; // eq. (4)
-            env.extend(self.edge_cells(pair[0], l).map(|(j, len)| (j as u32, len)));
+            env.extend(self.edge_cells(from, l).map(|(j, len)| (j as u32, len)));
         }
         Ok(PathFeatures {
             env: merge_cells(env), // eq. (3)

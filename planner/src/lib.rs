@@ -24,7 +24,9 @@ mod search;
 mod service;
 mod tasks;
 
-pub use batch::{relative_regret, BatchPlan, BatchPlanner, BatchPlans, REGRET_MARGIN};
+pub use batch::{
+    relative_regret, BatchPlan, BatchPlanner, BatchPlans, REGRET_FLOOR, REGRET_MARGIN,
+};
 pub use features::PathFeatures;
 pub use lattice::{merge_cells, Lattice, PathError, Pose, VertexId, HEADINGS, HEADING_STEP};
 pub use lattice_file::{

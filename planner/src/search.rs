@@ -55,7 +55,7 @@ pub enum PlanError {
     },
     /// A batch's reference path is not a lattice path of its task
     /// ([`crate::BatchPlanner::plan_max_regret`]).
-    #[error("reference path of {0}")]
+    #[error("{0}")]
     Reference(String),
     /// No lattice path joins start and goal.
     #[error("the goal {goal} cannot be reached from the start {start}")]
@@ -215,6 +215,11 @@ impl Planner {
             open: OpenList::new(n),
             edge_costs: Vec::new(),
         }
+    }
+
+    /// Its open list, for another search between its own (the batch's backward Dijkstra).
+    pub(crate) fn open_list(&mut self) -> &mut OpenList {
+        &mut self.open
     }
 
     /// The lattice it plans on.
@@ -388,6 +393,10 @@ impl Planner {
         };
         let mut expanded = 0;
         let f0 = h(start);
+        if f0 == f64::INFINITY && cap == f64::INFINITY {
+            // the heuristic says the goal cannot be reached from the start
+            return Err(PlanError::Unreachable { start, goal });
+        }
         if f0 >= cap {
             return Ok(Reached::AtLeast {
                 bound: f0,
@@ -411,7 +420,7 @@ impl Planner {
                 let fresh = node.stamp != gen;
                 if fresh || ng < node.g {
                     let f = ng + h(t);
-                    if f >= cap {
+                    if cap.is_finite() && f >= cap {
                         // never expanded before the search gives up
                         continue;
                     }
