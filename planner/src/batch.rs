@@ -4,8 +4,8 @@
 //! Each vector's edge costs are computed once. Every search of a task then shares one heuristic:
 //! the exact cost to the task's goal under the least cost of each edge over the vectors (one
 //! backward Dijkstra per task). No vector's edge costs less than that least cost, so the bound is
-//! admissible and consistent for every vector's search, and far tighter than the distance: the
-//! searches of a task under samples of the same posterior expand little beyond their paths.
+//! admissible and consistent for every vector's search, and tighter than the distance (on
+//! campus, under the learner's samples, a search expands half as many vertices).
 //! Tasks are spread over rayon's threads, each thread with planners of its own. When the costs of
 //! every vector would not fit in [`STORED_COSTS_MAX`] entries (a large map), the vectors are
 //! planned one at a time with the distance heuristic ([`Planner::plan_many`]) instead.
@@ -389,7 +389,7 @@ impl BatchPlanner {
                             // C(P*) ≥ cap proves C(R)/C(P*) − 1 ≤ below; a pair known to be
                             // above it is planned outright
                             let below = prune_below(best);
-                            let cap = if b.least[v] >= below {
+                            let cap = if b.least[v] > below {
                                 f64::INFINITY
                             } else {
                                 b.reference[v] / (1.0 + below)

@@ -393,11 +393,7 @@ impl Planner {
         };
         let mut expanded = 0;
         let f0 = h(start);
-        if f0 == f64::INFINITY && cap == f64::INFINITY {
-            // the heuristic says the goal cannot be reached from the start
-            return Err(PlanError::Unreachable { start, goal });
-        }
-        if f0 >= cap {
+        if cap.is_finite() && f0 >= cap {
             return Ok(Reached::AtLeast {
                 bound: f0,
                 expanded,
