@@ -942,19 +942,24 @@ mod regret_tests {
     }
 
     #[test]
-    fn a_goal_the_heuristic_rules_out_is_unreachable() {
-        let (lattice, tasks) = campus_tasks(1);
-        let mut planner = Planner::shared(Arc::clone(&lattice));
-        let mut costs = Vec::new();
+    fn a_batch_answers_an_unreachable_task_unreachable() {
+        // two rooms split by a wall: the shared heuristic is ∞ at the start
+        let obstacle = (0..21).map(|i| i % 7 == 3).collect();
+        let map = CostMap::new(7, 3, obstacle).unwrap();
+        let lattice = Arc::new(Lattice::build(&map, &PrimitiveSet::paper()));
+        let task = Task {
+            start: (7 + 1) * 4,
+            goal: (7 + 5) * 4,
+        };
         let (w, u) = (
             vec![1.0; lattice.cells()],
             vec![1.0; lattice.primitives().len()],
         );
-        price_edges(&lattice, &w, &u, &mut costs);
-        let h = vec![f64::INFINITY; lattice.num_vertices()];
-        assert!(matches!(
-            planner.plan_priced(&costs, &tasks[0], &h, f64::INFINITY),
-            Err(PlanError::Unreachable { .. })
-        ));
+        let plans = BatchPlanner::new(lattice)
+            .plan(&[(&w, &u), (&w, &u)], &[task])
+            .unwrap();
+        for p in plans.iter().flatten() {
+            assert!(matches!(p, Err(PlanError::Unreachable { .. })), "{p:?}");
+        }
     }
 }
