@@ -82,13 +82,7 @@ impl PlannerPort for LocalPlanner {
             .map(|vector| {
                 vector
                     .into_iter()
-                    .map(|p| {
-                        p.map(|p| BatchPath {
-                            vertices: p.path.unwrap_or_default(),
-                            cost: p.cost,
-                        })
-                        .map_err(anyhow::Error::from)
-                    })
+                    .map(|p| p.map(BatchPath::from).map_err(anyhow::Error::from))
                     .collect()
             })
             .collect();

@@ -23,7 +23,7 @@ use rayon::prelude::*;
 
 use crate::lattice::{Lattice, VertexId};
 use crate::open_list::{Key, OpenList};
-use crate::search::{check_endpoints, check_weights, price_edges, PlanError, Planner, Searched};
+use crate::search::{check_endpoints, check_weights, price_edges, Plan, PlanError, Planner};
 use crate::tasks::Task;
 
 /// One task under one weight vector, as a batch answers it.
@@ -70,23 +70,22 @@ pub fn relative_regret(cost: f64, optimal: f64) -> f64 {
     }
 }
 
-impl From<Searched> for BatchPlan {
-    fn from(s: Searched) -> Self {
-        match s {
-            Searched::Path {
-                vertices,
-                cost,
-                expanded,
-            } => Self {
-                path: Some(vertices),
-                cost,
-                expanded,
-            },
-            Searched::AtLeast { bound, expanded } => Self {
-                path: None,
-                cost: bound,
-                expanded,
-            },
+impl From<Plan> for BatchPlan {
+    fn from(p: Plan) -> Self {
+        Self {
+            path: Some(p.vertices),
+            cost: p.cost,
+            expanded: p.expanded,
+        }
+    }
+}
+
+impl From<BatchPlan> for lfc_shared::messages::plan_batch::BatchPath {
+    /// What travels of a plan: its vertices (none for a pair left unplanned) and its cost.
+    fn from(p: BatchPlan) -> Self {
+        Self {
+            vertices: p.path.unwrap_or_default(),
+            cost: p.cost,
         }
     }
 }
@@ -225,11 +224,7 @@ impl BatchPlanner {
                         }
                         costs
                             .iter()
-                            .map(|c| {
-                                planner
-                                    .plan_priced(c, task, h, f64::INFINITY)
-                                    .map(BatchPlan::from)
-                            })
+                            .map(|c| planner.plan_priced(c, task, h, f64::INFINITY))
                             .collect::<Vec<_>>()
                     })
                     .collect::<Vec<_>>()
@@ -319,9 +314,7 @@ impl BatchPlanner {
                         let first = (0..upper.len())
                             .max_by(|&a, &b| upper[a].total_cmp(&upper[b]).then(b.cmp(&a)))
                             .unwrap_or(0);
-                        let plan = planner
-                            .plan_priced(&costs[first], task, h, f64::INFINITY)
-                            .map(BatchPlan::from);
+                        let plan = planner.plan_priced(&costs[first], task, h, f64::INFINITY);
                         // its path costs every vector at least its cheapest: a regret each pair has
                         let found = plan.as_ref().ok().and_then(|p| p.path.as_ref());
                         let least = match found.map(|p| reference_edges(planner.lattice(), task, p))
@@ -394,9 +387,8 @@ impl BatchPlanner {
                             } else {
                                 b.reference[v] / (1.0 + below)
                             };
-                            let plan = planner
-                                .plan_priced(&costs[v], &tasks[t], &heuristics[t], cap)
-                                .map(BatchPlan::from);
+                            let plan =
+                                planner.plan_priced(&costs[v], &tasks[t], &heuristics[t], cap);
                             (v, t, plan)
                         })
                         .collect()
@@ -521,16 +513,7 @@ impl BatchPlanner {
                         let plans = planner.plan_many(w, u, tasks).map_err(|e| {
                             PlanError::Weights(format!("weight vector {}: {e}", c * chunk + i))
                         })?;
-                        Ok(plans
-                            .into_iter()
-                            .map(|p| {
-                                p.map(|p| BatchPlan {
-                                    path: Some(p.vertices),
-                                    cost: p.cost,
-                                    expanded: p.expanded,
-                                })
-                            })
-                            .collect())
+                        Ok(plans.into_iter().map(|p| p.map(BatchPlan::from)).collect())
                     })
                     .collect()
             })
@@ -662,13 +645,7 @@ mod tests {
                 .plan_many(w, u, &tasks)
                 .unwrap()
                 .into_iter()
-                .map(|p| {
-                    p.map(|p| BatchPlan {
-                        path: Some(p.vertices),
-                        cost: p.cost,
-                        expanded: p.expanded,
-                    })
-                })
+                .map(|p| p.map(BatchPlan::from))
                 .collect();
             assert_eq!(each[v], own, "vector {v}");
             for (t, task) in tasks.iter().enumerate() {

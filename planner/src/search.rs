@@ -12,6 +12,7 @@
 
 use std::sync::Arc;
 
+use crate::batch::BatchPlan;
 use crate::features::PathFeatures;
 use crate::lattice::{Lattice, VertexId};
 use crate::open_list::{Key, OpenList};
@@ -143,27 +144,6 @@ pub fn price_edges(lattice: &Lattice, w: &[f64], u: &[f64], costs: &mut Vec<f64>
             costs[e] = lattice.edge_cost(v, l, w, u);
         }
     }
-}
-
-/// How a search over priced edges ended ([`Planner::plan_priced`]).
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) enum Searched {
-    /// The cheapest path.
-    Path {
-        /// Vertex ids from start to goal.
-        vertices: Vec<VertexId>,
-        /// Its cost.
-        cost: f64,
-        /// Vertices expanded.
-        expanded: usize,
-    },
-    /// No path costs less than `bound` (the search's cap was reached first).
-    AtLeast {
-        /// A lower bound on the cheapest path's cost, at least the cap.
-        bound: f64,
-        /// Vertices expanded.
-        expanded: usize,
-    },
 }
 
 /// How [`Planner::search_core`] ended.
@@ -324,24 +304,28 @@ impl Planner {
     /// heuristic `h[v]`, which must be consistent for them (`h[v] ≤ costs[e] + h[t]` on every
     /// edge `e = (v, t)`, and `h[goal] = 0`; `∞` where the goal cannot be reached), as
     /// [`crate::BatchPlanner`]'s per-task lower bounds are. The search gives up once it proves
-    /// that no path costs less than `cap` (`f64::INFINITY`: never): then
-    /// [`Searched::AtLeast`]. No features are computed.
+    /// that no path costs less than `cap` (`f64::INFINITY`: never): then the plan has no path
+    /// and its cost is that lower bound. No features are computed.
     pub(crate) fn plan_priced(
         &mut self,
         costs: &[f64],
         task: &crate::tasks::Task,
         h: &[f64],
         cap: f64,
-    ) -> Result<Searched, PlanError> {
+    ) -> Result<BatchPlan, PlanError> {
         let (start, goal) = (task.start, task.goal);
         let reached = self.search_core(start, goal, |v| h[v as usize], |e, _| costs[e], cap)?;
         Ok(match reached {
-            Reached::Goal { cost, expanded } => Searched::Path {
-                vertices: self.path_to(start, goal),
+            Reached::Goal { cost, expanded } => BatchPlan {
+                path: Some(self.path_to(start, goal)),
                 cost,
                 expanded,
             },
-            Reached::AtLeast { bound, expanded } => Searched::AtLeast { bound, expanded },
+            Reached::AtLeast { bound, expanded } => BatchPlan {
+                path: None,
+                cost: bound,
+                expanded,
+            },
         })
     }
 

@@ -149,10 +149,7 @@ impl Handler for PlannerService {
                             ServiceError::out_of_range(format!("vector {v}, task {i}: {e}"))
                         })?;
                         pruned += usize::from(p.path.is_none());
-                        self.batch_paths.push(plan_batch::BatchPath {
-                            vertices: p.path.unwrap_or_default(),
-                            cost: p.cost,
-                        });
+                        self.batch_paths.push(p.into());
                     }
                 }
                 Ok(Reply {
