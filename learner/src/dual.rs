@@ -39,6 +39,7 @@
 //! stationarity `‖Hd + Aᵀμ‖∞ ≤ 1e-9 · max(1, ‖Aᵀμ‖∞)`, computed from `d` by the grid stencil.
 
 use std::collections::HashMap;
+use std::sync::Arc;
 use std::time::Instant;
 
 use crate::dense::Chol;
@@ -73,7 +74,9 @@ enum Kind {
 struct WorkRow {
     kind: Kind,
     b: f64,
-    z: SparseVec,
+    /// (shared: a sample's solve starts from the learner's rows, a bound's is kept by the
+    /// factor)
+    z: Arc<SparseVec>,
     au: Vec<f64>,
 }
 
@@ -259,25 +262,30 @@ impl State {
                     (Vec::new(), au, -self.lo_u(l))
                 }
             };
-            let z =
-                factor
-                    .forward_sparse(&env, scratch)
-                    .ok_or_else(|| LearnError::SolverFailed {
-                        method: Method::Dual,
-                        reason: "the Hessian factor is not supernodal".to_string(),
-                    })?;
+            // a bound's half-solve depends on the factor alone: kept by it once computed
+            let z = match kind {
+                Kind::W(j) => factor.forward_neg_unit(j, scratch),
+                _ => factor.forward_sparse(&env, scratch).map(Arc::new),
+            }
+            .ok_or_else(|| LearnError::SolverFailed {
+                method: Method::Dual,
+                reason: "the Hessian factor is not supernodal".to_string(),
+            })?;
             self.work.push(WorkRow { kind, b, z, au });
             let p = self.work.len() - 1;
             if !matches!(kind, Kind::Row(_)) {
                 self.bound_of.insert(kind, p);
             }
-            // row p of M: z_p·z_j + a_u,p·a_u,j / 2 for j ≤ p
+            // row p of M: z_p·z_j + a_u,p·a_u,j / 2 for j ≤ p (z_p is zero before its first
+            // position, and empty for a motion bound)
             let wp = &self.work[p];
             wp.z.axpy_into(1.0, scratch);
+            let first = wp.z.idx.first().copied();
             let mut row = Vec::with_capacity(p + 1);
             for wj in &self.work {
                 let u: f64 = wp.au.iter().zip(&wj.au).map(|(a, b)| a * b).sum();
-                row.push(wj.z.dot_dense(scratch) + u / 2.0);
+                let z = first.map_or(0.0, |first| wj.z.dot_dense_from(scratch, first));
+                row.push(z + u / 2.0);
             }
             for &i in &wp.z.idx {
                 scratch[i as usize] = 0.0;

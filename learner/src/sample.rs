@@ -58,11 +58,26 @@ pub struct Sampler {
     synced: usize,
 }
 
-/// A standard normal draw (Box–Muller).
+/// A standard normal draw (Box–Muller); it takes two 64-bit words of the stream.
 fn normal(rng: &mut ChaCha8Rng) -> f64 {
     let a: f64 = 1.0 - rng.random::<f64>();
     let b: f64 = rng.random::<f64>();
     (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+}
+
+/// One sample's unconstrained draw for `n` cells and `m` motions: `ξ` (`n` normals of scale
+/// `σ`, for `d₀_w = Pᵀ L⁻ᵀ ξ`) and `d₀_u` (`m` of scale `σ / √2`).
+fn draw(rng: &mut ChaCha8Rng, n: usize, m: usize, scale: f64) -> (Vec<f64>, Vec<f64>) {
+    let xi = (0..n).map(|_| scale * normal(rng)).collect();
+    let d0u = (0..m)
+        .map(|_| scale * normal(rng) / std::f64::consts::SQRT_2)
+        .collect();
+    (xi, d0u)
+}
+
+/// The 32-bit words of the stream one [`draw`] takes: two 64-bit words per normal.
+fn words_per_sample(n: usize, m: usize) -> u128 {
+    4 * (n + m) as u128
 }
 
 /// Mean over `cells` of the standard deviation of `x_j` across the `count` vectors of `x`
@@ -149,22 +164,17 @@ impl Sampler {
         if cells.is_empty() {
             cells = (0..n).collect();
         }
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        // The draws in order from the one rng, then the solves in parallel (each is a function
-        // of its draw alone): the same samples as one after the other.
-        let draws: Vec<(Vec<f64>, Vec<f64>)> = (0..count)
-            .map(|_| {
-                let xi: Vec<f64> = (0..n).map(|_| scale * normal(&mut rng)).collect();
-                let d0u: Vec<f64> = (0..m)
-                    .map(|_| scale * normal(&mut rng) / std::f64::consts::SQRT_2)
-                    .collect();
-                (xi, d0u)
-            })
-            .collect();
+        // The draws of the one rng in order, sample after sample, each solved by itself: sample
+        // `i` starts at its own place in the stream (every normal takes two 64-bit words, four
+        // of the stream's 32-bit words), so samples are drawn and solved in parallel and are
+        // the same as one after the other.
         let dual: &DualActiveSet = dual;
-        let solved: Vec<Result<_, LearnError>> = draws
+        let solved: Vec<Result<_, LearnError>> = (0..count)
             .into_par_iter()
-            .map(|(xi, d0u)| {
+            .map(|i| {
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                rng.set_word_pos(i as u128 * words_per_sample(n, m));
+                let (xi, d0u) = draw(&mut rng, n, m, scale);
                 let d0w = dual.gaussian_w(xi)?;
                 let prior: Vec<f64> = d0w.iter().map(|d| 1.0 + d).collect();
                 Ok((prior, dual.solve_centred(d0w, d0u)))
@@ -259,6 +269,19 @@ mod tests {
             (&set.w[..5 * n], &set.u[..5 * m])
         );
         assert_ne!(s.sample(40, 8, 1.0).unwrap().w, set.w);
+    }
+
+    #[test]
+    fn each_sample_draws_where_the_one_before_it_stopped() {
+        let (n, m) = (37, 3);
+        let mut one = ChaCha8Rng::seed_from_u64(9);
+        for i in 0..4u128 {
+            let in_order = draw(&mut one, n, m, 0.7);
+            let mut own = ChaCha8Rng::seed_from_u64(9);
+            own.set_word_pos(i * words_per_sample(n, m));
+            assert_eq!(draw(&mut own, n, m, 0.7), in_order, "sample {i}");
+            assert_eq!(one.get_word_pos(), (i + 1) * words_per_sample(n, m));
+        }
     }
 
     #[test]

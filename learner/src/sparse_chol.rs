@@ -15,6 +15,12 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Conj, Mat, Side};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, OnceLock};
+
+/// The most entries [`SparseChol::forward_neg_unit`] keeps (2²³ values and indices, 96 MiB);
+/// half-solves beyond it are computed at every call.
+pub(crate) const KEPT_UNIT_ENTRIES_MAX: usize = 1 << 23;
 
 /// A factored symmetric positive definite sparse matrix `P H Pᵀ = L Lᵀ`.
 #[derive(Debug)]
@@ -26,6 +32,10 @@ pub(crate) struct SparseChol {
     fwd: Vec<usize>,
     /// `inv[old] = new` index.
     inv: Vec<usize>,
+    /// `L⁻¹ P (−e_j)` of every `j` asked for so far ([`SparseChol::forward_neg_unit`]).
+    neg_units: Vec<OnceLock<Arc<SparseVec>>>,
+    /// Entries kept in `neg_units`.
+    kept_entries: AtomicUsize,
 }
 
 /// A sparse vector in the factor's order: sorted indices and their values.
@@ -38,11 +48,13 @@ pub(crate) struct SparseVec {
 }
 
 impl SparseVec {
-    /// `self · x` for a dense `x` in the factor's order.
-    pub(crate) fn dot_dense(&self, x: &[f64]) -> f64 {
-        self.idx
+    /// `self · x` for a dense `x` (in the factor's order) that is zero before position
+    /// `first`: the terms from `first` on, the same sum as over every term but the zero ones.
+    pub(crate) fn dot_dense_from(&self, x: &[f64], first: u32) -> f64 {
+        let skip = self.idx.partition_point(|&i| i < first);
+        self.idx[skip..]
             .iter()
-            .zip(&self.val)
+            .zip(&self.val[skip..])
             .map(|(&i, v)| v * x[i as usize])
             .sum()
     }
@@ -139,6 +151,8 @@ impl SparseChol {
             n,
             fwd,
             inv,
+            neg_units: (0..n).map(|_| OnceLock::new()).collect(),
+            kept_entries: AtomicUsize::new(0),
         })
     }
 
@@ -202,6 +216,27 @@ impl SparseChol {
             }
         }
         Some(out)
+    }
+
+    /// [`SparseChol::forward_sparse`] of `−e_j` (the row of a bound `x_j ≥ lo`), kept once
+    /// computed (up to [`KEPT_UNIT_ENTRIES_MAX`] entries in all): it depends on the factor
+    /// alone, so every solve with this factor (each of many in parallel) shares it, and it is
+    /// the very vector a fresh half-solve gives. `None` as `forward_sparse`, or for `j ≥ n`.
+    pub(crate) fn forward_neg_unit(&self, j: usize, work: &mut [f64]) -> Option<Arc<SparseVec>> {
+        if let Some(z) = self.neg_units.get(j)?.get() {
+            return Some(Arc::clone(z));
+        }
+        let z = Arc::new(self.forward_sparse(&[(j, -1.0)], work)?);
+        let entries = z.idx.len();
+        if self.kept_entries.fetch_add(entries, Ordering::Relaxed) + entries
+            <= KEPT_UNIT_ENTRIES_MAX
+        {
+            // another thread may have kept the same vector first: the same values
+            let _ = self.neg_units[j].set(Arc::clone(&z));
+        } else {
+            self.kept_entries.fetch_sub(entries, Ordering::Relaxed);
+        }
+        Some(z)
     }
 
     /// `y = Pᵀ L⁻ᵀ v` for a dense `v` in the factor's order; returned in original order. With
@@ -313,6 +348,57 @@ mod tests {
             let mut o = grid_nested_dissection(w, h);
             o.sort_unstable();
             assert_eq!(o, (0..w * h).collect::<Vec<_>>());
+        }
+    }
+
+    #[test]
+    fn a_kept_bound_half_solve_is_a_fresh_one_and_its_sparse_dot_the_full_one() {
+        // 2-D grid Hessian (4λ Laplacian + 2(1 − λ) I), nested-dissection order
+        let (w, h) = (9, 7);
+        let n = w * h;
+        let mut t = Vec::new();
+        for r in 0..h {
+            for c in 0..w {
+                let i = r * w + c;
+                let degree = [c > 0, c + 1 < w, r > 0, r + 1 < h]
+                    .iter()
+                    .filter(|&&x| x)
+                    .count();
+                t.push((i, i, 2.0 * degree as f64 + 1.0));
+                if c + 1 < w {
+                    t.push((i, i + 1, -2.0));
+                }
+                if r + 1 < h {
+                    t.push((i, i + w, -2.0));
+                }
+            }
+        }
+        let order = grid_nested_dissection(w, h);
+        let f = SparseChol::from_upper_triplets(n, &t, Some(&order), true).unwrap();
+        let mut work = vec![0.0; n];
+        let fresh: Vec<SparseVec> = (0..n)
+            .map(|j| f.forward_sparse(&[(j, -1.0)], &mut work).unwrap())
+            .collect();
+        for _ in 0..2 {
+            // computed, then kept
+            for (j, z) in fresh.iter().enumerate() {
+                assert_eq!(&*f.forward_neg_unit(j, &mut work).unwrap(), z);
+                assert!(work.iter().all(|&v| v == 0.0));
+            }
+        }
+        assert_eq!(f.forward_neg_unit(n, &mut work), None);
+        // a dot from the first position of a dense vector's support is the whole dot, to the bit
+        for (a, b) in fresh.iter().zip(fresh.iter().skip(5)) {
+            let mut dense = vec![0.0; n];
+            b.axpy_into(1.0, &mut dense);
+            let whole: f64 = a
+                .idx
+                .iter()
+                .zip(&a.val)
+                .map(|(&i, v)| v * dense[i as usize])
+                .sum();
+            let from = a.dot_dense_from(&dense, b.idx[0]);
+            assert_eq!(from.to_bits(), whole.to_bits());
         }
     }
 
