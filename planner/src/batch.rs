@@ -1,29 +1,34 @@
 //! Many weight vectors at once: every task planned under each of a set of weight vectors (the
 //! active selection's candidates under the learner's samples, `PLAN_BATCH`).
 //!
-//! Each vector's edge costs are computed once. Every search of a task then shares one heuristic:
-//! the exact cost to the task's goal under the least cost of each edge over the vectors (one
-//! backward Dijkstra per task). No vector's edge costs less than that least cost, so the bound is
-//! admissible and consistent for every vector's search, and tighter than the distance (on
-//! campus, under the learner's samples, a search expands half as many vertices).
-//! Tasks are spread over rayon's threads, each thread with planners of its own. When the costs of
-//! every vector would not fit in [`STORED_COSTS_MAX`] entries (a large map), the vectors are
-//! planned one at a time with the distance heuristic ([`Planner::plan_many`]) instead.
+//! Each vector's edge costs are computed once, every vector side by side
+//! ([`price_edges_many`]). Every search of a task then shares one heuristic: the exact cost to
+//! the task's goal under the least cost of each edge over the vectors (one backward Dijkstra per
+//! task, over a bucket queue when the costs suit one). No vector's edge costs less than that
+//! least cost, so the bound is admissible and consistent for every vector's search, and tighter
+//! than the distance (on campus, under the learner's samples, a search expands half as many
+//! vertices). Tasks are spread over rayon's threads; each takes a planner from the batch's pool
+//! for the task it works on. When the costs of every vector would not fit in
+//! [`STORED_COSTS_MAX`] entries (a large map), the vectors are planned one at a time with the
+//! distance heuristic ([`Planner::plan_many`]) instead.
 //!
 //! [`BatchPlanner::plan_max_regret`] answers the `max-regret` rule's question with less work:
 //! given each task's reference path (the robot's current path), only the pairs that could have
-//! the largest relative regret of it need their cheapest cost (branch and bound). Each task's
-//! pair of the largest upper bound on its regret is planned first; its path, priced under every
-//! other vector, gives each pair a regret it has at least. Then every other pair's search, in
-//! order of those, gives up as soon as it proves its regret below the largest found so far.
+//! the largest relative regret of it need their cheapest cost (branch and bound). Two paths of
+//! each task, priced under every vector, give each pair a regret it has at least: the cheapest
+//! path under the least costs (walked down the heuristic) and the path of the task's pair of
+//! the largest upper bound on its regret, planned first. Then every other pair's search, in
+//! order of those, gives up as soon as it proves its regret below the largest found so far
+//! (a proof search over buckets of `f`, [`Planner::plan_priced`]).
 
 use std::sync::Arc;
 
 use rayon::prelude::*;
 
+use crate::buckets::BucketWidth;
 use crate::lattice::{Lattice, VertexId};
-use crate::open_list::{Key, OpenList};
-use crate::search::{check_endpoints, check_weights, price_edges, Plan, PlanError, Planner};
+use crate::open_list::Key;
+use crate::search::{check_endpoints, check_weights, price_edges_many, Plan, PlanError, Planner};
 use crate::tasks::Task;
 
 /// One task under one weight vector, as a batch answers it.
@@ -42,9 +47,14 @@ pub struct BatchPlan {
 /// Plans of every task under every vector: `plans[v][t]` is task `t` under vector `v`.
 pub type BatchPlans = Vec<Vec<Result<BatchPlan, PlanError>>>;
 
-/// Pairs in a round of [`BatchPlanner::plan_max_regret`]'s second part: the largest regret
-/// known is brought up to date between rounds.
+/// Pairs in the first round of [`BatchPlanner::plan_max_regret`]'s second part, and in a round
+/// after one that raised the largest regret known (which is brought up to date between rounds;
+/// the pairs of a round are searched in parallel under the largest known when it starts).
 const REGRET_ROUND: usize = 16;
+
+/// The most pairs in a round: a round that did not raise the largest regret is followed by one
+/// twice as long, up to this.
+const REGRET_ROUND_MAX: usize = 64;
 
 /// How far below the largest regret found a pair's regret must be proven before
 /// [`BatchPlanner::plan_max_regret`] leaves it unplanned, as a fraction of that regret; and
@@ -135,9 +145,26 @@ impl InEdges {
 }
 
 /// `h[v]`: the cheapest cost from `v` to `goal` over the edge costs `lower` (in the order of
-/// `into`'s entering edges): Dijkstra backwards from the goal; `∞` where the goal cannot be
-/// reached.
-fn cost_to_goal(into: &InEdges, lower: &[f64], goal: VertexId, h: &mut [f64], open: &mut OpenList) {
+/// `into`'s entering edges): Dijkstra backwards from the goal, over `planner`'s bucket queue
+/// when the costs suit one (`width`), else over its open list; `∞` where the goal cannot be
+/// reached. Both give the same costs.
+fn cost_to_goal(
+    into: &InEdges,
+    lower: &[f64],
+    width: Option<BucketWidth>,
+    goal: VertexId,
+    h: &mut [f64],
+    planner: &mut Planner,
+) {
+    let entering = |v: usize| {
+        let (a, b) = (into.offsets[v], into.offsets[v + 1]);
+        (&into.sources[a..b], &lower[a..b])
+    };
+    if let Some(width) = width {
+        planner.buckets().cost_to_goal(width, goal, h, entering);
+        return;
+    }
+    let open = planner.open_list();
     h.fill(f64::INFINITY);
     open.clear();
     h[goal as usize] = 0.0;
@@ -145,8 +172,8 @@ fn cost_to_goal(into: &InEdges, lower: &[f64], goal: VertexId, h: &mut [f64], op
     while let Some(key) = open.pop() {
         let v = key.vertex() as usize;
         let d = h[v];
-        let (a, b) = (into.offsets[v], into.offsets[v + 1]);
-        for (&s, &c) in into.sources[a..b].iter().zip(&lower[a..b]) {
+        let (sources, costs) = entering(v);
+        for (&s, &c) in sources.iter().zip(costs) {
             let nd = d + c;
             let old = h[s as usize];
             if nd < old {
@@ -171,6 +198,8 @@ pub struct BatchPlanner {
     costs: Vec<Vec<f64>>,
     least: Vec<f64>,
     lower: Vec<f64>,
+    /// The bucket queue's width for `lower`'s costs, if they suit one.
+    width: Option<BucketWidth>,
     heuristics: Vec<Vec<f64>>,
 }
 
@@ -185,6 +214,7 @@ impl BatchPlanner {
             costs: Vec::new(),
             least: Vec::new(),
             lower: Vec::new(),
+            width: None,
             heuristics: Vec::new(),
         }
     }
@@ -206,7 +236,7 @@ impl BatchPlanner {
         };
         let chunk = tasks.len().div_ceil(threads);
         let n = self.lattice.num_vertices();
-        let (costs, lower) = (&self.costs[..weights.len()], &self.lower);
+        let (costs, lower, width) = (&self.costs[..weights.len()], &self.lower, self.width);
         self.heuristics.resize_with(threads, Vec::new);
         // by_task[t][v]: task t under vector v
         let by_task: Vec<Vec<Result<BatchPlan, PlanError>>> = self.planners[..threads]
@@ -220,7 +250,7 @@ impl BatchPlanner {
                     .map(move |task| {
                         // a goal off the lattice is refused by each search, naming it
                         if (task.goal as usize) < n {
-                            cost_to_goal(into, lower, task.goal, h, planner.open_list());
+                            cost_to_goal(into, lower, width, task.goal, h, planner);
                         }
                         costs
                             .iter()
@@ -278,66 +308,63 @@ impl BatchPlanner {
             Start::Answered(plans) => return Ok(plans),
             Start::Priced(into) => into,
         };
-        let threads = self.threads(tasks.len());
-        let chunk = tasks.len().div_ceil(threads);
         let vectors = weights.len();
-        let (costs, lower) = (&self.costs[..vectors], &self.lower);
+        let (costs, lower, width) = (&self.costs[..vectors], &self.lower, self.width);
         self.heuristics.resize_with(tasks.len(), Vec::new);
         let heuristics = &mut self.heuristics[..tasks.len()];
-        // First, per task: the reference's cost under each vector, the shared heuristic, and the
-        // pair of the largest upper bound `C(R) / h(start) − 1` on the regret planned exactly.
-        let bounds: Vec<TaskBound> = self.planners[..threads]
+        let pool = PlannerPool::new(&self.lattice, &mut self.planners);
+        // First, per task: the reference's cost under each vector, the shared heuristic, and
+        // regrets each pair has at least, against two paths that cost each vector at least its
+        // cheapest: the cheapest under the least costs, and the path of the task's pair of the
+        // largest upper bound `C(R) / h(start) − 1` on its regret, planned exactly.
+        let least_costs = &self.least;
+        let bounds: Vec<TaskBound> = heuristics
             .par_iter_mut()
-            .zip(heuristics.par_chunks_mut(chunk))
-            .zip(tasks.par_chunks(chunk).zip(edges.par_chunks(chunk)))
-            .flat_map_iter(|((planner, hs), (part, part_edges))| {
-                let into = &into;
-                part.iter()
-                    .zip(part_edges)
-                    .zip(hs)
-                    .map(move |((task, e), h)| {
-                        let e = match e {
-                            Ok(e) => e,
-                            Err(refused) => return TaskBound::refused(refused.clone()),
-                        };
-                        let reference: Vec<f64> = costs
-                            .iter()
-                            .map(|c| e.iter().map(|&e| c[e]).sum())
-                            .collect();
-                        h.resize(n, f64::INFINITY);
-                        cost_to_goal(into, lower, task.goal, h, planner.open_list());
-                        let from = h[task.start as usize];
-                        let upper: Vec<f64> = reference
-                            .iter()
-                            .map(|&c| if from > 0.0 { c / from } else { f64::INFINITY })
-                            .collect();
-                        let first = (0..upper.len())
-                            .max_by(|&a, &b| upper[a].total_cmp(&upper[b]).then(b.cmp(&a)))
-                            .unwrap_or(0);
-                        let plan = planner.plan_priced(&costs[first], task, h, f64::INFINITY);
-                        // its path costs every vector at least its cheapest: a regret each pair has
-                        let found = plan.as_ref().ok().and_then(|p| p.path.as_ref());
-                        let least = match found.map(|p| reference_edges(planner.lattice(), task, p))
-                        {
-                            Some(Ok(found)) => costs
-                                .iter()
-                                .zip(&reference)
-                                .map(|(c, &r)| {
-                                    relative_regret(r, found.iter().map(|&e| c[e]).sum())
-                                })
-                                .collect(),
-                            _ => vec![0.0; costs.len()],
-                        };
-                        TaskBound {
-                            reference,
-                            upper,
-                            least,
-                            first: Some((first, plan)),
-                            refused: None,
-                        }
-                    })
+            .zip(tasks.par_iter().zip(edges.par_iter()))
+            .with_max_len(1)
+            .map(|(h, (task, e))| {
+                let e = match e {
+                    Ok(e) => e,
+                    Err(refused) => return TaskBound::refused(refused.clone()),
+                };
+                let mut planner = pool.take();
+                let reference: Vec<f64> = costs
+                    .iter()
+                    .map(|c| e.iter().map(|&e| c[e]).sum())
+                    .collect();
+                h.resize(n, f64::INFINITY);
+                cost_to_goal(&into, lower, width, task.goal, h, &mut planner);
+                let from = h[task.start as usize];
+                let upper: Vec<f64> = reference
+                    .iter()
+                    .map(|&c| if from > 0.0 { c / from } else { f64::INFINITY })
+                    .collect();
+                let mut least = vec![0.0; costs.len()];
+                if let Some(path) = descend(&self.lattice, least_costs, h, task) {
+                    raise_regrets(&mut least, costs, &reference, &path);
+                }
+                let first = (0..upper.len())
+                    .max_by(|&x, &y| upper[x].total_cmp(&upper[y]).then(y.cmp(&x)))
+                    .unwrap_or(0);
+                let plan = planner.plan_priced(&costs[first], task, h, f64::INFINITY);
+                if let Ok(BatchPlan {
+                    path: Some(path), ..
+                }) = &plan
+                {
+                    if let Ok(found) = reference_edges(&self.lattice, task, path) {
+                        raise_regrets(&mut least, costs, &reference, &found);
+                    }
+                }
+                TaskBound {
+                    reference,
+                    upper,
+                    least,
+                    first: Some((first, plan)),
+                    refused: None,
+                }
             })
             .collect();
+        let heuristics = &*heuristics;
         let mut largest = 0.0f64;
         let mut out: Vec<Vec<Option<Result<BatchPlan, PlanError>>>> =
             (0..vectors).map(|_| vec![None; tasks.len()]).collect();
@@ -367,39 +394,34 @@ impl BatchPlanner {
                 .then((ta, va).cmp(&(tb, vb)))
         });
         let mut best = largest;
-        let heuristics = &self.heuristics;
-        for round in pairs.chunks(REGRET_ROUND) {
-            let searched: Vec<Vec<PairPlan>> = self.planners[..threads]
-                .par_iter_mut()
-                .enumerate()
-                .map(|(i, planner)| {
-                    round
-                        .iter()
-                        .skip(i)
-                        .step_by(threads)
-                        .map(|&(v, t)| {
-                            let b = &bounds[t];
-                            // C(P*) ≥ cap proves C(R)/C(P*) − 1 ≤ below; a pair known to be
-                            // above it is planned outright
-                            let below = prune_below(best);
-                            let cap = if b.least[v] > below {
-                                f64::INFINITY
-                            } else {
-                                b.reference[v] / (1.0 + below)
-                            };
-                            let plan =
-                                planner.plan_priced(&costs[v], &tasks[t], &heuristics[t], cap);
-                            (v, t, plan)
-                        })
-                        .collect()
+        let (mut done, mut round) = (0, REGRET_ROUND);
+        while done < pairs.len() {
+            let part = &pairs[done..(done + round).min(pairs.len())];
+            done += part.len();
+            let below = prune_below(best);
+            let searched: Vec<Result<BatchPlan, PlanError>> = part
+                .par_iter()
+                .with_max_len(1)
+                .map(|&(v, t)| {
+                    let cap = bounds[t].cap(v, below);
+                    pool.take()
+                        .plan_priced(&costs[v], &tasks[t], &heuristics[t], cap)
                 })
                 .collect();
-            for (v, t, plan) in searched.into_iter().flatten() {
+            let before = best;
+            for (&(v, t), plan) in part.iter().zip(searched) {
                 if let Ok(p @ BatchPlan { path: Some(_), .. }) = &plan {
                     best = best.max(relative_regret(bounds[t].reference[v], p.cost));
                 }
                 out[v][t] = Some(plan);
             }
+            // a round that raised the largest regret is followed by a short one, so that the
+            // raise prunes soon; rounds that did not grow
+            round = if best > before {
+                REGRET_ROUND
+            } else {
+                (2 * round).min(REGRET_ROUND_MAX)
+            };
         }
         Ok(out
             .into_iter()
@@ -455,22 +477,20 @@ impl BatchPlanner {
         if weights.len().saturating_mul(self.lattice.num_edges()) > self.stored_costs_max {
             return false;
         }
-        let lattice = &self.lattice;
         self.costs.resize_with(weights.len(), Vec::new);
-        self.costs
-            .par_iter_mut()
-            .zip(weights)
-            .for_each(|(c, (w, u))| price_edges(lattice, w, u, c));
-        let costs = &self.costs[..weights.len()];
-        self.least.clear();
-        self.least.extend_from_slice(&costs[0]);
-        for c in &costs[1..] {
-            for (l, &x) in self.least.iter_mut().zip(c) {
-                *l = l.min(x);
-            }
-        }
+        price_edges_many(
+            &self.lattice,
+            weights,
+            &mut self.costs[..weights.len()],
+            &mut self.least,
+        );
         self.lower.clear();
         self.lower.extend(into.edges.iter().map(|&e| self.least[e]));
+        let (cheapest, dearest) = self
+            .lower
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &c| (a.min(c), b.max(c)));
+        self.width = BucketWidth::of(cheapest, dearest);
         true
     }
 
@@ -534,8 +554,70 @@ enum Start {
     Priced(Arc<InEdges>),
 }
 
-/// A pair `(vector, task)` and its plan.
-type PairPlan = (usize, usize, Result<BatchPlan, PlanError>);
+/// The batch's planners, lent to whichever of rayon's threads takes the next task or pair (so
+/// the threads share the work however unevenly it is split), and given back when dropped.
+struct PlannerPool<'a> {
+    lattice: &'a Arc<Lattice>,
+    free: std::sync::Mutex<&'a mut Vec<Planner>>,
+}
+
+/// A planner lent by a [`PlannerPool`].
+struct LentPlanner<'p, 'a> {
+    pool: &'p PlannerPool<'a>,
+    planner: Option<Planner>,
+}
+
+impl<'a> PlannerPool<'a> {
+    fn new(lattice: &'a Arc<Lattice>, planners: &'a mut Vec<Planner>) -> Self {
+        Self {
+            lattice,
+            free: std::sync::Mutex::new(planners),
+        }
+    }
+
+    /// A free planner, or a new one when every planner is lent (kept by the pool after).
+    fn take(&self) -> LentPlanner<'_, 'a> {
+        let planner = self
+            .free
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .pop()
+            .unwrap_or_else(|| Planner::shared(Arc::clone(self.lattice)));
+        LentPlanner {
+            pool: self,
+            planner: Some(planner),
+        }
+    }
+}
+
+impl std::ops::Deref for LentPlanner<'_, '_> {
+    type Target = Planner;
+    fn deref(&self) -> &Planner {
+        self.planner
+            .as_ref()
+            .expect("a lent planner is held until it is dropped")
+    }
+}
+
+impl std::ops::DerefMut for LentPlanner<'_, '_> {
+    fn deref_mut(&mut self) -> &mut Planner {
+        self.planner
+            .as_mut()
+            .expect("a lent planner is held until it is dropped")
+    }
+}
+
+impl Drop for LentPlanner<'_, '_> {
+    fn drop(&mut self) {
+        if let Some(p) = self.planner.take() {
+            self.pool
+                .free
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .push(p);
+        }
+    }
+}
 
 /// What [`BatchPlanner::plan_max_regret`] keeps of a task between its two rounds.
 struct TaskBound {
@@ -552,6 +634,17 @@ struct TaskBound {
 }
 
 impl TaskBound {
+    /// The cap of vector `v`'s search when regrets below `below` may be left unplanned:
+    /// `C(P*) ≥ C(R) / (1 + below)` proves `C(R) / C(P*) − 1 ≤ below`; a pair known to be above
+    /// it is planned outright.
+    fn cap(&self, v: usize, below: f64) -> f64 {
+        if self.least[v] > below {
+            f64::INFINITY
+        } else {
+            self.reference[v] / (1.0 + below)
+        }
+    }
+
     fn refused(e: PlanError) -> Self {
         Self {
             reference: Vec::new(),
@@ -560,6 +653,39 @@ impl TaskBound {
             first: None,
             refused: Some(e),
         }
+    }
+}
+
+/// The cheapest path of `task` under the edge costs `least` (by edge) as its edges, walked down
+/// `h`, their exact cost to the goal ([`cost_to_goal`]): from each vertex the edge of the least
+/// `least[e] + h[target]`. `None` when the goal cannot be reached.
+fn descend(lattice: &Lattice, least: &[f64], h: &[f64], task: &Task) -> Option<Vec<usize>> {
+    let mut at = task.start;
+    let mut path = Vec::new();
+    while at != task.goal {
+        // every step lowers h by an edge's cost (> 0 where the queue's buckets are used, ≥ 0
+        // else): more steps than vertices would be a cycle of free edges
+        if !h[at as usize].is_finite() || path.len() > lattice.num_vertices() {
+            return None;
+        }
+        let (e, next) =
+            lattice
+                .out_edges(at)
+                .map(|(e, t, _)| (e, t))
+                .min_by(|&(a, x), &(b, y)| {
+                    (least[a] + h[x as usize]).total_cmp(&(least[b] + h[y as usize]))
+                })?;
+        path.push(e);
+        at = next;
+    }
+    Some(path)
+}
+
+/// `regrets[v]` raised to the regret of the reference (cost `reference[v]`) against `path`
+/// (its edges) under each vector's `costs[v]`: the cheapest path costs no more than `path`.
+fn raise_regrets(regrets: &mut [f64], costs: &[Vec<f64>], reference: &[f64], path: &[usize]) {
+    for ((r, c), &cost) in regrets.iter_mut().zip(costs).zip(reference) {
+        *r = r.max(relative_regret(cost, path.iter().map(|&e| c[e]).sum()));
     }
 }
 
@@ -616,6 +742,35 @@ mod tests {
                 (w, u)
             })
             .collect()
+    }
+
+    #[test]
+    fn pricing_every_vector_at_once_gives_each_its_own_costs_and_their_least() {
+        let map = CostMap::load("campus", 1).unwrap();
+        let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+        let vs = vectors(&lattice, 5, 3);
+        let weights: Vec<(&[f64], &[f64])> = vs
+            .iter()
+            .map(|(w, u)| (w.as_slice(), u.as_slice()))
+            .collect();
+        // buffers of another length first, as a batch planner keeps them between requests
+        let mut costs = vec![vec![7.0; 3]; 5];
+        let mut least = vec![7.0; lattice.num_edges() + 9];
+        price_edges_many(&lattice, &weights, &mut costs, &mut least);
+        let mut one = Vec::new();
+        let mut expected_least = vec![f64::INFINITY; lattice.num_edges()];
+        for ((w, u), c) in &weights.iter().zip(&costs).collect::<Vec<_>>() {
+            crate::price_edges(&lattice, w, u, &mut one);
+            assert!(one
+                .iter()
+                .zip(c.iter())
+                .all(|(a, b)| a.to_bits() == b.to_bits()));
+            assert_eq!(c.len(), lattice.num_edges());
+            for (l, &x) in expected_least.iter_mut().zip(&one) {
+                *l = l.min(x);
+            }
+        }
+        assert_eq!(least, expected_least);
     }
 
     #[test]
@@ -891,6 +1046,53 @@ mod regret_tests {
             e.to_string().contains("task 5") && e.to_string().contains("runs from"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_capped_search_plans_the_cheapest_below_its_cap_and_proves_the_rest_at_least_it() {
+        let (lattice, tasks) = campus_tasks(12);
+        let vs = super::tests::vectors(&lattice, 3, 5);
+        let weights: Vec<(&[f64], &[f64])> = vs
+            .iter()
+            .map(|(w, u)| (w.as_slice(), u.as_slice()))
+            .collect();
+        let mut batch = BatchPlanner::new(Arc::clone(&lattice));
+        let into = batch.in_edges();
+        assert!(batch.price(&weights, &into));
+        assert!(batch.width.is_some(), "campus costs suit the bucket queue");
+        let mut planner = Planner::shared(Arc::clone(&lattice));
+        let mut h = vec![0.0; lattice.num_vertices()];
+        let (mut below, mut proven) = (0, 0);
+        for task in &tasks {
+            cost_to_goal(
+                &into,
+                &batch.lower,
+                batch.width,
+                task.goal,
+                &mut h,
+                &mut planner,
+            );
+            for costs in &batch.costs[..weights.len()] {
+                let exact = planner.plan_priced(costs, task, &h, f64::INFINITY).unwrap();
+                for factor in [0.6, 0.95, 1.0 - 1e-12, 1.0, 1.0 + 1e-12, 1.05, 2.0] {
+                    let cap = exact.cost * factor;
+                    let capped = planner.plan_priced(costs, task, &h, cap).unwrap();
+                    if exact.cost < cap {
+                        below += 1;
+                        assert_eq!(capped.cost.to_bits(), exact.cost.to_bits());
+                        let path = capped.path.expect("a path below the cap is planned");
+                        let edges = lattice.path_edges(&path).unwrap();
+                        let sum: f64 = edges.iter().map(|&e| costs[e]).sum();
+                        assert!((sum - exact.cost).abs() <= 1e-9 * exact.cost);
+                    } else {
+                        proven += 1;
+                        assert_eq!(capped.path, None, "cap {factor} of the cheapest");
+                        assert!(capped.cost <= exact.cost && capped.cost > 0.0);
+                    }
+                }
+            }
+        }
+        assert!(below > 50 && proven > 50, "{below} below, {proven} proven");
     }
 
     #[test]

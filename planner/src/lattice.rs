@@ -276,6 +276,13 @@ impl Lattice {
         (a..b).map(move |e| (e, self.targets[e], self.edge_primitive[e] as usize))
     }
 
+    /// The index of the first out-edge of `v` (`v` up to the vertex count: the edges of
+    /// vertices `a..b` are `first_edge(a)..first_edge(b)`).
+    #[inline]
+    pub(crate) fn first_edge(&self, v: usize) -> usize {
+        self.offsets[v] as usize
+    }
+
     /// The out-edges of `v` for a search's inner loop: the index of the first, and the targets
     /// of all (edge `first + i` enters `targets[i]`).
     #[inline]
@@ -318,6 +325,38 @@ impl Lattice {
             c += w[(cell + d) as usize] * len;
         }
         c
+    }
+
+    /// [`Lattice::edge_cost`] of motion `k` at `from` under each of `c.len()` weight vectors at
+    /// once, into `c`: `w_t` and `u_t` hold the vectors' weights interleaved, weight-major
+    /// (`w_t[j · V + v]` is `w_j` of vector `v`). Each vector's cost is summed in the order
+    /// `edge_cost` sums it, so it is the very same number; the vectors go side by side.
+    #[inline]
+    pub(crate) fn edge_cost_many(
+        &self,
+        from: VertexId,
+        k: usize,
+        w_t: &[f64],
+        u_t: &[f64],
+        c: &mut [f64],
+    ) {
+        let vectors = c.len();
+        let heading = from as usize % self.headings;
+        let cell = from as isize / self.headings as isize;
+        let i = self.first[heading] + k;
+        let (class, time) = (self.class[i] as usize, self.times[i]);
+        for (c, &u) in c
+            .iter_mut()
+            .zip(&u_t[class * vectors..(class + 1) * vectors])
+        {
+            *c = u * time;
+        }
+        for &(d, len) in &self.deltas[i] {
+            let j = (cell + d) as usize;
+            for (c, &w) in c.iter_mut().zip(&w_t[j * vectors..(j + 1) * vectors]) {
+                *c += w * len;
+            }
+        }
     }
 
     /// The motion `k` of the edge from `a` to `b`, if one joins them (the first in set order

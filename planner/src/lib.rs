@@ -8,6 +8,7 @@
 //! `planner` binary serves it over IPC.
 
 mod batch;
+mod buckets;
 mod features;
 mod lattice;
 mod lattice_file;
@@ -43,6 +44,6 @@ pub use primitive_file::{
 };
 pub use ros::{load as load_ros_map, RosMap};
 pub use sbpl::parse as parse_sbpl;
-pub use search::{check_weights, price_edges, Plan, PlanError, Planner};
+pub use search::{check_weights, price_edges, price_edges_many, Plan, PlanError, Planner};
 pub use service::PlannerService;
 pub use tasks::{draw_tasks, Task, TaskError};

@@ -13,6 +13,7 @@
 use std::sync::Arc;
 
 use crate::batch::BatchPlan;
+use crate::buckets::Buckets;
 use crate::features::PathFeatures;
 use crate::lattice::{Lattice, VertexId};
 use crate::open_list::{Key, OpenList};
@@ -146,6 +147,90 @@ pub fn price_edges(lattice: &Lattice, w: &[f64], u: &[f64], costs: &mut Vec<f64>
     }
 }
 
+/// [`price_edges`] of many weight vectors at once, the same numbers: `costs[v]` gets the cost
+/// of every edge under `weights[v]`, and `least` the least of them by edge. The vertices are
+/// split among rayon's threads, every edge priced under all vectors side by side.
+pub fn price_edges_many(
+    lattice: &Lattice,
+    weights: &[(&[f64], &[f64])],
+    costs: &mut [Vec<f64>],
+    least: &mut Vec<f64>,
+) {
+    use rayon::prelude::*;
+    let (vectors, edges) = (weights.len(), lattice.num_edges());
+    let interleave = |of: &mut dyn Iterator<Item = &[f64]>, len: usize| -> Vec<f64> {
+        let mut t = vec![0.0; len * vectors];
+        for (v, x) in of.enumerate() {
+            for (j, &x) in x.iter().enumerate() {
+                t[j * vectors + v] = x;
+            }
+        }
+        t
+    };
+    let w_t = interleave(&mut weights.iter().map(|x| x.0), lattice.cells());
+    let u_t = interleave(&mut weights.iter().map(|x| x.1), lattice.primitives().len());
+    // every entry is written below: a buffer of the right length is kept as it is
+    for c in costs.iter_mut().chain(std::iter::once(&mut *least)) {
+        c.resize(edges, 0.0);
+    }
+    // the vertices in parts, each part's edges a slice of every vector's costs
+    let parts = (4 * rayon::current_num_threads()).clamp(1, lattice.num_vertices().max(1));
+    let per_part = lattice.num_vertices().div_ceil(parts);
+    let bounds: Vec<(usize, usize)> = (0..parts)
+        .map(|p| {
+            let a = (p * per_part).min(lattice.num_vertices());
+            let b = ((p + 1) * per_part).min(lattice.num_vertices());
+            (a, b)
+        })
+        .collect();
+    let edge_at = |v: usize| lattice.first_edge(v);
+    let mut slices: Vec<Vec<&mut [f64]>> = (0..parts).map(|_| Vec::new()).collect();
+    for c in costs.iter_mut() {
+        let mut rest = &mut c[..];
+        for (p, &(a, b)) in bounds.iter().enumerate() {
+            let (this, after) = rest.split_at_mut(edge_at(b) - edge_at(a));
+            slices[p].push(this);
+            rest = after;
+        }
+    }
+    let mut least_parts = Vec::with_capacity(parts);
+    let mut rest = &mut least[..];
+    for &(a, b) in &bounds {
+        let (this, after) = rest.split_at_mut(edge_at(b) - edge_at(a));
+        least_parts.push(this);
+        rest = after;
+    }
+    slices
+        .into_par_iter()
+        .zip(least_parts)
+        .zip(bounds)
+        .for_each(|((mut out, least), (a, b))| {
+            let mut c = vec![0.0; vectors];
+            let base = edge_at(a);
+            for v in a..b {
+                for (e, _, l) in lattice.out_edges(v as VertexId) {
+                    lattice.edge_cost_many(v as VertexId, l, &w_t, &u_t, &mut c);
+                    let i = e - base;
+                    for (out, &c) in out.iter_mut().zip(&c) {
+                        out[i] = c;
+                    }
+                    least[i] = c.iter().copied().fold(f64::INFINITY, f64::min);
+                }
+            }
+        });
+}
+
+/// Buckets of `f` in [`Planner::prove_at_least`]'s search, from `h(start)` to the cap.
+const PROOF_BUCKETS: usize = 256;
+
+/// What [`Planner::prove_at_least`] found.
+enum Proof {
+    /// Every path costs at least `bound`.
+    AtLeast { bound: f64, expanded: usize },
+    /// A path costs less than the cap.
+    Below { expanded: usize },
+}
+
 /// How [`Planner::search_core`] ended.
 enum Reached {
     Goal { cost: f64, expanded: usize },
@@ -170,6 +255,7 @@ pub struct Planner {
     generation: u32,
     open: OpenList,
     edge_costs: Vec<f64>,
+    buckets: Buckets,
 }
 
 impl Planner {
@@ -194,12 +280,18 @@ impl Planner {
             generation: 0,
             open: OpenList::new(n),
             edge_costs: Vec::new(),
+            buckets: Buckets::default(),
         }
     }
 
     /// Its open list, for another search between its own (the batch's backward Dijkstra).
     pub(crate) fn open_list(&mut self) -> &mut OpenList {
         &mut self.open
+    }
+
+    /// Its bucket queue, for the batch's backward Dijkstra.
+    pub(crate) fn buckets(&mut self) -> &mut Buckets {
+        &mut self.buckets
     }
 
     /// The lattice it plans on.
@@ -305,7 +397,9 @@ impl Planner {
     /// edge `e = (v, t)`, and `h[goal] = 0`; `∞` where the goal cannot be reached), as
     /// [`crate::BatchPlanner`]'s per-task lower bounds are. The search gives up once it proves
     /// that no path costs less than `cap` (`f64::INFINITY`: never): then the plan has no path
-    /// and its cost is that lower bound. No features are computed.
+    /// and its cost is that lower bound. With a cap, [`Planner::prove_at_least`] tries that
+    /// proof first, and only a task with a path below the cap is then searched by A* (its
+    /// expanded vertices count both). No features are computed.
     pub(crate) fn plan_priced(
         &mut self,
         costs: &[f64],
@@ -314,19 +408,110 @@ impl Planner {
         cap: f64,
     ) -> Result<BatchPlan, PlanError> {
         let (start, goal) = (task.start, task.goal);
+        let mut proof = 0;
+        if cap.is_finite() {
+            check_endpoints(&self.lattice, start, goal)?;
+            match self.prove_at_least(start, goal, h, costs, cap) {
+                Proof::AtLeast { bound, expanded } => {
+                    return Ok(BatchPlan {
+                        path: None,
+                        cost: bound,
+                        expanded,
+                    })
+                }
+                // a path below the cap: the exact search finds the cheapest
+                Proof::Below { expanded } => proof = expanded,
+            }
+        }
         let reached = self.search_core(start, goal, |v| h[v as usize], |e, _| costs[e], cap)?;
         Ok(match reached {
             Reached::Goal { cost, expanded } => BatchPlan {
                 path: Some(self.path_to(start, goal)),
                 cost,
-                expanded,
+                expanded: proof + expanded,
             },
             Reached::AtLeast { bound, expanded } => BatchPlan {
                 path: None,
                 cost: bound,
-                expanded,
+                expanded: proof + expanded,
             },
         })
+    }
+
+    /// Whether every path from `start` to `goal` costs at least `cap` (finite), over edge costs
+    /// `costs` with the consistent heuristic `h` (as [`Planner::plan_priced`]'s): the vertices
+    /// of `f = g + h < cap` are searched exhaustively, not in exact order of `f` but in
+    /// buckets of it ([`PROOF_BUCKETS`] from `h(start)` to `cap`, each emptied last in, first
+    /// out), and a vertex whose `g` falls after it was expanded is expanded again (label
+    /// correcting). No binary heap, so each step is cheaper than A*'s, and few are repeated:
+    /// only a vertex lowered from within its own bucket. Every `g` found is a path's cost, so
+    /// reaching the goal below the cap shows a path cheaper than it, and exhausting the
+    /// vertices below it proves none is.
+    fn prove_at_least(
+        &mut self,
+        start: VertexId,
+        goal: VertexId,
+        h: &[f64],
+        costs: &[f64],
+        cap: f64,
+    ) -> Proof {
+        let lat = Arc::clone(&self.lattice);
+        let gen = self.next_generation();
+        let f0 = h[start as usize];
+        if f0 >= cap {
+            return Proof::AtLeast {
+                bound: f0,
+                expanded: 0,
+            };
+        }
+        if start == goal {
+            return Proof::Below { expanded: 0 };
+        }
+        let per_cost = PROOF_BUCKETS as f64 / (cap - f0);
+        let bucket = |f: f64| (((f - f0) * per_cost) as usize).min(PROOF_BUCKETS - 1);
+        let buckets = self.buckets.proof_buckets(PROOF_BUCKETS);
+        self.nodes[start as usize] = Node {
+            g: 0.0,
+            parent: start,
+            stamp: gen,
+        };
+        buckets[0].push((start, 0.0));
+        let mut expanded = 0;
+        for k in 0..PROOF_BUCKETS {
+            while let Some((v, g)) = buckets[k].pop() {
+                // an entry left behind when its vertex was lowered again
+                if self.nodes[v as usize].g != g {
+                    continue;
+                }
+                expanded += 1;
+                let (first, targets) = lat.out_targets(v);
+                for (&t, &c) in targets.iter().zip(&costs[first..first + targets.len()]) {
+                    let ng = g + c;
+                    let ti = t as usize;
+                    let node = &mut self.nodes[ti];
+                    let fresh = node.stamp != gen;
+                    if fresh || ng < node.g {
+                        let f = ng + h[ti];
+                        if f >= cap {
+                            continue;
+                        }
+                        if t == goal {
+                            buckets.iter_mut().for_each(Vec::clear);
+                            return Proof::Below { expanded };
+                        }
+                        // (no path is walked back from a proof: no parent)
+                        node.g = ng;
+                        node.stamp = gen;
+                        // never before bucket k: h is consistent (up to rounding)
+                        buckets[bucket(f).max(k)].push((t, ng));
+                    }
+                }
+            }
+        }
+        Proof::AtLeast {
+            bound: cap,
+            expanded,
+        }
     }
 
     /// A* from `start` to `goal` with the heuristic `h` and edge costs from `cost`.

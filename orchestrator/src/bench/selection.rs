@@ -75,16 +75,15 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
     // the (sample, task) pairs keep the current path optimal (the only pairs a search that
     // stops once it proves the current path optimal could cut short).
     let lattice = &world.lattice;
-    let pricing: Vec<Duration> = (0..reps)
+    let (mut costs, mut least) = (vec![Vec::new(); weights.len()], Vec::new());
+    let pricing: Vec<Duration> = (0..reps + 1)
         .map(|_| {
             let t = Instant::now();
-            let mut costs = Vec::new();
-            for (w, u) in &weights {
-                planner::price_edges(lattice, w, u, &mut costs);
-            }
-            std::hint::black_box(costs);
+            planner::price_edges_many(lattice, &weights, &mut costs, &mut least);
+            std::hint::black_box((&costs, &least));
             t.elapsed()
         })
+        .skip(1) // the first fills fresh buffers; a batch keeps its own between requests
         .collect();
     let current = single.plan_many(&state.w, &state.u, &pool)?;
     let plans = batch.plan(&weights, &pool)?;
@@ -122,7 +121,10 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
         regret_expanded += p.expanded;
     }
     let pricing_row = Row::timing(
-        format!("selection: edge costs of {SAMPLES} vectors (part of the batched plans, 1 thread)"),
+        format!(
+            "selection: edge costs of {SAMPLES} vectors at once (part of the batched plans, {} threads)",
+            rayon::current_num_threads()
+        ),
         &pricing,
     );
     let agree_row = Row::quantity(
