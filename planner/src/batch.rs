@@ -316,7 +316,8 @@ impl BatchPlanner {
         // First, per task: the reference's cost under each vector, the shared heuristic, and
         // regrets each pair has at least, against two paths that cost each vector at least its
         // cheapest: the cheapest under the least costs, and the path of the task's pair of the
-        // largest upper bound `C(R) / h(start) − 1` on its regret, planned exactly.
+        // largest upper bound `C(R) / h(start) − 1` on its regret, planned exactly (searched
+        // below the reference's cost, which bounds the cheapest).
         let least_costs = &self.least;
         let bounds: Vec<TaskBound> = heuristics
             .par_iter_mut()
@@ -346,7 +347,7 @@ impl BatchPlanner {
                 let first = (0..upper.len())
                     .max_by(|&x, &y| upper[x].total_cmp(&upper[y]).then(y.cmp(&x)))
                     .unwrap_or(0);
-                let plan = planner.plan_priced(&costs[first], task, h, f64::INFINITY);
+                let plan = planner.plan_priced_below(&costs[first], task, h, reference[first]);
                 if let Ok(BatchPlan {
                     path: Some(path), ..
                 }) = &plan
@@ -1049,7 +1050,7 @@ mod regret_tests {
     }
 
     #[test]
-    fn a_capped_search_plans_the_cheapest_below_its_cap_and_proves_the_rest_at_least_it() {
+    fn capped_and_bucket_searches_plan_the_cheapest_below_their_cap_and_prove_the_rest() {
         let (lattice, tasks) = campus_tasks(12);
         let vs = super::tests::vectors(&lattice, 3, 5);
         let weights: Vec<(&[f64], &[f64])> = vs
@@ -1074,6 +1075,16 @@ mod regret_tests {
             );
             for costs in &batch.costs[..weights.len()] {
                 let exact = planner.plan_priced(costs, task, &h, f64::INFINITY).unwrap();
+                // below a known path's cost, the bucket search finds a cheapest path too
+                for known in [exact.cost, exact.cost * 1.3] {
+                    let found = planner.plan_priced_below(costs, task, &h, known).unwrap();
+                    assert!((found.cost - exact.cost).abs() <= 1e-12 * exact.cost);
+                    let path = found.path.expect("a path below the known cost");
+                    assert_eq!((path[0], path[path.len() - 1]), (task.start, task.goal));
+                    let edges = lattice.path_edges(&path).unwrap();
+                    let sum: f64 = edges.iter().map(|&e| costs[e]).sum();
+                    assert!((sum - exact.cost).abs() <= 1e-9 * exact.cost);
+                }
                 for factor in [0.6, 0.95, 1.0 - 1e-12, 1.0, 1.0 + 1e-12, 1.05, 2.0] {
                     let cap = exact.cost * factor;
                     let capped = planner.plan_priced(costs, task, &h, cap).unwrap();

@@ -7,7 +7,7 @@
 
 use crate::lattice::VertexId;
 
-/// The most buckets a queue uses; edge costs spread wider than this (the dearest edge over
+/// The most buckets a queue uses (before rounding up to a power of two); edge costs spread wider than this (the dearest edge over
 /// half the cheapest) are left to the binary heap.
 const BUCKETS_MAX: usize = 1 << 16;
 
@@ -15,8 +15,10 @@ const BUCKETS_MAX: usize = 1 << 16;
 /// queue (the cheapest edge costs more than 0 and the spread is at most [`BUCKETS_MAX`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct BucketWidth {
-    width: f64,
-    count: usize,
+    /// Buckets per unit of cost (the inverse of their width).
+    per_cost: f64,
+    /// The buckets in the circle, a power of two (`mask + 1`).
+    mask: usize,
 }
 
 impl BucketWidth {
@@ -27,17 +29,24 @@ impl BucketWidth {
             return None;
         }
         let span = (dearest / width).floor();
-        // the live costs span at most `dearest / width + 1` bucket indices
+        // the live costs span at most `dearest / width + 1` bucket indices (one more for the
+        // rounding of `per_cost`)
         (span + 3.0 <= BUCKETS_MAX as f64).then(|| Self {
-            width,
-            count: span as usize + 3,
+            per_cost: 1.0 / width,
+            mask: (span as usize + 3).next_power_of_two() - 1,
         })
     }
 
-    /// The bucket index of a cost (not wrapped).
+    /// The bucket index of a cost (not wrapped): nondecreasing in the cost, and at least 1 more
+    /// across an edge (which costs two widths or more).
     #[inline]
     fn index(&self, cost: f64) -> usize {
-        (cost / self.width) as usize
+        (cost * self.per_cost) as usize
+    }
+
+    /// The bucket count.
+    fn count(&self) -> usize {
+        self.mask + 1
     }
 }
 
@@ -70,14 +79,14 @@ impl Buckets {
         entering: impl Fn(usize) -> (&'a [VertexId], &'a [f64]),
     ) {
         h.fill(f64::INFINITY);
-        self.buckets.resize_with(width.count, Vec::new);
+        self.buckets.resize_with(width.count(), Vec::new);
         self.buckets.iter_mut().for_each(Vec::clear);
         h[goal as usize] = 0.0;
         self.buckets[0].push(goal);
         let mut pending = 1usize;
         let mut k = 0usize;
         while pending > 0 {
-            let slot = k % width.count;
+            let slot = k & width.mask;
             let mut bucket = std::mem::take(&mut self.buckets[slot]);
             pending -= bucket.len();
             for &v in &bucket {
@@ -91,7 +100,7 @@ impl Buckets {
                     let nd = d + c;
                     if nd < h[s as usize] {
                         h[s as usize] = nd;
-                        self.buckets[width.index(nd) % width.count].push(s);
+                        self.buckets[width.index(nd) & width.mask].push(s);
                         pending += 1;
                     }
                 }

@@ -220,15 +220,17 @@ pub fn price_edges_many(
         });
 }
 
-/// Buckets of `f` in [`Planner::prove_at_least`]'s search, from `h(start)` to the cap.
+/// Buckets of `f` in [`Planner::search_buckets`], from `h(start)` to the cap.
 const PROOF_BUCKETS: usize = 256;
 
-/// What [`Planner::prove_at_least`] found.
-enum Proof {
+/// What [`Planner::search_buckets`] found.
+enum Bucketed {
     /// Every path costs at least `bound`.
     AtLeast { bound: f64, expanded: usize },
-    /// A path costs less than the cap.
+    /// A path costs less than the cap (the search stopped at the first).
     Below { expanded: usize },
+    /// The cheapest path costs `cost` (its predecessors kept).
+    Goal { cost: f64, expanded: usize },
 }
 
 /// How [`Planner::search_core`] ended.
@@ -412,7 +414,7 @@ impl Planner {
         if cap.is_finite() {
             check_endpoints(&self.lattice, start, goal)?;
             match self.prove_at_least(start, goal, h, costs, cap) {
-                Proof::AtLeast { bound, expanded } => {
+                Bucketed::AtLeast { bound, expanded } => {
                     return Ok(BatchPlan {
                         path: None,
                         cost: bound,
@@ -420,7 +422,7 @@ impl Planner {
                     })
                 }
                 // a path below the cap: the exact search finds the cheapest
-                Proof::Below { expanded } => proof = expanded,
+                Bucketed::Below { expanded } | Bucketed::Goal { expanded, .. } => proof = expanded,
             }
         }
         let reached = self.search_core(start, goal, |v| h[v as usize], |e, _| costs[e], cap)?;
@@ -438,15 +440,42 @@ impl Planner {
         })
     }
 
+    /// [`Planner::plan_priced`] of a task with a path known to cost `known` (finite; say the
+    /// robot's current path): the cheapest path, by [`Planner::search_buckets`] below a cap a
+    /// hair above `known` instead of A* (between paths of equal cost the choice may differ).
+    pub(crate) fn plan_priced_below(
+        &mut self,
+        costs: &[f64],
+        task: &crate::tasks::Task,
+        h: &[f64],
+        known: f64,
+    ) -> Result<BatchPlan, PlanError> {
+        let (start, goal) = (task.start, task.goal);
+        check_endpoints(&self.lattice, start, goal)?;
+        // above `known` by more than any rounding of a sum along its path
+        let cap = known + 1e-9 * known.abs() + 1e-12;
+        if !cap.is_finite() || start == goal {
+            return self.plan_priced(costs, task, h, f64::INFINITY);
+        }
+        Ok(
+            match self.search_buckets(start, goal, h, costs, cap, false) {
+                Bucketed::Goal { cost, expanded } => BatchPlan {
+                    path: Some(self.path_to(start, goal)),
+                    cost,
+                    expanded,
+                },
+                // no path below the known one's cost: it was not a path of this task's
+                Bucketed::AtLeast { .. } | Bucketed::Below { .. } => {
+                    return self.plan_priced(costs, task, h, f64::INFINITY)
+                }
+            },
+        )
+    }
+
     /// Whether every path from `start` to `goal` costs at least `cap` (finite), over edge costs
     /// `costs` with the consistent heuristic `h` (as [`Planner::plan_priced`]'s): the vertices
-    /// of `f = g + h < cap` are searched exhaustively, not in exact order of `f` but in
-    /// buckets of it ([`PROOF_BUCKETS`] from `h(start)` to `cap`, each emptied last in, first
-    /// out), and a vertex whose `g` falls after it was expanded is expanded again (label
-    /// correcting). No binary heap, so each step is cheaper than A*'s, and few are repeated:
-    /// only a vertex lowered from within its own bucket. Every `g` found is a path's cost, so
-    /// reaching the goal below the cap shows a path cheaper than it, and exhausting the
-    /// vertices below it proves none is.
+    /// of `f = g + h < cap` are searched exhaustively ([`Planner::search_buckets`]), and the
+    /// first path found below the cap ends the search.
     fn prove_at_least(
         &mut self,
         start: VertexId,
@@ -454,18 +483,39 @@ impl Planner {
         h: &[f64],
         costs: &[f64],
         cap: f64,
-    ) -> Proof {
+    ) -> Bucketed {
+        if start == goal {
+            return Bucketed::Below { expanded: 0 };
+        }
+        self.search_buckets(start, goal, h, costs, cap, true)
+    }
+
+    /// The vertices of `f = g + h < cap` (`cap` finite) searched exhaustively, not in exact
+    /// order of `f` but in buckets of it ([`PROOF_BUCKETS`] from `h(start)` to `cap`, each
+    /// emptied last in, first out), a vertex whose `g` falls after it was expanded expanded
+    /// again (label correcting). No binary heap, so each step is cheaper than A*'s, and few
+    /// are repeated: only a vertex lowered from within its own bucket. Every `g` found is a
+    /// path's cost. With `first`, the first path to the goal below the cap ends the search
+    /// ([`Bucketed::Below`]); without, each path found lowers the cap to its cost, so the last
+    /// is the cheapest ([`Bucketed::Goal`], its predecessors kept). Exhausting the vertices
+    /// below the cap proves that no path costs less ([`Bucketed::AtLeast`]). `start ≠ goal`.
+    fn search_buckets(
+        &mut self,
+        start: VertexId,
+        goal: VertexId,
+        h: &[f64],
+        costs: &[f64],
+        mut cap: f64,
+        first: bool,
+    ) -> Bucketed {
         let lat = Arc::clone(&self.lattice);
         let gen = self.next_generation();
         let f0 = h[start as usize];
         if f0 >= cap {
-            return Proof::AtLeast {
+            return Bucketed::AtLeast {
                 bound: f0,
                 expanded: 0,
             };
-        }
-        if start == goal {
-            return Proof::Below { expanded: 0 };
         }
         let per_cost = PROOF_BUCKETS as f64 / (cap - f0);
         let bucket = |f: f64| (((f - f0) * per_cost) as usize).min(PROOF_BUCKETS - 1);
@@ -476,16 +526,17 @@ impl Planner {
             stamp: gen,
         };
         buckets[0].push((start, 0.0));
-        let mut expanded = 0;
+        let (mut expanded, mut found) = (0, false);
         for k in 0..PROOF_BUCKETS {
             while let Some((v, g)) = buckets[k].pop() {
-                // an entry left behind when its vertex was lowered again
-                if self.nodes[v as usize].g != g {
+                // an entry left behind when its vertex was lowered again, or by a lower cap
+                if self.nodes[v as usize].g != g || g + h[v as usize] >= cap {
                     continue;
                 }
                 expanded += 1;
-                let (first, targets) = lat.out_targets(v);
-                for (&t, &c) in targets.iter().zip(&costs[first..first + targets.len()]) {
+                let (first_edge, targets) = lat.out_targets(v);
+                let out = &costs[first_edge..first_edge + targets.len()];
+                for (&t, &c) in targets.iter().zip(out) {
                     let ng = g + c;
                     let ti = t as usize;
                     let node = &mut self.nodes[ti];
@@ -495,22 +546,35 @@ impl Planner {
                         if f >= cap {
                             continue;
                         }
+                        *node = Node {
+                            g: ng,
+                            parent: v,
+                            stamp: gen,
+                        };
                         if t == goal {
-                            buckets.iter_mut().for_each(Vec::clear);
-                            return Proof::Below { expanded };
+                            if first {
+                                buckets.iter_mut().for_each(Vec::clear);
+                                return Bucketed::Below { expanded };
+                            }
+                            (cap, found) = (ng, true);
+                            continue;
                         }
-                        // (no path is walked back from a proof: no parent)
-                        node.g = ng;
-                        node.stamp = gen;
                         // never before bucket k: h is consistent (up to rounding)
                         buckets[bucket(f).max(k)].push((t, ng));
                     }
                 }
             }
         }
-        Proof::AtLeast {
-            bound: cap,
-            expanded,
+        if found {
+            Bucketed::Goal {
+                cost: cap,
+                expanded,
+            }
+        } else {
+            Bucketed::AtLeast {
+                bound: cap,
+                expanded,
+            }
         }
     }
 
