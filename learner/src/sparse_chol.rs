@@ -32,6 +32,11 @@ pub(crate) struct SparseChol {
     fwd: Vec<usize>,
     /// `inv[old] = new` index.
     inv: Vec<usize>,
+    /// The supernode of each column (of a supernodal factor; empty else).
+    supernode_of: Vec<u32>,
+    /// Each supernode's parent in the supernodal elimination tree (`usize::MAX`: a root): the
+    /// supernode of the first row below its diagonal block.
+    supernode_parent: Vec<usize>,
     /// `L⁻¹ P (−e_j)` of every `j` asked for so far ([`SparseChol::forward_neg_unit`]).
     neg_units: Vec<OnceLock<Arc<SparseVec>>>,
     /// Entries kept in `neg_units`.
@@ -145,12 +150,31 @@ impl SparseChol {
             }
             None => ((0..n).collect(), (0..n).collect()),
         };
+        let (mut supernode_of, mut supernode_parent) = (Vec::new(), Vec::new());
+        if let SymbolicCholeskyRaw::Supernodal(sn) = symbolic.raw() {
+            let (begin, end) = (sn.supernode_begin(), sn.supernode_end());
+            supernode_of = vec![0u32; n];
+            for (s, (&a, &b)) in begin.iter().zip(end).enumerate() {
+                supernode_of[a..b].iter_mut().for_each(|x| *x = s as u32);
+            }
+            let (rptr, rows) = (sn.col_ptr_for_row_idx(), sn.row_idx());
+            supernode_parent = (0..begin.len())
+                .map(|s| {
+                    rows[rptr[s]..rptr[s + 1]]
+                        .iter()
+                        .min()
+                        .map_or(usize::MAX, |&r| supernode_of[r] as usize)
+                })
+                .collect();
+        }
         Ok(Self {
             symbolic,
             values,
             n,
             fwd,
             inv,
+            supernode_of,
+            supernode_parent,
             neg_units: (0..n).map(|_| OnceLock::new()).collect(),
             kept_entries: AtomicUsize::new(0),
         })
@@ -164,22 +188,31 @@ impl SparseChol {
         let SymbolicCholeskyRaw::Supernodal(sn) = self.symbolic.raw() else {
             return None;
         };
-        let mut first = usize::MAX;
+        // the supernodes z can be nonzero in: those of b's entries and their ancestors
+        let mut reach: Vec<usize> = Vec::new();
+        let mut reached = vec![false; self.supernode_parent.len()];
         for &(j, v) in b {
             let p = self.inv[j];
             work[p] += v;
-            first = first.min(p);
+            let mut s = self.supernode_of[p] as usize;
+            // up to the root, or to a supernode reached already (its ancestors are too)
+            while s != usize::MAX && !reached[s] {
+                reached[s] = true;
+                reach.push(s);
+                s = self.supernode_parent[s];
+            }
         }
-        if first == usize::MAX {
+        if reach.is_empty() {
             return Some(SparseVec::default());
         }
+        // children before parents
+        reach.sort_unstable();
         let begin = sn.supernode_begin();
         let end = sn.supernode_end();
         let rptr = sn.col_ptr_for_row_idx();
         let vptr = sn.col_ptr_for_val();
         let rows = sn.row_idx();
-        let s0 = begin.partition_point(|&b| b <= first).saturating_sub(1);
-        for s in s0..begin.len() {
+        for &s in &reach {
             let (start, stop) = (begin[s], end[s]);
             if work[start..stop].iter().all(|&v| v == 0.0) {
                 continue;
@@ -204,15 +237,13 @@ impl SparseChol {
             }
         }
         let mut out = SparseVec::default();
-        for (i, v) in work
-            .iter_mut()
-            .enumerate()
-            .skip(begin.get(s0).copied().unwrap_or(0))
-        {
-            if *v != 0.0 {
-                out.idx.push(i as u32);
-                out.val.push(*v);
-                *v = 0.0;
+        for &s in &reach {
+            for (i, v) in work.iter_mut().enumerate().take(end[s]).skip(begin[s]) {
+                if *v != 0.0 {
+                    out.idx.push(i as u32);
+                    out.val.push(*v);
+                    *v = 0.0;
+                }
             }
         }
         Some(out)
