@@ -223,8 +223,11 @@ impl OutDir {
         Path::new("trials").join(format!("{}.json", key.stem()))
     }
 
-    /// Append records to `iterations.csv` (with the header if the file is new) and flush.
+    /// Append records to `iterations.csv` (with the header if the file is new) and flush. One
+    /// append at a time (the trials of `--jobs N` run at once): so the header is written once,
+    /// by the first, and one trial's rows never land inside another's.
     pub fn append_records(&self, key: &TrialKey, records: &[IterationRecord]) -> Result<()> {
+        let mut counts = self.row_counts();
         let path = self.root.join("iterations.csv");
         let new = !path.exists();
         let mut f = OpenOptions::new()
@@ -244,7 +247,7 @@ impl OutDir {
         f.write_all(text.as_bytes())
             .and_then(|_| f.flush())
             .with_context(|| format!("writing {}", path.display()))?;
-        if let Some(n) = self.row_counts().get_mut(&row_prefix(key)) {
+        if let Some(n) = counts.get_mut(&row_prefix(key)) {
             *n += records.len();
         }
         Ok(())
@@ -482,6 +485,46 @@ mod tests {
         assert_eq!(at(951_782_400), "20000229-000000");
         assert_eq!(at(1_798_000_000), "20261223-042640");
         assert_eq!(at(4_102_444_799), "20991231-235959");
+    }
+
+    #[test]
+    fn trials_appending_at_once_write_the_header_once_and_first() {
+        // --jobs N: the first records of several trials arrive together at a new file (found
+        // in exp5 with --jobs 2: a second header line among the rows)
+        let dir = std::env::temp_dir().join(format!("lfc-results-race-{}", std::process::id()));
+        let threads = 8;
+        for round in 0..40 {
+            let _ = std::fs::remove_dir_all(&dir);
+            let out = OutDir::create_new(&dir, false).expect("create");
+            let start = std::sync::Barrier::new(threads);
+            std::thread::scope(|scope| {
+                for t in 0..threads {
+                    let (out, start) = (&out, &start);
+                    scope.spawn(move || {
+                        let key = TrialKey {
+                            experiment: "race".into(),
+                            arm: "a".into(),
+                            trial: t,
+                        };
+                        start.wait();
+                        out.append_records(&key, &[]).expect("append");
+                    });
+                }
+            });
+            let text = std::fs::read_to_string(dir.join("iterations.csv")).expect("read");
+            let headers: Vec<usize> = text
+                .lines()
+                .enumerate()
+                .filter(|(_, l)| *l == CSV_HEADER)
+                .map(|(i, _)| i)
+                .collect();
+            assert_eq!(
+                headers,
+                vec![0],
+                "round {round}: header lines at {headers:?}"
+            );
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
