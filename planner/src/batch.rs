@@ -417,7 +417,7 @@ impl BatchPlanner {
                 out[v][t] = Some(plan);
             }
             // a round that raised the largest regret is followed by a short one, so that the
-            // raise prunes soon; rounds that did not grow
+            // raise prunes soon; one that did not, by one twice as long
             round = if best > before {
                 REGRET_ROUND
             } else {

@@ -7,8 +7,8 @@
 
 use crate::lattice::VertexId;
 
-/// The most buckets a queue uses (before rounding up to a power of two); edge costs spread wider than this (the dearest edge over
-/// half the cheapest) are left to the binary heap.
+/// The most buckets a queue uses (before rounding up to a power of two); edge costs spread
+/// wider than this (the dearest edge over half the cheapest) are left to the binary heap.
 const BUCKETS_MAX: usize = 1 << 16;
 
 /// The buckets' width and count for edge costs in `[least, dearest]`, if they suit a bucket
@@ -60,7 +60,7 @@ pub(crate) struct Buckets {
 
 impl Buckets {
     /// `count` empty buckets of vertices with the cost each was queued at (for
-    /// [`crate::Planner`]'s proof search, which leaves them empty).
+    /// [`crate::Planner`]'s bucket search, which leaves them empty).
     pub(crate) fn proof_buckets(&mut self, count: usize) -> &mut [Vec<(VertexId, f64)>] {
         if self.queued.len() < count {
             self.queued.resize_with(count, Vec::new);
