@@ -39,7 +39,7 @@
 //! stationarity `‖Hd + Aᵀμ‖∞ ≤ 1e-9 · max(1, ‖Aᵀμ‖∞)`, computed from `d` by the grid stencil.
 
 use std::collections::HashMap;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
 use crate::dense::Chol;
@@ -78,6 +78,28 @@ struct WorkRow {
     /// factor)
     z: Arc<SparseVec>,
     au: Vec<f64>,
+    /// A correction row's `H_ww⁻¹ a_w` (original order; `None` for a bound), computed at the
+    /// first sample that needs it and shared by every sample of the trial
+    /// ([`WorkRow::solved`]).
+    solved: Option<Arc<OnceLock<Vec<f64>>>>,
+}
+
+impl WorkRow {
+    /// `H_ww⁻¹ a_w = Pᵀ L⁻ᵀ z` of a correction row, once per trial; `None` for a bound.
+    fn solved(&self, factor: &SparseChol) -> Result<Option<&[f64]>, LearnError> {
+        let Some(cell) = &self.solved else {
+            return Ok(None);
+        };
+        if cell.get().is_none() {
+            let mut dense = vec![0.0; factor.n()];
+            self.z.axpy_into(1.0, &mut dense);
+            // another sample may have set it first: the same values
+            let _ = cell.set(backward(factor, dense)?);
+        }
+        cell.get()
+            .map(|v| Some(v.as_slice()))
+            .ok_or_else(not_supernodal)
+    }
 }
 
 /// Everything that changes with the rows (the factor does not).
@@ -115,6 +137,19 @@ struct State {
 struct Centre {
     w: Vec<f64>,
     u: Vec<f64>,
+}
+
+/// `Pᵀ L⁻ᵀ v` ([`SparseChol::backward`]), or why not.
+fn backward(factor: &SparseChol, v: Vec<f64>) -> Result<Vec<f64>, LearnError> {
+    factor.backward(v).ok_or_else(not_supernodal)
+}
+
+/// The error of a factor that is not supernodal (the dual solver's factor always is).
+fn not_supernodal() -> LearnError {
+    LearnError::SolverFailed {
+        method: Method::Dual,
+        reason: "the Hessian factor is not supernodal".to_string(),
+    }
 }
 
 /// Snapshot to roll back a failed push.
@@ -271,7 +306,14 @@ impl State {
                 method: Method::Dual,
                 reason: "the Hessian factor is not supernodal".to_string(),
             })?;
-            self.work.push(WorkRow { kind, b, z, au });
+            let solved = matches!(kind, Kind::Row(_)).then(|| Arc::new(OnceLock::new()));
+            self.work.push(WorkRow {
+                kind,
+                b,
+                z,
+                au,
+                solved,
+            });
             let p = self.work.len() - 1;
             if !matches!(kind, Kind::Row(_)) {
                 self.bound_of.insert(kind, p);
@@ -284,7 +326,15 @@ impl State {
             let mut row = Vec::with_capacity(p + 1);
             for wj in &self.work {
                 let u: f64 = wp.au.iter().zip(&wj.au).map(|(a, b)| a * b).sum();
-                let z = first.map_or(0.0, |first| wj.z.dot_dense_from(scratch, first));
+                // a sample's bound `−e_c` against a correction row: `−(H_ww⁻¹ a_w)_c`, kept
+                // (the learner's own solve keeps the dot products it has always taken)
+                let z = match (kind, self.centre.is_some()) {
+                    (Kind::W(c), true) => match wj.solved(factor)? {
+                        Some(y) => -y[c],
+                        None => first.map_or(0.0, |first| wj.z.dot_dense_from(scratch, first)),
+                    },
+                    _ => first.map_or(0.0, |first| wj.z.dot_dense_from(scratch, first)),
+                };
                 row.push(z + u / 2.0);
             }
             for &i in &wp.z.idx {
@@ -494,7 +544,8 @@ impl State {
         }
     }
 
-    /// `d = −H⁻¹ Σ_{j∈A} μ_j a_j`: one dense backward solve.
+    /// `d = −H⁻¹ Σ_{j∈A} μ_j a_j`: one dense backward solve; in a sample's solve while only
+    /// correction rows hold, their kept `H_ww⁻¹ a_w` summed instead.
     fn primal(
         &self,
         factor: &SparseChol,
@@ -502,6 +553,21 @@ impl State {
     ) -> Result<(Vec<f64>, Vec<f64>), LearnError> {
         let mut v = vec![0.0; shape.cells()];
         let mut du = vec![0.0; shape.primitives];
+        let holding = || self.active.iter().chain(&self.saturated);
+        if self.centre.is_some() && holding().all(|&j| self.work[j].solved.is_some()) {
+            for &j in holding() {
+                let (mu, wr) = (self.mu[j], &self.work[j]);
+                if let Some(y) = wr.solved(factor)? {
+                    for (d, y) in v.iter_mut().zip(y) {
+                        *d -= mu * y;
+                    }
+                }
+                for (d, a) in du.iter_mut().zip(&wr.au) {
+                    *d -= mu * a / 2.0;
+                }
+            }
+            return Ok((v, du));
+        }
         for &j in self.active.iter().chain(&self.saturated) {
             let (mu, wr) = (self.mu[j], &self.work[j]);
             wr.z.axpy_into(-mu, &mut v);
