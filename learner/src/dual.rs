@@ -302,10 +302,7 @@ impl State {
                 Kind::W(j) => factor.forward_neg_unit(j, scratch),
                 _ => factor.forward_sparse(&env, scratch).map(Arc::new),
             }
-            .ok_or_else(|| LearnError::SolverFailed {
-                method: Method::Dual,
-                reason: "the Hessian factor is not supernodal".to_string(),
-            })?;
+            .ok_or_else(not_supernodal)?;
             let solved = matches!(kind, Kind::Row(_)).then(|| Arc::new(OnceLock::new()));
             self.work.push(WorkRow {
                 kind,
@@ -575,11 +572,7 @@ impl State {
                 *d -= mu * a / 2.0;
             }
         }
-        let dw = factor.backward(v).ok_or_else(|| LearnError::SolverFailed {
-            method: Method::Dual,
-            reason: "the Hessian factor is not supernodal".to_string(),
-        })?;
-        Ok((dw, du))
+        Ok((backward(factor, v)?, du))
     }
 
     /// Solves to optimality over all constraints: iterate, then add violated bounds, repeat.
@@ -837,12 +830,7 @@ impl DualActiveSet {
     /// `d₀_w = Pᵀ L⁻ᵀ ξ` for a vector `ξ` of independent standard normals: a draw of
     /// `N(0, H_ww⁻¹)` (`H_ww = Pᵀ L Lᵀ P`), one dense backward solve.
     pub(crate) fn gaussian_w(&self, xi: Vec<f64>) -> Result<Vec<f64>, LearnError> {
-        self.factor
-            .backward(xi)
-            .ok_or_else(|| LearnError::SolverFailed {
-                method: Method::Dual,
-                reason: "the Hessian factor is not supernodal".to_string(),
-            })
+        backward(&self.factor, xi)
     }
 
     /// The shape of the problem.
