@@ -56,6 +56,10 @@ const DEP_TOL: f64 = 1e-11;
 /// Bounds violated by less than this (in weight units) are snapped, not added as rows.
 const BOUND_TOL: f64 = 1e-11;
 
+/// The most entries of the correction rows' kept `H_ww⁻¹ a_w` ([`WorkRow::solved`]): 2²⁴
+/// (128 MiB); the rows beyond take the dot products and backward solves instead.
+const KEPT_SOLVED_ENTRIES_MAX: usize = 1 << 24;
+
 /// What a working row constrains.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 enum Kind {
@@ -78,14 +82,15 @@ struct WorkRow {
     /// factor)
     z: Arc<SparseVec>,
     au: Vec<f64>,
-    /// A correction row's `H_ww⁻¹ a_w` (original order; `None` for a bound), computed at the
-    /// first sample that needs it and shared by every sample of the trial
-    /// ([`WorkRow::solved`]).
+    /// A correction row's `H_ww⁻¹ a_w` (original order; `None` for a bound, or a row beyond
+    /// [`KEPT_SOLVED_ENTRIES_MAX`]), computed at the first sample that needs it and shared by
+    /// every sample of the trial ([`WorkRow::solved`]).
     solved: Option<Arc<OnceLock<Vec<f64>>>>,
 }
 
 impl WorkRow {
-    /// `H_ww⁻¹ a_w = Pᵀ L⁻ᵀ z` of a correction row, once per trial; `None` for a bound.
+    /// `H_ww⁻¹ a_w = Pᵀ L⁻ᵀ z` of a correction row, once per trial; `None` for a bound or a
+    /// row that keeps none.
     fn solved(&self, factor: &SparseChol) -> Result<Option<&[f64]>, LearnError> {
         let Some(cell) = &self.solved else {
             return Ok(None);
@@ -303,7 +308,12 @@ impl State {
                 _ => factor.forward_sparse(&env, scratch).map(Arc::new),
             }
             .ok_or_else(not_supernodal)?;
-            let solved = matches!(kind, Kind::Row(_)).then(|| Arc::new(OnceLock::new()));
+            // a dense vector per correction row, while they fit in KEPT_SOLVED_ENTRIES_MAX
+            let solved = match kind {
+                Kind::Row(k) => ((k + 1).saturating_mul(shape.cells()) <= KEPT_SOLVED_ENTRIES_MAX)
+                    .then(|| Arc::new(OnceLock::new())),
+                _ => None,
+            };
             self.work.push(WorkRow {
                 kind,
                 b,
