@@ -335,13 +335,12 @@ impl State {
                 let u: f64 = wp.au.iter().zip(&wj.au).map(|(a, b)| a * b).sum();
                 // a sample's bound `−e_c` against a correction row: `−(H_ww⁻¹ a_w)_c`, kept
                 // (the learner's own solve keeps the dot products it has always taken)
-                let z = match (kind, self.centre.is_some()) {
-                    (Kind::W(c), true) => match wj.solved(factor)? {
-                        Some(y) => -y[c],
-                        None => first.map_or(0.0, |first| wj.z.dot_dense_from(scratch, first)),
-                    },
-                    _ => first.map_or(0.0, |first| wj.z.dot_dense_from(scratch, first)),
+                let kept = match kind {
+                    Kind::W(c) if self.centre.is_some() => wj.solved(factor)?.map(|y| -y[c]),
+                    _ => None,
                 };
+                let z =
+                    kept.unwrap_or_else(|| first.map_or(0.0, |f| wj.z.dot_dense_from(scratch, f)));
                 row.push(z + u / 2.0);
             }
             for &i in &wp.z.idx {
@@ -561,26 +560,21 @@ impl State {
         let mut v = vec![0.0; shape.cells()];
         let mut du = vec![0.0; shape.primitives];
         let holding = || self.active.iter().chain(&self.saturated);
-        if self.centre.is_some() && holding().all(|&j| self.work[j].solved.is_some()) {
-            for &j in holding() {
-                let (mu, wr) = (self.mu[j], &self.work[j]);
-                if let Some(y) = wr.solved(factor)? {
-                    for (d, y) in v.iter_mut().zip(y) {
-                        *d -= mu * y;
-                    }
-                }
-                for (d, a) in du.iter_mut().zip(&wr.au) {
-                    *d -= mu * a / 2.0;
-                }
-            }
-            return Ok((v, du));
-        }
-        for &j in self.active.iter().chain(&self.saturated) {
+        // `v` is `d_w` itself from the kept vectors, else `−Σ μ_j z_j` for a backward solve
+        let kept = self.centre.is_some() && holding().all(|&j| self.work[j].solved.is_some());
+        for &j in holding() {
             let (mu, wr) = (self.mu[j], &self.work[j]);
-            wr.z.axpy_into(-mu, &mut v);
+            let y = if kept { wr.solved(factor)? } else { None };
+            match y {
+                Some(y) => v.iter_mut().zip(y).for_each(|(d, y)| *d -= mu * y),
+                None => wr.z.axpy_into(-mu, &mut v),
+            }
             for (d, a) in du.iter_mut().zip(&wr.au) {
                 *d -= mu * a / 2.0;
             }
+        }
+        if kept {
+            return Ok((v, du));
         }
         Ok((backward(factor, v)?, du))
     }
