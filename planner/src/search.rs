@@ -184,8 +184,9 @@ pub fn price_edges_many(
         })
         .collect();
     let edge_at = |v: usize| lattice.first_edge(v);
+    // per part: its slice of every vector's costs, then of `least`
     let mut slices: Vec<Vec<&mut [f64]>> = (0..parts).map(|_| Vec::new()).collect();
-    for c in costs.iter_mut() {
+    for c in costs.iter_mut().chain(std::iter::once(&mut *least)) {
         let mut rest = &mut c[..];
         for (p, &(a, b)) in bounds.iter().enumerate() {
             let (this, after) = rest.split_at_mut(edge_at(b) - edge_at(a));
@@ -193,18 +194,13 @@ pub fn price_edges_many(
             rest = after;
         }
     }
-    let mut least_parts = Vec::with_capacity(parts);
-    let mut rest = &mut least[..];
-    for &(a, b) in &bounds {
-        let (this, after) = rest.split_at_mut(edge_at(b) - edge_at(a));
-        least_parts.push(this);
-        rest = after;
-    }
     slices
         .into_par_iter()
-        .zip(least_parts)
         .zip(bounds)
-        .for_each(|((mut out, least), (a, b))| {
+        .for_each(|(mut out, (a, b))| {
+            let Some(least) = out.pop() else {
+                return;
+            };
             let mut c = vec![0.0; vectors];
             let base = edge_at(a);
             for v in a..b {
