@@ -29,8 +29,8 @@ pub enum Selection {
     Random,
     /// In turn: the next candidate in play after the one presented last.
     RoundRobin,
-    /// The candidate whose optimal paths under the learner's weight samples differ most (most
-    /// distinct paths).
+    /// The candidate whose current path the most of the learner's weight samples disagree with
+    /// (each has a path it prefers: one cheaper under the sample).
     Disagreement,
     /// The candidate whose current path has the largest relative regret under some sample.
     MaxRegret,

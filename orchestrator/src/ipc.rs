@@ -15,7 +15,8 @@ use planner::{PathFeatures, Task, VertexId};
 use crate::config::{TrialConfig, UserSpec};
 use crate::exit::{InputError, ProcessError};
 use crate::ports::{
-    BatchPath, LearnedWeights, LearnerPort, PlannedPath, PlannerPort, UserAnswer, UserPort,
+    BatchPath, BatchRule, LearnedWeights, LearnerPort, PlannedPath, PlannerPort, UserAnswer,
+    UserPort,
 };
 
 /// How long a child may take to come up.
@@ -262,21 +263,23 @@ impl PlannerPort for IpcPlanner {
         &mut self,
         weights: &[(&[f64], &[f64])],
         tasks: &[Task],
-        regret_of: Option<&[&[VertexId]]>,
+        rule: BatchRule,
+        references: &[&[VertexId]],
     ) -> Result<Vec<Vec<BatchPath>>> {
         use messages::plan_batch::*;
         let (cells, prims) = weights.first().map_or((0, 0), |(w, u)| (w.len(), u.len()));
         let pairs: Vec<(u32, u32)> = tasks.iter().map(|t| (t.start, t.goal)).collect();
         let (vectors, n) = (weights.len(), tasks.len());
-        let (layout, rule) = match regret_of {
-            None => (
-                request_layout(cells, prims, vectors, n),
-                BatchRule::EveryPair,
-            ),
-            Some(refs) => (
-                regret_request_layout(cells, prims, vectors, n, refs.iter().map(|p| p.len()).sum()),
-                BatchRule::MaxRegret,
-            ),
+        let layout = if rule.needs_references() {
+            reference_request_layout(
+                cells,
+                prims,
+                vectors,
+                n,
+                references.iter().map(|p| p.len()).sum(),
+            )
+        } else {
+            request_layout(cells, prims, vectors, n)
         };
         let r = call(
             &mut self.peer,
@@ -285,8 +288,8 @@ impl PlannerPort for IpcPlanner {
             &layout,
             |out| {
                 write_request(out, weights, &pairs);
-                if let Some(refs) = regret_of {
-                    write_references(out, refs);
+                if rule.needs_references() {
+                    write_references(out, references);
                 }
             },
             |resp| read_response(&resp.payload(), vectors, n).map_err(|e| e.to_string()),

@@ -7,7 +7,7 @@ use anyhow::Result;
 use learner::{Correction, Margin, QpShape, Sampler, WeightUpdate};
 use planner::{BatchPlanner, PathFeatures, Planner, Task, VertexId};
 
-use crate::ports::{BatchPath, LearnedWeights, LearnerPort, PlannedPath, PlannerPort};
+use crate::ports::{BatchPath, BatchRule, LearnedWeights, LearnerPort, PlannedPath, PlannerPort};
 
 /// The planner library as a port.
 pub struct LocalPlanner {
@@ -70,12 +70,14 @@ impl PlannerPort for LocalPlanner {
         &mut self,
         weights: &[(&[f64], &[f64])],
         tasks: &[Task],
-        regret_of: Option<&[&[VertexId]]>,
+        rule: BatchRule,
+        references: &[&[VertexId]],
     ) -> Result<Vec<Vec<BatchPath>>> {
         let t = Instant::now();
-        let plans = match regret_of {
-            None => self.batch.plan(weights, tasks)?,
-            Some(refs) => self.batch.plan_max_regret(weights, tasks, refs)?,
+        let plans = match rule {
+            BatchRule::EveryPair => self.batch.plan(weights, tasks)?,
+            BatchRule::MaxRegret => self.batch.plan_max_regret(weights, tasks, references)?,
+            BatchRule::Disagreement => self.batch.plan_disagreement(weights, tasks, references)?,
         };
         let out = plans
             .into_iter()

@@ -55,14 +55,18 @@ pub trait PlannerPort {
         u: &[f64],
     ) -> Result<std::result::Result<(PathFeatures, f64), String>>;
     /// Plan every task under each weight vector `(w_v, u_v)`: `paths[v][t]`, vertices and cost
-    /// (the active selection's candidates under the learner's samples). With `regret_of`, each
-    /// task's current path, only enough pairs to find the largest relative regret of those
-    /// paths (`max-regret`): the others come back pruned ([`BatchPath::is_pruned`]).
+    /// (the active selection's candidates under the learner's samples), as `rule` says. The
+    /// rules that need them ([`BatchRule::needs_references`]) take each task's current path in
+    /// `references` (else empty): [`BatchRule::MaxRegret`] plans only enough pairs to find the
+    /// largest relative regret of those paths, and [`BatchRule::Disagreement`] answers whether
+    /// each vector prefers another path; the pairs they leave without a path come back pruned
+    /// ([`BatchPath::is_pruned`]).
     fn plan_batch(
         &mut self,
         weights: &[(&[f64], &[f64])],
         tasks: &[Task],
-        regret_of: Option<&[&[VertexId]]>,
+        rule: BatchRule,
+        references: &[&[VertexId]],
     ) -> Result<Vec<Vec<BatchPath>>>;
     /// Milliseconds the planner spent computing since the last call of this (for the IPC share).
     fn take_compute_ms(&mut self) -> f64;
@@ -70,6 +74,9 @@ pub trait PlannerPort {
 
 /// A path of a batched plan: vertices and cost under the vector it was planned with.
 pub use lfc_shared::messages::plan_batch::BatchPath;
+
+/// Which pairs a batched plan answers, and how.
+pub use lfc_shared::messages::plan_batch::BatchRule;
 
 /// The learner: the weight update of eq. (11).
 pub trait LearnerPort {

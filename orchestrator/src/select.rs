@@ -8,9 +8,10 @@
 //! - `round-robin`: the next candidate in play after the one presented last;
 //! - `coverage`: the most cells of the current path that no earlier presented path or
 //!   correction touched;
-//! - `disagreement`: the most distinct optimal paths under the learner's weight samples
-//!   (`SAMPLE`, then one `PLAN_BATCH` of the candidates under every sample); 0 when every
-//!   sample agrees with the current path;
+//! - `disagreement`: the most of the learner's weight samples (`SAMPLE`) that prefer another
+//!   path to the current one, a path cheaper under the sample (`PLAN_BATCH`'s disagreement
+//!   rule: a search per pair that stops at the first such path, or once it proves the current
+//!   path optimal); 0 when every sample agrees with every current path;
 //! - `max-regret`: the largest relative regret `C(P, w_s, u_s) / C(P*_s, w_s, u_s) − 1` of the
 //!   current path `P` under some sample `s` (the planner plans only the pairs that could hold
 //!   the largest: `PLAN_BATCH`'s max-regret rule, branch and bound);
@@ -21,7 +22,6 @@
 //! every sample agreeing with every current path) falls back to `random` for that iteration,
 //! and the record says so.
 
-use std::collections::HashSet;
 use std::time::Instant;
 
 use anyhow::{bail, Result};
@@ -32,7 +32,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::Selection;
 use crate::exit::InputError;
-use crate::ports::PlannedPath;
+use crate::ports::{BatchRule, PlannedPath};
 use crate::trial::{Clock, Ports, TrialState};
 
 /// What the selection remembers between iterations (saved with the trial's state).
@@ -200,11 +200,18 @@ pub(crate) fn choose(
                 .map(|s| (&set.w[s * n..(s + 1) * n], &set.u[s * m..(s + 1) * m]))
                 .collect();
             let tasks: Vec<Task> = open.iter().map(|&i| candidates[i]).collect();
-            // max-regret needs only the pairs that could hold the largest regret
+            // max-regret needs only the pairs that could hold the largest regret, disagreement
+            // only whether each sample prefers another path to the current one
             let current: Vec<&[u32]> = open.iter().map(|&i| paths[i].vertices.as_slice()).collect();
-            let regret_of = (rule == Selection::MaxRegret).then_some(current.as_slice());
+            let batch_rule = if rule == Selection::Disagreement {
+                BatchRule::Disagreement
+            } else {
+                BatchRule::MaxRegret
+            };
             let t = Instant::now();
-            let plans = ports.planner.plan_batch(&weights, &tasks, regret_of)?;
+            let plans = ports
+                .planner
+                .plan_batch(&weights, &tasks, batch_rule, &current)?;
             clock.planner_ms += t.elapsed().as_secs_f64() * 1e3;
             let scores: Vec<f64> = open
                 .iter()
@@ -212,12 +219,8 @@ pub(crate) fn choose(
                 .map(|(c, &i)| {
                     let current = &paths[i];
                     if rule == Selection::Disagreement {
-                        let mut distinct: HashSet<&[u32]> = HashSet::new();
-                        distinct.insert(&current.vertices);
-                        for p in &plans {
-                            distinct.insert(&p[c].vertices);
-                        }
-                        (distinct.len() - 1) as f64
+                        // the samples with a path cheaper than the current one
+                        plans.iter().filter(|p| !p[c].is_pruned()).count() as f64
                     } else {
                         // a pair left unplanned has a regret below the largest: it is not the
                         // largest of a task that could be chosen
@@ -247,7 +250,7 @@ pub(crate) fn choose(
                     index: best(open, &scores, &mut rng),
                     by: rule,
                     note: if rule == Selection::Disagreement {
-                        format!("{top:.0} other paths")
+                        format!("{top:.0} samples prefer another path")
                     } else {
                         format!("regret {top:.4}")
                     },

@@ -65,6 +65,12 @@ pub const REGRET_MARGIN: f64 = 1e-9;
 /// The least margin of [`REGRET_MARGIN`], for regrets near 0 (absolute).
 pub const REGRET_FLOOR: f64 = 1e-10;
 
+/// How much cheaper than a task's reference path a path must be for
+/// [`BatchPlanner::plan_disagreement`] to count its vector as preferring it, relative: more
+/// than any rounding of a sum along a path, and the `max-regret` rule's ties (a regret of
+/// `1e-12`).
+pub const DISAGREEMENT_MARGIN: f64 = 1e-12;
+
 /// The regret below which a pair may be left unplanned when `best` is the largest found.
 fn prune_below(best: f64) -> f64 {
     (best - (REGRET_MARGIN * best).max(REGRET_FLOOR)).max(0.0)
@@ -147,13 +153,16 @@ impl InEdges {
 /// `h[v]`: the cheapest cost from `v` to `goal` over the edge costs `lower` (in the order of
 /// `into`'s entering edges): Dijkstra backwards from the goal, over `planner`'s bucket queue
 /// when the costs suit one (`width`), else over its open list; `∞` where the goal cannot be
-/// reached. Both give the same costs.
+/// reached. Both give the same costs. The bucket queue stops at `stop` (finite, above every
+/// cost a search of the task is capped at, or `∞`): each vertex it leaves gets `stop`, a
+/// bound every search prunes as it would the exact cost.
 fn cost_to_goal(
     into: &InEdges,
     lower: &[f64],
     width: Option<BucketWidth>,
     goal: VertexId,
     h: &mut [f64],
+    stop: f64,
     planner: &mut Planner,
 ) {
     let entering = |v: usize| {
@@ -161,7 +170,9 @@ fn cost_to_goal(
         (&into.sources[a..b], &lower[a..b])
     };
     if let Some(width) = width {
-        planner.buckets().cost_to_goal(width, goal, h, entering);
+        planner
+            .buckets()
+            .cost_to_goal(width, goal, h, stop, entering);
         return;
     }
     let open = planner.open_list();
@@ -182,6 +193,15 @@ fn cost_to_goal(
             }
         }
     }
+}
+
+/// Where a task's backward Dijkstra may stop ([`cost_to_goal`]) when its reference path costs
+/// `reference[v]` under each vector: a little above the dearest, so above every cap of its
+/// searches (no search of a task with a reference is capped above its reference's cost, and
+/// none but [`Planner::plan_priced_below`]'s, a hair above it, at it), and so above the cost
+/// of every path A* pops before the goal.
+fn above_every(reference: &[f64]) -> f64 {
+    reference.iter().copied().fold(0.0, f64::max) * (1.0 + 1e-6)
 }
 
 /// A planner of many weight vectors; it keeps one search buffer per thread between requests.
@@ -250,7 +270,7 @@ impl BatchPlanner {
                     .map(move |task| {
                         // a goal off the lattice is refused by each search, naming it
                         if (task.goal as usize) < n {
-                            cost_to_goal(into, lower, width, task.goal, h, planner);
+                            cost_to_goal(into, lower, width, task.goal, h, f64::INFINITY, planner);
                         }
                         costs
                             .iter()
@@ -280,30 +300,8 @@ impl BatchPlanner {
         references: &[&[VertexId]],
     ) -> Result<BatchPlans, PlanError> {
         self.check(weights)?;
-        if references.len() != tasks.len() {
-            return Err(PlanError::Reference(format!(
-                "{} reference paths for {} tasks: expected one per task",
-                references.len(),
-                tasks.len()
-            )));
-        }
+        let edges = self.references(tasks, references)?;
         let n = self.lattice.num_vertices();
-        // the edges of each reference, or why every search of its task is refused
-        let edges: Vec<Result<Vec<usize>, PlanError>> = tasks
-            .iter()
-            .zip(references)
-            .enumerate()
-            .map(
-                |(i, (task, path))| match check_endpoints(&self.lattice, task.start, task.goal) {
-                    Ok(()) => reference_edges(&self.lattice, task, path)
-                        .map(Ok)
-                        .map_err(|e| {
-                            PlanError::Reference(format!("reference path of task {i}: {e}"))
-                        }),
-                    Err(refused) => Ok(Err(refused)),
-                },
-            )
-            .collect::<Result<_, _>>()?;
         let into = match self.start(weights, tasks, tasks.len())? {
             Start::Answered(plans) => return Ok(plans),
             Start::Priced(into) => into,
@@ -334,14 +332,16 @@ impl BatchPlanner {
                     .map(|c| e.iter().map(|&e| c[e]).sum())
                     .collect();
                 h.resize(n, f64::INFINITY);
-                cost_to_goal(&into, lower, width, task.goal, h, &mut planner);
+                let stop = above_every(&reference);
+                cost_to_goal(&into, lower, width, task.goal, h, stop, &mut planner);
                 let from = h[task.start as usize];
                 let upper: Vec<f64> = reference
                     .iter()
                     .map(|&c| if from > 0.0 { c / from } else { f64::INFINITY })
                     .collect();
                 let mut least = vec![0.0; costs.len()];
-                if let Some(path) = descend(&self.lattice, least_costs, h, task) {
+                if let Some((path, _)) = descend(&self.lattice, least_costs, h, task, f64::INFINITY)
+                {
                     raise_regrets(&mut least, costs, &reference, &path);
                 }
                 let first = (0..upper.len())
@@ -435,6 +435,132 @@ impl BatchPlanner {
                     .collect()
             })
             .collect())
+    }
+
+    /// [`BatchPlanner::plan`] for the `disagreement` rule: whether each vector prefers another
+    /// path to task `t`'s reference path `R_t` (the robot's current path), one that costs less
+    /// than `C(R_t, w_v, u_v) / (1 +` [`DISAGREEMENT_MARGIN`]`)`. A pair that does comes back
+    /// with such a path (the first found, not necessarily the cheapest) and its cost; a pair
+    /// under whose vector `R_t` is optimal (up to the margin) without a path, its cost a lower
+    /// bound on the cheapest. Per task, vector after vector: the paths known to the task (its
+    /// cheapest under the least costs, walked down the heuristic, and each path found for an
+    /// earlier vector) are priced first, and only when none is below the cap is it searched, the
+    /// search stopping at the first path below the cap or once it proves there is none
+    /// ([`Planner::plan_priced_any_below`]). The answer depends on the request alone (not on
+    /// the threads). References are checked as [`BatchPlanner::plan_max_regret`]'s.
+    pub fn plan_disagreement(
+        &mut self,
+        weights: &[(&[f64], &[f64])],
+        tasks: &[Task],
+        references: &[&[VertexId]],
+    ) -> Result<BatchPlans, PlanError> {
+        self.check(weights)?;
+        let edges = self.references(tasks, references)?;
+        let n = self.lattice.num_vertices();
+        let into = match self.start(weights, tasks, tasks.len())? {
+            Start::Answered(plans) => return Ok(plans),
+            Start::Priced(into) => into,
+        };
+        let vectors = weights.len();
+        let (costs, lower, width) = (&self.costs[..vectors], &self.lower, self.width);
+        let (lattice, least_costs) = (&self.lattice, &self.least);
+        self.heuristics.resize_with(tasks.len(), Vec::new);
+        let pool = PlannerPool::new(lattice, &mut self.planners);
+        let by_task: Vec<Vec<Result<BatchPlan, PlanError>>> = self.heuristics[..tasks.len()]
+            .par_iter_mut()
+            .zip(tasks.par_iter().zip(edges.par_iter()))
+            .with_max_len(1)
+            .map(|(h, (task, e))| {
+                let e = match e {
+                    Ok(e) => e,
+                    Err(refused) => return vec![Err(refused.clone()); vectors],
+                };
+                let mut planner = pool.take();
+                let reference: Vec<f64> = costs
+                    .iter()
+                    .map(|c| e.iter().map(|&e| c[e]).sum())
+                    .collect();
+                h.resize(n, f64::INFINITY);
+                let stop = above_every(&reference);
+                cost_to_goal(&into, lower, width, task.goal, h, stop, &mut planner);
+                // the paths known to the task, as edges and vertices
+                let mut known: Vec<(Vec<usize>, Vec<VertexId>)> =
+                    descend(lattice, least_costs, h, task, f64::INFINITY)
+                        .into_iter()
+                        .collect();
+                costs
+                    .iter()
+                    .zip(&reference)
+                    .map(|(c, &reference)| {
+                        let cap = reference / (1.0 + DISAGREEMENT_MARGIN);
+                        let cheapest = known
+                            .iter()
+                            .map(|(edges, vertices)| {
+                                (edges.iter().map(|&e| c[e]).sum::<f64>(), vertices)
+                            })
+                            .min_by(|a, b| a.0.total_cmp(&b.0));
+                        if let Some((cost, vertices)) = cheapest.filter(|(cost, _)| *cost < cap) {
+                            return Ok(BatchPlan {
+                                path: Some(vertices.clone()),
+                                cost,
+                                expanded: 0,
+                            });
+                        }
+                        if let Some((edges, vertices)) = descend(lattice, c, h, task, cap) {
+                            let cost = edges.iter().map(|&e| c[e]).sum::<f64>();
+                            if cost < cap {
+                                known.push((edges, vertices.clone()));
+                                return Ok(BatchPlan {
+                                    path: Some(vertices),
+                                    cost,
+                                    expanded: 0,
+                                });
+                            }
+                        }
+                        let plan = planner.plan_priced_any_below(c, task, h, cap)?;
+                        if let Some(path) = &plan.path {
+                            if let Ok(found) = lattice.path_edges(path) {
+                                known.push((found, path.clone()));
+                            }
+                        }
+                        Ok(plan)
+                    })
+                    .collect()
+            })
+            .collect();
+        Ok(vector_major(by_task, vectors))
+    }
+
+    /// The edges of each task's reference path, or why every search of its task is refused (a
+    /// start or goal off the lattice or blocked); the whole batch is refused, naming the task,
+    /// when a reference is not a lattice path from its task's start to its goal.
+    fn references(
+        &self,
+        tasks: &[Task],
+        references: &[&[VertexId]],
+    ) -> Result<Vec<Result<Vec<usize>, PlanError>>, PlanError> {
+        if references.len() != tasks.len() {
+            return Err(PlanError::Reference(format!(
+                "{} reference paths for {} tasks: expected one per task",
+                references.len(),
+                tasks.len()
+            )));
+        }
+        tasks
+            .iter()
+            .zip(references)
+            .enumerate()
+            .map(
+                |(i, (task, path))| match check_endpoints(&self.lattice, task.start, task.goal) {
+                    Ok(()) => reference_edges(&self.lattice, task, path)
+                        .map(Ok)
+                        .map_err(|e| {
+                            PlanError::Reference(format!("reference path of task {i}: {e}"))
+                        }),
+                    Err(refused) => Ok(Err(refused)),
+                },
+            )
+            .collect()
     }
 
     /// What every batch does first: answer one without vectors or tasks, or one whose edge
@@ -657,16 +783,26 @@ impl TaskBound {
     }
 }
 
-/// The cheapest path of `task` under the edge costs `least` (by edge) as its edges, walked down
-/// `h`, their exact cost to the goal ([`cost_to_goal`]): from each vertex the edge of the least
-/// `least[e] + h[target]`. `None` when the goal cannot be reached.
-fn descend(lattice: &Lattice, least: &[f64], h: &[f64], task: &Task) -> Option<Vec<usize>> {
+/// A path of `task` walked down `h` (a consistent lower bound on the cost to the goal under
+/// the edge costs `costs`, by edge): from each vertex the edge of the least
+/// `costs[e] + h[target]`. Under the costs `h` is exact for ([`cost_to_goal`]'s), the cheapest
+/// path. Its edges and its vertices (start to goal); `None` when the goal cannot be reached,
+/// or once the walk proves that it would cost at least `cap`.
+fn descend(
+    lattice: &Lattice,
+    costs: &[f64],
+    h: &[f64],
+    task: &Task,
+    cap: f64,
+) -> Option<(Vec<usize>, Vec<VertexId>)> {
     let mut at = task.start;
-    let mut path = Vec::new();
+    let (mut edges, mut vertices, mut g) = (Vec::new(), vec![at], 0.0);
     while at != task.goal {
         // every step lowers h by an edge's cost (> 0 where the queue's buckets are used, ≥ 0
-        // else): more steps than vertices would be a cycle of free edges
-        if !h[at as usize].is_finite() || path.len() > lattice.num_vertices() {
+        // else) under the costs h is exact for: more steps than vertices would be a cycle of
+        // free edges
+        let f = g + h[at as usize];
+        if !f.is_finite() || f >= cap || edges.len() > lattice.num_vertices() {
             return None;
         }
         let (e, next) =
@@ -674,12 +810,14 @@ fn descend(lattice: &Lattice, least: &[f64], h: &[f64], task: &Task) -> Option<V
                 .out_edges(at)
                 .map(|(e, t, _)| (e, t))
                 .min_by(|&(a, x), &(b, y)| {
-                    (least[a] + h[x as usize]).total_cmp(&(least[b] + h[y as usize]))
+                    (costs[a] + h[x as usize]).total_cmp(&(costs[b] + h[y as usize]))
                 })?;
-        path.push(e);
+        g += costs[e];
+        edges.push(e);
+        vertices.push(next);
         at = next;
     }
-    Some(path)
+    Some((edges, vertices))
 }
 
 /// `regrets[v]` raised to the regret of the reference (cost `reference[v]`) against `path`
@@ -1001,6 +1139,91 @@ mod regret_tests {
     }
 
     #[test]
+    fn the_disagreement_rule_finds_a_cheaper_path_exactly_where_one_is() {
+        let (lattice, tasks) = campus_tasks(12);
+        let mut vectors = super::tests::vectors(&lattice, 16, 5);
+        // the robot's current paths: the cheapest under vector 0, and so under twice its weights
+        let (w0, u0) = vectors[0].clone();
+        let double = |x: &Vec<f64>| x.iter().map(|x| 2.0 * x).collect::<Vec<f64>>();
+        vectors.push((double(&w0), double(&u0)));
+        let current: Vec<Vec<VertexId>> = Planner::shared(Arc::clone(&lattice))
+            .plan_many(&w0, &u0, &tasks)
+            .unwrap()
+            .into_iter()
+            .map(|p| p.unwrap().vertices)
+            .collect();
+        let refs: Vec<&[VertexId]> = current.iter().map(|p| p.as_slice()).collect();
+        let weights: Vec<(&[f64], &[f64])> = vectors
+            .iter()
+            .map(|(w, u)| (w.as_slice(), u.as_slice()))
+            .collect();
+        let mut batch = BatchPlanner::new(Arc::clone(&lattice));
+        let all = batch.plan(&weights, &tasks).unwrap();
+        let answered = batch.plan_disagreement(&weights, &tasks, &refs).unwrap();
+        let (mut prefer, mut agree, mut expanded, mut expanded_all) = (0, 0, 0, 0);
+        for (v, (p, q)) in answered.iter().zip(&all).enumerate() {
+            let (w, u) = weights[v];
+            for (t, (p, q)) in p.iter().zip(q).enumerate() {
+                let (p, q) = (p.as_ref().unwrap(), q.as_ref().unwrap());
+                expanded += p.expanded;
+                expanded_all += q.expanded;
+                let reference = lattice.path_features(&current[t]).unwrap().cost(w, u);
+                let cap = reference / (1.0 + DISAGREEMENT_MARGIN);
+                match &p.path {
+                    Some(path) => {
+                        assert!(q.cost < cap, "vector {v}, task {t}: no cheaper path");
+                        assert_eq!(
+                            (path.first(), path.last()),
+                            (Some(&tasks[t].start), Some(&tasks[t].goal))
+                        );
+                        let cost = lattice.path_features(path).unwrap().cost(w, u);
+                        assert!((cost - p.cost).abs() <= 1e-9 * cost, "{v}, {t}");
+                        assert!(p.cost < cap, "vector {v}, task {t}: {} ≥ {cap}", p.cost);
+                        prefer += 1;
+                    }
+                    None => {
+                        assert!(q.cost >= cap, "vector {v}, task {t}: {} < {cap}", q.cost);
+                        assert!(p.cost <= q.cost * (1.0 + 1e-12), "{v}, {t}");
+                        agree += 1;
+                    }
+                }
+            }
+        }
+        // vector 0 and its double agree with every current path; not a test that cannot fail
+        assert!(agree >= 2 * tasks.len(), "{agree}");
+        assert!(prefer > weights.len() * tasks.len() / 2, "{prefer}");
+        // the point: a known path or the first found answers most pairs
+        assert!(
+            2 * expanded < expanded_all,
+            "{expanded} against {expanded_all}"
+        );
+        // the answer is the request's alone: again, and on one thread
+        assert_eq!(
+            batch.plan_disagreement(&weights, &tasks, &refs).unwrap(),
+            answered
+        );
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let mut alone = BatchPlanner::new(Arc::clone(&lattice));
+        let on_one = one.install(|| alone.plan_disagreement(&weights, &tasks, &refs).unwrap());
+        assert_eq!(on_one, answered);
+        // a reference that is not a path of its task is refused, naming the task
+        let mut bad = current.clone();
+        bad[2].swap(1, 2);
+        let bad_refs: Vec<&[VertexId]> = bad.iter().map(|p| p.as_slice()).collect();
+        let e = batch
+            .plan_disagreement(&weights, &tasks, &bad_refs)
+            .unwrap_err();
+        assert!(e.to_string().contains("task 2"), "{e}");
+        let e = batch
+            .plan_disagreement(&weights, &tasks, &bad_refs[..3])
+            .unwrap_err();
+        assert!(e.to_string().contains("expected one per task"), "{e}");
+    }
+
+    #[test]
     fn the_regret_rule_finds_the_largest_regret_of_every_pair_planned() {
         let (lattice, tasks) = campus_tasks(16);
         let current = uniform_paths(&lattice, &tasks);
@@ -1071,6 +1294,7 @@ mod regret_tests {
                 batch.width,
                 task.goal,
                 &mut h,
+                f64::INFINITY,
                 &mut planner,
             );
             for costs in &batch.costs[..weights.len()] {

@@ -70,12 +70,15 @@ impl Buckets {
 
     /// `h[v]`: the cheapest cost from `v` to `goal`, over the edges entering each vertex `x`
     /// (`entering(x)` gives each one's source and cost, every cost in `width`'s range);
-    /// `∞` where the goal cannot be reached.
+    /// `∞` where the goal cannot be reached. With a finite `stop`, the search ends once every
+    /// vertex cheaper than `stop` is settled, and each vertex left gets `stop` (its cost is at
+    /// least that): a heuristic as consistent as the exact one, and the same below `stop`.
     pub(crate) fn cost_to_goal<'a>(
         &mut self,
         width: BucketWidth,
         goal: VertexId,
         h: &mut [f64],
+        stop: f64,
         entering: impl Fn(usize) -> (&'a [VertexId], &'a [f64]),
     ) {
         h.fill(f64::INFINITY);
@@ -85,7 +88,9 @@ impl Buckets {
         self.buckets[0].push(goal);
         let mut pending = 1usize;
         let mut k = 0usize;
-        while pending > 0 {
+        // the first bucket whose costs are all `stop` or more
+        let last = stop * width.per_cost;
+        while pending > 0 && (k as f64) < last {
             let slot = k & width.mask;
             let mut bucket = std::mem::take(&mut self.buckets[slot]);
             pending -= bucket.len();
@@ -108,6 +113,11 @@ impl Buckets {
             bucket.clear();
             self.buckets[slot] = bucket;
             k += 1;
+        }
+        if pending > 0 {
+            for x in h.iter_mut().filter(|x| width.index(**x) >= k) {
+                *x = stop;
+            }
         }
     }
 }
@@ -166,13 +176,14 @@ mod tests {
                 continue;
             };
             let goal = rng.random_range(0..n) as VertexId;
-            let mut h = vec![0.0; n];
-            buckets.cost_to_goal(width, goal, &mut h, |v| {
+            let entering = |v: usize| {
                 (
                     &sources[offsets[v]..offsets[v + 1]],
                     &costs[offsets[v]..offsets[v + 1]],
                 )
-            });
+            };
+            let mut h = vec![0.0; n];
+            buckets.cost_to_goal(width, goal, &mut h, f64::INFINITY, entering);
             let expected = heap_costs(&offsets, &sources, &costs, goal);
             assert!(
                 h.iter()
@@ -180,6 +191,21 @@ mod tests {
                     .all(|(a, b)| a.to_bits() == b.to_bits()),
                 "round {round}: bucket costs differ from the heap's"
             );
+            // stopped halfway: the same costs below the stop, and at most the cost above it
+            let mut finite: Vec<f64> = expected.iter().copied().filter(|c| c.is_finite()).collect();
+            finite.sort_by(f64::total_cmp);
+            let stop = finite[finite.len() / 2];
+            buckets.cost_to_goal(width, goal, &mut h, stop, entering);
+            for (v, (&a, &b)) in h.iter().zip(&expected).enumerate() {
+                if b < stop {
+                    assert_eq!(a.to_bits(), b.to_bits(), "round {round}, vertex {v}");
+                } else {
+                    assert!(
+                        a == b || a == stop,
+                        "round {round}, vertex {v}: {a} for {b}"
+                    );
+                }
+            }
         }
     }
 

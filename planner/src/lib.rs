@@ -26,7 +26,8 @@ mod service;
 mod tasks;
 
 pub use batch::{
-    relative_regret, BatchPlan, BatchPlanner, BatchPlans, REGRET_FLOOR, REGRET_MARGIN,
+    relative_regret, BatchPlan, BatchPlanner, BatchPlans, DISAGREEMENT_MARGIN, REGRET_FLOOR,
+    REGRET_MARGIN,
 };
 pub use features::PathFeatures;
 pub use lattice::{merge_cells, Lattice, PathError, Pose, VertexId, HEADINGS, HEADING_STEP};

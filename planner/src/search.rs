@@ -468,6 +468,55 @@ impl Planner {
         )
     }
 
+    /// A path of `task` that costs less than `cap` under `costs`, or the proof that none does
+    /// (with the consistent heuristic `h`, as [`Planner::plan_priced`]'s): the first path the
+    /// proof search ([`Planner::search_buckets`]) meets below the cap, not necessarily the
+    /// cheapest, with its cost; else no path, and the cap as a lower bound on the cheapest.
+    pub(crate) fn plan_priced_any_below(
+        &mut self,
+        costs: &[f64],
+        task: &crate::tasks::Task,
+        h: &[f64],
+        cap: f64,
+    ) -> Result<BatchPlan, PlanError> {
+        let (start, goal) = (task.start, task.goal);
+        check_endpoints(&self.lattice, start, goal)?;
+        if !cap.is_finite() {
+            return self.plan_priced(costs, task, h, f64::INFINITY);
+        }
+        if start == goal {
+            // the empty path costs nothing
+            return Ok(if cap > 0.0 {
+                BatchPlan {
+                    path: Some(vec![start]),
+                    cost: 0.0,
+                    expanded: 0,
+                }
+            } else {
+                BatchPlan {
+                    path: None,
+                    cost: 0.0,
+                    expanded: 0,
+                }
+            });
+        }
+        Ok(
+            match self.search_buckets(start, goal, h, costs, cap, true) {
+                // (a first-path search ends `Below`; a cheapest path is a path below the cap too)
+                Bucketed::Below { expanded } | Bucketed::Goal { expanded, .. } => BatchPlan {
+                    path: Some(self.path_to(start, goal)),
+                    cost: self.nodes[goal as usize].g,
+                    expanded,
+                },
+                Bucketed::AtLeast { bound, expanded } => BatchPlan {
+                    path: None,
+                    cost: bound,
+                    expanded,
+                },
+            },
+        )
+    }
+
     /// Whether every path from `start` to `goal` costs at least `cap` (finite), over edge costs
     /// `costs` with the consistent heuristic `h` (as [`Planner::plan_priced`]'s): the vertices
     /// of `f = g + h < cap` are searched exhaustively ([`Planner::search_buckets`]), and the

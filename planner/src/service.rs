@@ -140,6 +140,10 @@ impl Handler for PlannerService {
                         let references = plan_batch::read_references(r, tasks.len())?;
                         self.batch.plan_max_regret(&weights, &tasks, &references)
                     }
+                    BatchRule::Disagreement => {
+                        let references = plan_batch::read_references(r, tasks.len())?;
+                        self.batch.plan_disagreement(&weights, &tasks, &references)
+                    }
                 }
                 .map_err(|e| ServiceError::invalid_value(e.to_string()))?;
                 let mut pruned = 0;

@@ -367,9 +367,11 @@ pub mod reset {
 /// `PLAN_BATCH`: `V` weight vectors and `T` tasks in; the cheapest path of every task under
 /// every vector out, vector-major (path `v × T + t` is task `t` under vector `v`). Only the
 /// vertices and costs travel: the features of a path the orchestrator needs it asks with
-/// `FEATURES` or reads from `PLAN`. Under [`BatchRule::MaxRegret`] the request also carries
-/// each task's reference path, and a pair whose regret is proven below the largest comes back
-/// without vertices ([`BatchPath::is_pruned`]).
+/// `FEATURES` or reads from `PLAN`. Under [`BatchRule::MaxRegret`] and
+/// [`BatchRule::Disagreement`] the request also carries each task's reference path; under the
+/// first, a pair whose regret is proven below the largest comes back without vertices
+/// ([`BatchPath::is_pruned`]), and under the second, a pair under whose vector the reference is
+/// optimal.
 pub mod plan_batch {
     use super::*;
 
@@ -379,10 +381,10 @@ pub mod plan_batch {
     pub const U: usize = 1;
     /// Request slot: tasks (u32 pairs `start, goal`).
     pub const TASKS: usize = 2;
-    /// Request slot ([`BatchRule::MaxRegret`] only): offsets of the reference paths into
-    /// [`REF_VERTICES`] (u32, tasks + 1).
+    /// Request slot (the rules with references, [`BatchRule::needs_references`]): offsets of
+    /// the reference paths into [`REF_VERTICES`] (u32, tasks + 1).
     pub const REF_OFFSETS: usize = 3;
-    /// Request slot ([`BatchRule::MaxRegret`] only): the reference paths' vertex ids (u32).
+    /// Request slot (the rules with references): the reference paths' vertex ids (u32).
     pub const REF_VERTICES: usize = 4;
 
     /// Which pairs a batch plans (request `scalars[0]`).
@@ -394,6 +396,12 @@ pub mod plan_batch {
         /// of each task's reference path `R_t` (1): a pair whose regret is proven more than a
         /// fraction `1e-9` below the largest one planned may be left unplanned.
         MaxRegret,
+        /// Whether each vector prefers another path to each task's reference path `R_t` (2):
+        /// a pair comes back with a path that costs less than `C(R_t, w_v, u_v) / (1 + 1e-12)`
+        /// (the first found, not necessarily the cheapest) when there is one, and without
+        /// vertices when `R_t` is optimal under the vector (up to that margin), its cost a
+        /// lower bound on the cheapest.
+        Disagreement,
     }
 
     impl BatchRule {
@@ -402,7 +410,13 @@ pub mod plan_batch {
             match self {
                 Self::EveryPair => 0.0,
                 Self::MaxRegret => 1.0,
+                Self::Disagreement => 2.0,
             }
+        }
+
+        /// Whether the request carries each task's reference path.
+        pub fn needs_references(self) -> bool {
+            !matches!(self, Self::EveryPair)
         }
 
         /// The rule of `scalars[0]`, or what was expected.
@@ -411,9 +425,11 @@ pub mod plan_batch {
                 Ok(Self::EveryPair)
             } else if x == 1.0 {
                 Ok(Self::MaxRegret)
+            } else if x == 2.0 {
+                Ok(Self::Disagreement)
             } else {
                 Err(format!(
-                    "batch rule (scalars[0]) {x}: expected 0 (every pair) or 1 (max regret)"
+                    "batch rule (scalars[0]) {x}: expected 0 (every pair), 1 (max regret) or 2 (disagreement)"
                 ))
             }
         }
@@ -430,14 +446,15 @@ pub mod plan_batch {
     #[derive(Debug, Clone, PartialEq)]
     pub struct BatchPath {
         /// Vertex ids from start to goal; none for a pair left unplanned
-        /// ([`BatchRule::MaxRegret`]).
+        /// ([`BatchRule::MaxRegret`]) or whose reference is optimal
+        /// ([`BatchRule::Disagreement`]).
         pub vertices: Vec<u32>,
-        /// `C(P, w_v, u_v)`; for a pair left unplanned, a lower bound on the cheapest cost.
+        /// `C(P, w_v, u_v)`; for a pair without vertices, a lower bound on the cheapest cost.
         pub cost: f64,
     }
 
     impl BatchPath {
-        /// Whether the pair was left unplanned (a path has at least one vertex).
+        /// Whether the pair came back without a path (a path has at least one vertex).
         pub fn is_pruned(&self) -> bool {
             self.vertices.is_empty()
         }
@@ -451,9 +468,9 @@ pub mod plan_batch {
             .u32(TASKS, 2 * tasks)
     }
 
-    /// Layout of a [`BatchRule::MaxRegret`] request: [`request_layout`] and the reference
-    /// paths, one per task, `vertices` vertex ids in all.
-    pub fn regret_request_layout(
+    /// Layout of a request of a rule with references ([`BatchRule::needs_references`]):
+    /// [`request_layout`] and the reference paths, one per task, `vertices` vertex ids in all.
+    pub fn reference_request_layout(
         cells: usize,
         prims: usize,
         vectors: usize,
@@ -465,7 +482,7 @@ pub mod plan_batch {
             .u32(REF_VERTICES, vertices)
     }
 
-    /// Write the reference paths of a request laid out by [`regret_request_layout`].
+    /// Write the reference paths of a request laid out by [`reference_request_layout`].
     pub fn write_references(out: &mut PayloadWriter<'_>, references: &[&[u32]]) {
         write_offsets(out.u32_mut(REF_OFFSETS), references.iter().map(|p| p.len()));
         let mut at = 0;

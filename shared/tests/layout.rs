@@ -272,7 +272,7 @@ fn plan_batch_request_and_response_travel_vector_major() {
     assert!(e.to_string().contains("slot 0"), "{e}");
     // The max-regret rule: the same, then the reference paths after the tasks.
     let references: [&[u32]; 3] = [&[7, 8, 9], &[11, 13], &[2, 3, 5, 4]];
-    let layout = regret_request_layout(3, 2, 2, 3, 9);
+    let layout = reference_request_layout(3, 2, 2, 3, 9);
     assert_eq!((layout.len(REF_OFFSETS), layout.len(REF_VERTICES)), (4, 9));
     let words = written(&layout, |out| {
         write_request(out, &weights, &tasks);
@@ -288,9 +288,17 @@ fn plan_batch_request_and_response_travel_vector_major() {
         Ok(BatchRule::MaxRegret)
     );
     assert_eq!(BatchRule::from_scalar(0.0), Ok(BatchRule::EveryPair));
-    assert!(BatchRule::from_scalar(2.0)
-        .unwrap_err()
-        .contains("scalars[0]"));
+    assert_eq!(BatchRule::from_scalar(2.0), Ok(BatchRule::Disagreement));
+    assert_eq!(BatchRule::Disagreement.scalar(), 2.0);
+    assert!(!BatchRule::EveryPair.needs_references());
+    assert!(BatchRule::MaxRegret.needs_references() && BatchRule::Disagreement.needs_references());
+    for bad in [3.0, 0.5, -1.0, f64::NAN] {
+        let e = BatchRule::from_scalar(bad).unwrap_err();
+        assert!(
+            e.contains("scalars[0]") && e.contains("2 (disagreement)"),
+            "{e}"
+        );
+    }
 
     let paths: Vec<BatchPath> = (0..6)
         .map(|i| BatchPath {

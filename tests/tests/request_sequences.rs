@@ -406,7 +406,7 @@ fn planner_answers_valid_requests_alike_whatever_came_before() {
             (messages::plan::TASKS, Data::U32(tasks)),
         ],
     };
-    let valid = vec![
+    let mut valid = vec![
         plan(vec![1.0; n], vec![1.0; m], vec![START, GOAL]),
         plan(
             ramp(n),
@@ -488,21 +488,31 @@ fn planner_answers_valid_requests_alike_whatever_came_before() {
             false,
         )
     };
-    check_sequences(&start, &valid, &[], &[], cases());
-    // The max-regret rule refuses a rule it does not know and a reference that is no path of
-    // its task, naming them.
+    // the disagreement rule, against the same paths
     let regret = valid.last().expect("the max-regret request").clone();
+    let mut disagreement = regret.clone();
+    disagreement.scalars[0] = 2.0;
+    valid.push(disagreement.clone());
+    check_sequences(&start, &valid, &[], &[], cases());
+    // The rules with references refuse a rule they do not know and a reference that is no
+    // path of its task, naming them.
     let mut bad_rule = regret.clone();
-    bad_rule.scalars[0] = 2.0;
-    let mut bad_reference = regret;
-    for (slot, data) in &mut bad_reference.sections {
-        if let (messages::plan_batch::REF_VERTICES, Data::U32(v)) = (*slot, data) {
-            let last = v.len() - 1;
-            v.swap(last - 1, last - 2);
+    bad_rule.scalars[0] = 3.0;
+    let no_path = |mut request: Request| {
+        for (slot, data) in &mut request.sections {
+            if let (messages::plan_batch::REF_VERTICES, Data::U32(v)) = (*slot, data) {
+                let last = v.len() - 1;
+                v.swap(last - 1, last - 2);
+            }
         }
-    }
+        request
+    };
     let mut served = start();
-    for (request, needle) in [(bad_rule, "scalars[0]"), (bad_reference, "task 1")] {
+    for (request, needle) in [
+        (bad_rule, "scalars[0]"),
+        (no_path(regret), "task 1"),
+        (no_path(disagreement), "task 1"),
+    ] {
         match served.send(&request) {
             Answer::Err { code, message } => {
                 assert_eq!(code, lfc_shared::ErrorCode::INVALID_VALUE, "{message}");

@@ -128,6 +128,15 @@ fn a_pool_keeps_the_training_and_test_tasks_and_the_sampling_rules_run_over_ipc(
             assert!(spread > 0.0 && spread <= prior + 1e-9, "{r:?}");
             // the rule chose, or fell back to random and said why
             match r.selected_by {
+                Some(Selection::Disagreement) if rule == Selection::Disagreement => {
+                    // how many of the 6 samples prefer another path to the chosen task's
+                    let n: usize = r
+                        .select_note
+                        .strip_suffix(" samples prefer another path")
+                        .and_then(|n| n.parse().ok())
+                        .unwrap_or_else(|| panic!("{r:?}"));
+                    assert!((1..=6).contains(&n), "{r:?}");
+                }
                 Some(s) if s == rule => {}
                 Some(Selection::Random) => assert!(r.select_note.starts_with("fallback"), "{r:?}"),
                 other => panic!("selected by {other:?}"),

@@ -506,7 +506,7 @@ fn internal_message_slots_match_the_messages_module() {
         (("SAMPLE", "response", "U"), (sample::U, F64)),
     ]);
     let plan_request = plan::request_layout(5, 7, 3);
-    let batch_request = plan_batch::regret_request_layout(5, 7, 2, 3, 9);
+    let batch_request = plan_batch::reference_request_layout(5, 7, 2, 3, 9);
     let sample_request = sample::request_layout();
     let rows = table("internal-slots");
     let mut seen = BTreeSet::new();

@@ -7,6 +7,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::{random_weights, Row};
+use crate::ports::BatchRule;
 use crate::stats::median_iqr;
 
 /// Weight vectors of the batched-plan row (the active selection's default sample count).
@@ -57,12 +58,19 @@ pub fn ipc_rows(quick: bool) -> Result<Vec<Row>> {
         .iter()
         .map(|(w, u)| (w.as_slice(), u.as_slice()))
         .collect();
-    children.planner.plan_batch(&weights, &tasks, None)?;
+    children
+        .planner
+        .plan_batch(&weights, &tasks, BatchRule::EveryPair, &[])?;
     let batch_reps = if quick { 3 } else { 10 };
     let (mut batched, mut singly) = (Vec::new(), Vec::new());
     for _ in 0..batch_reps {
         let t = Instant::now();
-        let b = std::hint::black_box(children.planner.plan_batch(&weights, &tasks, None)?);
+        let b = std::hint::black_box(children.planner.plan_batch(
+            &weights,
+            &tasks,
+            BatchRule::EveryPair,
+            &[],
+        )?);
         batched.push(t.elapsed());
         let t = Instant::now();
         for (v, (w, u)) in weights.iter().enumerate() {

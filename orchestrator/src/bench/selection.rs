@@ -120,6 +120,24 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
         left += usize::from(p.path.is_none());
         regret_expanded += p.expanded;
     }
+    // disagreement's batch: whether each sample prefers another path to the current one
+    let disagreement: Vec<Duration> = (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            batch.plan_disagreement(&weights, &pool, &references)?;
+            Ok(t.elapsed())
+        })
+        .collect::<Result<_>>()?;
+    let (mut searched, mut disagreement_expanded) = (0usize, 0usize);
+    for p in batch
+        .plan_disagreement(&weights, &pool, &references)?
+        .iter()
+        .flatten()
+    {
+        let p = p.as_ref().map_err(|e| anyhow::anyhow!("{e}"))?;
+        searched += usize::from(p.expanded > 0);
+        disagreement_expanded += p.expanded;
+    }
     let pricing_row = Row::timing(
         format!(
             "selection: edge costs of {SAMPLES} vectors at once (part of the batched plans, {} threads)",
@@ -177,9 +195,27 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
         regret_expanded as f64 / pairs as f64,
         "",
     );
+    let disagreement_row = Row::timing(
+        format!(
+            "selection: disagreement's batch, {POOL} pool tasks under {SAMPLES} samples, first cheaper paths ({} threads)",
+            rayon::current_num_threads()
+        ),
+        &disagreement,
+    )
+    .against("every pair", batch_row.value);
+    let searched_row = Row::quantity(
+        "selection: disagreement's pairs searched (no known path cheaper than the current one)",
+        100.0 * searched as f64 / pairs as f64,
+        "%",
+    );
+    let disagreement_expanded_row = Row::quantity(
+        "selection: disagreement's vertices expanded per pair",
+        disagreement_expanded as f64 / pairs as f64,
+        "",
+    );
     let overhead = Row::quantity(
-        "selection: overhead per iteration, disagreement (samples + every pair planned)",
-        sample_row.value + batch_row.value,
+        "selection: overhead per iteration, disagreement (samples + its batch)",
+        sample_row.value + disagreement_row.value,
         "ms",
     )
     .against("target", TARGET_MS);
@@ -199,6 +235,9 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
         regret_row,
         left_row,
         regret_expanded_row,
+        disagreement_row,
+        searched_row,
+        disagreement_expanded_row,
         overhead,
         regret_overhead,
     ])
