@@ -2,12 +2,12 @@
 //! active selection's candidates under the learner's samples, `PLAN_BATCH`).
 //!
 //! Each vector's edge costs are computed once, every vector side by side
-//! ([`price_edges_many`]). Every search of a task then shares one heuristic: the exact cost to
-//! the task's goal under the least cost of each edge over the vectors (one backward Dijkstra per
-//! task, over a bucket queue when the costs suit one). No vector's edge costs less than that
-//! least cost, so the bound is admissible and consistent for every vector's search, and tighter
-//! than the distance (on campus, under the learner's samples, a search expands half as many
-//! vertices). Tasks are spread over rayon's threads; each takes a planner from the batch's pool
+//! ([`crate::price_edges_many`]). Every search of a task then shares one heuristic: the exact
+//! cost to the task's goal under the least cost of each edge over the vectors (one backward
+//! Dijkstra per task, over a bucket queue when the costs suit one). No vector's edge costs less
+//! than that least cost, so the bound is admissible and consistent for every vector's search,
+//! and tighter than the distance (on campus, under the learner's samples, a search expands half
+//! as many vertices). Tasks are spread over rayon's threads; each takes a planner from the batch's pool
 //! for the task it works on. When the costs of every vector would not fit in
 //! [`STORED_COSTS_MAX`] entries (a large map), the vectors are planned one at a time with the
 //! distance heuristic ([`Planner::plan_many`]) instead.
@@ -19,16 +19,26 @@
 //! path under the least costs (walked down the heuristic) and the path of the task's pair of
 //! the largest upper bound on its regret, planned first. Then every other pair's search, in
 //! order of those, gives up as soon as it proves its regret below the largest found so far
-//! (a proof search over buckets of `f`, [`Planner::plan_priced`]).
+//! (a proof search over buckets of `f`, [`Planner::plan_priced`]). After the first round of
+//! those, the pairs left of each task are proven at once, one lane per vector
+//! ([`Planner::prove_lanes`]): the proofs of a task's vectors cover much the same vertices.
+//!
+//! [`BatchPlanner::plan_disagreement`] answers the `disagreement` rule's question: whether each
+//! vector has a path cheaper than the task's reference path. A walk down the heuristic under
+//! the vector's own costs, or a path already known to the task, answers most pairs; the others
+//! are searched until the first such path, or the proof that there is none.
 
 use std::sync::Arc;
 
 use rayon::prelude::*;
 
 use crate::buckets::BucketWidth;
+use crate::lanes::LaneProof;
 use crate::lattice::{Lattice, VertexId};
 use crate::open_list::Key;
-use crate::search::{check_endpoints, check_weights, price_edges_many, Plan, PlanError, Planner};
+use crate::search::{
+    check_endpoints, check_weights, price_edges_side_by_side, Plan, PlanError, Planner,
+};
 use crate::tasks::Task;
 
 /// One task under one weight vector, as a batch answers it.
@@ -216,6 +226,9 @@ pub struct BatchPlanner {
     /// request): each vector's edge costs, their least over the vectors by edge and in the
     /// order of the entering edges, and one heuristic per task.
     costs: Vec<Vec<f64>>,
+    /// The same costs interleaved by vector (`side_by_side[e · vectors + v]`), for the proofs
+    /// of many vectors at once (`max-regret`).
+    side_by_side: Vec<f64>,
     least: Vec<f64>,
     lower: Vec<f64>,
     /// The bucket queue's width for `lower`'s costs, if they suit one.
@@ -232,6 +245,7 @@ impl BatchPlanner {
             into: None,
             stored_costs_max: STORED_COSTS_MAX,
             costs: Vec::new(),
+            side_by_side: Vec::new(),
             least: Vec::new(),
             lower: Vec::new(),
             width: None,
@@ -250,7 +264,7 @@ impl BatchPlanner {
     ) -> Result<BatchPlans, PlanError> {
         self.check(weights)?;
         let threads = self.threads(tasks.len());
-        let into = match self.start(weights, tasks, threads)? {
+        let into = match self.start(weights, tasks, threads, false)? {
             Start::Answered(plans) => return Ok(plans),
             Start::Priced(into) => into,
         };
@@ -290,9 +304,10 @@ impl BatchPlanner {
     /// [`REGRET_FLOOR`]) below the largest regret known. So the pairs of the largest regret,
     /// and every pair within the margin of it, are always planned, and the largest regret of
     /// each task's planned pairs is its true largest whenever that could be the batch's. Which
-    /// pairs are planned depends on the request alone (not on the threads). A reference that
-    /// is not a lattice path from its task's start to its goal fails the whole batch, naming
-    /// the task.
+    /// pairs are planned depends on the request alone (not on the threads). A pair left
+    /// unplanned by a task's proof of many pairs at once counts no expansions: the proof's are
+    /// counted on the task's first pair in it. A reference that is not a lattice path from its
+    /// task's start to its goal fails the whole batch, naming the task.
     pub fn plan_max_regret(
         &mut self,
         weights: &[(&[f64], &[f64])],
@@ -302,7 +317,7 @@ impl BatchPlanner {
         self.check(weights)?;
         let edges = self.references(tasks, references)?;
         let n = self.lattice.num_vertices();
-        let into = match self.start(weights, tasks, tasks.len())? {
+        let into = match self.start(weights, tasks, tasks.len(), true)? {
             Start::Answered(plans) => return Ok(plans),
             Start::Priced(into) => into,
         };
@@ -396,7 +411,30 @@ impl BatchPlanner {
         });
         let mut best = largest;
         let (mut done, mut round) = (0, REGRET_ROUND);
+        let (mut lane_expanded, mut lanes_done) = (Vec::new(), false);
         while done < pairs.len() {
+            if done > 0 && !lanes_done {
+                // after the first round, the pairs left of each task in one proof
+                lanes_done = true;
+                lane_expanded = prove_lanes(
+                    &pool,
+                    &self.side_by_side,
+                    tasks,
+                    heuristics,
+                    &bounds,
+                    &pairs[done..],
+                    prune_below(best),
+                    &mut out,
+                );
+                let left: Vec<(usize, usize)> = pairs[done..]
+                    .iter()
+                    .copied()
+                    .filter(|&(v, t)| out[v][t].is_none())
+                    .collect();
+                pairs.truncate(done);
+                pairs.extend(left);
+                continue;
+            }
             let part = &pairs[done..(done + round).min(pairs.len())];
             done += part.len();
             let below = prune_below(best);
@@ -424,6 +462,13 @@ impl BatchPlanner {
                 (2 * round).min(REGRET_ROUND_MAX)
             };
         }
+        for (t, counted) in lane_expanded.into_iter().enumerate() {
+            if let Some((v, expanded)) = counted {
+                if let Some(Ok(p)) = &mut out[v][t] {
+                    p.expanded += expanded;
+                }
+            }
+        }
         Ok(out
             .into_iter()
             .map(|per_task| {
@@ -442,12 +487,14 @@ impl BatchPlanner {
     /// than `C(R_t, w_v, u_v) / (1 +` [`DISAGREEMENT_MARGIN`]`)`. A pair that does comes back
     /// with such a path (the first found, not necessarily the cheapest) and its cost; a pair
     /// under whose vector `R_t` is optimal (up to the margin) without a path, its cost a lower
-    /// bound on the cheapest. Per task, vector after vector: the paths known to the task (its
-    /// cheapest under the least costs, walked down the heuristic, and each path found for an
-    /// earlier vector) are priced first, and only when none is below the cap is it searched, the
-    /// search stopping at the first path below the cap or once it proves there is none
-    /// ([`Planner::plan_priced_any_below`]). The answer depends on the request alone (not on
-    /// the threads). References are checked as [`BatchPlanner::plan_max_regret`]'s.
+    /// bound on the cheapest. Per task: first each vector's walk down the heuristic under its
+    /// own costs ([`descend`], capped); then, vector after vector, for a pair whose walk did
+    /// not get below its cap, the paths known to the task (the walks, its cheapest under the
+    /// least costs, and each path found for an earlier vector) are priced, and only when none
+    /// is below the cap is it searched, the search stopping at the first path below the cap or
+    /// once it proves there is none ([`Planner::plan_priced_any_below`]). The answer depends on
+    /// the request alone (not on the threads). References are checked as
+    /// [`BatchPlanner::plan_max_regret`]'s.
     pub fn plan_disagreement(
         &mut self,
         weights: &[(&[f64], &[f64])],
@@ -457,7 +504,7 @@ impl BatchPlanner {
         self.check(weights)?;
         let edges = self.references(tasks, references)?;
         let n = self.lattice.num_vertices();
-        let into = match self.start(weights, tasks, tasks.len())? {
+        let into = match self.start(weights, tasks, tasks.len(), false)? {
             Start::Answered(plans) => return Ok(plans),
             Start::Priced(into) => into,
         };
@@ -483,16 +530,34 @@ impl BatchPlanner {
                 h.resize(n, f64::INFINITY);
                 let stop = above_every(&reference);
                 cost_to_goal(&into, lower, width, task.goal, h, stop, &mut planner);
-                // the paths known to the task, as edges and vertices
+                let caps: Vec<f64> = reference
+                    .iter()
+                    .map(|&r| r / (1.0 + DISAGREEMENT_MARGIN))
+                    .collect();
+                // first, the walk down the heuristic under each vector's own costs: a walk that
+                // reaches the goal is below the vector's cap
+                let walks: Vec<Option<(Vec<usize>, Vec<VertexId>)>> = costs
+                    .iter()
+                    .zip(&caps)
+                    .map(|(c, &cap)| descend(lattice, c, h, task, cap))
+                    .collect();
+                // the paths known to the task, as edges and vertices: the walks, and its
+                // cheapest under the least costs
                 let mut known: Vec<(Vec<usize>, Vec<VertexId>)> =
-                    descend(lattice, least_costs, h, task, f64::INFINITY)
-                        .into_iter()
-                        .collect();
+                    walks.iter().flatten().cloned().collect();
+                known.extend(descend(lattice, least_costs, h, task, f64::INFINITY));
                 costs
                     .iter()
-                    .zip(&reference)
-                    .map(|(c, &reference)| {
-                        let cap = reference / (1.0 + DISAGREEMENT_MARGIN);
+                    .zip(&caps)
+                    .zip(walks)
+                    .map(|((c, &cap), walk)| {
+                        if let Some((edges, vertices)) = walk {
+                            return Ok(BatchPlan {
+                                path: Some(vertices),
+                                cost: edges.iter().map(|&e| c[e]).sum(),
+                                expanded: 0,
+                            });
+                        }
                         let cheapest = known
                             .iter()
                             .map(|(edges, vertices)| {
@@ -505,17 +570,6 @@ impl BatchPlanner {
                                 cost,
                                 expanded: 0,
                             });
-                        }
-                        if let Some((edges, vertices)) = descend(lattice, c, h, task, cap) {
-                            let cost = edges.iter().map(|&e| c[e]).sum::<f64>();
-                            if cost < cap {
-                                known.push((edges, vertices.clone()));
-                                return Ok(BatchPlan {
-                                    path: Some(vertices),
-                                    cost,
-                                    expanded: 0,
-                                });
-                            }
                         }
                         let plan = planner.plan_priced_any_below(c, task, h, cap)?;
                         if let Some(path) = &plan.path {
@@ -565,12 +619,14 @@ impl BatchPlanner {
 
     /// What every batch does first: answer one without vectors or tasks, or one whose edge
     /// costs or `heuristics` per-task heuristics would not fit in [`STORED_COSTS_MAX`] entries
-    /// (one vector at a time, every pair planned); else price the edges of every vector.
+    /// (one vector at a time, every pair planned); else price the edges of every vector (with
+    /// `side_by_side`, also interleaved by vector).
     fn start(
         &mut self,
         weights: &[(&[f64], &[f64])],
         tasks: &[Task],
         heuristics: usize,
+        side_by_side: bool,
     ) -> Result<Start, PlanError> {
         if weights.is_empty() {
             return Ok(Start::Answered(Vec::new()));
@@ -580,7 +636,7 @@ impl BatchPlanner {
         }
         let vertices = heuristics.saturating_mul(self.lattice.num_vertices());
         let into = self.in_edges();
-        if vertices > self.stored_costs_max || !self.price(weights, &into) {
+        if vertices > self.stored_costs_max || !self.price(weights, &into, side_by_side) {
             return self
                 .plan_vector_by_vector(weights, tasks)
                 .map(Start::Answered);
@@ -600,16 +656,17 @@ impl BatchPlanner {
     /// Every vector's edge costs into `costs`, and their least over the vectors into `lower`
     /// (in the order of `into`'s entering edges); `false` when they would not fit in
     /// [`STORED_COSTS_MAX`] entries.
-    fn price(&mut self, weights: &[(&[f64], &[f64])], into: &InEdges) -> bool {
+    fn price(&mut self, weights: &[(&[f64], &[f64])], into: &InEdges, side_by_side: bool) -> bool {
         if weights.len().saturating_mul(self.lattice.num_edges()) > self.stored_costs_max {
             return false;
         }
         self.costs.resize_with(weights.len(), Vec::new);
-        price_edges_many(
+        price_edges_side_by_side(
             &self.lattice,
             weights,
             &mut self.costs[..weights.len()],
             &mut self.least,
+            side_by_side.then_some(&mut self.side_by_side),
         );
         self.lower.clear();
         self.lower.extend(into.edges.iter().map(|&e| self.least[e]));
@@ -783,6 +840,59 @@ impl TaskBound {
     }
 }
 
+/// [`BatchPlanner::plan_max_regret`]'s proofs of many pairs at once: for each task, one proof
+/// ([`Planner::prove_lanes`]) of its pairs among `left` whose regret is not yet known to be
+/// above `below`, each capped at `C(R) / (1 + below)`; the pairs it proves below are left
+/// unplanned in `out` (their cost the cap, or `h(start)` if more), the others stay to be
+/// searched. Per task, the vector and the vertices expanded to count on its plan.
+#[allow(clippy::too_many_arguments)]
+fn prove_lanes(
+    pool: &PlannerPool<'_>,
+    side_by_side: &[f64],
+    tasks: &[Task],
+    heuristics: &[Vec<f64>],
+    bounds: &[TaskBound],
+    left: &[(usize, usize)],
+    below: f64,
+    out: &mut [Vec<Option<Result<BatchPlan, PlanError>>>],
+) -> Vec<Option<(usize, usize)>> {
+    let vectors = out.len();
+    let mut caps = vec![vec![f64::INFINITY; vectors]; tasks.len()];
+    for &(v, t) in left {
+        caps[t][v] = bounds[t].cap(v, below);
+    }
+    let proofs: Vec<Option<LaneProof>> = caps
+        .par_iter()
+        .zip(tasks.par_iter().zip(heuristics))
+        .with_max_len(1)
+        .map(|(caps, (task, h))| {
+            (task.start != task.goal && caps.iter().any(|c| c.is_finite()))
+                .then(|| pool.take().prove_lanes(side_by_side, task, h, caps))
+        })
+        .collect();
+    let mut counted = vec![None; tasks.len()];
+    for (t, (proof, caps)) in proofs.into_iter().zip(&caps).enumerate() {
+        let Some(proof) = proof else {
+            continue;
+        };
+        let from = heuristics[t][tasks[t].start as usize];
+        counted[t] = caps
+            .iter()
+            .position(|c| c.is_finite())
+            .map(|v| (v, proof.expanded));
+        for (v, (&cap, &found)) in caps.iter().zip(&proof.below).enumerate() {
+            if cap.is_finite() && !found {
+                out[v][t] = Some(Ok(BatchPlan {
+                    path: None,
+                    cost: cap.max(from),
+                    expanded: 0,
+                }));
+            }
+        }
+    }
+    counted
+}
+
 /// A path of `task` walked down `h` (a consistent lower bound on the cost to the goal under
 /// the edge costs `costs`, by edge): from each vertex the edge of the least
 /// `costs[e] + h[target]`. Under the costs `h` is exact for ([`cost_to_goal`]'s), the cheapest
@@ -817,7 +927,7 @@ fn descend(
         vertices.push(next);
         at = next;
     }
-    Some((edges, vertices))
+    (g < cap).then_some((edges, vertices))
 }
 
 /// `regrets[v]` raised to the regret of the reference (cost `reference[v]`) against `path`
@@ -895,7 +1005,7 @@ mod tests {
         // buffers of another length first, as a batch planner keeps them between requests
         let mut costs = vec![vec![7.0; 3]; 5];
         let mut least = vec![7.0; lattice.num_edges() + 9];
-        price_edges_many(&lattice, &weights, &mut costs, &mut least);
+        crate::price_edges_many(&lattice, &weights, &mut costs, &mut least);
         let mut one = Vec::new();
         let mut expected_least = vec![f64::INFINITY; lattice.num_edges()];
         for ((w, u), c) in &weights.iter().zip(&costs).collect::<Vec<_>>() {
@@ -910,6 +1020,23 @@ mod tests {
             }
         }
         assert_eq!(least, expected_least);
+        // side by side as well: the same numbers, interleaved by vector
+        let mut side = vec![7.0; 3];
+        let (mut again, mut least_again) = (vec![Vec::new(); 5], Vec::new());
+        price_edges_side_by_side(
+            &lattice,
+            &weights,
+            &mut again,
+            &mut least_again,
+            Some(&mut side),
+        );
+        assert_eq!((&again, &least_again), (&costs, &least));
+        assert_eq!(side.len(), 5 * lattice.num_edges());
+        for (e, per_edge) in side.chunks(5).enumerate() {
+            for (v, &c) in per_edge.iter().enumerate() {
+                assert_eq!(c.to_bits(), costs[v][e].to_bits(), "edge {e}, vector {v}");
+            }
+        }
     }
 
     #[test]
@@ -1139,6 +1266,69 @@ mod regret_tests {
     }
 
     #[test]
+    fn a_proof_of_many_vectors_decides_each_as_its_own_search_does() {
+        let (lattice, tasks) = campus_tasks(8);
+        let vs = super::tests::vectors(&lattice, 12, 17);
+        let weights: Vec<(&[f64], &[f64])> = vs
+            .iter()
+            .map(|(w, u)| (w.as_slice(), u.as_slice()))
+            .collect();
+        let mut batch = BatchPlanner::new(Arc::clone(&lattice));
+        let into = batch.in_edges();
+        assert!(batch.price(&weights, &into, true));
+        let mut planner = Planner::shared(Arc::clone(&lattice));
+        let mut h = vec![0.0; lattice.num_vertices()];
+        let factors = [0.9, 1.0 - 1e-9, 1.0 + 1e-9, 1.02, 1.3, f64::INFINITY];
+        let (mut below, mut proven) = (0, 0);
+        for task in &tasks {
+            cost_to_goal(
+                &into,
+                &batch.lower,
+                batch.width,
+                task.goal,
+                &mut h,
+                f64::INFINITY,
+                &mut planner,
+            );
+            let cheapest: Vec<f64> = batch.costs[..weights.len()]
+                .iter()
+                .map(|c| {
+                    planner
+                        .plan_priced(c, task, &h, f64::INFINITY)
+                        .unwrap()
+                        .cost
+                })
+                .collect();
+            for shift in 0..factors.len() {
+                let caps: Vec<f64> = cheapest
+                    .iter()
+                    .enumerate()
+                    .map(|(v, &c)| c * factors[(v + shift) % factors.len()])
+                    .collect();
+                let proof = planner.prove_lanes(&batch.side_by_side, task, &h, &caps);
+                for (v, (&cap, &found)) in caps.iter().zip(&proof.below).enumerate() {
+                    // a lane without a finite cap is not searched
+                    let expected = cap.is_finite() && cheapest[v] < cap;
+                    assert_eq!(found, expected, "vector {v}: {} against {cap}", cheapest[v]);
+                    // as the vector's own proof decides
+                    if cap.is_finite() {
+                        let own = planner.plan_priced(&batch.costs[v], task, &h, cap).unwrap();
+                        assert_eq!(own.path.is_some(), found, "vector {v}");
+                    }
+                    below += usize::from(found);
+                    proven += usize::from(cap.is_finite() && !found);
+                }
+                assert!(proof.expanded > 0);
+            }
+        }
+        // not a test that cannot fail: both answers were given many times
+        assert!(
+            below > 100 && proven > 100,
+            "{below} below, {proven} proven"
+        );
+    }
+
+    #[test]
     fn the_disagreement_rule_finds_a_cheaper_path_exactly_where_one_is() {
         let (lattice, tasks) = campus_tasks(12);
         let mut vectors = super::tests::vectors(&lattice, 16, 5);
@@ -1282,7 +1472,7 @@ mod regret_tests {
             .collect();
         let mut batch = BatchPlanner::new(Arc::clone(&lattice));
         let into = batch.in_edges();
-        assert!(batch.price(&weights, &into));
+        assert!(batch.price(&weights, &into, false));
         assert!(batch.width.is_some(), "campus costs suit the bucket queue");
         let mut planner = Planner::shared(Arc::clone(&lattice));
         let mut h = vec![0.0; lattice.num_vertices()];

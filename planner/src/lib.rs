@@ -10,6 +10,7 @@
 mod batch;
 mod buckets;
 mod features;
+mod lanes;
 mod lattice;
 mod lattice_file;
 mod map;

@@ -15,6 +15,7 @@ use std::sync::Arc;
 use crate::batch::BatchPlan;
 use crate::buckets::Buckets;
 use crate::features::PathFeatures;
+use crate::lanes::{LaneProof, Lanes};
 use crate::lattice::{Lattice, VertexId};
 use crate::open_list::{Key, OpenList};
 
@@ -156,6 +157,18 @@ pub fn price_edges_many(
     costs: &mut [Vec<f64>],
     least: &mut Vec<f64>,
 ) {
+    price_edges_side_by_side(lattice, weights, costs, least, None);
+}
+
+/// [`price_edges_many`], and with `interleaved` every edge's costs side by side as well
+/// (`interleaved[e · vectors + v]`, for [`crate::lanes::Lanes`]).
+pub(crate) fn price_edges_side_by_side(
+    lattice: &Lattice,
+    weights: &[(&[f64], &[f64])],
+    costs: &mut [Vec<f64>],
+    least: &mut Vec<f64>,
+    mut interleaved: Option<&mut Vec<f64>>,
+) {
     use rayon::prelude::*;
     let (vectors, edges) = (weights.len(), lattice.num_edges());
     let interleave = |of: &mut dyn Iterator<Item = &[f64]>, len: usize| -> Vec<f64> {
@@ -172,6 +185,9 @@ pub fn price_edges_many(
     // every entry is written below: a buffer of the right length is kept as it is
     for c in costs.iter_mut().chain(std::iter::once(&mut *least)) {
         c.resize(edges, 0.0);
+    }
+    if let Some(t) = interleaved.as_deref_mut() {
+        t.resize(edges * vectors, 0.0);
     }
     // the vertices in parts, each part's edges a slice of every vector's costs
     let parts = (4 * rayon::current_num_threads()).clamp(1, lattice.num_vertices().max(1));
@@ -194,10 +210,21 @@ pub fn price_edges_many(
             rest = after;
         }
     }
+    // and per part, its slice of the interleaved costs
+    let mut side: Vec<Option<&mut [f64]>> = (0..parts).map(|_| None).collect();
+    if let Some(t) = interleaved {
+        let mut rest = &mut t[..];
+        for (p, &(a, b)) in bounds.iter().enumerate() {
+            let (this, after) = rest.split_at_mut((edge_at(b) - edge_at(a)) * vectors);
+            side[p] = Some(this);
+            rest = after;
+        }
+    }
     slices
         .into_par_iter()
+        .zip(side)
         .zip(bounds)
-        .for_each(|(mut out, (a, b))| {
+        .for_each(|((mut out, mut side), (a, b))| {
             let Some(least) = out.pop() else {
                 return;
             };
@@ -211,6 +238,9 @@ pub fn price_edges_many(
                         out[i] = c;
                     }
                     least[i] = c.iter().copied().fold(f64::INFINITY, f64::min);
+                    if let Some(side) = side.as_deref_mut() {
+                        side[i * vectors..(i + 1) * vectors].copy_from_slice(&c);
+                    }
                 }
             }
         });
@@ -254,6 +284,7 @@ pub struct Planner {
     open: OpenList,
     edge_costs: Vec<f64>,
     buckets: Buckets,
+    lanes: Lanes,
 }
 
 impl Planner {
@@ -279,6 +310,7 @@ impl Planner {
             open: OpenList::new(n),
             edge_costs: Vec::new(),
             buckets: Buckets::default(),
+            lanes: Lanes::default(),
         }
     }
 
@@ -290,6 +322,20 @@ impl Planner {
     /// Its bucket queue, for the batch's backward Dijkstra.
     pub(crate) fn buckets(&mut self) -> &mut Buckets {
         &mut self.buckets
+    }
+
+    /// The proof of many vectors at once `task` has ([`Lanes::prove`]): which of the lanes of
+    /// `caps` (edge costs side by side, `costs[e · lanes + v]`) have a path below their cap.
+    pub(crate) fn prove_lanes(
+        &mut self,
+        costs: &[f64],
+        task: &crate::tasks::Task,
+        h: &[f64],
+        caps: &[f64],
+    ) -> LaneProof {
+        let lattice = Arc::clone(&self.lattice);
+        self.lanes
+            .prove(&lattice, costs, h, task.start, task.goal, caps)
     }
 
     /// The lattice it plans on.
