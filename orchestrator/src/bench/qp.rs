@@ -10,22 +10,8 @@ use super::{LearnedTrial, Row};
 /// same sequence by `dual` with soft rows (`--slack C`, exp4's `C`) against the hard `dual`
 /// (target: within 2×).
 pub fn qp_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
-    let (world, state, config) = (&trial.world, &trial.state, &trial.state.config);
-    let rows: Vec<learner::Correction> = state
-        .pairs
-        .iter()
-        .map(|p| {
-            learner::Correction::new(
-                p.presented_features.clone(),
-                p.corrected_features.clone(),
-                config.margin.of(
-                    &p.presented_features,
-                    &p.corrected_features,
-                    p.presented_cost,
-                ),
-            )
-        })
-        .collect();
+    let (world, config) = (&trial.world, &trial.state.config);
+    let rows = trial.corrections();
     let n = rows.len();
     let sequence_with = |method: learner::Method, slack: learner::Slack| -> Result<Duration> {
         let t = Instant::now();

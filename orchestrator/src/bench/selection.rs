@@ -21,29 +21,36 @@ const TARGET_MS: f64 = 50.0;
 /// The rows, on the corrections of the default trial.
 pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
     let (world, state, config) = (&trial.world, &trial.state, &trial.state.config);
-    let mut sampler = learner::Sampler::new(world.shape(), config.lambda);
-    for p in &state.pairs {
-        sampler.push(&learner::Correction::new(
-            p.presented_features.clone(),
-            p.corrected_features.clone(),
-            config.margin.of(
-                &p.presented_features,
-                &p.corrected_features,
-                p.presented_cost,
-            ),
-        ));
-    }
+    let corrections = trial.corrections();
     let reps = if quick { 2 } else { 5 };
-    // The first request factors the Hessian; the rows time the requests after it.
-    sampler.sample(1, 0, learner::DEFAULT_SAMPLE_SCALE)?;
+    // The sampler as a trial uses it: one request after each correction, in order (what it
+    // keeps of the Hessian's factor serves the later ones); the row times the request of the
+    // last iteration, with all the trial's corrections.
     let mut set = None;
     let sampling: Vec<Duration> = (0..reps)
+        .map(|_| {
+            let mut sampler = learner::Sampler::new(world.shape(), config.lambda);
+            let mut last = Duration::ZERO;
+            for (k, c) in corrections.iter().enumerate() {
+                sampler.push(c);
+                let t = Instant::now();
+                let s = sampler.sample(SAMPLES, k as u64, learner::DEFAULT_SAMPLE_SCALE)?;
+                last = t.elapsed();
+                set = Some(s);
+            }
+            Ok(last)
+        })
+        .collect::<Result<_>>()?;
+    // The same request of a fresh sampler given every correction at once (a resumed trial's
+    // first), after the request that factors the Hessian.
+    let fresh: Vec<Duration> = (0..reps)
         .map(|r| {
+            let mut sampler = learner::Sampler::new(world.shape(), config.lambda);
+            corrections.iter().for_each(|c| sampler.push(c));
+            sampler.sample(1, 0, learner::DEFAULT_SAMPLE_SCALE)?;
             let t = Instant::now();
-            let s = sampler.sample(SAMPLES, r as u64, learner::DEFAULT_SAMPLE_SCALE)?;
-            let d = t.elapsed();
-            set = Some(s);
-            Ok(d)
+            sampler.sample(SAMPLES, r as u64, learner::DEFAULT_SAMPLE_SCALE)?;
+            Ok(t.elapsed())
         })
         .collect::<Result<_>>()?;
     let set = set.ok_or_else(|| anyhow::anyhow!("no samples drawn"))?;
@@ -160,10 +167,17 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
     );
     let sample_row = Row::timing(
         format!(
-            "selection: {SAMPLES} weight samples of a real trial's {} corrections (perturb-and-MAP)",
+            "selection: {SAMPLES} weight samples at the last of a real trial's {} iterations (perturb-and-MAP)",
             state.pairs.len()
         ),
         &sampling,
+    );
+    let fresh_row = Row::timing(
+        format!(
+            "selection: the same, a fresh sampler given the {} corrections at once",
+            state.pairs.len()
+        ),
+        &fresh,
     );
     let loose = Row::timing(
         format!("selection: {POOL} pool tasks under {SAMPLES} samples, one vector at a time"),
@@ -227,6 +241,7 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
     .against("target", TARGET_MS);
     Ok(vec![
         sample_row,
+        fresh_row,
         batch_row,
         loose,
         pricing_row,

@@ -27,6 +27,26 @@ impl LearnedTrial {
         crate::runner::run_in_process(&world, &mut state, &key, None)?;
         Ok(Self { world, state })
     }
+
+    /// Its corrections, in order, as the learner holds them (with the trial's margin).
+    pub fn corrections(&self) -> Vec<learner::Correction> {
+        let margin = self.state.config.margin;
+        self.state
+            .pairs
+            .iter()
+            .map(|p| {
+                learner::Correction::new(
+                    p.presented_features.clone(),
+                    p.corrected_features.clone(),
+                    margin.of(
+                        &p.presented_features,
+                        &p.corrected_features,
+                        p.presented_cost,
+                    ),
+                )
+            })
+            .collect()
+    }
 }
 
 /// Trial `t` of `config` (seed `100 + t`, arm `arm` of experiment `bench`) over the processes,
