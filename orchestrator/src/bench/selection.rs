@@ -26,7 +26,7 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
     // The sampler as a trial uses it: one request after each correction, in order (what it
     // keeps of the Hessian's factor serves the later ones); the row times the request of the
     // last iteration, with all the trial's corrections.
-    let mut set = None;
+    let mut last_sampler = None;
     let sampling: Vec<Duration> = (0..reps)
         .map(|_| {
             let mut sampler = learner::Sampler::new(world.shape(), config.lambda);
@@ -34,10 +34,10 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
             for (k, c) in corrections.iter().enumerate() {
                 sampler.push(c);
                 let t = Instant::now();
-                let s = sampler.sample(SAMPLES, k as u64, learner::DEFAULT_SAMPLE_SCALE)?;
+                sampler.sample(SAMPLES, k as u64, learner::DEFAULT_SAMPLE_SCALE)?;
                 last = t.elapsed();
-                set = Some(s);
             }
+            last_sampler = Some(sampler);
             Ok(last)
         })
         .collect::<Result<_>>()?;
@@ -53,98 +53,78 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
             Ok(t.elapsed())
         })
         .collect::<Result<_>>()?;
-    let set = set.ok_or_else(|| anyhow::anyhow!("no samples drawn"))?;
+    // The batches' work depends on the samples (max-regret's most: its largest regret sets how
+    // far each proof must go), so their rows are over several sample sets of that sampler.
+    let mut sampler = last_sampler.ok_or_else(|| anyhow::anyhow!("no trial corrections"))?;
+    let sets: Vec<learner::SampleSet> = (0..if quick { 4 } else { 8 })
+        .map(|i| {
+            sampler
+                .sample(SAMPLES, 1000 + i, learner::DEFAULT_SAMPLE_SCALE)
+                .map_err(anyhow::Error::from)
+        })
+        .collect::<Result<_>>()?;
     let mut single = planner::Planner::shared(Arc::clone(&world.lattice));
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let pool = planner::draw_tasks(&mut single, &mut rng, POOL, &state.test)?;
-    let (n, m) = (world.lattice.cells(), world.lattice.primitives().len());
-    let weights: Vec<(&[f64], &[f64])> = (0..set.drawn)
-        .map(|s| (&set.w[s * n..(s + 1) * n], &set.u[s * m..(s + 1) * m]))
-        .collect();
-    let mut batch = planner::BatchPlanner::new(Arc::clone(&world.lattice));
-    let batched: Vec<Duration> = (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            batch.plan(&weights, &pool)?;
-            Ok(t.elapsed())
-        })
-        .collect::<Result<_>>()?;
-    let one_by_one: Vec<Duration> = (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            for (w, u) in &weights {
-                single.plan_many(w, u, &pool)?;
-            }
-            Ok(t.elapsed())
-        })
-        .collect::<Result<_>>()?;
-    // Where the batched plans' time goes: pricing the edges of every vector, and how many of
-    // the (sample, task) pairs keep the current path optimal (the only pairs a search that
-    // stops once it proves the current path optimal could cut short).
-    let lattice = &world.lattice;
-    let (mut costs, mut least) = (vec![Vec::new(); weights.len()], Vec::new());
-    let pricing: Vec<Duration> = (0..reps + 1)
-        .map(|_| {
-            let t = Instant::now();
-            planner::price_edges_many(lattice, &weights, &mut costs, &mut least);
-            std::hint::black_box((&costs, &least));
-            t.elapsed()
-        })
-        .skip(1) // the first fills fresh buffers; a batch keeps its own between requests
-        .collect();
     let current = single.plan_many(&state.w, &state.u, &pool)?;
-    let plans = batch.plan(&weights, &pool)?;
-    let (mut same, mut pairs, mut expanded) = (0usize, 0usize, 0usize);
-    for vector in &plans {
-        for (p, c) in vector.iter().zip(&current) {
-            if let (Ok(p), Ok(c)) = (p, c) {
-                pairs += 1;
-                expanded += p.expanded;
-                same += usize::from(p.path.as_ref() == Some(&c.vertices));
-            }
-        }
-    }
-    let pairs = pairs.max(1);
-    // max-regret's batch: only the pairs that could hold the largest regret of the current paths
     let references: Vec<&[planner::VertexId]> = current
         .iter()
         .map(|c| c.as_ref().map(|c| c.vertices.as_slice()).unwrap_or(&[]))
         .collect();
-    let regret: Vec<Duration> = (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            batch.plan_max_regret(&weights, &pool, &references)?;
-            Ok(t.elapsed())
-        })
-        .collect::<Result<_>>()?;
-    let (mut left, mut regret_expanded) = (0usize, 0usize);
-    for p in batch
-        .plan_max_regret(&weights, &pool, &references)?
-        .iter()
-        .flatten()
-    {
-        let p = p.as_ref().map_err(|e| anyhow::anyhow!("{e}"))?;
-        left += usize::from(p.path.is_none());
-        regret_expanded += p.expanded;
+    let (n, m) = (world.lattice.cells(), world.lattice.primitives().len());
+    let lattice = &world.lattice;
+    let mut batch = planner::BatchPlanner::new(Arc::clone(lattice));
+    let (mut batched, mut one_by_one, mut pricing) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut regret, mut disagreement) = (Vec::new(), Vec::new());
+    let mut counts = Counts::default();
+    let (mut costs, mut least) = (Vec::new(), Vec::new());
+    for (i, set) in sets.iter().enumerate() {
+        let weights: Vec<(&[f64], &[f64])> = (0..set.drawn)
+            .map(|s| (&set.w[s * n..(s + 1) * n], &set.u[s * m..(s + 1) * m]))
+            .collect();
+        // each batch once before it is timed (its buffers filled)
+        let plans = batch.plan(&weights, &pool)?;
+        let pruned = batch.plan_max_regret(&weights, &pool, &references)?;
+        let answered = batch.plan_disagreement(&weights, &pool, &references)?;
+        counts.add(&plans, &pruned, &answered, &current)?;
+        for _ in 0..reps {
+            batched.push(timed(|| batch.plan(&weights, &pool).map(drop))?);
+            regret.push(timed(|| {
+                batch
+                    .plan_max_regret(&weights, &pool, &references)
+                    .map(drop)
+            })?);
+            disagreement.push(timed(|| {
+                batch
+                    .plan_disagreement(&weights, &pool, &references)
+                    .map(drop)
+            })?);
+        }
+        // Where the batched plans' time goes: pricing the edges of every vector (the first
+        // pricing fills fresh buffers; a batch keeps its own between requests).
+        costs.resize_with(weights.len(), Vec::new);
+        planner::price_edges_many(lattice, &weights, &mut costs, &mut least);
+        for _ in 0..reps {
+            pricing.push(timed(|| {
+                planner::price_edges_many(lattice, &weights, &mut costs, &mut least);
+                Ok::<_, planner::PlanError>(())
+            })?);
+        }
+        // the same plans one vector at a time, on the first set (the slow reference)
+        if i == 0 {
+            for _ in 0..reps {
+                one_by_one.push(timed(|| {
+                    weights
+                        .iter()
+                        .try_for_each(|(w, u)| single.plan_many(w, u, &pool).map(drop))
+                })?);
+            }
+        }
     }
-    // disagreement's batch: whether each sample prefers another path to the current one
-    let disagreement: Vec<Duration> = (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            batch.plan_disagreement(&weights, &pool, &references)?;
-            Ok(t.elapsed())
-        })
-        .collect::<Result<_>>()?;
-    let (mut searched, mut disagreement_expanded) = (0usize, 0usize);
-    for p in batch
-        .plan_disagreement(&weights, &pool, &references)?
-        .iter()
-        .flatten()
-    {
-        let p = p.as_ref().map_err(|e| anyhow::anyhow!("{e}"))?;
-        searched += usize::from(p.expanded > 0);
-        disagreement_expanded += p.expanded;
-    }
+    let pairs = counts.pairs.max(1) as f64;
+    let per_pair = |x: usize| x as f64 / pairs;
+    let percent = |x: usize| 100.0 * x as f64 / pairs;
+    let sets_note = format!("{} sample sets", sets.len());
     let pricing_row = Row::timing(
         format!(
             "selection: edge costs of {SAMPLES} vectors at once (part of the batched plans, {} threads)",
@@ -154,7 +134,7 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
     );
     let agree_row = Row::quantity(
         "selection: sample-task pairs whose optimal path is the current one",
-        100.0 * same as f64 / pairs as f64,
+        percent(counts.same),
         "%",
     );
     let expanded_row = Row::quantity(
@@ -162,7 +142,7 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
             "selection: vertices expanded per search (of {})",
             lattice.num_vertices()
         ),
-        expanded as f64 / pairs as f64,
+        per_pair(counts.expanded),
         "",
     );
     let sample_row = Row::timing(
@@ -185,7 +165,7 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
     );
     let batch_row = Row::timing(
         format!(
-            "selection: {POOL} pool tasks under {SAMPLES} samples, batched ({} threads)",
+            "selection: {POOL} pool tasks under {SAMPLES} samples, batched ({} threads, {sets_note})",
             rayon::current_num_threads()
         ),
         &batched,
@@ -193,7 +173,7 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
     .against("one vector at a time", loose.value);
     let regret_row = Row::timing(
         format!(
-            "selection: max-regret's batch, {POOL} pool tasks under {SAMPLES} samples, pruned ({} threads)",
+            "selection: max-regret's batch, {POOL} pool tasks under {SAMPLES} samples, pruned ({} threads, {sets_note})",
             rayon::current_num_threads()
         ),
         &regret,
@@ -201,17 +181,17 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
     .against("every pair", batch_row.value);
     let left_row = Row::quantity(
         "selection: max-regret's pairs left unplanned (regret proven below the largest)",
-        100.0 * left as f64 / pairs as f64,
+        percent(counts.left),
         "%",
     );
     let regret_expanded_row = Row::quantity(
         "selection: max-regret's vertices expanded per pair",
-        regret_expanded as f64 / pairs as f64,
+        per_pair(counts.regret_expanded),
         "",
     );
     let disagreement_row = Row::timing(
         format!(
-            "selection: disagreement's batch, {POOL} pool tasks under {SAMPLES} samples, first cheaper paths ({} threads)",
+            "selection: disagreement's batch, {POOL} pool tasks under {SAMPLES} samples, first cheaper paths ({} threads, {sets_note})",
             rayon::current_num_threads()
         ),
         &disagreement,
@@ -219,12 +199,12 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
     .against("every pair", batch_row.value);
     let searched_row = Row::quantity(
         "selection: disagreement's pairs searched (no known path cheaper than the current one)",
-        100.0 * searched as f64 / pairs as f64,
+        percent(counts.searched),
         "%",
     );
     let disagreement_expanded_row = Row::quantity(
         "selection: disagreement's vertices expanded per pair",
-        disagreement_expanded as f64 / pairs as f64,
+        per_pair(counts.disagreement_expanded),
         "",
     );
     let overhead = Row::quantity(
@@ -256,4 +236,63 @@ pub fn selection_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
         overhead,
         regret_overhead,
     ])
+}
+
+/// One call's wall time.
+fn timed<E: std::error::Error + Send + Sync + 'static>(
+    f: impl FnOnce() -> std::result::Result<(), E>,
+) -> Result<Duration> {
+    let t = Instant::now();
+    f()?;
+    Ok(t.elapsed())
+}
+
+/// A batch's answer of one pair, or its error.
+fn answer(
+    p: &std::result::Result<planner::BatchPlan, planner::PlanError>,
+) -> Result<&planner::BatchPlan> {
+    p.as_ref().map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// What the batches did, summed over the sample sets.
+#[derive(Default)]
+struct Counts {
+    pairs: usize,
+    /// Pairs whose optimal path is the current one.
+    same: usize,
+    /// Vertices every pair's search expanded.
+    expanded: usize,
+    /// max-regret's pairs left unplanned, and its vertices expanded.
+    left: usize,
+    regret_expanded: usize,
+    /// disagreement's pairs searched, and its vertices expanded.
+    searched: usize,
+    disagreement_expanded: usize,
+}
+
+impl Counts {
+    fn add(
+        &mut self,
+        plans: &planner::BatchPlans,
+        pruned: &planner::BatchPlans,
+        answered: &planner::BatchPlans,
+        current: &[std::result::Result<planner::Plan, planner::PlanError>],
+    ) -> Result<()> {
+        for ((every, regret), disagree) in plans.iter().zip(pruned).zip(answered) {
+            for (((p, r), d), c) in every.iter().zip(regret).zip(disagree).zip(current) {
+                let (p, r, d) = (answer(p)?, answer(r)?, answer(d)?);
+                let Ok(c) = c else {
+                    continue;
+                };
+                self.pairs += 1;
+                self.expanded += p.expanded;
+                self.same += usize::from(p.path.as_ref() == Some(&c.vertices));
+                self.left += usize::from(r.path.is_none());
+                self.regret_expanded += r.expanded;
+                self.searched += usize::from(d.expanded > 0);
+                self.disagreement_expanded += d.expanded;
+            }
+        }
+        Ok(())
+    }
 }
