@@ -214,6 +214,29 @@ fn above_every(reference: &[f64]) -> f64 {
     reference.iter().copied().fold(0.0, f64::max) * (1.0 + 1e-6)
 }
 
+/// A task's reference path's cost under each vector (`edges` its edges), and `h` its
+/// heuristic ([`cost_to_goal`], stopped above every cap of the task's searches).
+#[allow(clippy::too_many_arguments)]
+fn reference_and_heuristic(
+    costs: &[Vec<f64>],
+    edges: &[usize],
+    into: &InEdges,
+    lower: &[f64],
+    width: Option<BucketWidth>,
+    task: &Task,
+    h: &mut Vec<f64>,
+    planner: &mut Planner,
+) -> Vec<f64> {
+    let reference: Vec<f64> = costs
+        .iter()
+        .map(|c| edges.iter().map(|&e| c[e]).sum())
+        .collect();
+    h.resize(into.offsets.len() - 1, f64::INFINITY);
+    let stop = above_every(&reference);
+    cost_to_goal(into, lower, width, task.goal, h, stop, planner);
+    reference
+}
+
 /// A planner of many weight vectors; it keeps one search buffer per thread between requests.
 #[derive(Debug, Clone)]
 pub struct BatchPlanner {
@@ -314,12 +337,9 @@ impl BatchPlanner {
         tasks: &[Task],
         references: &[&[VertexId]],
     ) -> Result<BatchPlans, PlanError> {
-        self.check(weights)?;
-        let edges = self.references(tasks, references)?;
-        let n = self.lattice.num_vertices();
-        let into = match self.start(weights, tasks, tasks.len(), true)? {
-            Start::Answered(plans) => return Ok(plans),
-            Start::Priced(into) => into,
+        let (edges, into) = match self.start_with_references(weights, tasks, references, true)? {
+            Ok(started) => started,
+            Err(answered) => return Ok(answered),
         };
         let vectors = weights.len();
         let (costs, lower, width) = (&self.costs[..vectors], &self.lower, self.width);
@@ -342,13 +362,8 @@ impl BatchPlanner {
                     Err(refused) => return TaskBound::refused(refused.clone()),
                 };
                 let mut planner = pool.take();
-                let reference: Vec<f64> = costs
-                    .iter()
-                    .map(|c| e.iter().map(|&e| c[e]).sum())
-                    .collect();
-                h.resize(n, f64::INFINITY);
-                let stop = above_every(&reference);
-                cost_to_goal(&into, lower, width, task.goal, h, stop, &mut planner);
+                let reference =
+                    reference_and_heuristic(costs, e, &into, lower, width, task, h, &mut planner);
                 let from = h[task.start as usize];
                 let upper: Vec<f64> = reference
                     .iter()
@@ -501,12 +516,9 @@ impl BatchPlanner {
         tasks: &[Task],
         references: &[&[VertexId]],
     ) -> Result<BatchPlans, PlanError> {
-        self.check(weights)?;
-        let edges = self.references(tasks, references)?;
-        let n = self.lattice.num_vertices();
-        let into = match self.start(weights, tasks, tasks.len(), false)? {
-            Start::Answered(plans) => return Ok(plans),
-            Start::Priced(into) => into,
+        let (edges, into) = match self.start_with_references(weights, tasks, references, false)? {
+            Ok(started) => started,
+            Err(answered) => return Ok(answered),
         };
         let vectors = weights.len();
         let (costs, lower, width) = (&self.costs[..vectors], &self.lower, self.width);
@@ -523,13 +535,8 @@ impl BatchPlanner {
                     Err(refused) => return vec![Err(refused.clone()); vectors],
                 };
                 let mut planner = pool.take();
-                let reference: Vec<f64> = costs
-                    .iter()
-                    .map(|c| e.iter().map(|&e| c[e]).sum())
-                    .collect();
-                h.resize(n, f64::INFINITY);
-                let stop = above_every(&reference);
-                cost_to_goal(&into, lower, width, task.goal, h, stop, &mut planner);
+                let reference =
+                    reference_and_heuristic(costs, e, &into, lower, width, task, h, &mut planner);
                 let caps: Vec<f64> = reference
                     .iter()
                     .map(|&r| r / (1.0 + DISAGREEMENT_MARGIN))
@@ -583,6 +590,29 @@ impl BatchPlanner {
             })
             .collect();
         Ok(vector_major(by_task, vectors))
+    }
+
+    /// What a batch of a rule with references does first: check the vectors and the references
+    /// (the edges of each task's, or why its searches are refused), then
+    /// [`BatchPlanner::start`] with one heuristic per task; `Err` holds the batch when that
+    /// answered it already.
+    #[allow(clippy::type_complexity)]
+    fn start_with_references(
+        &mut self,
+        weights: &[(&[f64], &[f64])],
+        tasks: &[Task],
+        references: &[&[VertexId]],
+        side_by_side: bool,
+    ) -> Result<Result<(Vec<Result<Vec<usize>, PlanError>>, Arc<InEdges>), BatchPlans>, PlanError>
+    {
+        self.check(weights)?;
+        let edges = self.references(tasks, references)?;
+        Ok(
+            match self.start(weights, tasks, tasks.len(), side_by_side)? {
+                Start::Answered(plans) => Err(plans),
+                Start::Priced(into) => Ok((edges, into)),
+            },
+        )
     }
 
     /// The edges of each task's reference path, or why every search of its task is refused (a
