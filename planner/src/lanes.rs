@@ -4,7 +4,7 @@
 //! A proof of one vector expands every vertex of `g + h < cap` (the vertices its search cannot
 //! rule out), and the proofs of a task's vectors cover much the same vertices: on campus, the
 //! 31 proofs of a task (`max-regret`'s, at the largest regret) expand 25,000 to 30,000 vertices
-//! between them, over a union of 1,400 to 1,500. Here each vertex holds one label per vector and
+//! between them, over a union of 1,360 to 1,540. Here each vertex holds one label per vector and
 //! is expanded for all of them at once, side by side, over the edges' costs interleaved by
 //! vector. The order is a bucket queue of the least `(g_v + h) / cap_v` over the lanes still open
 //! (label correcting, as [`crate::Planner`]'s proof search: a vertex lowered after its
