@@ -7,8 +7,8 @@
 //! Dijkstra per task, over a bucket queue when the costs suit one). No vector's edge costs less
 //! than that least cost, so the bound is admissible and consistent for every vector's search,
 //! and tighter than the distance (on campus, under the learner's samples, a search expands half
-//! as many vertices). Tasks are spread over rayon's threads; each takes a planner from the batch's pool
-//! for the task it works on. When the costs of every vector would not fit in
+//! as many vertices). Tasks are spread over rayon's threads; each takes a planner from the
+//! batch's pool for the task it works on. When the costs of every vector would not fit in
 //! [`STORED_COSTS_MAX`] entries (a large map), the vectors are planned one at a time with the
 //! distance heuristic ([`Planner::plan_many`]) instead.
 //!
@@ -117,7 +117,9 @@ impl From<BatchPlan> for lfc_shared::messages::plan_batch::BatchPath {
 }
 
 /// The most edge costs (vectors × edges) a batch keeps at once, and the most heuristic values
-/// (tasks × vertices for `max-regret`): 2²⁵ each (256 MiB).
+/// (tasks × vertices for the rules with references): 2²⁵ each (256 MiB). `max-regret` keeps its
+/// costs twice (by vector and interleaved), and counts both; each of its planners' lane labels
+/// (vectors × vertices) are fewer than one copy.
 pub const STORED_COSTS_MAX: usize = 1 << 25;
 
 /// The lattice's edges by their target: for each vertex, the edges that enter it.
@@ -518,7 +520,9 @@ impl BatchPlanner {
     ) -> Result<BatchPlans, PlanError> {
         let (edges, into) = match self.start_with_references(weights, tasks, references, false)? {
             Ok(started) => started,
-            Err(answered) => return Ok(answered),
+            Err(every_pair) => {
+                return Ok(self.agreeing_without_path(every_pair, weights, references))
+            }
         };
         let vectors = weights.len();
         let (costs, lower, width) = (&self.costs[..vectors], &self.lower, self.width);
@@ -590,6 +594,43 @@ impl BatchPlanner {
             })
             .collect();
         Ok(vector_major(by_task, vectors))
+    }
+
+    /// [`BatchPlanner::plan_disagreement`]'s answer from every pair's cheapest path (when the
+    /// batch planned every pair, one vector at a time): a pair whose cheapest path is not below
+    /// its cap keeps no path, its cost the cheapest's.
+    fn agreeing_without_path(
+        &self,
+        every_pair: BatchPlans,
+        weights: &[(&[f64], &[f64])],
+        references: &[&[VertexId]],
+    ) -> BatchPlans {
+        every_pair
+            .into_iter()
+            .zip(weights)
+            .map(|(per_task, (w, u))| {
+                per_task
+                    .into_iter()
+                    .zip(references)
+                    .map(|(plan, reference)| {
+                        plan.map(|p| {
+                            // the references were checked to be paths of their tasks
+                            let cap = self
+                                .lattice
+                                .path_features(reference)
+                                .map_or(f64::INFINITY, |f| {
+                                    f.cost(w, u) / (1.0 + DISAGREEMENT_MARGIN)
+                                });
+                            if p.cost < cap {
+                                p
+                            } else {
+                                BatchPlan { path: None, ..p }
+                            }
+                        })
+                    })
+                    .collect()
+            })
+            .collect()
     }
 
     /// What a batch of a rule with references does first: check the vectors and the references
@@ -683,11 +724,17 @@ impl BatchPlanner {
         Ok(())
     }
 
-    /// Every vector's edge costs into `costs`, and their least over the vectors into `lower`
-    /// (in the order of `into`'s entering edges); `false` when they would not fit in
-    /// [`STORED_COSTS_MAX`] entries.
+    /// Every vector's edge costs into `costs` (with `side_by_side`, interleaved by vector as
+    /// well), and their least over the vectors into `lower` (in the order of `into`'s entering
+    /// edges); `false` when they would not fit in [`STORED_COSTS_MAX`] entries.
     fn price(&mut self, weights: &[(&[f64], &[f64])], into: &InEdges, side_by_side: bool) -> bool {
-        if weights.len().saturating_mul(self.lattice.num_edges()) > self.stored_costs_max {
+        let copies = if side_by_side { 2 } else { 1 };
+        if weights
+            .len()
+            .saturating_mul(self.lattice.num_edges())
+            .saturating_mul(copies)
+            > self.stored_costs_max
+        {
             return false;
         }
         self.costs.resize_with(weights.len(), Vec::new);
@@ -1429,6 +1476,19 @@ mod regret_tests {
         let mut alone = BatchPlanner::new(Arc::clone(&lattice));
         let on_one = one.install(|| alone.plan_disagreement(&weights, &tasks, &refs).unwrap());
         assert_eq!(on_one, answered);
+        // a map too large for the batch's buffers plans every pair one vector at a time, and
+        // answers the same question: a path exactly where a cheaper one is
+        let mut by_vector = BatchPlanner::new(Arc::clone(&lattice));
+        by_vector.stored_costs_max = 0;
+        let each = by_vector
+            .plan_disagreement(&weights, &tasks, &refs)
+            .unwrap();
+        for (v, (p, q)) in each.iter().zip(&answered).enumerate() {
+            for (t, (p, q)) in p.iter().zip(q).enumerate() {
+                let (p, q) = (p.as_ref().unwrap(), q.as_ref().unwrap());
+                assert_eq!(p.path.is_some(), q.path.is_some(), "vector {v}, task {t}");
+            }
+        }
         // a reference that is not a path of its task is refused, naming the task
         let mut bad = current.clone();
         bad[2].swap(1, 2);

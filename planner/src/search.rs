@@ -517,7 +517,8 @@ impl Planner {
     /// A path of `task` that costs less than `cap` under `costs`, or the proof that none does
     /// (with the consistent heuristic `h`, as [`Planner::plan_priced`]'s): the first path the
     /// proof search ([`Planner::search_buckets`]) meets below the cap, not necessarily the
-    /// cheapest, with its cost; else no path, and the cap as a lower bound on the cheapest.
+    /// cheapest, with its cost; else no path, and a lower bound on the cheapest (the cap, or
+    /// `h(start)` when more).
     pub(crate) fn plan_priced_any_below(
         &mut self,
         costs: &[f64],
