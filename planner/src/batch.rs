@@ -1053,6 +1053,14 @@ mod tests {
     use crate::{draw_tasks, CostMap, PrimitiveSet};
     use rand::{Rng, SeedableRng};
 
+    /// Weight vectors as a batch takes them.
+    pub(super) fn borrowed(vectors: &[(Vec<f64>, Vec<f64>)]) -> Vec<(&[f64], &[f64])> {
+        vectors
+            .iter()
+            .map(|(w, u)| (w.as_slice(), u.as_slice()))
+            .collect()
+    }
+
     /// Weight vectors around a common centre, as the learner's samples are: every cell and
     /// motion weight perturbed independently (some cells down to 0).
     pub(super) fn vectors(lattice: &Lattice, n: usize, seed: u64) -> Vec<(Vec<f64>, Vec<f64>)> {
@@ -1075,10 +1083,7 @@ mod tests {
         let map = CostMap::load("campus", 1).unwrap();
         let lattice = Lattice::build(&map, &PrimitiveSet::paper());
         let vs = vectors(&lattice, 5, 3);
-        let weights: Vec<(&[f64], &[f64])> = vs
-            .iter()
-            .map(|(w, u)| (w.as_slice(), u.as_slice()))
-            .collect();
+        let weights = borrowed(&vs);
         // buffers of another length first, as a batch planner keeps them between requests
         let mut costs = vec![vec![7.0; 3]; 5];
         let mut least = vec![7.0; lattice.num_edges() + 9];
@@ -1124,10 +1129,7 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let tasks = draw_tasks(&mut single, &mut rng, 12, &[]).unwrap();
         let vectors = vectors(&lattice, 9, 5);
-        let weights: Vec<(&[f64], &[f64])> = vectors
-            .iter()
-            .map(|(w, u)| (w.as_slice(), u.as_slice()))
-            .collect();
+        let weights = borrowed(&vectors);
         let mut shared_bound = BatchPlanner::new(Arc::clone(&lattice));
         let mut by_vector = BatchPlanner::new(Arc::clone(&lattice));
         by_vector.stored_costs_max = 0;
@@ -1204,6 +1206,7 @@ mod tests {
 
 #[cfg(test)]
 mod regret_tests {
+    use super::tests::borrowed;
     use super::*;
     use crate::{draw_tasks, CostMap, PrimitiveSet};
     use rand::{Rng, SeedableRng};
@@ -1261,10 +1264,7 @@ mod regret_tests {
         vectors: &[(Vec<f64>, Vec<f64>)],
     ) -> Pruning {
         let refs: Vec<&[VertexId]> = current.iter().map(|p| p.as_slice()).collect();
-        let weights: Vec<(&[f64], &[f64])> = vectors
-            .iter()
-            .map(|(w, u)| (w.as_slice(), u.as_slice()))
-            .collect();
+        let weights = borrowed(vectors);
         let reference_costs: Vec<f64> = weights
             .iter()
             .flat_map(|(w, u)| {
@@ -1333,6 +1333,31 @@ mod regret_tests {
         }
     }
 
+    /// A batch with every vector of `weights` priced (interleaved too with `side_by_side`),
+    /// and the lattice's edges by their target.
+    fn priced(
+        lattice: &Arc<Lattice>,
+        weights: &[(&[f64], &[f64])],
+        side_by_side: bool,
+    ) -> (BatchPlanner, Arc<InEdges>) {
+        let mut batch = BatchPlanner::new(Arc::clone(lattice));
+        let into = batch.in_edges();
+        assert!(batch.price(weights, &into, side_by_side));
+        (batch, into)
+    }
+
+    /// `h`: `task`'s heuristic as the batch's searches share it (not stopped).
+    fn shared_heuristic(
+        batch: &BatchPlanner,
+        into: &InEdges,
+        task: &Task,
+        h: &mut [f64],
+        planner: &mut Planner,
+    ) {
+        let (lower, width) = (&batch.lower, batch.width);
+        cost_to_goal(into, lower, width, task.goal, h, f64::INFINITY, planner);
+    }
+
     fn campus_tasks(n: usize) -> (Arc<Lattice>, Vec<Task>) {
         let map = CostMap::load("campus", 1).unwrap();
         let lattice = Arc::new(Lattice::build(&map, &PrimitiveSet::paper()));
@@ -1346,27 +1371,14 @@ mod regret_tests {
     fn a_proof_of_many_vectors_decides_each_as_its_own_search_does() {
         let (lattice, tasks) = campus_tasks(8);
         let vs = super::tests::vectors(&lattice, 12, 17);
-        let weights: Vec<(&[f64], &[f64])> = vs
-            .iter()
-            .map(|(w, u)| (w.as_slice(), u.as_slice()))
-            .collect();
-        let mut batch = BatchPlanner::new(Arc::clone(&lattice));
-        let into = batch.in_edges();
-        assert!(batch.price(&weights, &into, true));
+        let weights = borrowed(&vs);
+        let (batch, into) = priced(&lattice, &weights, true);
         let mut planner = Planner::shared(Arc::clone(&lattice));
         let mut h = vec![0.0; lattice.num_vertices()];
         let factors = [0.9, 1.0 - 1e-9, 1.0 + 1e-9, 1.02, 1.3, f64::INFINITY];
         let (mut below, mut proven) = (0, 0);
         for task in &tasks {
-            cost_to_goal(
-                &into,
-                &batch.lower,
-                batch.width,
-                task.goal,
-                &mut h,
-                f64::INFINITY,
-                &mut planner,
-            );
+            shared_heuristic(&batch, &into, task, &mut h, &mut planner);
             let cheapest: Vec<f64> = batch.costs[..weights.len()]
                 .iter()
                 .map(|c| {
@@ -1420,10 +1432,7 @@ mod regret_tests {
             .map(|p| p.unwrap().vertices)
             .collect();
         let refs: Vec<&[VertexId]> = current.iter().map(|p| p.as_slice()).collect();
-        let weights: Vec<(&[f64], &[f64])> = vectors
-            .iter()
-            .map(|(w, u)| (w.as_slice(), u.as_slice()))
-            .collect();
+        let weights = borrowed(&vectors);
         let mut batch = BatchPlanner::new(Arc::clone(&lattice));
         let all = batch.plan(&weights, &tasks).unwrap();
         let answered = batch.plan_disagreement(&weights, &tasks, &refs).unwrap();
@@ -1528,10 +1537,7 @@ mod regret_tests {
             p.expanded_all
         );
         // a reference that is not a path of its task is refused, naming the task
-        let weights: Vec<(&[f64], &[f64])> = vectors
-            .iter()
-            .map(|(w, u)| (w.as_slice(), u.as_slice()))
-            .collect();
+        let weights = borrowed(&vectors);
         let mut batch = BatchPlanner::new(Arc::clone(&lattice));
         let mut bad = current.clone();
         bad[3].swap(1, 2);
@@ -1556,27 +1562,14 @@ mod regret_tests {
     fn capped_and_bucket_searches_plan_the_cheapest_below_their_cap_and_prove_the_rest() {
         let (lattice, tasks) = campus_tasks(12);
         let vs = super::tests::vectors(&lattice, 3, 5);
-        let weights: Vec<(&[f64], &[f64])> = vs
-            .iter()
-            .map(|(w, u)| (w.as_slice(), u.as_slice()))
-            .collect();
-        let mut batch = BatchPlanner::new(Arc::clone(&lattice));
-        let into = batch.in_edges();
-        assert!(batch.price(&weights, &into, false));
+        let weights = borrowed(&vs);
+        let (batch, into) = priced(&lattice, &weights, false);
         assert!(batch.width.is_some(), "campus costs suit the bucket queue");
         let mut planner = Planner::shared(Arc::clone(&lattice));
         let mut h = vec![0.0; lattice.num_vertices()];
         let (mut below, mut proven) = (0, 0);
         for task in &tasks {
-            cost_to_goal(
-                &into,
-                &batch.lower,
-                batch.width,
-                task.goal,
-                &mut h,
-                f64::INFINITY,
-                &mut planner,
-            );
+            shared_heuristic(&batch, &into, task, &mut h, &mut planner);
             for costs in &batch.costs[..weights.len()] {
                 let exact = planner.plan_priced(costs, task, &h, f64::INFINITY).unwrap();
                 // below a known path's cost, the bucket search finds a cheapest path too
