@@ -605,22 +605,23 @@ impl BatchPlanner {
         weights: &[(&[f64], &[f64])],
         references: &[&[VertexId]],
     ) -> BatchPlans {
+        // the references were checked to be paths of their tasks
+        let features: Vec<Option<crate::PathFeatures>> = references
+            .iter()
+            .map(|r| self.lattice.path_features(r).ok())
+            .collect();
         every_pair
             .into_iter()
             .zip(weights)
             .map(|(per_task, (w, u))| {
                 per_task
                     .into_iter()
-                    .zip(references)
+                    .zip(&features)
                     .map(|(plan, reference)| {
                         plan.map(|p| {
-                            // the references were checked to be paths of their tasks
-                            let cap = self
-                                .lattice
-                                .path_features(reference)
-                                .map_or(f64::INFINITY, |f| {
-                                    f.cost(w, u) / (1.0 + DISAGREEMENT_MARGIN)
-                                });
+                            let cap = reference.as_ref().map_or(f64::INFINITY, |f| {
+                                f.cost(w, u) / (1.0 + DISAGREEMENT_MARGIN)
+                            });
                             if p.cost < cap {
                                 p
                             } else {
