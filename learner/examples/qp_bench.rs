@@ -190,11 +190,7 @@ fn case(
 fn stats(t: &[f64]) -> (f64, f64, f64) {
     let mut s = t.to_vec();
     s.sort_by(f64::total_cmp);
-    let med = if s.is_empty() {
-        f64::NAN
-    } else {
-        s[s.len() / 2]
-    };
+    let med = lfc_shared::stats::median(&s);
     (
         med,
         s.first().copied().unwrap_or(f64::NAN),

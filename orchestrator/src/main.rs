@@ -4,7 +4,7 @@ use std::io::Write;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use orchestrator::commands;
+use orchestrator::cli;
 use orchestrator::report;
 
 /// Learning user preferences from corrections on state lattices.
@@ -25,32 +25,32 @@ struct Cli {
 #[derive(Debug, Parser)]
 struct Defaults {
     #[command(flatten)]
-    run: commands::run::RunArgs,
+    run: cli::run::RunArgs,
 }
 
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Print a map's size, free cells, lattice vertices and edges, and draw it.
-    Map(commands::map::MapArgs),
+    Map(cli::map::MapArgs),
     /// Plan one path at the prior weights and print it with its cost and features.
-    Plan(commands::plan::PlanArgs),
+    Plan(cli::plan::PlanArgs),
     /// Run one trial of Algorithm 1 over the planner, learner and user processes.
-    Run(Box<commands::run::RunArgs>),
+    Run(Box<cli::run::RunArgs>),
     /// Run experiments from a file or the paper's (SPEC §9): their arms, many trials in
     /// parallel, a table each; a shard of one; or its shards as a Slurm array job.
-    Experiment(Box<commands::experiment::ExperimentArgs>),
+    Experiment(Box<cli::experiment::ExperimentArgs>),
     /// Combine shard folders into what one unsharded experiment writes.
-    Merge(commands::merge::MergeArgs),
+    Merge(cli::merge::MergeArgs),
     /// Show an experiment's shards: done, running, stopped or missing.
-    Status(commands::merge::StatusArgs),
+    Status(cli::merge::StatusArgs),
     /// Write a simulated user's hidden cell weights as a weight grid file.
-    Preferences(commands::preferences::PreferencesArgs),
+    Preferences(cli::preferences::PreferencesArgs),
     /// Export a results folder's learned weights for Nav2 (a ROS cost map and Smac parameters).
-    Export(commands::export::ExportArgs),
+    Export(cli::export::ExportArgs),
     /// Draw (or redraw) the figures of a results folder.
-    Plot(commands::plot::PlotArgs),
+    Plot(cli::plot::PlotArgs),
     /// Run the benchmarks and print figures and ratios measured in the same run.
-    Bench(commands::bench::BenchArgs),
+    Bench(cli::bench::BenchArgs),
 }
 
 /// A flag clap refuses, as one line like every other bad input (`error: invalid value 'magic'
@@ -130,16 +130,16 @@ fn main() -> ExitCode {
         }
     }
     let result = match &command {
-        Command::Map(a) => commands::map::run(a),
-        Command::Plan(a) => commands::plan::run(a),
-        Command::Run(a) => commands::run::run(a),
-        Command::Experiment(a) => commands::experiment::run(a),
-        Command::Merge(a) => commands::merge::run(a),
-        Command::Status(a) => commands::merge::status(a),
-        Command::Plot(a) => commands::plot::run(a),
-        Command::Export(a) => commands::export::run(a),
-        Command::Preferences(a) => commands::preferences::run(a),
-        Command::Bench(a) => commands::bench::run(a),
+        Command::Map(a) => cli::map::run(a),
+        Command::Plan(a) => cli::plan::run(a),
+        Command::Run(a) => cli::run::run(a),
+        Command::Experiment(a) => cli::experiment::run(a),
+        Command::Merge(a) => cli::merge::run(a),
+        Command::Status(a) => cli::merge::status(a),
+        Command::Plot(a) => cli::plot::run(a),
+        Command::Export(a) => cli::export::run(a),
+        Command::Preferences(a) => cli::preferences::run(a),
+        Command::Bench(a) => cli::bench::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

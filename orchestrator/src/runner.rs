@@ -3,50 +3,13 @@
 use std::sync::Arc;
 
 use anyhow::{Context, Result};
-use learner::QpShape;
-use planner::{CostMap, Lattice, Planner};
+use planner::Planner;
 
 use crate::config::{TrialConfig, UserSpec};
 use crate::exit::input;
-use crate::local::{LocalLearner, LocalPlanner, LocalUser};
 use crate::results::{OutDir, TrialKey};
-use crate::trial::{restore_learner, run_trial, Ports, TrialState};
-
-/// The map and lattice of a configuration, loaded once and shared by trials.
-#[derive(Clone)]
-pub struct World {
-    /// The cost map.
-    pub map: Arc<CostMap>,
-    /// Its lattice under the configuration's primitive set.
-    pub lattice: Arc<Lattice>,
-}
-
-impl World {
-    /// Load the map of `config`.
-    pub fn load(config: &TrialConfig) -> Result<Self> {
-        let (map, set) = planner::load_world(
-            &config.map,
-            config.downsample,
-            &config.primitives,
-            config.angular_speed,
-        )
-        .map_err(input)?;
-        let lattice = Lattice::build(&map, &set);
-        Ok(Self {
-            map: Arc::new(map),
-            lattice: Arc::new(lattice),
-        })
-    }
-
-    /// The learner's problem shape.
-    pub fn shape(&self) -> QpShape {
-        QpShape {
-            width: self.map.width(),
-            height: self.map.height(),
-            primitives: self.lattice.primitives().len(),
-        }
-    }
-}
+use crate::trial::local::{LocalLearner, LocalPlanner, LocalUser};
+use crate::trial::{restore_learner, run_trial, Ports, TrialState, World};
 
 /// Run (or resume) one trial with every part in this process.
 pub fn run_in_process(
@@ -116,16 +79,16 @@ pub fn run_over_ipc(
     out: Option<&OutDir>,
 ) -> Result<()> {
     let config = state.config.clone();
-    let mut children = crate::ipc::Children::start_with_lattice(
+    let mut children = crate::trial::ipc::Children::start_with_lattice(
         &config,
-        crate::ipc::UserLattice {
+        crate::trial::ipc::UserLattice {
             map: &world.map,
             lattice: &world.lattice,
             dir: out.map(OutDir::root),
         },
     )?;
     let result = {
-        let crate::ipc::Children {
+        let crate::trial::ipc::Children {
             planner,
             learner,
             user,
@@ -142,7 +105,7 @@ pub fn run_over_ipc(
         Ok(()) => {
             if let (crate::config::UserSpec::Web(_), Some(out)) = (&config.user, out) {
                 // before SHUTDOWN: the web user's summary shows w^K from it
-                crate::web::leave_final_weights(out, world.map.width(), &state.w)?;
+                crate::results::leave_final_weights(out, world.map.width(), &state.w)?;
             }
             children.shutdown()
         }
@@ -154,7 +117,7 @@ pub fn run_over_ipc(
 /// `--save-weights every`, write the iteration's weights).
 pub fn save(world: &World, out: Option<&OutDir>, key: &TrialKey, state: &TrialState) -> Result<()> {
     let Some(out) = out else { return Ok(()) };
-    crate::weights::save_iteration(out, world, key, state)?;
+    crate::results::save_iteration(out, world, key, state)?;
     out.save_state(key, state)?;
     out.save_answers(key, &state.answers)?;
     let have = out.recorded_iterations(key)?;

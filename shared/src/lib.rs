@@ -16,6 +16,7 @@ mod process;
 mod protocol;
 mod rpc;
 mod shm;
+pub mod stats;
 mod supervise;
 #[cfg(feature = "testkit")]
 pub mod testkit;

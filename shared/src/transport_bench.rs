@@ -94,9 +94,9 @@ pub struct Stats {
     pub p90: Duration,
 }
 
-fn stats(mut v: Vec<Duration>) -> Stats {
-    v.sort();
-    let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
+fn stats(v: Vec<Duration>) -> Stats {
+    let secs: Vec<f64> = v.iter().map(Duration::as_secs_f64).collect();
+    let at = |q: f64| Duration::from_secs_f64(crate::stats::quantile(&secs, q).max(0.0));
     Stats {
         median: at(0.5),
         p10: at(0.1),

@@ -7,8 +7,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::{random_weights, Row};
-use crate::ports::BatchRule;
-use crate::stats::median_iqr;
+use crate::trial::BatchRule;
+use lfc_shared::stats::median_iqr;
 
 /// Weight vectors of the batched-plan row (the active selection's default sample count).
 const BATCH_VECTORS: usize = 32;
@@ -18,19 +18,20 @@ const BATCH_VECTORS: usize = 32;
 /// plan request of the 10 tasks under 32 weight vectors against 32 plan requests; and a whole
 /// default trial both ways.
 pub fn ipc_rows(quick: bool) -> Result<Vec<Row>> {
-    use crate::ports::PlannerPort;
+    use crate::trial::PlannerPort;
     let mut rows = Vec::new();
     let config = crate::config::TrialConfig::default();
-    let world = crate::runner::World::load(&config)?;
+    let world = crate::trial::World::load(&config)?;
     let (cells, prims) = (world.map.cells(), world.lattice.primitives().len());
-    let mut local =
-        crate::local::LocalPlanner::new(Planner::shared(std::sync::Arc::clone(&world.lattice)));
+    let mut local = crate::trial::local::LocalPlanner::new(Planner::shared(std::sync::Arc::clone(
+        &world.lattice,
+    )));
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let mut scratch = Planner::shared(std::sync::Arc::clone(&world.lattice));
     let tasks = draw_tasks(&mut scratch, &mut rng, 10, &[]).context("drawing tasks")?;
     let (w, u) = random_weights(&mut rng, cells, prims);
     let reps = if quick { 50 } else { 300 };
-    let mut children = crate::ipc::Children::start(&config, cells, prims)?;
+    let mut children = crate::trial::ipc::Children::start(&config, cells, prims)?;
     // warm up both (page faults, slice growth)
     for _ in 0..5 {
         children.planner.plan(&w, &u, &tasks)?;

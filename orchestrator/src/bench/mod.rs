@@ -112,7 +112,7 @@ pub fn run(opts: &Options) -> Result<()> {
         // the figures: records, rows, files and the summary.
         let merged = opts.out.join("reproduction-merged");
         let timed = Instant::now();
-        crate::merge::merge(std::slice::from_ref(&dir), &merged, true)?;
+        crate::experiment::merge::merge(std::slice::from_ref(&dir), &merged, true)?;
         rows.push(
             Row::timing("merge of 168 trials (no figures)", &[timed.elapsed()])
                 .against("target < 1 s", 1000.0),

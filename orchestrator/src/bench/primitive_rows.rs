@@ -117,7 +117,7 @@ pub fn primitive_rows(quick: bool, bench: &BenchSet) -> Result<Vec<Row>> {
         angular_speed: bench.angular_speed,
         ..crate::config::TrialConfig::default()
     };
-    let world = crate::runner::World::load(&config)?;
+    let world = crate::trial::World::load(&config)?;
     let trials = if quick { 1 } else { 3 };
     let mut over = Vec::new();
     for t in 0..trials {

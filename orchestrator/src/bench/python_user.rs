@@ -8,7 +8,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::{Options, Row};
-use crate::stats::median_iqr;
+use lfc_shared::stats::median_iqr;
 
 /// The Python user rows: the requests of one iteration (CORRECT of a presented path, SCORE of
 /// it and the correction, SCORE of all 30 paths of the default trial) answered by the example
@@ -17,7 +17,7 @@ use crate::stats::median_iqr;
 /// transport and of the user package's reading and writing).
 pub fn python_user_rows(opts: &Options) -> Result<Vec<Row>> {
     use crate::config::UserSpec;
-    use crate::ports::{PlannerPort, UserAnswer, UserPort};
+    use crate::trial::{PlannerPort, UserAnswer, UserPort};
     let python = &opts.user_python;
     let lazy = PathBuf::from("python/examples/lazy_user.py");
     if !python.exists() || !lazy.exists() {
@@ -29,17 +29,18 @@ pub fn python_user_rows(opts: &Options) -> Result<Vec<Row>> {
         return Ok(Vec::new());
     }
     let config = crate::config::TrialConfig::default();
-    let world = crate::runner::World::load(&config)?;
+    let world = crate::trial::World::load(&config)?;
     let (cells, prims) = (world.map.cells(), world.lattice.primitives().len());
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("creating {}", opts.out.display()))?;
     let weights = opts.out.join("python_user_weights.csv");
-    let hidden = crate::weights::hidden_of(&world, &config)?
+    let hidden = crate::results::hidden_of(&world, &config)?
         .context("the default trial's simulated user has hidden weights")?;
     user_sim::write_grid_file(&weights, hidden.w(), world.map.width())
         .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let mut planner =
-        crate::local::LocalPlanner::new(Planner::shared(std::sync::Arc::clone(&world.lattice)));
+    let mut planner = crate::trial::local::LocalPlanner::new(Planner::shared(
+        std::sync::Arc::clone(&world.lattice),
+    ));
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let mut scratch = Planner::shared(std::sync::Arc::clone(&world.lattice));
     let tasks = draw_tasks(&mut scratch, &mut rng, config.train + config.test, &[])
@@ -72,7 +73,7 @@ pub fn python_user_rows(opts: &Options) -> Result<Vec<Row>> {
         let mut c = config.clone();
         c.user = spec;
         c.preferences = preferences;
-        let mut children = crate::ipc::Children::start(&c, cells, prims)?;
+        let mut children = crate::trial::ipc::Children::start(&c, cells, prims)?;
         let mut walls = Vec::with_capacity(reps);
         let mut overheads = Vec::with_capacity(reps);
         for r in 0..reps + 5 {

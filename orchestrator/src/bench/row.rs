@@ -4,7 +4,7 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-use crate::stats::median_iqr;
+use lfc_shared::stats::median_iqr;
 
 /// One row of the table.
 #[derive(Debug, Clone, Serialize)]

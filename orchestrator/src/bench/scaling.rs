@@ -12,7 +12,7 @@ use super::{proc_status_bytes, random_weights, Row};
 
 /// The real map the scaling rows are measured on (Moving AI, 256², in `--maps`).
 const BERLIN: &str = "Berlin_1_256.map";
-use crate::stats::fit_exponent;
+use lfc_shared::stats::fit_exponent;
 
 /// Scaling rows: lattice build, one long A* query and a 20-step `dual` sequence on square maps
 /// of growing size, with resident memory; the fitted growth exponent of each; and the log-log

@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 /// A default trial run in-process: the real workload the query and QP rows are measured on.
 pub struct LearnedTrial {
     /// Its map and lattice.
-    pub world: crate::runner::World,
+    pub world: crate::trial::World,
     /// Its final state: tasks, corrections and learned weights.
     pub state: crate::trial::TrialState,
 }
@@ -17,7 +17,7 @@ impl LearnedTrial {
     /// Run the default trial (K = 20, 10 training and 20 test tasks, optimal user).
     pub fn run() -> Result<Self> {
         let config = crate::config::TrialConfig::default();
-        let world = crate::runner::World::load(&config)?;
+        let world = crate::trial::World::load(&config)?;
         let key = crate::results::TrialKey {
             experiment: "bench".into(),
             arm: "learned".into(),
@@ -53,7 +53,7 @@ impl LearnedTrial {
 /// timed with their start-up; with its key, so it can be run again another way, and its final
 /// state (whose `config` is the trial's).
 pub fn trial_over_ipc(
-    world: &crate::runner::World,
+    world: &crate::trial::World,
     config: &crate::config::TrialConfig,
     arm: &str,
     t: usize,

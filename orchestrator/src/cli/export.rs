@@ -17,7 +17,7 @@ pub struct ExportArgs {
 
 /// Export and list the folders written.
 pub fn run(args: &ExportArgs) -> Result<()> {
-    for dir in crate::export::export_nav2(&args.dir, &args.nav2)? {
+    for dir in crate::results::export_nav2(&args.dir, &args.nav2)? {
         crate::outln!("wrote {}", dir.display())?;
     }
     Ok(())

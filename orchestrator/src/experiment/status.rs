@@ -8,11 +8,11 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 
 use crate::exit::InputError;
+use crate::experiment::plan::read_folder_config;
+use crate::experiment::shard::{all_pairs, Shard};
+use crate::experiment::slurm::{read_jobs, shard_dir, Jobs};
 use crate::experiment::{load_record, trial_key};
-use crate::plan::read_folder_config;
 use crate::results::LOCK_FILE;
-use crate::shard::{all_pairs, Shard};
-use crate::slurm::{read_jobs, shard_dir, Jobs};
 
 /// Where one shard (or one whole run) stands.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -136,7 +136,7 @@ pub fn is_locked(path: &Path) -> bool {
 
 /// What `squeue` says of the jobs (`id state` lines), if it is there and knows them.
 pub fn squeue(jobs: &Jobs) -> Option<String> {
-    let squeue = crate::slurm::on_path("squeue")?;
+    let squeue = crate::experiment::slurm::on_path("squeue")?;
     let out = std::process::Command::new(squeue)
         .args([
             "-h",

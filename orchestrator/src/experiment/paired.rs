@@ -3,28 +3,10 @@
 //! that differs from it only by choosing at random from the training tasks (no pool, the
 //! paper's Algorithm 1 line 5).
 
-use serde::{Deserialize, Serialize};
-
+use super::arms::Experiment;
+use super::summary::{ArmSummary, FinishedTrial, PairedDifference};
 use crate::config::{Selection, TrialConfig};
-use crate::experiment::{ArmSummary, Experiment, FinishedTrial};
-use crate::stats::median_iqr;
-
-/// An arm's final errors minus its reference arm's, trial by trial (same seeds).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PairedDifference {
-    /// The reference arm (random selection, no pool, otherwise the same options).
-    pub reference: String,
-    /// Trials present in both arms with a final error.
-    pub pairs: usize,
-    /// Median over those trials of (this arm's final training error − the reference's).
-    pub train_median: f64,
-    /// Median of the final test error differences.
-    pub test_median: f64,
-    /// Trials whose final test error is below the reference's.
-    pub test_better: usize,
-    /// Trials whose final test error is above the reference's.
-    pub test_worse: usize,
-}
+use lfc_shared::stats::median_iqr;
 
 /// The configuration an arm's reference arm has: random selection over the training tasks.
 fn reference_config(c: &TrialConfig) -> TrialConfig {
@@ -108,7 +90,7 @@ pub fn annotate(exp: &Experiment, trials: &[Vec<FinishedTrial>], summaries: &mut
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::weights::Comparison;
+    use crate::results::Comparison;
 
     fn trial(trial: usize, train: f64, test: f64) -> FinishedTrial {
         FinishedTrial {

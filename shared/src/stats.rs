@@ -1,5 +1,6 @@
-//! The statistics every figure of the orchestrator uses: quantiles with linear interpolation,
-//! median and interquartile range, and the growth exponent of a log-log fit.
+//! The statistics of every figure the project prints: quantiles with linear interpolation,
+//! median and interquartile range, and the growth exponent of a log-log fit. One definition of
+//! a median for the orchestrator's tables, the transport bench and the QP bench alike.
 
 /// The `p`-quantile (`0 ≤ p ≤ 1`) of sorted values, linearly interpolated between the two
 /// nearest ranks (type 7 of Hyndman and Fan, numpy's default); NaN for no values.
@@ -10,6 +11,17 @@ pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
     let x = p.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
     let (lo, hi) = (x.floor() as usize, x.ceil() as usize);
     sorted[lo] + (sorted[hi] - sorted[lo]) * (x - lo as f64)
+}
+
+/// The `p`-quantile of `xs` in any order, as [`quantile_sorted`]; NaN for no values.
+pub fn quantile(xs: &[f64], p: f64) -> f64 {
+    quantile_sorted(&sorted(xs), p)
+}
+
+/// The median of `xs` in any order (the mean of the two middle values of an even count); NaN
+/// for no values.
+pub fn median(xs: &[f64]) -> f64 {
+    quantile(xs, 0.5)
 }
 
 fn sorted(xs: &[f64]) -> Vec<f64> {
@@ -76,6 +88,9 @@ mod tests {
         // unsorted input is sorted first
         assert_eq!(median_iqr(&[4.0, 1.0, 3.0, 2.0]), (2.5, 1.5));
         assert_eq!(median_quartiles(&[5.0, 1.0, 3.0]), (3.0, [2.0, 4.0]));
+        assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert_eq!(quantile(&[10.0, 0.0], 0.9), 9.0);
+        assert!(median(&[]).is_nan());
         let (m, q) = median_quartiles(&[]);
         assert!(m.is_nan() && q[0].is_nan() && q[1].is_nan());
     }

@@ -10,9 +10,9 @@ use crate::exit::InputError;
 use crate::experiment::{summarise, Arm, ArmSummary, FinishedTrial};
 use crate::figures::{learning_curves, map_figure, MapFigure};
 use crate::results::load_state_file;
-use crate::runner::World;
+use crate::results::{hidden_of, Comparison};
 use crate::trial::TrialState;
-use crate::weights::{hidden_of, Comparison};
+use crate::trial::World;
 
 /// Options of `orchestrator plot`.
 #[derive(Debug, clap::Args)]

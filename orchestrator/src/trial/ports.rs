@@ -126,3 +126,21 @@ pub trait UserPort {
     /// Milliseconds the user spent computing since the last call of this.
     fn take_compute_ms(&mut self) -> f64;
 }
+
+/// The three parts a trial talks to.
+pub struct Ports<'a> {
+    /// Shortest paths and features.
+    pub planner: &'a mut dyn PlannerPort,
+    /// Weight updates.
+    pub learner: &'a mut dyn LearnerPort,
+    /// Corrections and scores.
+    pub user: &'a mut dyn UserPort,
+}
+
+/// Wall and reported compute time of the requests of one iteration.
+#[derive(Default)]
+pub(crate) struct Clock {
+    pub(crate) planner_ms: f64,
+    pub(crate) user_ms: f64,
+    pub(crate) learner_ms: f64,
+}

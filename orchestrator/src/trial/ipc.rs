@@ -1,6 +1,6 @@
 //! The planner, learner and user as child processes, reached over iceoryx2 (SPEC §10).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
@@ -12,12 +12,12 @@ use lfc_shared::{
 };
 use planner::{PathFeatures, Task, VertexId};
 
-use crate::config::{TrialConfig, UserSpec};
-use crate::exit::{InputError, ProcessError};
-use crate::ports::{
+use super::ports::{
     BatchPath, BatchRule, LearnedWeights, LearnerPort, PlannedPath, PlannerPort, UserAnswer,
     UserPort,
 };
+use crate::config::{TrialConfig, UserSpec, WebUserSpec, ACTIONS_FILE, FINAL_WEIGHTS_FILE};
+use crate::exit::{InputError, ProcessError};
 
 /// How long a child may take to come up.
 pub const STARTUP_TIMEOUT: Duration = Duration::from_secs(20);
@@ -758,7 +758,8 @@ impl Children {
                 temp_lattice = temp;
                 user_timeout = web.timeout();
                 let program = find_binary("web_user")?;
-                let cmd = web.command(&program, &user_args, &path, config, dir.as_deref());
+                let cmd =
+                    web_user_command(web, &program, &user_args, &path, config, dir.as_deref());
                 ("web_user".to_string(), cmd)
             }
         };
@@ -837,6 +838,40 @@ impl Drop for Children {
         self.user_services = None;
         let _ = cleanup_run(&self.run);
     }
+}
+
+/// The `web_user` command of `web`: the documented user arguments (`user_args`, `--lattice`), then
+/// its own (`--bind`, `--port`, `--iterations`, `--record` and `--final-weights` into the
+/// results folder, and in study mode `--show-preferences` with the hidden preferences'
+/// flags).
+pub fn web_user_command(
+    web: &WebUserSpec,
+    program: &Path,
+    user_args: &[String],
+    lattice: &Path,
+    config: &TrialConfig,
+    out: Option<&Path>,
+) -> Command {
+    let mut cmd = Command::new(program);
+    cmd.args(user_args)
+        .arg("--lattice")
+        .arg(lattice)
+        .args(["--bind".into(), web.bind.to_string()])
+        .args(["--port".into(), web.port.to_string()])
+        .args(["--iterations".into(), config.iterations.to_string()]);
+    if let Some(dir) = out {
+        let record: PathBuf = dir.join(ACTIONS_FILE);
+        cmd.arg("--record").arg(record);
+        cmd.arg("--final-weights").arg(dir.join(FINAL_WEIGHTS_FILE));
+    }
+    if web.show_preferences {
+        cmd.arg("--show-preferences")
+            .args(["--constraints".into(), config.constraints.to_string()]);
+        if let Some(p) = &config.preferences {
+            cmd.args(["--preferences", p]);
+        }
+    }
+    cmd
 }
 
 #[cfg(test)]

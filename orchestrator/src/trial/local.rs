@@ -7,7 +7,7 @@ use anyhow::Result;
 use learner::{Correction, Margin, QpShape, Sampler, WeightUpdate};
 use planner::{BatchPlanner, PathFeatures, Planner, Task, VertexId};
 
-use crate::ports::{BatchPath, BatchRule, LearnedWeights, LearnerPort, PlannedPath, PlannerPort};
+use super::ports::{BatchPath, BatchRule, LearnedWeights, LearnerPort, PlannedPath, PlannerPort};
 
 /// The planner library as a port.
 pub struct LocalPlanner {
@@ -213,7 +213,7 @@ impl LocalUser {
     }
 }
 
-impl crate::ports::UserPort for LocalUser {
+impl super::ports::UserPort for LocalUser {
     fn correct(
         &mut self,
         iteration: usize,
@@ -221,14 +221,14 @@ impl crate::ports::UserPort for LocalUser {
         presented: &[VertexId],
         w: &[f64],
         u: &[f64],
-    ) -> Result<std::result::Result<crate::ports::UserAnswer, String>> {
+    ) -> Result<std::result::Result<super::ports::UserAnswer, String>> {
         let t = Instant::now();
         let r = self
             .session
             .correct(iteration as u64, task, presented, w, u)
             .map(|a| match a {
-                user_sim::Answer::Accept => crate::ports::UserAnswer::Accept,
-                user_sim::Answer::Correction(q) => crate::ports::UserAnswer::Correction(q),
+                user_sim::Answer::Accept => super::ports::UserAnswer::Accept,
+                user_sim::Answer::Correction(q) => super::ports::UserAnswer::Correction(q),
             })
             .map_err(|e| e.to_string());
         self.compute_ms += t.elapsed().as_secs_f64() * 1e3;

@@ -1,30 +1,22 @@
-//! `orchestrator run`: one trial of Algorithm 1 over the real processes.
+//! A trial's options: the flags of `run` and `experiment`, and the keys of experiment files,
+//! with their defaults, turned into a checked [`TrialConfig`] in one place.
 
-use std::path::{Path, PathBuf};
-
-use anyhow::Result;
-use serde_json::json;
-
-use crate::config::{
+use super::strict_keys::{KnownKeys, NoOtherKeys};
+use super::trial_config::{
     PrimitiveArgs, SaveWeights, Selection, TrialConfig, UserSpec, DEFAULT_SAMPLES,
     DEFAULT_SAVE_WEIGHTS, DEFAULT_TIMEOUT_S,
 };
+use super::user::{parse_user, UserChoice, WebUserSpec};
 use crate::exit::InputError;
-use crate::results::{fresh_out_dir, load_state_file, OutDir, TrialKey, DEFAULT_OUT_PARENT};
-use crate::runner::{run_in_process, run_over_ipc, start_state, World};
-use crate::strict_keys::{KnownKeys, NoOtherKeys};
-use crate::trial::TrialState;
-use crate::web::{UserChoice, WebUserSpec};
-use crate::weights::{finish_trial, Comparison};
 
-/// Options of `orchestrator run`. They are also what an experiment file's `options` and each
-/// arm's `options` set (`crate::experiment_file`): serde reads them by their flag names
-/// (`epsilon-relative: 0.1`), every field not given keeps its flag's default, and an unknown key
-/// is refused naming the keys there are. Where a run's folder is (`out`, `overwrite`, `resume`)
-/// and how it runs (`in-process`) are not a trial's options and are given on the command line.
+/// A trial's options, as flags of `run` and `experiment` and as the keys of an experiment
+/// file's `options` and each arm's: serde reads them by their flag names (`epsilon-relative:
+/// 0.1`), every field not given keeps its flag's default, and an unknown key is refused naming
+/// the keys there are. Each default is written once, in its flag's attribute; [`TrialConfig`]
+/// is built from them, and checked, by [`TrialOptions::config`] alone.
 #[derive(Debug, Clone, clap::Args, serde::Serialize, serde::Deserialize)]
 #[serde(default, rename_all = "kebab-case")]
-pub struct RunArgs {
+pub struct TrialOptions {
     /// `campus`, a Moving AI `.map` file or a ROS map_server `.yaml` file.
     #[arg(long, default_value = "campus")]
     pub map: String,
@@ -64,7 +56,7 @@ pub struct RunArgs {
     pub method: learner::Method,
     /// Who corrects: a built-in simulated user (`optimal`, `uniform`) or `web`, a person in a
     /// browser (`web_user`: it prints the address to open, with the session token).
-    #[arg(long, default_value = "optimal", value_parser = crate::web::parse_user)]
+    #[arg(long, default_value = "optimal", value_parser = parse_user)]
     pub user: UserChoice,
     /// Rationality β > 0 of `--user boltzmann` (small is noisy) [default: 5].
     #[arg(long, value_name = "B")]
@@ -129,23 +121,6 @@ pub struct RunArgs {
     /// Weight samples per iteration for `--select disagreement|max-regret`.
     #[arg(long, default_value_t = DEFAULT_SAMPLES)]
     pub samples: usize,
-    /// Folder for results [default: a new `out/run-<UTC date>-<time>` (`out/experiment-…`
-    /// for `experiment`), with `out/latest` pointing at it].
-    #[arg(long)]
-    #[serde(skip)]
-    pub out: Option<PathBuf>,
-    /// Replace the results in `--out` if it holds some (without it, such a folder is refused).
-    #[arg(long)]
-    #[serde(skip)]
-    pub overwrite: bool,
-    /// Continue the interrupted run saved in this folder (its saved configuration is used).
-    #[arg(long)]
-    #[serde(skip)]
-    pub resume: Option<PathBuf>,
-    /// Call planner, learner and user in this process instead of as processes.
-    #[arg(long)]
-    #[serde(skip)]
-    pub in_process: bool,
     /// The lattice's motions, `--primitives` and `--angular-speed` (recorded in the
     /// configuration; `--resume` uses the saved ones), read by their flag names like the
     /// other options.
@@ -156,26 +131,26 @@ pub struct RunArgs {
     /// `deny_unknown_fields` would do, which serde does not combine with a flattened field).
     #[arg(skip)]
     #[serde(flatten)]
-    pub other_keys: NoOtherKeys<RunArgs>,
+    pub other_keys: NoOtherKeys<TrialOptions>,
 }
 
-impl Default for RunArgs {
+impl Default for TrialOptions {
     /// Every flag at its default: what `orchestrator run` alone runs.
     fn default() -> Self {
         use clap::{Args, FromArgMatches};
-        let command = RunArgs::augment_args(clap::Command::new("run"));
+        let command = TrialOptions::augment_args(clap::Command::new("run"));
         command
             .try_get_matches_from(["run"])
-            .and_then(|m| RunArgs::from_arg_matches(&m))
+            .and_then(|m| TrialOptions::from_arg_matches(&m))
             .expect("every flag of `run` has a default")
     }
 }
 
-impl KnownKeys for RunArgs {
-    /// The keys an experiment file's options take: those `RunArgs` writes.
+impl KnownKeys for TrialOptions {
+    /// The keys an experiment file's options take: those `TrialOptions` writes.
     fn known_keys() -> &'static [&'static str] {
         static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
-        KEYS.get_or_init(|| match serde_yaml_ng::to_value(RunArgs::default()) {
+        KEYS.get_or_init(|| match serde_yaml_ng::to_value(TrialOptions::default()) {
             Ok(serde_yaml_ng::Value::Mapping(m)) => m
                 .keys()
                 .filter_map(|k| k.as_str())
@@ -186,9 +161,18 @@ impl KnownKeys for RunArgs {
     }
 }
 
-impl RunArgs {
-    /// The trial configuration the flags describe.
-    pub fn config(&self) -> TrialConfig {
+impl TrialOptions {
+    /// The trial configuration the options describe, checked: `--confidence adaptive` without
+    /// `--slack`, or any value out of its range, is bad input naming the flag.
+    pub fn config(&self) -> Result<TrialConfig, InputError> {
+        self.check_update_flags()?;
+        let config = self.unchecked_config();
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// The trial configuration the options describe, before any check.
+    fn unchecked_config(&self) -> TrialConfig {
         TrialConfig {
             map: self.map.clone(),
             downsample: self.downsample,
@@ -234,13 +218,15 @@ impl RunArgs {
     }
 
     /// `--confidence adaptive` needs `--slack C` (exit 2 otherwise).
-    pub fn check_update_flags(&self) -> Result<(), InputError> {
+    fn check_update_flags(&self) -> Result<(), InputError> {
         learner::Slack::from_flags(self.slack, self.confidence)
             .map(|_| ())
             .map_err(|e| InputError(e.to_string()))
     }
 
-    /// Flags that only one user kind reads must come with that kind (exit 2 otherwise).
+    /// Flags that only one user kind reads must come with that kind (exit 2 otherwise): a check
+    /// of the command line of `run`, where such a flag would do nothing; an experiment file's
+    /// shared options may hold `p` or `beta` for the arms whose user reads them.
     pub fn check_user_flags(&self) -> Result<(), InputError> {
         let kind = match &self.user_cmd {
             Some(_) => None,
@@ -262,145 +248,11 @@ impl RunArgs {
     }
 }
 
-/// The key of the single trial of `run`.
-pub fn run_key() -> TrialKey {
-    TrialKey {
-        experiment: "run".into(),
-        arm: "run".into(),
-        trial: 0,
+impl Default for TrialConfig {
+    /// What `orchestrator run` runs with no flag: the flags' defaults.
+    fn default() -> Self {
+        TrialOptions::default()
+            .config()
+            .expect("the default options make a valid trial")
     }
-}
-
-/// Run one trial and print its learning curve.
-pub fn run(args: &RunArgs) -> Result<()> {
-    let key = run_key();
-    let (out, config, resume) = match &args.resume {
-        Some(dir) => {
-            let path = dir.join("state").join(format!("{}.bin", key.stem()));
-            if !path.exists() {
-                return Err(InputError(format!(
-                    "--resume {}: no saved trial state at {}",
-                    dir.display(),
-                    path.display()
-                ))
-                .into());
-            }
-            let out = OutDir::create(dir)?;
-            let saved = load_state_file(&out.state_path(&key))?;
-            (out, saved.config, true)
-        }
-        None => {
-            args.check_user_flags()?;
-            args.check_update_flags()?;
-            let config = args.config();
-            config.validate()?;
-            let root = match &args.out {
-                Some(dir) => dir.clone(),
-                None => fresh_out_dir(Path::new(DEFAULT_OUT_PARENT), "run")?,
-            };
-            (OutDir::create_new(&root, args.overwrite)?, config, false)
-        }
-    };
-    config.validate()?;
-    let world = World::load(&config)?;
-    let mut state = start_state(&world, &config, &key, Some(&out), resume)?;
-    let mut tasks = json!({ "train": state.train, "test": state.test });
-    if !state.pool.is_empty() {
-        tasks["pool"] = json!(state.pool);
-    }
-    out.write_json(
-        "config.json",
-        &json!({
-            "config": config,
-            "tasks": tasks,
-            "orchestrator_version": env!("CARGO_PKG_VERSION"),
-            "transport": if args.in_process { "in-process" } else { "iceoryx2" },
-        }),
-    )?;
-    if state.finished() {
-        tracing::info!("the saved trial is already complete");
-    } else if args.in_process {
-        run_in_process(&world, &mut state, &key, Some(&out))?;
-    } else {
-        run_over_ipc(&world, &mut state, &key, Some(&out))?;
-    }
-    // Everything is saved before anything is printed: a reader that goes away (`| head`)
-    // ends the printing, never the results.
-    let comparison = finish_trial(&world, &state, &key, Some(&out))?;
-    out.write_json("summary.json", &trial_summary(&state, &comparison))?;
-    let figures = crate::commands::plot::draw_or_warn(out.root());
-    print_curve(&state)?;
-    print_comparison(&comparison)?;
-    crate::commands::plot::print_drawn(&figures)?;
-    crate::outln!("results in {}", out.root().display())?;
-    Ok(())
-}
-
-/// A machine-readable summary of one trial (its keys are listed in `docs/RESULTS.md`).
-pub fn trial_summary(state: &TrialState, comparison: &Comparison) -> serde_json::Value {
-    let last = state.last();
-    let total: f64 = state.records.iter().map(|r| r.total_ms).sum();
-    let ipc: f64 = state.records.iter().map(|r| r.ipc_ms).sum();
-    json!({
-        "final_train_error": last.and_then(|r| r.train_error),
-        "final_test_error": last.and_then(|r| r.test_error),
-        "corrections": state.pairs.len(),
-        "iterations": state.records.len().saturating_sub(1),
-        "trial_ms": total,
-        "ipc_ms": ipc,
-        "ipc_share": if total > 0.0 { ipc / total } else { 0.0 },
-        "cell_weight_correlation": comparison.cell_weight_correlation,
-        "cells_compared": comparison.cells_compared,
-        "motion_order_right": comparison.motion_order_right,
-    })
-}
-
-/// Print how the learned weights compare with the hidden ones.
-pub fn print_comparison(c: &Comparison) -> std::io::Result<()> {
-    match (c.cell_weight_correlation, c.motion_order_right) {
-        (None, None) => crate::outln!("learned weights: no hidden truth to compare with"),
-        (r, order) => crate::outln!(
-            "learned against hidden weights: cell correlation {} over {} cells the paths touched; motion order left > right > straight {}",
-            r.map_or("undefined".into(), |r| format!("{r:.3}")),
-            c.cells_compared,
-            match order {
-                Some(true) => "right",
-                Some(false) => "wrong",
-                None => "undefined",
-            }
-        ),
-    }
-}
-
-/// Print the learning curve and the time split.
-pub fn print_curve(state: &TrialState) -> std::io::Result<()> {
-    let f = |e: Option<f64>| e.map(|x| format!("{x:.4}")).unwrap_or_else(|| "-".into());
-    crate::outln!(
-        "{:>4}  {:<12} {:>9} {:>9} {:>5} {:>9}",
-        "k",
-        "event",
-        "train",
-        "test",
-        "corr",
-        "solver ms"
-    )?;
-    for r in &state.records {
-        crate::outln!(
-            "{:>4}  {:<12} {:>9} {:>9} {:>5} {:>9.2}",
-            r.iteration,
-            r.event,
-            f(r.train_error),
-            f(r.test_error),
-            r.corrections,
-            r.solver_ms
-        )?;
-    }
-    let total: f64 = state.records.iter().map(|r| r.total_ms).sum();
-    let ipc: f64 = state.records.iter().map(|r| r.ipc_ms).sum();
-    let solver: f64 = state.records.iter().map(|r| r.solver_ms).sum();
-    let planner: f64 = state.records.iter().map(|r| r.planner_ms).sum();
-    crate::outln!(
-        "trial {total:.1} ms: planner requests {planner:.1} ms, solver {solver:.1} ms, IPC {ipc:.2} ms ({:.1} % of the trial)",
-        if total > 0.0 { 100.0 * ipc / total } else { 0.0 }
-    )
 }

@@ -23,13 +23,13 @@ pub struct MergeArgs {
 /// Merge the shards and print the tables.
 pub fn run(args: &MergeArgs) -> Result<()> {
     let started = Instant::now();
-    let (out, merged) = crate::merge::merge(&args.dirs, &args.out, args.overwrite)?;
+    let (out, merged) = crate::experiment::merge::merge(&args.dirs, &args.out, args.overwrite)?;
     let wall = started.elapsed().as_secs_f64();
-    let figures = crate::commands::plot::draw_or_warn(out.root());
+    let figures = crate::cli::plot::draw_or_warn(out.root());
     for (exp, arms) in merged.experiments.iter().zip(&merged.summaries) {
-        crate::commands::experiment::print_table(&exp.title, &exp.name, arms, wall)?;
+        crate::cli::experiment::print_table(&exp.title, &exp.name, arms, wall)?;
     }
-    crate::commands::plot::print_drawn(&figures)?;
+    crate::cli::plot::print_drawn(&figures)?;
     crate::outln!(
         "merged {} trials of {} folders in {:.2} s (figures {:.2} s more); results in {}",
         merged.trials,
@@ -50,5 +50,5 @@ pub struct StatusArgs {
 
 /// Print the status.
 pub fn status(args: &StatusArgs) -> Result<()> {
-    crate::status::print(&args.dir)
+    crate::experiment::status::print(&args.dir)
 }

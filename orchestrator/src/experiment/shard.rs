@@ -89,7 +89,7 @@ mod tests {
     #[test]
     fn the_shards_split_every_pair_once_and_spread_the_arms() {
         let experiments =
-            crate::experiment_file::preset("all", &Default::default()).expect("presets");
+            crate::experiment::file::preset("all", &Default::default()).expect("presets");
         let every: usize = share(&experiments, None).iter().map(Vec::len).sum();
         assert_eq!(every, (3 + 2 + 2) * 24);
         let mut seen = std::collections::HashSet::new();

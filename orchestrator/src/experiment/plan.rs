@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::TrialConfig;
 use crate::exit::InputError;
+use crate::experiment::shard::Shard;
 use crate::experiment::{Arm, Experiment};
-use crate::shard::Shard;
 
 /// The plan of a run: its experiments in order.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

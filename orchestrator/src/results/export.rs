@@ -24,10 +24,10 @@ use anyhow::{Context, Result};
 use planner::Turn;
 use serde::Serialize;
 
+use super::weights::{MotionWeight, MotionWeightsFile};
 use crate::config::TrialConfig;
 use crate::exit::InputError;
-use crate::runner::World;
-use crate::weights::{MotionWeight, MotionWeightsFile};
+use crate::trial::World;
 
 /// The Nav2 occupancy value of an obstacle (lethal).
 pub const LETHAL: u8 = 100;

@@ -1,6 +1,6 @@
 //! Results on disk: `config.json`, `iterations.csv` (appended and flushed as iterations end),
 //! each trial's state after every iteration (bincode), so a run can be resumed, and any text
-//! file (the weight files of `crate::weights`). `docs/RESULTS.md` describes every file.
+//! file (the weight files of `super::weights`). `docs/RESULTS.md` describes every file.
 
 use std::collections::HashMap;
 use std::fs::{File, OpenOptions};

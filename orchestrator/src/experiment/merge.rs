@@ -12,10 +12,10 @@ use anyhow::{Context, Result};
 use serde_json::json;
 
 use crate::exit::InputError;
+use crate::experiment::plan::{read_folder_config, Plan};
+use crate::experiment::shard::{all_pairs, Shard};
 use crate::experiment::{load_record, summarise, trial_key, ArmSummary, Experiment, FinishedTrial};
-use crate::plan::{read_folder_config, Plan};
 use crate::results::{OutDir, CSV_HEADER};
-use crate::shard::{all_pairs, Shard};
 
 /// What a merge wrote.
 #[derive(Debug)]
@@ -269,7 +269,7 @@ pub fn merge(dirs: &[PathBuf], out_dir: &Path, overwrite: bool) -> Result<(OutDi
             .zip(arms)
             .map(|(arm, trials)| summarise(&exp.name, arm, trials))
             .collect();
-        crate::paired::annotate(exp, arms, &mut these);
+        crate::experiment::paired::annotate(exp, arms, &mut these);
         summaries.push(these);
     }
     let all: Vec<&ArmSummary> = summaries.iter().flatten().collect();

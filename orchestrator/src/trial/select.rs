@@ -25,49 +25,15 @@
 use std::time::Instant;
 
 use anyhow::{bail, Result};
-use planner::{PathFeatures, Task};
+use planner::Task;
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
+use super::ports::{BatchRule, PlannedPath};
+use super::ports::{Clock, Ports};
+use super::state::TrialState;
 use crate::config::Selection;
 use crate::exit::InputError;
-use crate::ports::{BatchRule, PlannedPath};
-use crate::trial::{Clock, Ports, TrialState};
-
-/// What the selection remembers between iterations (saved with the trial's state).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct SelectionState {
-    /// Pool tasks still in play (not yet accepted), one per `TrialState::pool` task.
-    #[serde(default)]
-    pub pool_in_play: Vec<bool>,
-    /// Cells touched by a presented path or a correction so far (`coverage`), one per cell
-    /// once the first path was presented.
-    #[serde(default)]
-    pub covered: Vec<bool>,
-}
-
-impl SelectionState {
-    /// Mark the cells of `f` as shown.
-    pub fn cover(&mut self, f: &PathFeatures, cells: usize) {
-        if self.covered.len() < cells {
-            self.covered.resize(cells, false);
-        }
-        for &(j, _) in &f.env {
-            if let Some(c) = self.covered.get_mut(j as usize) {
-                *c = true;
-            }
-        }
-    }
-
-    /// Cells of `f` not yet shown.
-    fn uncovered(&self, f: &PathFeatures) -> usize {
-        f.env
-            .iter()
-            .filter(|&&(j, _)| !self.covered.get(j as usize).copied().unwrap_or(false))
-            .count()
-    }
-}
 
 /// The choice of one iteration, as `iterations.csv` records it.
 #[derive(Debug, Clone, PartialEq, Default)]

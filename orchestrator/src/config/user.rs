@@ -1,16 +1,10 @@
-//! `--user web`: a person answers in a browser through the `web_user` process
-//! (`docs/WEB_USER.md`). This module holds its configuration and its command line; the
-//! process prints the address to open (`open http://127.0.0.1:8080/?token=…`) itself.
+//! Who answers: `--user` (a built-in simulated user, or `web`, a person in a browser through
+//! the `web_user` process, `docs/WEB_USER.md`) and how the web user is started.
 
 use std::net::IpAddr;
-use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::Duration;
 
-use anyhow::Result;
 use serde::{Deserialize, Serialize};
-
-use crate::config::TrialConfig;
 
 /// Who `--user` names: a built-in simulated user, or a person in a browser. In experiment files
 /// it is the same text as on the command line (`optimal`, `web`, …).
@@ -87,20 +81,6 @@ impl Default for WebUserSpec {
     }
 }
 
-/// Where, in a results folder, the web user records what the person did.
-pub const ACTIONS_FILE: &str = "web/actions.jsonl";
-
-/// Where, in a results folder, the orchestrator leaves the final learned cell weights `w^K`
-/// (a weight grid file) for the web user's end-of-run summary, before it shuts the user down.
-pub const FINAL_WEIGHTS_FILE: &str = "web/final_weights.csv";
-
-/// Leave `w^K` in [`FINAL_WEIGHTS_FILE`] of `out` for the web user's summary.
-pub fn leave_final_weights(out: &crate::results::OutDir, width: usize, w: &[f64]) -> Result<()> {
-    use anyhow::Context as _;
-    let grid = user_sim::format_grid(w, width).context("formatting w^K as a weight grid")?;
-    out.write_text(Path::new(FINAL_WEIGHTS_FILE), &grid)
-}
-
 impl WebUserSpec {
     /// How long the orchestrator waits for one answer of the person.
     pub fn timeout(&self) -> Duration {
@@ -109,38 +89,11 @@ impl WebUserSpec {
             None => Duration::MAX,
         }
     }
-
-    /// The `web_user` command: the documented user arguments (`user_args`, `--lattice`), then
-    /// its own (`--bind`, `--port`, `--iterations`, `--record` and `--final-weights` into the
-    /// results folder, and in study mode `--show-preferences` with the hidden preferences'
-    /// flags).
-    pub fn command(
-        &self,
-        program: &Path,
-        user_args: &[String],
-        lattice: &Path,
-        config: &TrialConfig,
-        out: Option<&Path>,
-    ) -> Command {
-        let mut cmd = Command::new(program);
-        cmd.args(user_args)
-            .arg("--lattice")
-            .arg(lattice)
-            .args(["--bind".into(), self.bind.to_string()])
-            .args(["--port".into(), self.port.to_string()])
-            .args(["--iterations".into(), config.iterations.to_string()]);
-        if let Some(dir) = out {
-            let record: PathBuf = dir.join(ACTIONS_FILE);
-            cmd.arg("--record").arg(record);
-            cmd.arg("--final-weights").arg(dir.join(FINAL_WEIGHTS_FILE));
-        }
-        if self.show_preferences {
-            cmd.arg("--show-preferences")
-                .args(["--constraints".into(), config.constraints.to_string()]);
-            if let Some(p) = &config.preferences {
-                cmd.args(["--preferences", p]);
-            }
-        }
-        cmd
-    }
 }
+
+/// Where, in a results folder, the web user records what the person did.
+pub const ACTIONS_FILE: &str = "web/actions.jsonl";
+
+/// Where, in a results folder, the orchestrator leaves the final learned cell weights `w^K`
+/// (a weight grid file) for the web user's end-of-run summary, before it shuts the user down.
+pub const FINAL_WEIGHTS_FILE: &str = "web/final_weights.csv";

@@ -3,7 +3,7 @@
 //! options, or a sweep whose product makes the arms. The paper's three experiments are such files
 //! (`experiments/exp1.yaml` …), embedded in the binary as the presets.
 //!
-//! An arm's options are [`RunArgs`] read by their flag names, so every option `run` has (today's
+//! An arm's options are [`TrialOptions`] read by their flag names, so every option `run` has (today's
 //! and any added later) can be set in a file. A trial's configuration is built in layers, each
 //! later one winning: `run`'s defaults, the file's `options`, the flags given on the command
 //! line, the arm's `options`, the arm's sweep point. Within one layer `epsilon`,
@@ -17,18 +17,18 @@ use std::path::Path;
 use serde::Deserialize;
 use serde_yaml_ng::{Mapping, Value};
 
-use crate::commands::run::RunArgs;
+use crate::config::KnownKeys;
+use crate::config::TrialOptions;
 use crate::exit::InputError;
 use crate::experiment::{Arm, Experiment};
-use crate::strict_keys::KnownKeys;
 
 /// The presets: the paper's experiments, as shipped in `experiments/`.
 pub const PRESETS: &[(&str, &str)] = &[
-    ("exp1", include_str!("../../experiments/exp1.yaml")),
-    ("exp2", include_str!("../../experiments/exp2.yaml")),
-    ("exp3", include_str!("../../experiments/exp3.yaml")),
-    ("exp4", include_str!("../../experiments/exp4.yaml")),
-    ("exp5", include_str!("../../experiments/exp5.yaml")),
+    ("exp1", include_str!("../../../experiments/exp1.yaml")),
+    ("exp2", include_str!("../../../experiments/exp2.yaml")),
+    ("exp3", include_str!("../../../experiments/exp3.yaml")),
+    ("exp4", include_str!("../../../experiments/exp4.yaml")),
+    ("exp5", include_str!("../../../experiments/exp5.yaml")),
 ];
 
 /// The presets `all` runs: the paper's three experiments (the later presets are this project's).
@@ -45,7 +45,7 @@ const EXCLUSIVE: &[(&str, &str)] = &[
     ("user", "user-cmd"),
 ];
 
-/// An experiment file; `O` is [`RunArgs`] for the first reading (which checks every key and value
+/// An experiment file; `O` is [`TrialOptions`] for the first reading (which checks every key and value
 /// and reports the line) and [`Mapping`] for the second (which keeps only what the file sets).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -136,7 +136,7 @@ pub fn preset(name: &str, given: &Mapping) -> Result<Vec<Experiment>, InputError
 
 /// The options of `run` set on the command line (`ids`: the flags' clap ids, `epsilon_relative`
 /// for `--epsilon-relative`), as a layer over an experiment file's shared options.
-pub fn given_options(args: &RunArgs, ids: &[String]) -> Mapping {
+pub fn given_options(args: &TrialOptions, ids: &[String]) -> Mapping {
     let Ok(Value::Mapping(all)) = serde_yaml_ng::to_value(args) else {
         return Mapping::new();
     };
@@ -153,9 +153,9 @@ pub fn parse(text: &str, origin: &str, given: &Mapping) -> Result<Experiment, In
         serde_yaml_ng::from_str(text).map_err(|e| InputError(format!("{origin}: {e}")))?;
     let bad = |m: String| InputError(format!("{origin}: {m}"));
     // Second: every key and value checked, errors with their line and the allowed values.
-    // serde reads `RunArgs` through flattened parts, so it places an error in options at the
+    // serde reads `TrialOptions` through flattened parts, so it places an error in options at the
     // start of their mapping: look for the key itself first.
-    if let Err(e) = serde_yaml_ng::from_str::<ExperimentFile<RunArgs>>(text) {
+    if let Err(e) = serde_yaml_ng::from_str::<ExperimentFile<TrialOptions>>(text) {
         return Err(bad(
             option_error(text, &file).unwrap_or_else(|| e.to_string())
         ));
@@ -215,13 +215,10 @@ pub fn parse(text: &str, origin: &str, given: &Mapping) -> Result<Experiment, In
             for layer in [&file.options, given, &a.options, point] {
                 overlay(&mut merged, layer);
             }
-            let args: RunArgs = serde_yaml_ng::from_value(Value::Mapping(merged))
+            let args: TrialOptions = serde_yaml_ng::from_value(Value::Mapping(merged))
                 .map_err(|e| bad(format!("arm {name}: {e}")))?;
-            args.check_update_flags()
-                .map_err(|e| bad(format!("arm {name}: {}", e.0)))?;
-            let config = args.config();
-            config
-                .validate()
+            let config = args
+                .config()
                 .map_err(|e| bad(format!("arm {name}: {}", e.0)))?;
             let paper = a.paper.as_ref();
             arms.push(Arm {
@@ -308,7 +305,7 @@ fn sweep_points(text: &str, sweep: &Mapping) -> Result<Vec<(String, Mapping)>, S
             for v in values {
                 let mut one = Mapping::new();
                 one.insert(k.clone(), v.clone());
-                serde_yaml_ng::from_value::<RunArgs>(Value::Mapping(one.clone()))
+                serde_yaml_ng::from_value::<TrialOptions>(Value::Mapping(one.clone()))
                     .map_err(|e| format!("line {line}: sweep.{key}: {e}"))?;
                 let label = format!("{key}={}", value_label(v));
                 check_name("sweep value", &label).map_err(|e| format!("line {line}: {e}"))?;
@@ -340,7 +337,7 @@ fn value_label(v: &Value) -> String {
     }
 }
 
-/// The first option, of the shared ones then of each arm's, that `RunArgs` refuses (an unknown
+/// The first option, of the shared ones then of each arm's, that `TrialOptions` refuses (an unknown
 /// key, or a value of the wrong kind), with the line of its key.
 fn option_error(text: &str, file: &ExperimentFile<Mapping>) -> Option<String> {
     let lines: &[&str] = &text.lines().collect::<Vec<_>>();
@@ -362,8 +359,8 @@ fn option_error(text: &str, file: &ExperimentFile<Mapping>) -> Option<String> {
         for (k, v) in options {
             let Some(key) = k.as_str() else { continue };
             let line = line_from(lines, from, key).unwrap_or(from + 1);
-            if !RunArgs::known_keys().contains(&key) {
-                let known = RunArgs::known_keys()
+            if !TrialOptions::known_keys().contains(&key) {
+                let known = TrialOptions::known_keys()
                     .iter()
                     .map(|k| format!("`{k}`"))
                     .collect::<Vec<_>>()
@@ -374,7 +371,7 @@ fn option_error(text: &str, file: &ExperimentFile<Mapping>) -> Option<String> {
             }
             let mut one = Mapping::new();
             one.insert(k.clone(), v.clone());
-            if let Err(e) = serde_yaml_ng::from_value::<RunArgs>(Value::Mapping(one)) {
+            if let Err(e) = serde_yaml_ng::from_value::<TrialOptions>(Value::Mapping(one)) {
                 return Some(format!("line {line}: {what}.{key}: {e}"));
             }
         }
@@ -547,11 +544,11 @@ mod tests {
     #[test]
     fn command_line_options_sit_between_the_shared_and_the_arm_options() {
         let text = "name: x\noptions: {train: 4, test: 6}\narms:\n  - {name: a, options: {train: 2}}\n  - {name: b}\n";
-        let args = RunArgs {
+        let args = TrialOptions {
             train: 9,
             test: 7,
             iterations: 3,
-            ..RunArgs::default()
+            ..TrialOptions::default()
         };
         let g = given_options(&args, &["train".into(), "iterations".into()]);
         let exp = parse(text, "t.yaml", &g).expect("parses");
@@ -574,7 +571,7 @@ mod tests {
             .collect();
         assert_eq!(sets, [("set.mprim".into(), 2.0), ("paper".into(), 2.0)]);
         // serialised, the flattened flags are keys like the others (what `given_options` layers)
-        let args = RunArgs::default();
+        let args = TrialOptions::default();
         let g = given_options(&args, &["angular_speed".into()]);
         assert_eq!(g.len(), 1, "{g:?}");
         for text in [

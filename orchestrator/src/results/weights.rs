@@ -23,12 +23,12 @@ use planner::{PrimitiveSet, Turn};
 use serde::{Deserialize, Serialize};
 use user_sim::HiddenPreferences;
 
-use crate::config::{SaveWeights, TrialConfig, UserSpec};
+use super::folder::{OutDir, TrialKey};
+use crate::config::{SaveWeights, TrialConfig, UserSpec, FINAL_WEIGHTS_FILE};
 use crate::exit::input;
-use crate::results::{OutDir, TrialKey};
-use crate::runner::World;
-use crate::stats::median_iqr;
 use crate::trial::TrialState;
+use crate::trial::World;
+use lfc_shared::stats::median_iqr;
 
 /// How much one motion weight must exceed another to count as above it in
 /// [`motion_order_right`] (the solvers' results are exact to far better than this).
@@ -317,6 +317,12 @@ pub fn finish_trial(
         write_pair(out, world, dir.join("hidden_weights"), &file, h.w())?;
     }
     Ok(comparison)
+}
+
+/// Leave `w^K` in [`FINAL_WEIGHTS_FILE`] of `out` for the web user's summary.
+pub fn leave_final_weights(out: &OutDir, width: usize, w: &[f64]) -> Result<()> {
+    let grid = user_sim::format_grid(w, width).context("formatting w^K as a weight grid")?;
+    out.write_text(std::path::Path::new(FINAL_WEIGHTS_FILE), &grid)
 }
 
 #[cfg(test)]

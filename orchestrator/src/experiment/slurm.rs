@@ -13,11 +13,10 @@ use std::process::Command;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 
-use crate::commands::experiment::ExperimentArgs;
 use crate::exit::InputError;
+use crate::experiment::shard::all_pairs;
 use crate::experiment::Experiment;
 use crate::results::{fresh_out_dir, DEFAULT_OUT_PARENT};
-use crate::shard::all_pairs;
 
 /// The Slurm options of `orchestrator experiment`.
 #[derive(Debug, Clone, Default, clap::Args)]
@@ -75,10 +74,27 @@ pub fn on_path(program: &str) -> Option<PathBuf> {
         .find(|p| p.is_file())
 }
 
+/// What `experiment --slurm` submits, as the command line gives it.
+#[derive(Debug, Clone)]
+pub struct Submission<'a> {
+    /// The Slurm flags.
+    pub slurm: &'a SlurmArgs,
+    /// The results folder (`--out`); a fresh one under `out/` without it.
+    pub out: Option<&'a Path>,
+    /// Submit the unfinished shards of an experiment submitted before (`--resume`).
+    pub resume: bool,
+    /// The experiment file (`--config`), copied beside the scripts; `None` for a preset.
+    pub config: Option<&'a Path>,
+    /// Trials each task runs at the same time (`--jobs`): the CPUs it asks for.
+    pub jobs: usize,
+    /// The rest of the `experiment` command line, which every task runs as given.
+    pub forwarded_args: Vec<String>,
+}
+
 /// Write the scripts of `experiments` (as `args` gives them) and, unless `--dry-run`, submit
 /// them; print the job ids and how to follow them.
-pub fn submit(args: &ExperimentArgs, experiments: &[Experiment]) -> Result<()> {
-    let s = &args.slurm;
+pub fn submit(args: &Submission<'_>, experiments: &[Experiment]) -> Result<()> {
+    let s = args.slurm;
     let pairs = all_pairs(experiments).len();
     if s.shards == 0 || s.shards > pairs {
         return Err(InputError(format!(
@@ -99,8 +115,8 @@ pub fn submit(args: &ExperimentArgs, experiments: &[Experiment]) -> Result<()> {
             )
         })?)
     };
-    let dir = match &args.base.out {
-        Some(d) => d.clone(),
+    let dir = match args.out {
+        Some(d) => d.to_path_buf(),
         None => fresh_out_dir(Path::new(DEFAULT_OUT_PARENT), "slurm")?,
     };
     let old = read_jobs(&dir);
@@ -122,8 +138,8 @@ pub fn submit(args: &ExperimentArgs, experiments: &[Experiment]) -> Result<()> {
 
     // The experiment as the tasks run it: a copy of the file (a later edit of it does not change
     // a submitted experiment), or the preset, and every other flag as given.
-    let mut forwarded = forwarded_args();
-    if let Some(file) = &args.config {
+    let mut forwarded = args.forwarded_args.clone();
+    if let Some(file) = args.config {
         let copy = scripts.join("experiment.yaml");
         std::fs::copy(file, &copy)
             .map_err(|e| InputError(format!("--config {}: cannot copy it: {e}", file.display())))?;
@@ -251,37 +267,6 @@ fn run_sbatch(sbatch: &Path, args: &[String]) -> Result<String> {
         anyhow::bail!("sbatch printed no job id: {}", text.trim());
     }
     Ok(id)
-}
-
-/// The command line of this `experiment` invocation without what `--slurm` decides itself
-/// (`--slurm`, `--partition`, `--array-max`, `--shards`, `--dry-run`, `--out`, `--resume`,
-/// `--overwrite`, `--config`, `--shard`): every other flag reaches the tasks as given.
-fn forwarded_args() -> Vec<String> {
-    const WITH_VALUE: &[&str] = &[
-        "--partition",
-        "--array-max",
-        "--shards",
-        "--out",
-        "--config",
-        "--shard",
-    ];
-    const ALONE: &[&str] = &["--slurm", "--dry-run", "--resume", "--overwrite"];
-    let mut out = Vec::new();
-    let mut args = std::env::args().skip(1).peekable();
-    while let Some(a) = args.next() {
-        let name = a.split('=').next().unwrap_or_default();
-        if ALONE.contains(&a.as_str()) {
-            continue;
-        }
-        if WITH_VALUE.contains(&name) {
-            if !a.contains('=') {
-                args.next();
-            }
-            continue;
-        }
-        out.push(a);
-    }
-    out
 }
 
 /// A name for the jobs: the experiments' names.

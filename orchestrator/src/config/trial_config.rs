@@ -18,7 +18,7 @@ pub enum SaveWeights {
 pub const DEFAULT_SAVE_WEIGHTS: SaveWeights = SaveWeights::Final;
 
 /// How the task presented in each iteration is chosen (Algorithm 1, line 5; `--select`;
-/// `crate::select` has each rule).
+/// `crate::trial` has each rule).
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
 )]
@@ -141,7 +141,7 @@ pub enum UserSpec {
     /// Any user process, by its command line (the documented arguments are appended).
     Command(String),
     /// A person, in a browser: the `web_user` process (`--user web`).
-    Web(crate::web::WebUserSpec),
+    Web(super::user::WebUserSpec),
 }
 
 /// Everything one trial of Algorithm 1 depends on.
@@ -204,35 +204,6 @@ pub struct TrialConfig {
 
 fn default_angular_speed() -> f64 {
     planner::DEFAULT_ANGULAR_SPEED
-}
-
-impl Default for TrialConfig {
-    fn default() -> Self {
-        Self {
-            map: "campus".into(),
-            downsample: 1,
-            iterations: 20,
-            train: 10,
-            test: 20,
-            constraints: 25,
-            lambda: learner::DEFAULT_LAMBDA,
-            margin: learner::DEFAULT_MARGIN,
-            method: learner::Method::default(),
-            user: UserSpec::Simulated(user_sim::UserKind::Optimal),
-            preferences: None,
-            seed: 1,
-            timeout_s: DEFAULT_TIMEOUT_S,
-            max_rejections: 5,
-            save_weights: DEFAULT_SAVE_WEIGHTS,
-            noise: user_sim::NoiseParams::default(),
-            slack: learner::Slack::Hard,
-            select: Selection::default(),
-            query_pool: None,
-            samples: DEFAULT_SAMPLES,
-            primitives: planner::PrimitiveChoice::Paper,
-            angular_speed: planner::DEFAULT_ANGULAR_SPEED,
-        }
-    }
 }
 
 impl TrialConfig {

@@ -7,13 +7,14 @@ use std::time::Instant;
 use anyhow::Result;
 use serde_json::json;
 
-use crate::commands::run::RunArgs;
+use crate::config::TrialOptions;
 use crate::exit::InputError;
+use crate::experiment::file as experiment_file;
+use crate::experiment::plan::{check_resumable, Plan};
+use crate::experiment::shard::{share, Shard};
+use crate::experiment::slurm::Submission;
 use crate::experiment::{run_experiment, summarise, ArmSummary, Experiment, RunOptions};
-use crate::experiment_file;
-use crate::plan::{check_resumable, Plan};
 use crate::results::{fresh_out_dir, OutDir, DEFAULT_OUT_PARENT};
-use crate::shard::{share, Shard};
 
 /// Options of `orchestrator experiment`.
 #[derive(Debug, clap::Args)]
@@ -42,22 +43,32 @@ pub struct ExperimentArgs {
     pub shard: Option<Shard>,
     /// Slurm: submit the shards as an array job and their merge as a job after it.
     #[command(flatten)]
-    pub slurm: crate::slurm::SlurmArgs,
+    pub slurm: crate::experiment::slurm::SlurmArgs,
     /// The ids of the flags given on the command line (filled in by `main`): they override the
     /// file's shared options; the arms' own options override them.
     #[arg(skip)]
     pub given: Vec<String>,
     /// Options of `run` for every arm (map, iterations, test tasks, constraints, ε, seed of
-    /// trial 0, timeout, `--in-process`, `--out`, …): a flag given here overrides the file's
-    /// shared `options`, and each arm's own options override it (for the presets: λ in exp1, the
-    /// method in exp2, the user in exp3).
+    /// trial 0, timeout, …): a flag given here overrides the file's shared `options`, and each
+    /// arm's own options override it (for the presets: λ in exp1, the method in exp2, the user
+    /// in exp3).
     #[command(flatten)]
-    pub base: RunArgs,
+    pub options: TrialOptions,
+    /// Folder for results [default: a new `out/experiment-<UTC date>-<time>`, with `out/latest`
+    /// pointing at it].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Replace the results in `--out` if it holds some (without it, such a folder is refused).
+    #[arg(long)]
+    pub overwrite: bool,
+    /// Call planner, learner and user in this process instead of as processes.
+    #[arg(long)]
+    pub in_process: bool,
 }
 
 /// The experiments `args` name, with `--trials` applied.
 pub fn experiments_of(args: &ExperimentArgs) -> Result<Vec<Experiment>, InputError> {
-    let given = experiment_file::given_options(&args.base, &args.given);
+    let given = experiment_file::given_options(&args.options, &args.given);
     let mut experiments = match &args.config {
         Some(path) => vec![experiment_file::load(path, &given)?],
         None => experiment_file::preset(args.preset.as_deref().unwrap_or("all"), &given)?,
@@ -110,16 +121,24 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
     block_when_jobs_fill_the_cores(args.jobs);
     let experiments = experiments_of(args)?;
     if args.slurm.slurm {
-        return crate::slurm::submit(args, &experiments);
+        let submission = Submission {
+            slurm: &args.slurm,
+            out: args.out.as_deref(),
+            resume: args.resume,
+            config: args.config.as_deref(),
+            jobs: args.jobs,
+            forwarded_args: forwarded_args(),
+        };
+        return crate::experiment::slurm::submit(&submission, &experiments);
     }
     if args.slurm.dry_run {
         return Err(InputError("--dry-run: only with --slurm".into()).into());
     }
     let shares = share(&experiments, args.shard);
     let plan = Plan::of(&experiments);
-    let out = match (&args.base.out, args.resume) {
+    let out = match (&args.out, args.resume) {
         (Some(dir), true) => OutDir::create(dir)?,
-        (Some(dir), false) => OutDir::create_new(dir, args.base.overwrite)?,
+        (Some(dir), false) => OutDir::create_new(dir, args.overwrite)?,
         (None, true) => {
             return Err(InputError(
                 "--resume: give the folder of the experiment to continue with --out DIR".into(),
@@ -145,7 +164,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
             "jobs": args.jobs,
             "experiments": plan,
             "orchestrator_version": env!("CARGO_PKG_VERSION"),
-            "transport": if args.base.in_process { "in-process" } else { "iceoryx2" },
+            "transport": if args.in_process { "in-process" } else { "iceoryx2" },
         }),
     )?;
     let mut all: Vec<ArmSummary> = Vec::new();
@@ -158,7 +177,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
         let opts = RunOptions {
             jobs: args.jobs,
             only: args.shard.map(|_| pairs),
-            in_process: args.base.in_process,
+            in_process: args.in_process,
             resume: args.resume,
             progress: true,
         };
@@ -172,7 +191,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
             .filter(|(_, s)| !s.is_empty())
             .map(|(arm, s)| summarise(&exp.name, arm, s))
             .collect();
-        crate::paired::annotate(exp, &trials, &mut summaries);
+        crate::experiment::paired::annotate(exp, &trials, &mut summaries);
         walls.push(json!({"experiment": exp.name, "wall_s": wall}));
         all.extend(summaries.iter().cloned());
         // Saved before it is printed: a reader that goes away ends the printing, not the results.
@@ -182,8 +201,8 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
         )?;
         print_table(&exp.title, &exp.name, &summaries, wall)?;
     }
-    let figures = crate::commands::plot::draw_or_warn(out.root());
-    crate::commands::plot::print_drawn(&figures)?;
+    let figures = crate::cli::plot::draw_or_warn(out.root());
+    crate::cli::plot::print_drawn(&figures)?;
     crate::outln!(
         "all done in {:.1} s; results in {}",
         started.elapsed().as_secs_f64(),
@@ -307,4 +326,35 @@ pub fn print_table(
         )?;
     }
     Ok(())
+}
+
+/// The command line of this `experiment` invocation without what `--slurm` decides itself
+/// (`--slurm`, `--partition`, `--array-max`, `--shards`, `--dry-run`, `--out`, `--resume`,
+/// `--overwrite`, `--config`, `--shard`): every other flag reaches the tasks as given.
+fn forwarded_args() -> Vec<String> {
+    const WITH_VALUE: &[&str] = &[
+        "--partition",
+        "--array-max",
+        "--shards",
+        "--out",
+        "--config",
+        "--shard",
+    ];
+    const ALONE: &[&str] = &["--slurm", "--dry-run", "--resume", "--overwrite"];
+    let mut out = Vec::new();
+    let mut args = std::env::args().skip(1).peekable();
+    while let Some(a) = args.next() {
+        let name = a.split('=').next().unwrap_or_default();
+        if ALONE.contains(&a.as_str()) {
+            continue;
+        }
+        if WITH_VALUE.contains(&name) {
+            if !a.contains('=') {
+                args.next();
+            }
+            continue;
+        }
+        out.push(a);
+    }
+    out
 }

@@ -1,0 +1,16 @@
+//! What a trial leaves on disk: the results folder (its lock, `iterations.csv`, the saved
+//! states and answers), the learned weights as files any language reads, and their export for
+//! Nav2. `docs/RESULTS.md` describes every file.
+
+mod export;
+mod folder;
+mod weights;
+
+pub use export::{export_nav2, CostScale, SmacPenalties};
+pub use folder::{
+    fresh_out_dir, load_state_file, OutDir, TrialKey, CSV_HEADER, DEFAULT_OUT_PARENT, LOCK_FILE,
+};
+pub use weights::{
+    arm_figures, finish_trial, hidden_of, leave_final_weights, left_above_right_share,
+    motion_order_right, pearson, save_iteration, Comparison, MotionWeightsFile,
+};
