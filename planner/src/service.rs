@@ -8,8 +8,8 @@ use lfc_shared::{Handler, Reply, ServiceError};
 use lfc_shared::{PayloadReader, PayloadWriter, RequestHeader, RequestKind};
 
 use crate::batch::BatchPlanner;
+use crate::lattice::Task;
 use crate::search::{check_weights, Planner};
-use crate::tasks::Task;
 
 /// Serves one planner over IPC.
 pub struct PlannerService {

@@ -3,19 +3,9 @@
 //! The goal is a vertex: position and heading. A task is reached only at that heading.
 
 use rand::Rng;
-use serde::{Deserialize, Serialize};
 
-use crate::lattice::VertexId;
+use crate::lattice::{Task, VertexId};
 use crate::search::Planner;
-
-/// A planning task `(s, g)`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub struct Task {
-    /// Start vertex.
-    pub start: VertexId,
-    /// Goal vertex (position and heading).
-    pub goal: VertexId,
-}
 
 /// Why tasks could not be drawn.
 #[derive(Debug, Clone, thiserror::Error)]

@@ -1,6 +1,6 @@
-//! Primitive sets from files: `--primitives paper|FILE.json|FILE.mprim`.
+//! Motions as primitive files give them, and how they become a lattice's primitive set.
 //!
-//! A primitive file (`crate::nav2` for Nav2's Smac lattice JSON, `crate::sbpl` for SBPL's
+//! A primitive file (`super::nav2` for Nav2's Smac lattice JSON, `super::sbpl` for SBPL's
 //! `.mprim`) lists, per start heading, motions as poses in metres and radians relative to the
 //! start pose, in the world frame (x east, y north). They become lattice motions here:
 //! - poses are divided by the file's resolution (one file cell is one cost cell) and placed in
@@ -15,10 +15,9 @@
 //!   heading. The parser gives each motion its class key; classes are named and ordered here.
 
 use std::f64::consts::{PI, TAU};
-use std::fmt;
 use std::path::{Path, PathBuf};
 
-use crate::primitive::{Motion, MotionClass, PrimitiveSet, Turn, NOMINAL_SPEED};
+use super::set::{Motion, MotionClass, PrimitiveSet, Turn, NOMINAL_SPEED};
 
 /// How far (in cells) a file's end position may lie from a whole cell.
 pub const END_TOLERANCE_CELLS: f64 = 1e-3;
@@ -28,109 +27,6 @@ pub const END_TOLERANCE_RAD: f64 = 1e-3;
 
 /// How far (in cells) a primitive's poses may reach from its start.
 pub const MAX_REACH_CELLS: f64 = 1024.0;
-
-/// The nominal angular speed ω of a turn in place, rad/s (`--angular-speed`).
-pub const DEFAULT_ANGULAR_SPEED: f64 = 1.0;
-
-/// Which primitive set the lattice uses: the value of `--primitives`.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
-pub enum PrimitiveChoice {
-    /// The paper's seven primitives at four headings (the default).
-    #[default]
-    Paper,
-    /// A Nav2 lattice JSON (`.json`) or SBPL (`.mprim`) file.
-    File(PathBuf),
-}
-
-impl PrimitiveChoice {
-    /// `paper`, or the file's path.
-    pub fn parse(value: &str) -> Result<Self, PrimitiveFileError> {
-        if value == "paper" {
-            return Ok(Self::Paper);
-        }
-        let path = PathBuf::from(value);
-        match extension(&path).as_deref() {
-            Some("json") | Some("mprim") => Ok(Self::File(path)),
-            _ => Err(PrimitiveFileError::new(
-                &path,
-                None,
-                "--primitives: expected `paper`, a Nav2 lattice `.json` file or an SBPL `.mprim` file",
-            )),
-        }
-    }
-
-    /// Whether this is the paper's set.
-    pub fn is_paper(&self) -> bool {
-        matches!(self, Self::Paper)
-    }
-
-    /// The set: the paper's, or the file's read with angular speed `omega` for turns in place.
-    pub fn load(&self, omega: f64) -> Result<PrimitiveSet, PrimitiveFileError> {
-        match self {
-            Self::Paper => Ok(PrimitiveSet::paper()),
-            Self::File(path) => load(path, omega),
-        }
-    }
-}
-
-impl fmt::Display for PrimitiveChoice {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::Paper => f.write_str("paper"),
-            Self::File(p) => write!(f, "{}", p.display()),
-        }
-    }
-}
-
-impl std::str::FromStr for PrimitiveChoice {
-    type Err = PrimitiveFileError;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Self::parse(s)
-    }
-}
-
-impl serde::Serialize for PrimitiveChoice {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(&self.to_string())
-    }
-}
-
-impl<'de> serde::Deserialize<'de> for PrimitiveChoice {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let s = String::deserialize(d)?;
-        Self::parse(&s).map_err(serde::de::Error::custom)
-    }
-}
-
-fn extension(path: &Path) -> Option<String> {
-    path.extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-}
-
-/// Read a primitive file by its extension: `.json` Nav2, `.mprim` SBPL.
-pub fn load(path: &Path, omega: f64) -> Result<PrimitiveSet, PrimitiveFileError> {
-    if !(omega.is_finite() && omega > 0.0) {
-        return Err(PrimitiveFileError::new(
-            path,
-            None,
-            format!("--angular-speed {omega}: expected a positive number of rad/s"),
-        ));
-    }
-    let text = std::fs::read(path)
-        .map_err(|e| PrimitiveFileError::new(path, None, format!("cannot read: {e}")))?;
-    let text = String::from_utf8(text)
-        .map_err(|_| PrimitiveFileError::new(path, None, "is not UTF-8 text"))?;
-    match extension(path).as_deref() {
-        Some("json") => crate::nav2::parse(&text, path, omega),
-        Some("mprim") => crate::sbpl::parse(&text, path, omega),
-        _ => Err(PrimitiveFileError::new(
-            path,
-            None,
-            "expected a Nav2 lattice `.json` file or an SBPL `.mprim` file",
-        )),
-    }
-}
 
 /// A primitive file that cannot be used: the file, the line where one applies, what is wrong
 /// and what was expected.
@@ -388,57 +284,4 @@ fn class_name(key: &ClassKey, turn: Turn) -> String {
             s
         }
     }
-}
-
-/// Why a map and a primitive set do not go together.
-#[derive(Debug, thiserror::Error)]
-pub enum WorldError {
-    /// The map cannot be read.
-    #[error("{0}")]
-    Map(#[from] crate::map::MapError),
-    /// The primitive file cannot be used.
-    #[error("{0}")]
-    Primitives(#[from] PrimitiveFileError),
-    /// The map's resolution does not fit the primitive file's.
-    #[error("{0}")]
-    Resolution(String),
-}
-
-/// The cost map of `source` and the primitive set of `primitives`, with cells of the set's
-/// resolution: one file cell is one cost cell. A ROS map whose resolution is a whole multiple
-/// finer than the primitive file's is downsampled by that multiple (`downsample` must then be 1
-/// or that multiple); any other ROS resolution is an error naming both. Maps without a
-/// resolution (`campus`, Moving AI) are taken to have the file's cells, downsampled by
-/// `downsample`. The paper's set takes the map as `downsample` makes it.
-pub fn load_world(
-    source: &str,
-    downsample: usize,
-    primitives: &PrimitiveChoice,
-    omega: f64,
-) -> Result<(crate::map::CostMap, PrimitiveSet), WorldError> {
-    let set = primitives.load(omega)?;
-    let ros_map = matches!(
-        extension(Path::new(source)).as_deref(),
-        Some("yaml") | Some("yml")
-    );
-    let (Some(rp), true) = (set.resolution_m(), ros_map) else {
-        return Ok((crate::map::CostMap::load(source, downsample)?, set));
-    };
-    let ros = crate::ros::load(Path::new(source))?;
-    let rm = ros.yaml.resolution;
-    let ratio = rp / rm;
-    let k = ratio.round();
-    if k < 1.0 || (ratio - k).abs() > 1e-6 * ratio {
-        return Err(WorldError::Resolution(format!(
-            "map {source} has {rm} m per pixel and --primitives {primitives} has {rp} m per cell: expected the primitive file's resolution to be a whole multiple of the map's"
-        )));
-    }
-    let k = k as usize;
-    if downsample != 1 && downsample != k {
-        return Err(WorldError::Resolution(format!(
-            "--downsample {downsample} makes cells of {} m from map {source} ({rm} m per pixel), but --primitives {primitives} needs cells of {rp} m: expected --downsample {k} or 1",
-            downsample as f64 * rm
-        )));
-    }
-    Ok((ros.grid.downsample(k)?, set))
 }

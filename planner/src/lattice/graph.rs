@@ -13,15 +13,9 @@
 //! heading are numbered `k = 0, 1, …` in the set's order; motion `k` at heading `h` belongs to a
 //! motion class `l` (the index of its weight in `u`). In the paper's set `k = l` at every heading.
 
-use crate::features::PathFeatures;
-use crate::map::CostMap;
-use crate::primitive::PrimitiveSet;
-
-/// Headings of the paper's lattice: 0 east, 1 north, 2 west, 3 south.
-pub const HEADINGS: usize = 4;
-
-/// Unit step `(dcol, drow)` of each heading; north points toward row 0.
-pub const HEADING_STEP: [(i64, i64); HEADINGS] = [(1, 0), (0, -1), (-1, 0), (0, 1)];
+use super::features::PathFeatures;
+use crate::maps::CostMap;
+use crate::primitives::PrimitiveSet;
 
 /// A lattice vertex id: `(row * W + col) * N + heading`.
 pub type VertexId = u32;
@@ -460,23 +454,8 @@ pub enum PathError {
     },
 }
 
-/// The swept path of `p` applied at `heading` in map coordinates relative to the start cell's
-/// corner (x = col, y = row), starting at the centre of cell (0, 0).
-pub fn placed_polyline(p: &crate::primitive::Primitive, heading: usize) -> Vec<(f64, f64)> {
-    let fwd = HEADING_STEP[heading % HEADINGS];
-    let left = HEADING_STEP[(heading + 1) % HEADINGS];
-    // Local (x forward, y left) to map (col, row): exact, since the steps are unit axis vectors.
-    let place = |(x, y): (f64, f64)| {
-        (
-            0.5 + x * fwd.0 as f64 + y * left.0 as f64,
-            0.5 + x * fwd.1 as f64 + y * left.1 as f64,
-        )
-    };
-    p.polyline.iter().copied().map(place).collect()
-}
-
 /// The footprint of a placed motion: its swept path clipped per cell.
-fn footprint(m: &crate::primitive::Motion) -> Footprint {
+fn footprint(m: &crate::primitives::Motion) -> Footprint {
     let polyline = m.polyline.clone();
     let mut cells: Vec<(i64, i64, f64)> = Vec::new();
     for seg in polyline.windows(2) {

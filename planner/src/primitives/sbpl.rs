@@ -12,8 +12,8 @@
 use std::f64::consts::TAU;
 use std::path::Path;
 
-use crate::primitive::PrimitiveSet;
-use crate::primitive_file::{build_set, ClassKey, PrimitiveFileError, RawMotion};
+use super::raw::{build_set, ClassKey, PrimitiveFileError, RawMotion};
+use super::set::PrimitiveSet;
 
 /// The lines of a file with their 1-based numbers, blank lines skipped.
 struct Lines<'a> {
@@ -216,8 +216,8 @@ pub fn parse(text: &str, path: &Path, omega: f64) -> Result<PrimitiveSet, Primit
             poses.push((v[0], v[1], v[2]));
         }
         let (lx, ly, _) = poses[poses.len() - 1];
-        if (lx / res - dx as f64).abs() > crate::primitive_file::END_TOLERANCE_CELLS
-            || (ly / res - dy as f64).abs() > crate::primitive_file::END_TOLERANCE_CELLS
+        if (lx / res - dx as f64).abs() > super::raw::END_TOLERANCE_CELLS
+            || (ly / res - dy as f64).abs() > super::raw::END_TOLERANCE_CELLS
         {
             return Err(lines.err(
                 line,

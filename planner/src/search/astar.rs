@@ -8,16 +8,14 @@
 //! `(min w + min u)` times its swept length, and a swept length is at least the distance between
 //! its end cells' centres (a turn in place has neither). Ties are broken deterministically: lower `f`, then higher `g`,
 //! then lower vertex id; a predecessor is replaced only by a strictly cheaper one. The open list
-//! ([`crate::open_list`]) holds each vertex once and lowers its key in place.
+//! ([`super::open_list`]) holds each vertex once and lowers its key in place.
 
 use std::sync::Arc;
 
-use crate::batch::BatchPlan;
-use crate::buckets::Buckets;
-use crate::features::PathFeatures;
-use crate::lanes::{LaneProof, Lanes};
-use crate::lattice::{Lattice, VertexId};
-use crate::open_list::{Key, OpenList};
+use super::buckets::Buckets;
+use super::lanes::{LaneProof, Lanes};
+use super::open_list::{Key, OpenList};
+use crate::lattice::{Lattice, PathFeatures, Task, VertexId};
 
 /// A planned path.
 #[derive(Debug, Clone, PartialEq)]
@@ -161,7 +159,7 @@ pub fn price_edges_many(
 }
 
 /// [`price_edges_many`], and with `interleaved` every edge's costs side by side as well
-/// (`interleaved[e · vectors + v]`, for [`crate::lanes::Lanes`]).
+/// (`interleaved[e · vectors + v]`, for [`super::lanes::Lanes`]).
 pub(crate) fn price_edges_side_by_side(
     lattice: &Lattice,
     weights: &[(&[f64], &[f64])],
@@ -329,7 +327,7 @@ impl Planner {
     pub(crate) fn prove_lanes(
         &mut self,
         costs: &[f64],
-        task: &crate::tasks::Task,
+        task: &Task,
         h: &[f64],
         caps: &[f64],
     ) -> LaneProof {
@@ -399,7 +397,7 @@ impl Planner {
         &mut self,
         w: &[f64],
         u: &[f64],
-        tasks: &[crate::tasks::Task],
+        tasks: &[Task],
     ) -> Result<Vec<Result<Plan, PlanError>>, PlanError> {
         check_weights(&self.lattice, w, u)?;
         let lat = Arc::clone(&self.lattice);
@@ -447,7 +445,7 @@ impl Planner {
     pub(crate) fn plan_priced(
         &mut self,
         costs: &[f64],
-        task: &crate::tasks::Task,
+        task: &Task,
         h: &[f64],
         cap: f64,
     ) -> Result<BatchPlan, PlanError> {
@@ -488,7 +486,7 @@ impl Planner {
     pub(crate) fn plan_priced_below(
         &mut self,
         costs: &[f64],
-        task: &crate::tasks::Task,
+        task: &Task,
         h: &[f64],
         known: f64,
     ) -> Result<BatchPlan, PlanError> {
@@ -522,7 +520,7 @@ impl Planner {
     pub(crate) fn plan_priced_any_below(
         &mut self,
         costs: &[f64],
-        task: &crate::tasks::Task,
+        task: &Task,
         h: &[f64],
         cap: f64,
     ) -> Result<BatchPlan, PlanError> {
@@ -808,5 +806,38 @@ impl Planner {
             }
         }
         false
+    }
+}
+
+/// One task under one weight vector, as a batch answers it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatchPlan {
+    /// The cheapest path under the vector, start to goal; `None` for a pair
+    /// [`BatchPlanner::plan_max_regret`] left unplanned.
+    pub path: Option<Vec<VertexId>>,
+    /// `C(P, w_v, u_v)` of the path, summed along it as the search found it; for a pair left
+    /// unplanned, a lower bound on the cheapest path's cost.
+    pub cost: f64,
+    /// Vertices the search expanded.
+    pub expanded: usize,
+}
+
+impl From<Plan> for BatchPlan {
+    fn from(p: Plan) -> Self {
+        Self {
+            path: Some(p.vertices),
+            cost: p.cost,
+            expanded: p.expanded,
+        }
+    }
+}
+
+impl From<BatchPlan> for lfc_shared::messages::plan_batch::BatchPath {
+    /// What travels of a plan: its vertices (none for a pair left unplanned) and its cost.
+    fn from(p: BatchPlan) -> Self {
+        Self {
+            vertices: p.path.unwrap_or_default(),
+            cost: p.cost,
+        }
     }
 }

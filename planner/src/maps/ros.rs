@@ -4,8 +4,8 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::map::{read_text, MapError, Occupancy, OccupancyGrid};
-use crate::pgm;
+use super::grid::{read_text, MapError, Occupancy, OccupancyGrid};
+use super::pgm;
 
 /// How map_server turns pixel values into occupancy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

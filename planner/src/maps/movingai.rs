@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use crate::map::{MapError, Occupancy, OccupancyGrid};
+use super::grid::{MapError, Occupancy, OccupancyGrid};
 
 /// What a Moving AI terrain character means: `.` `G` `S` are passable (`S`, swamp, is treated
 /// as passable), `@` `O` `T` `W` are not (`W`, water, is treated as impassable).

@@ -24,9 +24,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::lattice::{placed_polyline, Footprint, Lattice, HEADINGS, HEADING_STEP};
-use crate::map::CostMap;
-use crate::primitive::{Motion, MotionClass, Primitive, PrimitiveSet, Turn};
+use super::graph::{Footprint, Lattice};
+use crate::maps::CostMap;
+use crate::primitives::{
+    placed_polyline, Motion, MotionClass, Primitive, PrimitiveSet, Turn, HEADINGS, HEADING_STEP,
+};
 
 /// The `format` field of every lattice file.
 pub const LATTICE_FORMAT: &str = "lfc-lattice";

@@ -18,7 +18,11 @@
 
 use std::f64::consts::FRAC_PI_2;
 
-use crate::lattice::{placed_polyline, HEADINGS, HEADING_STEP};
+/// Headings of the paper's lattice: 0 east, 1 north, 2 west, 3 south.
+pub const HEADINGS: usize = 4;
+
+/// Unit step `(dcol, drow)` of each heading; north points toward row 0.
+pub const HEADING_STEP: [(i64, i64); HEADINGS] = [(1, 0), (0, -1), (-1, 0), (0, 1)];
 
 /// Segments per curved primitive polyline (SPEC §3 asks for 64 or more).
 pub const SEGMENTS: usize = 64;
@@ -535,4 +539,19 @@ fn bezier_turn(name: &str, left: i32, forward: i32) -> Primitive {
         })
         .collect();
     Primitive::new(name, left, forward, 1, polyline).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The swept path of `p` applied at `heading` in map coordinates relative to the start cell's
+/// corner (x = col, y = row), starting at the centre of cell (0, 0).
+pub fn placed_polyline(p: &Primitive, heading: usize) -> Vec<(f64, f64)> {
+    let fwd = HEADING_STEP[heading % HEADINGS];
+    let left = HEADING_STEP[(heading + 1) % HEADINGS];
+    // Local (x forward, y left) to map (col, row): exact, since the steps are unit axis vectors.
+    let place = |(x, y): (f64, f64)| {
+        (
+            0.5 + x * fwd.0 as f64 + y * left.0 as f64,
+            0.5 + x * fwd.1 as f64 + y * left.1 as f64,
+        )
+    };
+    p.polyline.iter().copied().map(place).collect()
 }

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use crate::map::MapError;
+use super::grid::MapError;
 
 /// A decoded grey image, row 0 on top.
 #[derive(Debug, Clone, PartialEq, Eq)]

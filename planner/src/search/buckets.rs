@@ -125,7 +125,7 @@ impl Buckets {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::open_list::{Key, OpenList};
+    use crate::search::open_list::{Key, OpenList};
     use rand::{Rng, SeedableRng};
 
     /// A random graph given by entering edges, and the heap Dijkstra's costs of it.

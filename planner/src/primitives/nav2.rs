@@ -9,15 +9,15 @@
 //!
 //! A motion's class is its heading change in heading steps and whether it turns in place (a
 //! second motion of one start heading with the same two gets a class of its own): the same
-//! turn at every start heading, whatever its radius there. See `crate::primitive_file` for
+//! turn at every start heading, whatever its radius there. See `super::raw` for
 //! how poses become lattice motions.
 
 use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::primitive::PrimitiveSet;
-use crate::primitive_file::{build_set, ClassKey, PrimitiveFileError, RawMotion};
+use super::raw::{build_set, ClassKey, PrimitiveFileError, RawMotion};
+use super::set::PrimitiveSet;
 
 /// A trajectory shorter than this (metres) turns in place, as in Nav2.
 pub const IN_PLACE_LENGTH_M: f64 = 1e-4;
