@@ -1,4 +1,4 @@
-# Experiment 1 of the paper (SPEC §9): generalisation against regularisation, λ = 0, 0.5 and
+# Experiment 1 of the paper (docs/DESIGN.md §9): generalisation against regularisation, λ = 0, 0.5 and
 # 0.99, with the optimal user and 5 training tasks. `orchestrator experiment --preset exp1` runs
 # this file (the binary embeds it); `--config experiments/exp1.yaml` runs the same.
 name: exp1

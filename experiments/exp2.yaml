@@ -1,4 +1,4 @@
-# Experiment 2 of the paper (SPEC §9): the naive update (eq. 13) against the QP (eq. 11-12,
+# Experiment 2 of the paper (docs/DESIGN.md §9): the naive update (eq. 13) against the QP (eq. 11-12,
 # λ = 0.5), with the optimal user and 10 training tasks. `--preset exp2` runs this file.
 name: exp2
 title: "naive baseline vs the QP (λ = 0.5, optimal user, 10 training tasks)"

@@ -1,4 +1,4 @@
-# Experiment 3 of the paper (SPEC §9): the optimal and the uniform user of Assumption 1, with the
+# Experiment 3 of the paper (docs/DESIGN.md §9): the optimal and the uniform user of Assumption 1, with the
 # QP at λ = 0.5 and 10 training tasks. `--preset exp3` runs this file.
 name: exp3
 title: "user types: optimal vs uniform (λ = 0.5, 10 training tasks)"

@@ -1,4 +1,4 @@
-# Experiment 4 (issue 19, not the paper's): users who are not perfect × the paper's hard update
+# Experiment 4 (the project's own, not the paper's): users who are not perfect × the paper's hard update
 # and the soft one (a slack per correction, penalty C = 1), in exp2's setting (λ = 0.5, 10
 # training tasks, the dual solver), a sweep of C for the mistaken user with p = 0.2, and the
 # adaptive per-correction confidence (`--slack C --confidence adaptive`).

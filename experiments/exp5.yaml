@@ -1,4 +1,4 @@
-# Experiment 5 (issue 20, not the paper's): active selection of the presented task. Every rule
+# Experiment 5 (the project's own, not the paper's): active selection of the presented task. Every rule
 # of `--select`, on the training tasks and on a pool of 40 tasks of the robot's own choosing, for
 # the optimal and the uniform user, in exp2's QP setting (λ = 0.5, 10 training tasks).
 # `orchestrator experiment --preset exp5` runs this file; arms `<user>-<rule>[-pool]`.

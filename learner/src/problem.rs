@@ -104,7 +104,7 @@ impl Correction {
 
 /// How the margin `ε_k` of eq. (10) is chosen for a correction.
 ///
-/// `ε` acts as a step size (SPEC §7): `Absolute(3.0)` is the default; a margin relative to the
+/// `ε` acts as a step size (DESIGN §7): `Absolute(3.0)` is the default; a margin relative to the
 /// cost of the presented path under the current weights carries over between maps of different
 /// sizes.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -121,11 +121,11 @@ pub enum Margin {
     Loss(f64),
 }
 
-/// λ when none is given: generalisation and regularisation weighed equally (SPEC §7, §9).
+/// λ when none is given: generalisation and regularisation weighed equally (DESIGN §7, §9).
 pub const DEFAULT_LAMBDA: f64 = 0.5;
 
-/// ε when none is given, in cost units where one free cell at the prior costs 2 (SPEC §7; the
-/// README has the sweep that confirmed it on campus).
+/// ε when none is given, in cost units where one free cell at the prior costs 2 (DESIGN §7;
+/// `docs/EXPERIMENT_RESULTS.md` has the sweep that confirms it on campus).
 pub const DEFAULT_EPSILON: f64 = 3.0;
 
 /// The margin rule when none is given: the absolute [`DEFAULT_EPSILON`].

@@ -36,7 +36,7 @@ enum Command {
     Plan(cli::plan::PlanArgs),
     /// Run one trial of Algorithm 1 over the planner, learner and user processes.
     Run(Box<cli::run::RunArgs>),
-    /// Run experiments from a file or the paper's (SPEC §9): their arms, many trials in
+    /// Run experiments from a file or the paper's (docs/DESIGN.md §9): their arms, many trials in
     /// parallel, a table each; a shard of one; or its shards as a Slurm array job.
     Experiment(Box<cli::experiment::ExperimentArgs>),
     /// Combine shard folders into what one unsharded experiment writes.

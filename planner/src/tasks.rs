@@ -1,4 +1,4 @@
-//! Tasks: start and goal vertices to plan between (SPEC §8).
+//! Tasks: start and goal vertices to plan between (DESIGN §8).
 //!
 //! The goal is a vertex: position and heading. A task is reached only at that heading.
 

@@ -62,12 +62,10 @@ pub const CALL_SLICE: Duration = Duration::from_millis(50);
 /// Environment variable: milliseconds a client polls for its response, and a server for its
 /// next request, before blocking (default [`DEFAULT_POLL_MS`]; `0` blocks at once).
 pub const POLL_ENV: &str = "LFC_POLL_MS";
-/// Default of [`POLL_ENV`]. Waking a blocked process took 50–150 µs on the 2-core virtual
-/// machines this was measured on, more than most requests take. Polling (yielding the processor
-/// between polls, so runnable processes are not kept off it) for this long answers the requests
-/// of an iteration without those wake-ups: a plan request's transport overhead fell from
-/// about 300 µs to about 40 µs, and a trial's IPC share from 8–9 % to 3–5 %. Peers idle for
-/// longer block on their listener or WaitSet as before.
+/// Default of [`POLL_ENV`]. Waking a blocked process takes longer than most requests take to
+/// answer; polling (yielding the processor between polls, so runnable processes are not kept
+/// off it) for this long answers the requests of an iteration without those wake-ups. Peers
+/// idle for longer block on their listener or WaitSet. `docs/PERFORMANCE.md` has the figures.
 pub const DEFAULT_POLL_MS: u64 = 10;
 
 /// The polling window of this process (read once).

@@ -2,9 +2,8 @@
 //! needs, and the one message for a full one.
 //!
 //! A full `/dev/shm` does not fail when a service is created: the first write into a page that
-//! cannot be backed raises SIGBUS in whichever process touches it (measured on these machines
-//! with a private 64 KiB, 200 KiB and 300 KiB tmpfs: the orchestrator itself, a child while it
-//! starts, or a child mid-run). So the orchestrator checks the free space before a trial starts,
+//! cannot be backed raises SIGBUS in whichever process touches it (the orchestrator itself, a
+//! child while it starts, or a child mid-run). So the orchestrator checks the free space before a trial starts,
 //! names a child's SIGBUS for what it is, and reports its own SIGBUS before it exits.
 
 use std::ffi::CStr;

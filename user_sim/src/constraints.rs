@@ -1,5 +1,5 @@
 //! The constraint library: rectangular penalty and reward areas a simulated user's hidden cell
-//! weights `w*` are made of (paper §IV, SPEC §5).
+//! weights `w*` are made of (paper §IV, DESIGN §5).
 //!
 //! # Generation
 //! [`ConstraintLibrary::generate`] places `count` (60 by default) axis-aligned rectangles of
@@ -199,7 +199,7 @@ pub struct ConstraintLibrary {
 }
 
 impl ConstraintLibrary {
-    /// Generate `count` areas on `map` from `seed` by the rules written at the top of `user_sim/src/constraints.rs` (SPEC §5).
+    /// Generate `count` areas on `map` from `seed` by the rules written at the top of `user_sim/src/constraints.rs` (DESIGN §5).
     pub fn generate(map: &CostMap, seed: u64, count: usize) -> Result<Self, UserError> {
         let (w, h) = (map.width(), map.height());
         if w < MIN_SIDE || h < MIN_SIDE {

@@ -1,4 +1,4 @@
-//! Simulated users with hidden preferences (paper §II and §IV, SPEC §5, §6 and §8).
+//! Simulated users with hidden preferences (paper §II and §IV, DESIGN §5, §6 and §8).
 //!
 //! A simulated user holds hidden weights `(w*, u*)` ([`HiddenPreferences`]): cell weights made of
 //! penalty and reward areas drawn from a [`ConstraintLibrary`] (or read from a weight grid file,

@@ -6,7 +6,7 @@
 //!          [--constraints 25] [--preferences FILE]
 //! ```
 //!
-//! It loads the map and builds the lattice itself, draws its hidden preferences (SPEC §5) from
+//! It loads the map and builds the lattice itself, draws its hidden preferences (DESIGN §5) from
 //! the map's constraint library with the seed (or reads a weight grid file), and serves the user
 //! service `lfc/<run-id>/user` (protocol in `docs/USER_PROTOCOL.md`) with
 //! [`user_sim::SimulatedUser`] on `lfc_shared::serve_user_until`, the one serve loop of

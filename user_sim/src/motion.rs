@@ -1,5 +1,5 @@
 //! Motion preferences `u*`: one weight per motion class, by the way it moves (paper §IV,
-//! SPEC §5: left turns heavily penalised, right turns slightly; for primitive files with such
+//! DESIGN §5: left turns heavily penalised, right turns slightly; for primitive files with such
 //! motions, turns in place 2 and reversing 3).
 
 use planner::{PrimitiveSet, Turn};

@@ -8,7 +8,7 @@ use planner::{check_weights, Lattice, PathFeatures, Planner, Task, VertexId};
 use crate::error::UserError;
 use crate::preferences::HiddenPreferences;
 
-/// Relative tolerance of "optimal": `C(P, w*, u*) ≤ C(P*, w*, u*) · (1 + 1e-9)` (SPEC §6).
+/// Relative tolerance of "optimal": `C(P, w*, u*) ≤ C(P*, w*, u*) · (1 + 1e-9)` (DESIGN §6).
 pub const OPTIMALITY_TOLERANCE: f64 = 1e-9;
 
 /// The optimal path of a task under the hidden preferences.

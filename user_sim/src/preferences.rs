@@ -1,4 +1,4 @@
-//! A simulated user's hidden preferences `(w*, u*)` (paper §II, SPEC §5).
+//! A simulated user's hidden preferences `(w*, u*)` (paper §II, DESIGN §5).
 //!
 //! The weights stay inside this value: its fields are private, its `Debug` output shows only
 //! the sizes, and the users and the scorer of this crate read them without handing them out.

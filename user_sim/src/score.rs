@@ -1,4 +1,4 @@
-//! The loss of paths under the hidden preferences (SPEC §8, paper eq. 6 as its proof uses it):
+//! The loss of paths under the hidden preferences (DESIGN §8, paper eq. 6 as its proof uses it):
 //! the relative error `C(P_j, w*, u*) / C(P*_j, w*, u*) − 1` of a path `P_j` for task `j`.
 
 use planner::{Lattice, Task, VertexId};

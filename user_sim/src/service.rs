@@ -93,7 +93,7 @@ impl SimulatedUser {
     }
 }
 
-/// SCORE's answer (SPEC §8): `one(task, path)`, the relative error of one path, for every task
+/// SCORE's answer (DESIGN §8): `one(task, path)`, the relative error of one path, for every task
 /// in order; the lists must be as long as each other, and an error names its task.
 pub fn score_each(
     tasks: &[(u32, u32)],

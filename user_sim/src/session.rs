@@ -257,7 +257,7 @@ impl Session {
         }
     }
 
-    /// Relative errors `C(P_j, w*, u*) / C(P*_j, w*, u*) − 1` (SPEC §8).
+    /// Relative errors `C(P_j, w*, u*) / C(P*_j, w*, u*) − 1` (DESIGN §8).
     pub fn score(
         &mut self,
         tasks: &[Task],

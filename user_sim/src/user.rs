@@ -1,4 +1,4 @@
-//! Simulated users (paper §III-A Assumption 1, §IV; SPEC §6).
+//! Simulated users (paper §III-A Assumption 1, §IV; DESIGN §6).
 //!
 //! Given a presented path `P` for a task `(s, g)`, a user accepts it when it is optimal under
 //! the hidden weights, `C(P, w*, u*) ≤ C(P*, w*, u*) · (1 + 1e-9)`, and otherwise returns a
@@ -142,7 +142,7 @@ impl Draws {
 }
 
 /// The user that corrects with the shortest path under random weights between the planner's and
-/// its own (paper §IV "uniform users", SPEC §6).
+/// its own (paper §IV "uniform users", DESIGN §6).
 #[derive(Debug, Clone)]
 pub struct UniformUser {
     oracle: Oracle,

@@ -54,7 +54,7 @@ impl Study {
     }
 }
 
-/// The relative errors `C(P_j, w*, u*) / C(P*_j, w*, u*) − 1` of SCORE (SPEC §8), task by task;
+/// The relative errors `C(P_j, w*, u*) / C(P*_j, w*, u*) − 1` of SCORE (DESIGN §8), task by task;
 /// an error names the task.
 pub fn score(
     scorer: &mut Scorer,

@@ -98,10 +98,9 @@ pub fn source_of(args: &ExperimentArgs) -> String {
 
 /// With at least as many jobs as cores, every process blocks at once for its next message
 /// instead of polling for it ([`lfc_shared::POLL_ENV`] = 0, unless the variable is set): each
-/// job is four processes, and the idle ones polling take the cores from those with work.
-/// Measured on the 2-core machine with `--jobs 2`: exp4 at 6 trials 50.2 s polling, 44.1 s
-/// blocking; exp2 at 24 trials 13.6 s and 12.6 s. One job keeps the polling, which halves a
-/// single trial's transport overhead.
+/// job is four processes, and the idle ones polling take the cores from those with work
+/// (`docs/PERFORMANCE.md` has the wall times of both). One job keeps the polling, which halves
+/// a single trial's transport overhead.
 fn block_when_jobs_fill_the_cores(jobs: usize) {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     if jobs >= cores && std::env::var_os(lfc_shared::POLL_ENV).is_none() {

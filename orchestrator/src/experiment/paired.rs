@@ -1,5 +1,5 @@
 //! Paired comparison of an experiment's selection rules with random selection on the same
-//! trial seeds (issue 20, `exp5`): each arm whose `--select` is not `random` against the arm
+//! trial seeds (`exp5`): each arm whose `--select` is not `random` against the arm
 //! that differs from it only by choosing at random from the training tasks (no pool, the
 //! paper's Algorithm 1 line 5).
 

@@ -1,4 +1,4 @@
-//! One trial of the paper's Algorithm 1 (SPEC §8), over any planner, learner and user.
+//! One trial of the paper's Algorithm 1 (DESIGN §8), over any planner, learner and user.
 
 use std::time::Instant;
 

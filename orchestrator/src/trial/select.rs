@@ -4,7 +4,7 @@
 //! believes.
 //!
 //! - `random`: uniformly at random, from the trial seed and `k` only (a resumed trial picks the
-//!   same task; the paper's rule, bit for bit as before);
+//!   same task; the paper's rule);
 //! - `round-robin`: the next candidate in play after the one presented last;
 //! - `coverage`: the most cells of the current path that no earlier presented path or
 //!   correction touched;

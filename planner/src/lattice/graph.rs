@@ -1,4 +1,4 @@
-//! The state lattice: vertices `(col, row, heading)` joined by motion primitives (SPEC §2–3).
+//! The state lattice: vertices `(col, row, heading)` joined by motion primitives (DESIGN §2–3).
 //!
 //! Vertex ids are `(row * W + col) * N + heading` with `N` the primitive set's heading count; the
 //! paper's set has `N = 4`: 0 east, 1 north (toward row 0), 2 west, 3 south, and a set read from

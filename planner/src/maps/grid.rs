@@ -1,7 +1,7 @@
 //! Cost maps: the grid of cells the user's environment preferences live on.
 //!
 //! A [`CostMap`] is `W × H` square cells, each free or an obstacle, with cell index
-//! `j = row * W + col` and row 0 at the top (SPEC §2). Maps come from the embedded default map
+//! `j = row * W + col` and row 0 at the top (DESIGN §2). Maps come from the embedded default map
 //! `campus`, from Moving AI `.map` files, or from ROS map_server YAML + image files
 //! (`super::source`); a downsampling factor turns a fine occupancy grid into coarser cost cells.
 
@@ -31,7 +31,7 @@ pub struct OccupancyGrid {
 
 impl OccupancyGrid {
     /// Cost cells of `factor × factor` pixels each: a cost cell is an obstacle when more than
-    /// half of its pixels are occupied or unknown (SPEC §2). Blocks at the right and bottom edges
+    /// half of its pixels are occupied or unknown (DESIGN §2). Blocks at the right and bottom edges
     /// that are cut short count only the pixels they have.
     pub fn downsample(&self, factor: usize) -> Result<CostMap, MapError> {
         if factor == 0 {

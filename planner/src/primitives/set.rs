@@ -1,11 +1,11 @@
-//! Motion primitives: the controls a robot applies between lattice points (SPEC §3).
+//! Motion primitives: the controls a robot applies between lattice points (DESIGN §3).
 //!
 //! A primitive is data: an end offset `(a, b)` (`a` cells to the robot's left, `b` cells forward),
 //! a heading change in quarter turns counter-clockwise, and its swept path as a polyline in the
 //! robot's local frame (x forward, y left), starting at the origin facing +x. The same set applies
 //! at every heading, rotated.
 //!
-//! Geometry of the paper's set (SPEC §3):
+//! Geometry of the paper's set (DESIGN §3):
 //! - straight `(0, 1, 0)`: the segment from (0, 0) to (1, 0);
 //! - `(±1, 1, ±π/2)`: a quarter circle of radius 1;
 //! - `(±2, 1, ±π/2)` and `(±1, 2, ±π/2)`: a cubic Bézier curve from the start pose to the end pose
@@ -24,7 +24,7 @@ pub const HEADINGS: usize = 4;
 /// Unit step `(dcol, drow)` of each heading; north points toward row 0.
 pub const HEADING_STEP: [(i64, i64); HEADINGS] = [(1, 0), (0, -1), (-1, 0), (0, 1)];
 
-/// Segments per curved primitive polyline (SPEC §3 asks for 64 or more).
+/// Segments per curved primitive polyline (DESIGN §3: 64 or more).
 pub const SEGMENTS: usize = 64;
 
 /// Nominal speed in cells per second: travel time `t_l = length / speed`.

@@ -1,8 +1,8 @@
 //! Shortest paths on the lattice under weights `w` (per cell) and `u` (per primitive).
 //!
 //! A* with the Euclidean distance between cell centres as heuristic, scaled by
-//! `min_j w_j + min_l u_l` (SPEC §4 uses the distance alone, which this equals when some cell has
-//! weight 0 and some primitive weight 1), with `min u` taken times the lattice's least travel time
+//! `min_j w_j + min_l u_l` (DESIGN §4: it equals the plain distance when some cell has weight 0 and
+//! some primitive weight 1), with `min u` taken times the lattice's least travel time
 //! per cell of length when a primitive file's motions are faster than one cell per second (never
 //! for the shipped files). It is admissible and consistent: every edge costs at least
 //! `(min w + min u)` times its swept length, and a swept length is at least the distance between
