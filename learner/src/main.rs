@@ -7,7 +7,7 @@ use clap::Parser;
 use learner::LearnerService;
 use learner::{Margin, Method, QpShape};
 use lfc_shared::{RunId, LEARNER};
-use planner::{load_world, PrimitiveChoice};
+use planner::WorldArgs;
 
 /// Serve weight updates to the orchestrator of run `--run-id`.
 #[derive(Debug, Parser)]
@@ -16,19 +16,9 @@ struct Args {
     /// The run's id (the orchestrator passes it).
     #[arg(long)]
     run_id: String,
-    /// `campus`, a Moving AI `.map` file or a ROS map_server `.yaml` file (its size fixes `w`).
-    #[arg(long, default_value = "campus")]
-    map: String,
-    /// Cost cells of N × N map pixels.
-    #[arg(long, default_value_t = 1)]
-    downsample: usize,
-    /// `paper`, or a Nav2 lattice `.json` / SBPL `.mprim` primitive file (its motion classes
-    /// fix `u`, its resolution may downsample the map).
-    #[arg(long, default_value = "paper")]
-    primitives: PrimitiveChoice,
-    /// Angular speed of turns in place, rad/s.
-    #[arg(long, default_value_t = planner::DEFAULT_ANGULAR_SPEED)]
-    angular_speed: f64,
+    /// The map (its size fixes `w`) and the primitive set (its motion classes fix `u`).
+    #[command(flatten)]
+    world: WorldArgs,
     /// `dual` (exact active set), `clarabel` (interior point) or `naive` (eq. 13).
     #[arg(long, value_enum, default_value_t = Method::default())]
     method: Method,
@@ -56,13 +46,10 @@ struct Args {
 /// The learner's update from the flags (an error here is bad input, exit 2).
 fn setup(args: Args) -> Result<(RunId, Method, LearnerService)> {
     let run = RunId::new(&args.run_id).context("--run-id")?;
-    let (map, set) = load_world(
-        &args.map,
-        args.downsample,
-        &args.primitives,
-        args.angular_speed,
-    )
-    .with_context(|| format!("--map {} --primitives {}", args.map, args.primitives))?;
+    let world = &args.world;
+    let (map, set) = world
+        .load()
+        .with_context(|| format!("--map {} --primitives {}", world.map, world.primitives))?;
     let method = args.method;
     let margin = match (args.epsilon, args.epsilon_relative, args.margin_loss) {
         (_, _, Some(a)) => Margin::Loss(a),

@@ -13,7 +13,7 @@ mod runner;
 mod trial;
 
 pub use config::{parse_user, UserChoice, WebUserSpec, ACTIONS_FILE, FINAL_WEIGHTS_FILE};
-pub use config::{PrimitiveArgs, Selection, TrialConfig, UserSpec, DEFAULT_SAMPLES};
+pub use config::{Selection, TrialConfig, UserSpec, DEFAULT_SAMPLES};
 pub use exit::{report, ProcessError, EXIT_INPUT, EXIT_PROCESS};
 pub use experiment::file::{
     given_options, load as load_experiment, parse as parse_experiment, preset,

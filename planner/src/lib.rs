@@ -1,6 +1,6 @@
 //! Cost maps, the state lattice and shortest paths under learned weights.
 //!
-//! This crate is the planning core of the project (paper §II, SPEC §2–4): it loads maps
+//! This crate is the planning core of the project (paper §II, DESIGN §2–4): it loads maps
 //! ([`CostMap`], [`load_grid`]), builds the state lattice of a motion-primitive set over them ([`PrimitiveSet`],
 //! [`Lattice`]), and plans the cheapest path for edge costs `c(e) = Σ_j w_j φ_j(e) + u_l t_l`
 //! ([`Planner`]), returning each path with its features ([`PathFeatures`]). Primitive sets come
@@ -24,8 +24,8 @@ pub use lattice::{
     VertexId, LATTICE_FORMAT, LATTICE_VERSION, LATTICE_VERSION_CLASSES,
 };
 pub use maps::{
-    load_grid, load_ros_map, parse_movingai, parse_pgm, CostMap, GreyImage, MapError, Occupancy,
-    OccupancyGrid, RosMap, CAMPUS_MAP, CAMPUS_NAME,
+    load_grid, load_ros_map, parse_movingai, parse_pgm, CostMap, GreyImage, MapError, MapSource,
+    Occupancy, OccupancyGrid, RosMap, CAMPUS_MAP, CAMPUS_NAME,
 };
 pub use primitives::{
     load_primitive_file, parse_nav2, parse_sbpl, Motion, MotionClass, Primitive, PrimitiveChoice,
@@ -37,4 +37,4 @@ pub use search::{
 };
 pub use service::PlannerService;
 pub use tasks::{draw_tasks, TaskError};
-pub use world::{load_world, WorldError};
+pub use world::{load_world, WorldArgs, WorldError};

@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use lfc_shared::{RunId, PLANNER};
 use planner::PlannerService;
-use planner::{load_world, Lattice, Planner, PrimitiveChoice};
+use planner::{Lattice, Planner, WorldArgs};
 
 /// Serve the lattice planner of a map to the orchestrator of run `--run-id`.
 #[derive(Debug, Parser)]
@@ -15,30 +15,18 @@ struct Args {
     /// The run's id (the orchestrator passes it).
     #[arg(long)]
     run_id: String,
-    /// `campus`, a Moving AI `.map` file or a ROS map_server `.yaml` file.
-    #[arg(long, default_value = "campus")]
-    map: String,
-    /// Cost cells of N × N map pixels.
-    #[arg(long, default_value_t = 1)]
-    downsample: usize,
-    /// `paper`, or a Nav2 lattice `.json` / SBPL `.mprim` primitive file.
-    #[arg(long, default_value = "paper")]
-    primitives: PrimitiveChoice,
-    /// Angular speed of turns in place, rad/s.
-    #[arg(long, default_value_t = planner::DEFAULT_ANGULAR_SPEED)]
-    angular_speed: f64,
+    /// The map and the primitive set.
+    #[command(flatten)]
+    world: WorldArgs,
 }
 
 /// The map and lattice from the flags (an error here is bad input, exit 2).
 fn setup(args: Args) -> Result<(RunId, PlannerService)> {
     let run = RunId::new(&args.run_id).context("--run-id")?;
-    let (map, set) = load_world(
-        &args.map,
-        args.downsample,
-        &args.primitives,
-        args.angular_speed,
-    )
-    .with_context(|| format!("--map {} --primitives {}", args.map, args.primitives))?;
+    let world = &args.world;
+    let (map, set) = world
+        .load()
+        .with_context(|| format!("--map {} --primitives {}", world.map, world.primitives))?;
     let lattice = Lattice::build(&map, &set);
     Ok((run, PlannerService::new(Planner::new(lattice))))
 }

@@ -19,12 +19,6 @@ pub struct WorldArgs {
     /// The run id: the user service is `lfc/<run-id>/user`.
     #[arg(long, value_name = "ID")]
     pub run_id: String,
-    /// Map: `campus`, a Moving AI `.map` file or a ROS map_server `.yaml` file.
-    #[arg(long, value_name = "MAP")]
-    pub map: String,
-    /// Cost cells of N × N map pixels.
-    #[arg(long, value_name = "N")]
-    pub downsample: usize,
     /// The trial seed: the hidden weights and a simulated user's random choices derive from it.
     #[arg(long, value_name = "S")]
     pub seed: u64,
@@ -32,12 +26,9 @@ pub struct WorldArgs {
     /// the map and the lattice come from it instead of from `--map` and `--downsample`.
     #[arg(long, value_name = "FILE")]
     pub lattice: Option<PathBuf>,
-    /// `paper`, or a Nav2 lattice `.json` / SBPL `.mprim` primitive file.
-    #[arg(long, value_name = "SET", default_value = "paper")]
-    pub primitives: planner::PrimitiveChoice,
-    /// Angular speed of turns in place, rad/s.
-    #[arg(long, value_name = "RAD/S", default_value_t = planner::DEFAULT_ANGULAR_SPEED)]
-    pub angular_speed: f64,
+    /// The map and the primitive set, as every process takes them.
+    #[command(flatten)]
+    pub world: planner::WorldArgs,
 }
 
 /// Where a trial's hidden preferences come from.
@@ -82,7 +73,8 @@ impl WorldArgs {
     pub fn load(&self) -> Result<(RunId, CostMap, Lattice), SetupError> {
         let run = RunId::new(&self.run_id)
             .map_err(SetupError::at(format!("--run-id {:?}", self.run_id)))?;
-        if self.downsample == 0 {
+        let world = &self.world;
+        if world.downsample == 0 {
             return Err(SetupError::at("--downsample 0")(UserError::Parameter(
                 "expected a whole number of at least 1".into(),
             )));
@@ -92,15 +84,9 @@ impl WorldArgs {
                 .and_then(|f| f.lattice(path))
                 .map_err(SetupError::at(format!("--lattice {}", path.display())))?,
             None => {
-                let (map, set) = planner::load_world(
-                    &self.map,
-                    self.downsample,
-                    &self.primitives,
-                    self.angular_speed,
-                )
-                .map_err(SetupError::at(format!(
+                let (map, set) = world.load().map_err(SetupError::at(format!(
                     "--map {} --downsample {} --primitives {}",
-                    self.map, self.downsample, self.primitives
+                    world.map, world.downsample, world.primitives
                 )))?;
                 let lattice = Lattice::build(&map, &set);
                 (map, lattice)

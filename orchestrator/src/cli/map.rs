@@ -3,19 +3,13 @@
 use anyhow::Result;
 use planner::{CostMap, Lattice, LatticeFile};
 
-use crate::config::PrimitiveArgs;
+use planner::WorldArgs;
 
 use crate::exit::input;
 
 /// Options of `orchestrator map`.
 #[derive(Debug, clap::Args)]
 pub struct MapArgs {
-    /// `campus` (the embedded map), a Moving AI `.map` file or a ROS map_server `.yaml` file.
-    #[arg(long, default_value = "campus")]
-    pub map: String,
-    /// Cost cells of N × N map pixels.
-    #[arg(long, default_value_t = 1)]
-    pub downsample: usize,
     /// Also write the cost map (after downsampling) as a Moving AI `.map` file: `.` free,
     /// `@` obstacle (for tools that read only that format, such as the Python user package).
     #[arg(long, value_name = "FILE")]
@@ -27,27 +21,31 @@ pub struct MapArgs {
     /// "The lattice file").
     #[arg(long, value_name = "FILE")]
     pub export_lattice: Option<std::path::PathBuf>,
-    /// The primitive set.
+    /// The map and the primitive set.
     #[command(flatten)]
-    pub primitives: PrimitiveArgs,
+    pub world: WorldArgs,
 }
 
 /// Load the map named by the flags, as bad input on failure.
-pub fn load_map(map: &str, downsample: usize) -> Result<CostMap> {
+pub fn load_map(map: &planner::MapSource, downsample: usize) -> Result<CostMap> {
     CostMap::load(map, downsample).map_err(input)
 }
 
 /// Print the map's size, its free cells, the lattice's vertices and edges, and draw it.
 pub fn run(args: &MapArgs) -> Result<()> {
-    let (map, set) = args.primitives.load_world(&args.map, args.downsample)?;
+    let (map, set) = args.world.load().map_err(input)?;
     let t = std::time::Instant::now();
     let lattice = Lattice::build(&map, &set);
     let build = t.elapsed();
-    crate::outln!("map        {} (downsample {})", args.map, args.downsample)?;
-    if !args.primitives.primitives.is_paper() {
+    crate::outln!(
+        "map        {} (downsample {})",
+        args.world.map,
+        args.world.downsample
+    )?;
+    if !args.world.primitives.is_paper() {
         crate::outln!(
             "primitives {}: {} headings, {} motions in {} classes",
-            args.primitives.primitives,
+            args.world.primitives,
             set.headings(),
             lattice.times().len(),
             set.len()
@@ -73,9 +71,14 @@ pub fn run(args: &MapArgs) -> Result<()> {
         crate::outln!("exported   {}", path.display())?;
     }
     if let Some(path) = &args.export_lattice {
-        LatticeFile::new(&map, &lattice, &args.map, args.downsample)
-            .write(path)
-            .map_err(|e| input(format!("--export-lattice {e}")))?;
+        LatticeFile::new(
+            &map,
+            &lattice,
+            &args.world.map.to_string(),
+            args.world.downsample,
+        )
+        .write(path)
+        .map_err(|e| input(format!("--export-lattice {e}")))?;
         crate::outln!("lattice    {}", path.display())?;
     }
     crate::outln!()?;

@@ -4,18 +4,12 @@ use anyhow::{Context, Result};
 use planner::{Lattice, Planner, Pose, HEADINGS};
 use serde_json::json;
 
-use crate::config::PrimitiveArgs;
 use crate::exit::input;
+use planner::WorldArgs;
 
 /// Options of `orchestrator plan`.
 #[derive(Debug, clap::Args)]
 pub struct PlanArgs {
-    /// `campus`, a Moving AI `.map` file or a ROS map_server `.yaml` file.
-    #[arg(long, default_value = "campus")]
-    pub map: String,
-    /// Cost cells of N × N map pixels.
-    #[arg(long, default_value_t = 1)]
-    pub downsample: usize,
     /// Start pose `COL,ROW,HEADING` (heading 0 east, 1 north, 2 west, 3 south; a primitive
     /// file's headings are `0..N` counter-clockwise from east).
     #[arg(long)]
@@ -26,9 +20,9 @@ pub struct PlanArgs {
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
-    /// The primitive set.
+    /// The map and the primitive set.
     #[command(flatten)]
-    pub primitives: PrimitiveArgs,
+    pub world: WorldArgs,
 }
 
 /// Parse `COL,ROW,HEADING` for the flag `flag`, on a lattice of `headings` headings.
@@ -49,7 +43,7 @@ pub fn parse_pose(flag: &str, s: &str, headings: usize) -> Result<Pose> {
 
 /// Plan at the prior weights (w = 1, u = 1) and print the path.
 pub fn run(args: &PlanArgs) -> Result<()> {
-    let (map, set) = args.primitives.load_world(&args.map, args.downsample)?;
+    let (map, set) = args.world.load().map_err(input)?;
     let lattice = Lattice::build(&map, &set);
     let mut ids = Vec::new();
     for (flag, text) in [("--from", &args.from), ("--to", &args.to)] {

@@ -13,8 +13,8 @@ use crate::exit::input;
 #[derive(Debug, clap::Args)]
 pub struct PreferencesArgs {
     /// `campus` (the embedded map), a Moving AI `.map` file or a ROS map_server `.yaml` file.
-    #[arg(long, default_value = "campus")]
-    pub map: String,
+    #[arg(long, default_value_t = planner::MapSource::Campus)]
+    pub map: planner::MapSource,
     /// Cost cells of N × N map pixels.
     #[arg(long, default_value_t = 1)]
     pub downsample: usize,

@@ -8,7 +8,5 @@ mod user;
 
 pub use options::TrialOptions;
 pub use strict_keys::KnownKeys;
-pub use trial_config::{
-    PrimitiveArgs, SaveWeights, Selection, TrialConfig, UserSpec, DEFAULT_SAMPLES,
-};
+pub use trial_config::{SaveWeights, Selection, TrialConfig, UserSpec, DEFAULT_SAMPLES};
 pub use user::{parse_user, UserChoice, WebUserSpec, ACTIONS_FILE, FINAL_WEIGHTS_FILE};

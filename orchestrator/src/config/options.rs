@@ -3,8 +3,8 @@
 
 use super::strict_keys::{KnownKeys, NoOtherKeys};
 use super::trial_config::{
-    PrimitiveArgs, SaveWeights, Selection, TrialConfig, UserSpec, DEFAULT_SAMPLES,
-    DEFAULT_SAVE_WEIGHTS, DEFAULT_TIMEOUT_S,
+    SaveWeights, Selection, TrialConfig, UserSpec, DEFAULT_SAMPLES, DEFAULT_SAVE_WEIGHTS,
+    DEFAULT_TIMEOUT_S,
 };
 use super::user::{parse_user, UserChoice, WebUserSpec};
 use crate::exit::InputError;
@@ -17,12 +17,11 @@ use crate::exit::InputError;
 #[derive(Debug, Clone, clap::Args, serde::Serialize, serde::Deserialize)]
 #[serde(default, rename_all = "kebab-case")]
 pub struct TrialOptions {
-    /// `campus`, a Moving AI `.map` file or a ROS map_server `.yaml` file.
-    #[arg(long, default_value = "campus")]
-    pub map: String,
-    /// Cost cells of N × N map pixels.
-    #[arg(long, default_value_t = 1)]
-    pub downsample: usize,
+    /// The map and the lattice's motions (recorded in the configuration; `--resume` uses the
+    /// saved ones).
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub world: planner::WorldArgs,
     /// Iterations K of Algorithm 1.
     #[arg(long, default_value_t = 20)]
     pub iterations: usize,
@@ -121,12 +120,6 @@ pub struct TrialOptions {
     /// Weight samples per iteration for `--select disagreement|max-regret`.
     #[arg(long, default_value_t = DEFAULT_SAMPLES)]
     pub samples: usize,
-    /// The lattice's motions, `--primitives` and `--angular-speed` (recorded in the
-    /// configuration; `--resume` uses the saved ones), read by their flag names like the
-    /// other options.
-    #[command(flatten)]
-    #[serde(flatten)]
-    pub primitives: PrimitiveArgs,
     /// Refuses a key that is no option of `run`, naming the ones there are (what
     /// `deny_unknown_fields` would do, which serde does not combine with a flattened field).
     #[arg(skip)]
@@ -174,8 +167,8 @@ impl TrialOptions {
     /// The trial configuration the options describe, before any check.
     fn unchecked_config(&self) -> TrialConfig {
         TrialConfig {
-            map: self.map.clone(),
-            downsample: self.downsample,
+            map: self.world.map.clone(),
+            downsample: self.world.downsample,
             iterations: self.iterations,
             train: self.train,
             test: self.test,
@@ -212,8 +205,8 @@ impl TrialOptions {
             select: self.select,
             query_pool: self.query_pool,
             samples: self.samples,
-            primitives: self.primitives.primitives.clone(),
-            angular_speed: self.primitives.angular_speed,
+            primitives: self.world.primitives.clone(),
+            angular_speed: self.world.angular_speed,
         }
     }
 

@@ -92,47 +92,6 @@ impl UserSpec {
 /// then has no limit).
 pub const DEFAULT_TIMEOUT_S: f64 = 30.0;
 
-/// The primitive-set flags of `map`, `plan`, `run` and `experiment` (and, for `run`, keys of an
-/// experiment file's options, by the flags' names).
-#[derive(Debug, Clone, PartialEq, clap::Args, Serialize, Deserialize)]
-#[serde(default, rename_all = "kebab-case")]
-pub struct PrimitiveArgs {
-    /// The lattice's motions: `paper` (the paper's seven at four headings), a Nav2 Smac lattice
-    /// `.json` file or an SBPL `.mprim` file (any heading count; one file cell is one cost
-    /// cell).
-    #[arg(
-        long,
-        value_name = "paper|FILE.json|FILE.mprim",
-        default_value = "paper"
-    )]
-    pub primitives: planner::PrimitiveChoice,
-    /// Angular speed ω of turns in place, rad/s: their travel time is `|Δθ| / ω`.
-    #[arg(long, value_name = "RAD/S", default_value_t = planner::DEFAULT_ANGULAR_SPEED)]
-    pub angular_speed: f64,
-}
-
-impl Default for PrimitiveArgs {
-    /// The flags' defaults: the paper's set, ω = 1 rad/s.
-    fn default() -> Self {
-        Self {
-            primitives: planner::PrimitiveChoice::Paper,
-            angular_speed: planner::DEFAULT_ANGULAR_SPEED,
-        }
-    }
-}
-
-impl PrimitiveArgs {
-    /// The cost map of `map` and the primitive set, as bad input on failure.
-    pub fn load_world(
-        &self,
-        map: &str,
-        downsample: usize,
-    ) -> Result<(planner::CostMap, planner::PrimitiveSet), InputError> {
-        planner::load_world(map, downsample, &self.primitives, self.angular_speed)
-            .map_err(|e| InputError(e.to_string()))
-    }
-}
-
 /// Which user answers the corrections.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum UserSpec {
@@ -148,7 +107,7 @@ pub enum UserSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialConfig {
     /// Map source: `campus`, a Moving AI file or a ROS YAML file.
-    pub map: String,
+    pub map: planner::MapSource,
     /// Cost cells of N × N map pixels.
     pub downsample: usize,
     /// Iterations `K`.
@@ -207,6 +166,16 @@ fn default_angular_speed() -> f64 {
 }
 
 impl TrialConfig {
+    /// The map and primitive set of the trial, as the world flags name them.
+    pub fn world(&self) -> planner::WorldArgs {
+        planner::WorldArgs {
+            map: self.map.clone(),
+            downsample: self.downsample,
+            primitives: self.primitives.clone(),
+            angular_speed: self.angular_speed,
+        }
+    }
+
     /// The flags that give a child process (planner, learner, `user_sim`) the primitive set:
     /// none for the paper's set at the default angular speed (so its command lines stay as
     /// they were).

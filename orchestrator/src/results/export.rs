@@ -247,7 +247,7 @@ pub fn export_nav2(results: &Path, out: &Path) -> Result<Vec<PathBuf>> {
 
 /// Metres per cost cell of a ROS map: its resolution times the downsampling factor.
 fn ros_resolution(config: &TrialConfig) -> Option<f64> {
-    let p = Path::new(&config.map);
+    let p = config.map.path()?;
     let ext = p.extension()?.to_str()?.to_ascii_lowercase();
     (ext == "yaml" || ext == "yml")
         .then(|| planner::load_ros_map(p).ok())

@@ -1,4 +1,4 @@
-//! The planner, learner and user as child processes, reached over iceoryx2 (SPEC §10).
+//! The planner, learner and user as child processes, reached over iceoryx2 (DESIGN §10).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -534,13 +534,10 @@ fn write_user_lattice(
     let (map, lattice, dir) = match given {
         Some(g) => (g.map, g.lattice, g.dir),
         None => {
-            let (map, set) = planner::load_world(
-                &config.map,
-                config.downsample,
-                &config.primitives,
-                config.angular_speed,
-            )
-            .map_err(|e| InputError(e.to_string()))?;
+            let (map, set) = config
+                .world()
+                .load()
+                .map_err(|e| InputError(e.to_string()))?;
             let lattice = planner::Lattice::build(&map, &set);
             built = (map, lattice);
             (&built.0, &built.1, None)
@@ -553,7 +550,7 @@ fn write_user_lattice(
             (p.clone(), Some(TempFile(p)))
         }
     };
-    planner::LatticeFile::new(map, lattice, &config.map, config.downsample)
+    planner::LatticeFile::new(map, lattice, &config.map.to_string(), config.downsample)
         .write(&path)
         .with_context(|| "writing the lattice file of the user command".to_string())?;
     // Absolute, so a user that changes its working directory still finds it.
@@ -566,7 +563,7 @@ fn base_args(run: &RunId, config: &TrialConfig) -> Vec<String> {
         "--run-id".into(),
         run.as_str().into(),
         "--map".into(),
-        config.map.clone(),
+        config.map.to_string(),
         "--downsample".into(),
         config.downsample.to_string(),
     ]

@@ -22,13 +22,7 @@ pub struct World {
 impl World {
     /// Load the map of `config`.
     pub fn load(config: &TrialConfig) -> Result<Self> {
-        let (map, set) = planner::load_world(
-            &config.map,
-            config.downsample,
-            &config.primitives,
-            config.angular_speed,
-        )
-        .map_err(input)?;
+        let (map, set) = config.world().load().map_err(input)?;
         let lattice = Lattice::build(&map, &set);
         Ok(Self {
             map: Arc::new(map),

@@ -12,4 +12,4 @@ pub use grid::{CostMap, MapError, Occupancy, OccupancyGrid};
 pub use movingai::parse as parse_movingai;
 pub use pgm::{parse as parse_pgm, GreyImage};
 pub use ros::{load as load_ros_map, RosMap};
-pub use source::{load_grid, CAMPUS_MAP, CAMPUS_NAME};
+pub use source::{load_grid, MapSource, CAMPUS_MAP, CAMPUS_NAME};
