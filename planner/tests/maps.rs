@@ -81,7 +81,7 @@ fn downsampling_counts_more_than_half_blocked() {
     // right block 3 of 4 blocked (obstacle).
     let text = "type octile\nheight 2\nwidth 4\nmap\n@.@@\n.@@.\n";
     let p = write("half.map", text.as_bytes());
-    let g = load_grid(p.to_str().unwrap()).unwrap();
+    let g = load_grid(&p.as_path().into()).unwrap();
     let m = g.downsample(2).unwrap();
     assert_eq!((m.width(), m.height()), (2, 1));
     assert!(!m.is_obstacle(0));

@@ -88,26 +88,32 @@ fn child_killed_mid_call_is_named_with_its_signal() {
     wait_ready(&run, "echo", T, &mut child.liveness()).unwrap();
     let pid = child.pid();
     let mut client = Client::connect(&run, "echo", T).unwrap();
-    let killer = std::thread::spawn(move || {
-        std::thread::sleep(Duration::from_millis(300));
-        // SAFETY: plain kill(2) of our child's pid.
-        unsafe { libc::kill(pid as libc::pid_t, libc::SIGKILL) };
-        Instant::now()
-    });
-    let err = client
-        .call(
-            SLEEP,
-            [30_000.0, 0.0, 0.0, 0.0],
-            &Layout::new(),
-            |_| {},
-            Duration::from_secs(60),
-            &mut child.liveness(),
-        )
-        .unwrap_err();
-    let noticed = Instant::now();
-    let killed_at = killer.join().unwrap();
-    let delay = noticed.duration_since(killed_at);
-    assert!(delay < Duration::from_secs(2), "noticed after {delay:?}");
+    // The call checks liveness only once its request is sent and it waits for the answer: the
+    // first check kills the child, mid call. The child would answer after 30 s and the call
+    // times out after 60 s, so an error naming the signal means the death was noticed.
+    let mut killed = false;
+    let err = {
+        let mut alive = child.liveness();
+        let mut kill_then_check = || {
+            if !killed {
+                killed = true;
+                // SAFETY: plain kill(2) of our child's pid.
+                unsafe { libc::kill(pid as libc::pid_t, libc::SIGKILL) };
+            }
+            alive()
+        };
+        client
+            .call(
+                SLEEP,
+                [30_000.0, 0.0, 0.0, 0.0],
+                &Layout::new(),
+                |_| {},
+                Duration::from_secs(60),
+                &mut kill_then_check,
+            )
+            .unwrap_err()
+    };
+    assert!(killed, "the call never checked liveness");
     let text = err.to_string();
     assert!(
         text.contains(&format!("echo (pid {pid}) exited with signal 9 (SIGKILL)")),

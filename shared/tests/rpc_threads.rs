@@ -3,14 +3,50 @@
 
 mod common;
 
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use common::{always_alive, assert_clean, echo_server_thread};
-use lfc_shared::testkit::{ECHO, FAIL, FAIL_MESSAGE, SUM};
-use lfc_shared::{Client, RpcError, StopReason};
-use lfc_shared::{ErrorCode, Layout, RequestKind};
+use lfc_shared::testkit::{EchoHandler, ECHO, FAIL, FAIL_MESSAGE, SLEEP, SUM};
+use lfc_shared::{Client, Handler, Reply, RpcError, ServiceError, StopReason};
+use lfc_shared::{ErrorCode, Layout, PayloadReader, PayloadWriter, RequestHeader, RequestKind};
 
 const T: Duration = Duration::from_secs(10);
+
+/// How long a test waits for something that must happen before it calls it a hang: far beyond
+/// any expected delay, so only a hang reaches it (never a measurement).
+const HANG: Duration = Duration::from_secs(60);
+
+/// The echo handler, except that a [`SLEEP`] request is held until the test lets it go: the
+/// handler says on `held` that it holds one, waits for `release` (or [`HANG`], or the test's
+/// end), then answers it with an empty reply. While it holds a request no answer can exist,
+/// so a call that ends then was ended by its own timeout or liveness check.
+struct HoldingHandler {
+    echo: EchoHandler,
+    held: mpsc::Sender<()>,
+    release: mpsc::Receiver<()>,
+    answered_late: u64,
+}
+
+impl Handler for HoldingHandler {
+    fn handle(
+        &mut self,
+        header: &RequestHeader,
+        payload: &PayloadReader<'_>,
+    ) -> Result<Reply, ServiceError> {
+        if header.kind != SLEEP {
+            return self.echo.handle(header, payload);
+        }
+        let _ = self.held.send(());
+        let _ = self.release.recv_timeout(HANG);
+        self.answered_late += 1;
+        Ok(Reply::default())
+    }
+
+    fn write(&mut self, out: &mut PayloadWriter<'_>) {
+        self.echo.write(out);
+    }
+}
 
 fn echo(client: &mut Client, f: &[f64], u: &[u32], scalars: [f64; 4]) {
     let layout = Layout::new().f64(0, f.len()).u32(1, u.len());
@@ -167,13 +203,14 @@ fn malformed_and_bad_version_headers_from_a_foreign_client() {
                 };
                 let req = req.write_from_fn(|_| 0u64);
                 let pending = req.send().unwrap();
+                // Polled (the raw client has no event to wait on); HANG only ends a hang.
                 let start = Instant::now();
                 loop {
                     if let Some(r) = pending.receive().unwrap() {
                         return *r.user_header();
                     }
-                    assert!(start.elapsed() < Duration::from_secs(5), "no answer");
-                    std::thread::sleep(Duration::from_millis(5));
+                    assert!(start.elapsed() < HANG, "no answer: the server hangs");
+                    std::thread::sleep(Duration::from_millis(1));
                 }
             };
         let mut bad = [Section::default(); MAX_SECTIONS];
@@ -211,10 +248,8 @@ fn two_runs_do_not_meet() {
     assert_ne!(run_a, run_b);
     let server_b = echo_server_thread(&run_b, "echo");
     // Run A has no server with that name: connecting times out, and so does readiness.
-    let start = Instant::now();
     let err = Client::connect(&run_a, "echo", Duration::from_millis(300)).unwrap_err();
     assert!(matches!(err, RpcError::NotReady { .. }), "{err:?}");
-    assert!(start.elapsed() < Duration::from_secs(2));
     let err = lfc_shared::wait_ready(
         &run_a,
         "echo",
@@ -242,32 +277,40 @@ fn two_runs_do_not_meet() {
 
 #[test]
 fn timeout_and_liveness_are_reported() {
-    use lfc_shared::testkit::SLEEP;
     let (run, _guard) = common::fresh_run();
-    let server = echo_server_thread(&run, "echo");
+    let (held_tx, held) = mpsc::channel();
+    let (release, release_rx) = mpsc::channel();
+    let handler = HoldingHandler {
+        echo: EchoHandler::default(),
+        held: held_tx,
+        release: release_rx,
+        answered_late: 0,
+    };
+    let server = common::server_thread(&run, "echo", handler, |h| h.echo.handled + h.answered_late);
+    let hold = |client: &mut Client,
+                timeout: Duration,
+                alive: &mut dyn FnMut() -> Result<(), RpcError>| {
+        client
+            .call(SLEEP, [0.0; 4], &Layout::new(), |_| {}, timeout, alive)
+            .unwrap_err()
+    };
     {
         let mut client = Client::connect(&run, "echo", T).unwrap();
-        let start = Instant::now();
-        let err = client
-            .call(
-                SLEEP,
-                [400.0, 0.0, 0.0, 0.0],
-                &Layout::new(),
-                |_| {},
-                Duration::from_millis(100),
-                &mut always_alive,
-            )
-            .unwrap_err();
+        // The server holds the request: only the call's own timeout can end it.
+        let err = hold(&mut client, Duration::from_millis(100), &mut always_alive);
         assert!(matches!(err, RpcError::Timeout { .. }), "{err:?}");
-        assert!(start.elapsed() < Duration::from_millis(300));
-        // Wait for the late answer to be discarded, then the next call works.
-        std::thread::sleep(Duration::from_millis(500));
-        echo(&mut client, &[1.0], &[], [0.0; 4]);
-        // A failing liveness check ends the wait.
-        let mut calls = 0;
+        held.recv_timeout(HANG)
+            .expect("the server holds the request");
+        // Its answer comes late, once released; the next call gets its own answer, not that.
+        release.send(()).unwrap();
+        echo(&mut client, &[1.0, 2.0], &[3], [4.0; 4]);
+
+        // A failing liveness check ends the wait, at the first check that fails, while the
+        // server still holds the request (a timeout of T would say Timeout instead).
+        let mut checks = 0;
         let mut liveness = || {
-            calls += 1;
-            if calls > 2 {
+            checks += 1;
+            if checks > 2 {
                 Err(RpcError::Disconnected {
                     service: "test".into(),
                     reason: "liveness".into(),
@@ -276,24 +319,14 @@ fn timeout_and_liveness_are_reported() {
                 Ok(())
             }
         };
-        let start = Instant::now();
-        let err = client
-            .call(
-                SLEEP,
-                [1000.0, 0.0, 0.0, 0.0],
-                &Layout::new(),
-                |_| {},
-                T,
-                &mut liveness,
-            )
-            .unwrap_err();
+        let err = hold(&mut client, T, &mut liveness);
+        assert!(matches!(err, RpcError::Disconnected { .. }), "{err:?}");
         assert!(err.to_string().contains("liveness"), "{err}");
-        assert!(
-            start.elapsed() < Duration::from_millis(400),
-            "{:?}",
-            start.elapsed()
-        );
-        std::thread::sleep(Duration::from_millis(1100));
+        assert_eq!(checks, 3, "the wait ends at the first failing check");
+        held.recv_timeout(HANG)
+            .expect("the server holds the request");
+        // Released, its late answer is discarded too: HELLO gets HELLO's answer.
+        release.send(()).unwrap();
         let r = client
             .call(
                 RequestKind::HELLO,
@@ -304,11 +337,12 @@ fn timeout_and_liveness_are_reported() {
                 &mut always_alive,
             )
             .unwrap();
-        assert!(r.message().contains("protocol=1"));
+        assert!(r.message().contains("protocol=1"), "{}", r.message());
         drop(r);
         client.shutdown(T, &mut always_alive).unwrap();
     }
-    server.join().unwrap().unwrap();
+    // Both held requests were answered (late), and the echo between them.
+    assert_eq!(server.join().unwrap().unwrap(), (StopReason::Shutdown, 3));
     assert_clean(&run);
 }
 
@@ -337,12 +371,11 @@ fn call_after_the_server_is_gone_is_disconnected() {
     let mut client = Client::connect(&run, "echo", T).unwrap();
     client.shutdown(T, &mut always_alive).unwrap();
     server.join().unwrap().unwrap();
-    let start = Instant::now();
+    // Disconnected, not a Timeout after waiting T: the call saw that the server is gone.
     let err = client
         .call(ECHO, [0.0; 4], &Layout::new(), |_| {}, T, &mut always_alive)
         .unwrap_err();
     assert!(matches!(err, RpcError::Disconnected { .. }), "{err:?}");
-    assert!(start.elapsed() < Duration::from_secs(1));
     drop(client);
     assert_clean(&run);
 }

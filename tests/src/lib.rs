@@ -1,13 +1,28 @@
 //! Integration tests live in `tests/`; this library holds what several of them need.
 
 use std::path::{Path, PathBuf};
+use std::process::Command;
 
-/// The workspace's root folder (the checkout).
+pub mod needs;
+
+/// The workspace's root folder (the checkout), absolute.
 pub fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| PathBuf::from(".."))
+    needs::checkout()
+}
+
+/// A command of the workspace's `orchestrator` binary, found as the orchestrator finds its
+/// children (`$LFC_BIN_DIR`, else beside this test's executable: build it first with
+/// `cargo build --release --workspace --bins`).
+pub fn orchestrator() -> Command {
+    Command::new(::orchestrator::find_binary("orchestrator").unwrap_or_else(|e| panic!("{e:#}")))
+}
+
+/// The embedded `campus` map (downsample 1, as `--map campus --downsample 1` loads it) and its
+/// lattice under the paper's primitives.
+pub fn campus() -> (planner::CostMap, planner::Lattice) {
+    let map = planner::CostMap::campus();
+    let lattice = planner::Lattice::build(&map, &planner::PrimitiveSet::paper());
+    (map, lattice)
 }
 
 /// The Python interpreter the tests of Python code use: `$LFC_PYTHON`, else
@@ -16,6 +31,16 @@ pub fn venv_python() -> PathBuf {
     std::env::var_os("LFC_PYTHON")
         .map(PathBuf::from)
         .unwrap_or_else(|| workspace_root().join("python/.venv/bin/python"))
+}
+
+/// [`venv_python`] where it exists, else `None` after [`needs::skip`] (a failure under
+/// `CI=true`).
+pub fn python_or_skip() -> Option<PathBuf> {
+    needs::existing(
+        &venv_python(),
+        "the Python interpreter",
+        "make it with `python3 -m venv python/.venv && python/.venv/bin/pip install ./python`",
+    )
 }
 
 /// An empty temporary directory for one test, `<tmp>/lfc-<suite>-<pid>-<name>` (emptied if it
@@ -30,8 +55,7 @@ pub fn fresh_dir(suite: &str, name: &str) -> PathBuf {
 /// The lattice file of the embedded `campus` map (downsample 1) written into `dir`: what the
 /// orchestrator gives a user command as `--lattice PATH`, for tests that start a user by hand.
 pub fn campus_lattice_file(dir: &Path) -> PathBuf {
-    let map = planner::CostMap::campus();
-    let lattice = planner::Lattice::build(&map, &planner::PrimitiveSet::paper());
+    let (map, lattice) = campus();
     let path = dir.join("campus-lattice.json");
     planner::LatticeFile::new(&map, &lattice, "campus", 1)
         .write(&path)
@@ -165,6 +189,28 @@ pub fn files_under(dir: &Path) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::csv_fields;
+    use super::needs::{absolute, checkout, shared_folder};
+    use std::path::{Component, Path, PathBuf};
+
+    #[test]
+    fn absolute_resolves_the_dots_of_a_missing_path() {
+        let p = absolute(Path::new("/a/b/../c/./d/missing-file"));
+        assert_eq!(p, PathBuf::from("/a/c/d/missing-file"));
+    }
+
+    #[test]
+    fn the_shared_folder_is_beside_the_checkout_not_the_crate() {
+        let folder = shared_folder();
+        assert!(folder.is_absolute(), "{}", folder.display());
+        assert!(
+            !folder.components().any(|c| c == Component::ParentDir),
+            "{}",
+            folder.display()
+        );
+        assert_eq!(folder.parent(), checkout().parent());
+        assert!(checkout().join("shared/Cargo.toml").is_file(), "the crate");
+        assert_ne!(folder, checkout().join("shared"));
+    }
 
     #[test]
     fn csv_fields_keep_commas_inside_quotes() {

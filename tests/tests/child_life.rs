@@ -12,6 +12,7 @@ use lfc_shared::testkit::assert_released;
 use lfc_shared::testkit::process_gone;
 use lfc_shared::ChildProcess;
 use lfc_shared::{run_files, Client, RunId, LEARNER, PLANNER, USER};
+use lfc_tests::orchestrator;
 use orchestrator::find_binary;
 
 const T: Duration = Duration::from_secs(30);
@@ -122,10 +123,6 @@ fn bad_flags_exit_2_with_one_line_in_every_child() {
 
 fn temp(name: &str) -> PathBuf {
     lfc_tests::fresh_dir("child-life", name)
-}
-
-fn orchestrator() -> Command {
-    Command::new(find_binary("orchestrator").expect("orchestrator binary"))
 }
 
 /// `user_sim` behind `sh -c '…; exit $?'` (the shell forks it: its parent is the shell, not the

@@ -3,9 +3,7 @@
 //! answers file a session can be replayed from.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-use orchestrator::find_binary;
 use orchestrator::load_state_file;
 use orchestrator::{AnswerKind, Event, TrialState};
 use planner::CostMap;
@@ -15,7 +13,7 @@ fn temp(name: &str) -> PathBuf {
 }
 
 fn orchestrator(args: &[&str]) {
-    let out = Command::new(find_binary("orchestrator").expect("orchestrator binary"))
+    let out = lfc_tests::orchestrator()
         .arg("--quiet")
         .args(args)
         .output()
@@ -149,7 +147,7 @@ fn with_closed_stdout(args: &[&str]) -> (Option<i32>, String) {
         )
     };
     drop(reader);
-    let out = Command::new(find_binary("orchestrator").expect("orchestrator binary"))
+    let out = lfc_tests::orchestrator()
         .args(args)
         .stdout(writer)
         .output()

@@ -97,12 +97,10 @@ fn figures_are_drawn_from_saved_results() {
     if !std::path::Path::new(orchestrator::DEFAULT_FONT).exists()
         && std::env::var_os("LFC_FONT").is_none()
     {
-        assert_ne!(
-            std::env::var("CI").as_deref(),
-            Ok("true"),
-            "CI needs fonts-dejavu-core for figures"
-        );
-        eprintln!("skipping: no font for figures");
+        lfc_tests::needs::skip(&format!(
+            "no font for figures: {} is missing and LFC_FONT is not set (apt-get install fonts-dejavu-core)",
+            orchestrator::DEFAULT_FONT
+        ));
         return;
     }
     let exp = preset("exp3", 2);
@@ -124,7 +122,7 @@ fn figures_are_drawn_from_saved_results() {
         .collect();
     out.write_json("summary.json", &serde_json::json!({ "arms": arms }))
         .unwrap();
-    let files = orchestrator::commands::plot::draw_all(&dir).unwrap();
+    let files = orchestrator::cli::plot::draw_all(&dir).unwrap();
     for name in [
         "curves_exp3.png",
         "curves_exp3.svg",
@@ -142,22 +140,12 @@ fn figures_are_drawn_from_saved_results() {
 
 #[test]
 fn the_via_point_example_user_runs_a_whole_trial_by_command_line() {
-    let exe = std::env::current_exe().unwrap();
-    let user = exe
-        .parent()
-        .and_then(|d| d.parent())
-        .unwrap()
-        .join("examples/via_point_user");
-    if !user.exists() {
-        assert_ne!(
-            std::env::var("CI").as_deref(),
-            Ok("true"),
-            "{} missing under CI",
-            user.display()
-        );
-        eprintln!("skipping: {} not built", user.display());
+    let Some(user) = lfc_tests::needs::example(
+        "via_point_user",
+        "cargo build --release -p user_sim --examples",
+    ) else {
         return;
-    }
+    };
     let config = TrialConfig {
         iterations: 6,
         train: 4,

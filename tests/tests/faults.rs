@@ -6,11 +6,8 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use lfc_shared::testkit::process_gone;
+use lfc_tests::orchestrator;
 use orchestrator::find_binary;
-
-fn orchestrator() -> Command {
-    Command::new(find_binary("orchestrator").expect("orchestrator binary"))
-}
 
 fn temp(name: &str) -> PathBuf {
     lfc_tests::fresh_dir("faults", name)
@@ -581,9 +578,9 @@ fn in_small_shm(size: &str, args: &[&str]) -> Option<(i32, String)> {
             Some((o.status.code().unwrap_or(-1), err))
         }
         other => {
-            let why = format!("cannot make a private /dev/shm: {other:?} {err}");
-            assert_ne!(std::env::var("CI").as_deref(), Ok("true"), "{why}");
-            eprintln!("skipping: {why}");
+            lfc_tests::needs::skip(&format!(
+                "cannot make a private /dev/shm with `unshare` (needs root): {other:?} {err}"
+            ));
             None
         }
     }

@@ -85,7 +85,7 @@ fn primitive_text(name: &'static str) -> Option<&'static str> {
     if let Some(&(_, text)) = t.iter().find(|(n, _)| *n == name) {
         return Some(text);
     }
-    let p = lfc_shared::testkit::shared_primitives(name)?;
+    let p = lfc_tests::needs::shared_primitives(name)?;
     let text: &'static str = Box::leak(std::fs::read_to_string(p).unwrap().into_boxed_str());
     t.push((name, text));
     Some(text)

@@ -12,15 +12,14 @@ use lfc_shared::{
 use orchestrator::TrialConfig;
 use orchestrator::{find_binary, Children};
 use orchestrator::{LearnerPort, PlannerPort};
-use planner::{draw_tasks, CostMap, Lattice, Planner, PrimitiveSet};
+use planner::{draw_tasks, Planner};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 #[test]
 fn plan_and_update_over_ipc_equal_in_process() {
     let config = TrialConfig::default();
-    let map = CostMap::campus();
-    let lattice = Lattice::build(&map, &PrimitiveSet::paper());
+    let (map, lattice) = lfc_tests::campus();
     let (n, m) = (lattice.cells(), lattice.primitives().len());
     let mut local = Planner::new(lattice);
     let mut children = Children::start(&config, n, m).expect("children start");

@@ -8,10 +8,9 @@
 //! Needs the virtual environment `python/.venv` (`.ci/run` makes it); without it the test
 //! skips, except under `CI=true`. The Moving AI map comes from `../shared/maps`.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-use orchestrator::find_binary;
 use planner::{draw_tasks, CostMap, Lattice, Planner, PrimitiveChoice, PrimitiveSet};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -22,20 +21,6 @@ const TASKS: usize = 200;
 /// Weight sets per map: uniform, small integers, zero cell or motion weights, and random with
 /// some zero cell weights.
 const WEIGHT_SETS: usize = 10;
-
-fn python() -> Option<PathBuf> {
-    let py = lfc_tests::venv_python();
-    if py.exists() {
-        return Some(py);
-    }
-    assert!(
-        std::env::var("CI").as_deref() != Ok("true"),
-        "{} is missing (CI=true): make it with `python3 -m venv python/.venv && python/.venv/bin/pip install ./python`",
-        py.display()
-    );
-    eprintln!("skipping: {} is missing", py.display());
-    None
-}
 
 fn weights(set: usize, rng: &mut ChaCha8Rng, n: usize, m: usize) -> (Vec<f64>, Vec<f64>) {
     match set {
@@ -80,7 +65,7 @@ fn compare_with(
 ) -> Counts {
     let dir = lfc_tests::fresh_dir("lattice-file", name);
     let file = dir.join("lattice.json");
-    let out = Command::new(find_binary("orchestrator").expect("orchestrator"))
+    let out = lfc_tests::orchestrator()
         .args(["--quiet", "map", "--map", map_arg, "--export-lattice"])
         .arg(&file)
         .args(["--primitives", &primitives.to_string()])
@@ -228,10 +213,12 @@ fn compare_with(
 
 #[test]
 fn python_plans_on_the_lattice_file_exactly_as_the_rust_planner() {
-    let Some(py) = python() else { return };
+    let Some(py) = lfc_tests::python_or_skip() else {
+        return;
+    };
     let campus = compare(&py, "campus", "campus", &CostMap::campus(), 13);
     assert_eq!(campus.tasks, TASKS);
-    let Some(path) = lfc_shared::testkit::shared_map("random-64-64-20.map") else {
+    let Some(path) = lfc_tests::needs::shared_map("random-64-64-20.map") else {
         return;
     };
     let arg = path.to_string_lossy().into_owned();
@@ -243,8 +230,10 @@ fn python_plans_on_the_lattice_file_exactly_as_the_rust_planner() {
 /// The 16-heading Nav2 `diff` set, with its turns in place, through a version-2 lattice file.
 #[test]
 fn python_plans_on_a_nav2_lattice_file_exactly_as_the_rust_planner() {
-    let Some(py) = python() else { return };
-    let Some(path) = lfc_shared::testkit::shared_primitives("nav2_diff_r0.5_res0.05.json") else {
+    let Some(py) = lfc_tests::python_or_skip() else {
+        return;
+    };
+    let Some(path) = lfc_tests::needs::shared_primitives("nav2_diff_r0.5_res0.05.json") else {
         return;
     };
     let choice = PrimitiveChoice::File(path);
@@ -255,7 +244,9 @@ fn python_plans_on_a_nav2_lattice_file_exactly_as_the_rust_planner() {
 #[test]
 fn python_plans_on_an_open_map_exactly_as_the_rust_planner() {
     // No obstacles: the most paths of equal cost, where only the tie-break decides.
-    let Some(py) = python() else { return };
+    let Some(py) = lfc_tests::python_or_skip() else {
+        return;
+    };
     let dir = lfc_tests::fresh_dir("lattice-file", "open-map");
     let map = CostMap::open(40, 30).expect("an open map");
     let file = dir.join("open.map");
@@ -267,7 +258,9 @@ fn python_plans_on_an_open_map_exactly_as_the_rust_planner() {
 
 #[test]
 fn a_user_command_is_given_the_runs_lattice_file() {
-    let Some(py) = python() else { return };
+    let Some(py) = lfc_tests::python_or_skip() else {
+        return;
+    };
     let dir = lfc_tests::fresh_dir("lattice-file", "given");
     let user = format!(
         "{} {}",
@@ -278,7 +271,7 @@ fn a_user_command_is_given_the_runs_lattice_file() {
     );
     // `orchestrator run --out DIR`: DIR/lattice.json, the file `map --export-lattice` writes.
     let out = dir.join("out");
-    let status = Command::new(find_binary("orchestrator").expect("orchestrator"))
+    let status = lfc_tests::orchestrator()
         .args([
             "--quiet",
             "run",

@@ -5,13 +5,11 @@
 //! existed, bit for bit.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-use orchestrator::find_binary;
 use planner::CostMap;
 
 fn orchestrator(args: &[&str]) -> std::process::Output {
-    Command::new(find_binary("orchestrator").expect("orchestrator"))
+    lfc_tests::orchestrator()
         .arg("--quiet")
         .args(args)
         .output()
@@ -32,7 +30,7 @@ fn json(p: &Path) -> serde_json::Value {
 }
 
 fn nav2_diff() -> Option<PathBuf> {
-    lfc_shared::testkit::shared_primitives("nav2_diff_r0.5_res0.05.json")
+    lfc_tests::needs::shared_primitives("nav2_diff_r0.5_res0.05.json")
 }
 
 #[test]
@@ -147,7 +145,7 @@ fn a_run_with_a_primitive_file_resumes_with_it() {
     );
     saved.config.iterations = 4;
     let out = orchestrator::OutDir::create(&dir.join("cut")).expect("out");
-    out.save_state(&orchestrator::commands::run::run_key(), &saved)
+    out.save_state(&orchestrator::cli::run::run_key(), &saved)
         .expect("save");
     drop(out); // release the folder's lock
     ok(&["run", "--resume", &cut]);

@@ -12,6 +12,7 @@ use std::time::{Duration, Instant};
 use lfc_shared::messages::correct;
 use lfc_shared::testkit::assert_released;
 use lfc_shared::{prepare_service, ChildProcess, Client, ErrorCode, RequestKind, RpcError, RunId};
+use lfc_tests::orchestrator;
 use orchestrator::find_binary;
 use orchestrator::load_state_file;
 use orchestrator::{AnswerKind, TrialState};
@@ -20,30 +21,8 @@ use user_sim::{HiddenPreferences, MotionPreferences};
 
 use lfc_tests::workspace_root as root;
 
-/// The venv's interpreter, or None (skip) outside CI.
-fn python() -> Option<PathBuf> {
-    let path = lfc_tests::venv_python();
-    if path.exists() {
-        return Some(path);
-    }
-    assert!(
-        std::env::var("CI").as_deref() != Ok("true"),
-        "{} is missing (CI=true): create it with `python3 -m venv python/.venv && python/.venv/bin/pip install ./python`",
-        path.display()
-    );
-    eprintln!(
-        "skipping: {} is missing (create it with `python3 -m venv python/.venv && python/.venv/bin/pip install ./python`)",
-        path.display()
-    );
-    None
-}
-
 fn temp(name: &str) -> PathBuf {
     lfc_tests::fresh_dir("python", name)
-}
-
-fn orchestrator() -> Command {
-    Command::new(find_binary("orchestrator").expect("orchestrator binary"))
 }
 
 /// The hidden weights of seed `seed` as a weight grid file, written by the orchestrator.
@@ -132,7 +111,9 @@ fn lazy_cmd(py: &Path, weights: &Path) -> String {
 
 #[test]
 fn python_package_tests_pass() {
-    let Some(py) = python() else { return };
+    let Some(py) = lfc_tests::python_or_skip() else {
+        return;
+    };
     let out = Command::new(&py)
         .args(["-m", "unittest", "discover", "-v", "-s"])
         .arg(root().join("python/tests"))
@@ -153,7 +134,9 @@ fn python_package_tests_pass() {
 
 #[test]
 fn lazy_python_user_completes_a_trial_and_its_corrections_hold_assumption_1() {
-    let Some(py) = python() else { return };
+    let Some(py) = lfc_tests::python_or_skip() else {
+        return;
+    };
     let dir = temp("lazy");
     let seed = 3;
     let weights = weights_file(&dir, seed);
@@ -214,7 +197,9 @@ fn lazy_python_user_completes_a_trial_and_its_corrections_hold_assumption_1() {
 
 #[test]
 fn replay_user_replays_a_recorded_session_exactly() {
-    let Some(py) = python() else { return };
+    let Some(py) = lfc_tests::python_or_skip() else {
+        return;
+    };
     let dir = temp("replay");
     let seed = 5;
     let k = 10;
@@ -273,7 +258,9 @@ fn start_lazy_user(py: &Path, run: &RunId, weights: &Path) -> (ChildProcess, Cli
 
 #[test]
 fn python_user_answers_bad_requests_with_errors_and_keeps_serving() {
-    let Some(py) = python() else { return };
+    let Some(py) = lfc_tests::python_or_skip() else {
+        return;
+    };
     let dir = temp("bad");
     let weights = weights_file(&dir, 1);
     let run = RunId::fresh();
@@ -379,7 +366,9 @@ fn python_user_answers_bad_requests_with_errors_and_keeps_serving() {
 
 #[test]
 fn python_user_stops_cleanly_on_sigterm() {
-    let Some(py) = python() else { return };
+    let Some(py) = lfc_tests::python_or_skip() else {
+        return;
+    };
     let dir = temp("term");
     let weights = weights_file(&dir, 1);
     let run = RunId::fresh();
@@ -401,7 +390,9 @@ fn python_user_stops_cleanly_on_sigterm() {
 
 #[test]
 fn the_documented_minimal_user_runs_a_trial_and_holds_assumption_1() {
-    let Some(py) = python() else { return };
+    let Some(py) = lfc_tests::python_or_skip() else {
+        return;
+    };
     let dir = temp("minimal");
     let cmd = format!(
         "{} {}",
@@ -412,7 +403,7 @@ fn the_documented_minimal_user_runs_a_trial_and_holds_assumption_1() {
     assert!(state.finished());
     assert!(state.records.iter().all(|r| r.train_error.is_none()));
     // Its own weights, as the example states them: w = 1, u = S 1, left 4, right 1.5.
-    let lattice = Lattice::build(&CostMap::campus(), &PrimitiveSet::paper());
+    let (_, lattice) = lfc_tests::campus();
     let u = [1.0, 4.0, 4.0, 4.0, 1.5, 1.5, 1.5];
     let cost = |p: &[VertexId]| {
         lattice
@@ -436,7 +427,9 @@ fn the_documented_minimal_user_runs_a_trial_and_holds_assumption_1() {
 fn a_python_user_behind_a_wrapper_that_forks_still_serves() {
     // `sh -c '…; exit $?'` forks the interpreter: its parent is the shell, not the
     // orchestrator, as with launchers such as `conda run`.
-    let Some(py) = python() else { return };
+    let Some(py) = lfc_tests::python_or_skip() else {
+        return;
+    };
     let dir = temp("wrapped");
     let cmd = format!(
         "sh -c '{} {} \"$@\"; exit $?' sh",

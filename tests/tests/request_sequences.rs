@@ -20,7 +20,7 @@ use lfc_shared::{
     cleanup_run, prepare_service, ChildProcess, Client, Layout, RequestKind, RpcError, RunId,
 };
 use orchestrator::find_binary;
-use planner::{CostMap, Lattice, PathFeatures, Planner, PrimitiveSet, VertexId};
+use planner::{Lattice, PathFeatures, Planner, VertexId};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
 
@@ -358,8 +358,9 @@ fn cases() -> u32 {
         .unwrap_or(24)
 }
 
+/// The campus lattice and a planner on it.
 fn campus() -> (Lattice, Planner) {
-    let lattice = Lattice::build(&CostMap::campus(), &PrimitiveSet::paper());
+    let (_, lattice) = lfc_tests::campus();
     (lattice.clone(), Planner::new(lattice))
 }
 
@@ -691,19 +692,12 @@ fn user_sim_answers_valid_requests_alike_whatever_came_before() {
 
 #[test]
 fn python_user_answers_valid_requests_alike_whatever_came_before() {
-    let py = lfc_tests::venv_python();
-    if !py.exists() {
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "{} is missing (CI=true)",
-            py.display()
-        );
-        eprintln!("skipping: {} is missing", py.display());
+    let Some(py) = lfc_tests::python_or_skip() else {
         return;
-    }
+    };
     let dir = lfc_tests::fresh_dir("sequences", "python");
     let weights = dir.join("w4.csv");
-    let status = Command::new(find_binary("orchestrator").expect("orchestrator"))
+    let status = lfc_tests::orchestrator()
         .args(["--quiet", "preferences", "--seed", "4", "--out"])
         .arg(&weights)
         .status()

@@ -6,7 +6,6 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use orchestrator::find_binary;
 use orchestrator::load_state_file;
 use orchestrator::TrialState;
 use orchestrator::{motion_order_right, pearson, MotionWeightsFile};
@@ -18,7 +17,7 @@ fn temp(name: &str) -> PathBuf {
 }
 
 fn orchestrator(args: &[&str]) -> Output {
-    Command::new(find_binary("orchestrator").expect("orchestrator binary"))
+    lfc_tests::orchestrator()
         .arg("--quiet")
         .args(args)
         .output()
@@ -232,16 +231,10 @@ fn pandas_python() -> Option<PathBuf> {
     if importable {
         return Some(python);
     }
-    let how = "python3 -m venv python/.venv && python/.venv/bin/pip install pandas matplotlib";
-    assert!(
-        std::env::var("CI").as_deref() != Ok("true"),
-        "{} cannot import pandas and matplotlib (CI=true): {how}",
-        python.display()
-    );
-    eprintln!(
-        "skipping: {} cannot import pandas and matplotlib ({how})",
-        python.display()
-    );
+    lfc_tests::needs::skip(&format!(
+        "{} cannot import pandas and matplotlib (install them with `python3 -m venv python/.venv && python/.venv/bin/pip install pandas matplotlib`)",
+        lfc_tests::needs::absolute(&python).display()
+    ));
     None
 }
 

@@ -6,14 +6,10 @@
 //! configuration of seed 4 and the iterations of seed 3.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
-use orchestrator::find_binary;
-
-fn orchestrator() -> Command {
-    Command::new(find_binary("orchestrator").expect("orchestrator binary"))
-}
+use lfc_tests::orchestrator;
 
 fn temp(name: &str) -> PathBuf {
     lfc_tests::fresh_dir("folders", name)

@@ -89,7 +89,7 @@ fn raising_the_iterations_of_a_finished_trial_continues_it_exactly() {
         },
         3,
     );
-    if let Some(nav2) = lfc_shared::testkit::shared_primitives("nav2_diff_r0.5_res0.05.json") {
+    if let Some(nav2) = lfc_tests::needs::shared_primitives("nav2_diff_r0.5_res0.05.json") {
         check(
             "the Nav2 diff set",
             TrialConfig {

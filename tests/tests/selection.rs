@@ -2,10 +2,9 @@
 //! leaves the training and test tasks as they were, the sampling rules run over the real
 //! learner and planner processes (SAMPLE, PLAN_BATCH), and bad flags exit with code 2.
 
-use std::process::Command;
 use std::sync::Arc;
 
-use orchestrator::{find_binary, run_in_process, run_over_ipc, start_state, World};
+use orchestrator::{run_in_process, run_over_ipc, start_state, World};
 use orchestrator::{Selection, TrialConfig, TrialKey, TrialState, UserSpec};
 use planner::Planner;
 
@@ -177,7 +176,7 @@ fn bad_selection_flags_exit_2_saying_why() {
         (vec!["--query-pool", "-3"], "-3"),
         (vec!["--samples", "0"], "--samples 0"),
     ] {
-        let out = Command::new(find_binary("orchestrator").unwrap())
+        let out = lfc_tests::orchestrator()
             .args(["run", "--in-process", "--iterations", "1"])
             .args(&args)
             .output()

@@ -7,11 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use orchestrator::find_binary;
-
-fn orchestrator() -> Command {
-    Command::new(find_binary("orchestrator").expect("orchestrator binary"))
-}
+use lfc_tests::orchestrator;
 
 /// Run to completion; (exit code, stdout, stderr).
 fn run(args: &[&str]) -> (i32, String, String) {

@@ -10,20 +10,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use orchestrator::find_binary;
-
-fn orchestrator() -> Command {
-    Command::new(find_binary("orchestrator").expect("orchestrator binary"))
-}
-
-fn under_ci() -> bool {
-    std::env::var("CI").as_deref() == Ok("true")
-}
-
-fn skip(why: &str) {
-    assert!(!under_ci(), "CI=true: {why}");
-    eprintln!("skipping the Slurm test: {why}");
-}
+use lfc_tests::needs::skip;
+use lfc_tests::orchestrator;
 
 fn s(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")
@@ -128,6 +116,7 @@ fn jobs(dir: &Path) -> orchestrator::SlurmJobs {
 const SMALL: &str = "name: onslurm\ntrials: 2\noptions: {iterations: 3, train: 3, test: 3, seed: 60}\nsweep:\n  lambda: [0, 0.5]\n";
 
 #[test]
+#[ignore = "long: starts a one-node Slurm cluster and runs jobs on it; run with --include-ignored"]
 fn a_sharded_experiment_on_slurm_survives_a_scancel_and_merges_to_the_unsharded_run() {
     let Some(_cluster) = cluster() else { return };
     let dir = lfc_tests::fresh_dir("slurm", "exp");

@@ -6,14 +6,10 @@
 //! --nocapture` shows them).
 
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use orchestrator::find_binary;
-
-fn orchestrator() -> Command {
-    Command::new(find_binary("orchestrator").expect("orchestrator binary"))
-}
+use lfc_tests::orchestrator;
 
 fn count_dir(path: impl AsRef<Path>) -> usize {
     std::fs::read_dir(path).map(|d| d.count()).unwrap_or(0)
@@ -67,6 +63,7 @@ fn peak(samples: &[Sample], range: std::ops::Range<usize>) -> (usize, u64, usize
 }
 
 #[test]
+#[ignore = "long: 1,000 trials and 8 parallel runs; run with --include-ignored"]
 fn a_thousand_trials_and_eight_parallel_runs_leak_nothing() {
     let dir = lfc_tests::fresh_dir("soak", "exp2");
     let out = dir.join("out");

@@ -5,13 +5,13 @@ use std::time::{Duration, Instant};
 use orchestrator::Children;
 use orchestrator::PlannerPort;
 use orchestrator::TrialConfig;
-use planner::{draw_tasks, CostMap, Lattice, Planner, PrimitiveSet};
+use planner::{draw_tasks, Planner};
 use rand::SeedableRng;
 
 #[test]
 fn a_killed_planner_is_reported_within_two_seconds_with_its_signal() {
     let config = TrialConfig::default();
-    let lattice = Lattice::build(&CostMap::campus(), &PrimitiveSet::paper());
+    let (_, lattice) = lfc_tests::campus();
     let (n, m) = (lattice.cells(), lattice.primitives().len());
     let mut local = Planner::new(lattice);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);

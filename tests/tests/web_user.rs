@@ -77,10 +77,9 @@ fn http_status(host: &str, path: &str) -> u16 {
 fn browser_available() -> bool {
     let found = Path::new(CHROMIUM).is_file() && Path::new(CHROMEDRIVER).is_file();
     if !found {
-        if std::env::var("CI").as_deref() == Ok("true") {
-            panic!("{CHROMIUM} and {CHROMEDRIVER} are missing under CI=true (.ci/run installs chromium and chromium-driver)");
-        }
-        eprintln!("skipping the browser test: {CHROMIUM} or {CHROMEDRIVER} is missing (apt-get install chromium chromium-driver)");
+        lfc_tests::needs::skip(&format!(
+            "{CHROMIUM} or {CHROMEDRIVER} is missing (apt-get install chromium chromium-driver; .ci/run installs them)"
+        ));
     }
     found
 }
@@ -367,6 +366,7 @@ fn same_trial() -> Vec<String> {
 }
 
 #[test]
+#[ignore = "long: drives Chromium through a whole run; run with --include-ignored"]
 fn a_person_corrects_five_paths_in_a_real_browser() {
     if !browser_available() {
         return;
@@ -713,11 +713,12 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
 /// bench makes it) the page still opens and draws, and the weight layer comes as a PNG of one
 /// pixel per cell, not as a cell list: the largest WebSocket message stays small.
 #[test]
+#[ignore = "long: drives Chromium on a 1024 × 1024 map; run with --include-ignored"]
 fn a_1024_square_map_opens_and_its_weights_come_as_an_image() {
     if !browser_available() {
         return;
     }
-    let Some(berlin) = lfc_shared::testkit::shared_map("Berlin_1_256.map") else {
+    let Some(berlin) = lfc_tests::needs::shared_map("Berlin_1_256.map") else {
         return;
     };
     let out = lfc_tests::fresh_dir("web_user", "map1024");

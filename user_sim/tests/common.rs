@@ -3,16 +3,61 @@
 
 use std::path::PathBuf;
 
-use planner::{CostMap, Lattice, PrimitiveSet, Task};
+use planner::{draw_tasks, CostMap, Lattice, Planner, PrimitiveSet, Task, VertexId};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use user_sim::{Answer, HiddenPreferences};
 
-pub use lfc_shared::testkit::shared_map;
+/// What a test needs from outside the repository (skip, or fail under `CI=true`): the one
+/// helper of the workspace, shared with the tests crate.
+#[path = "../../tests/src/needs.rs"]
+pub mod needs;
 
-/// The campus map and its lattice under the paper's primitives.
+pub use needs::{shared_map, shared_primitives};
+
+/// The campus map (downsample 1, as the processes load it from `--map campus --downsample 1`)
+/// and its lattice under the paper's primitives.
 pub fn campus() -> (CostMap, Lattice) {
     let map = CostMap::campus();
     let lattice = Lattice::build(&map, &PrimitiveSet::paper());
     (map, lattice)
+}
+
+/// A presented path: the task, the path planned under random weights (as a learner's would
+/// be), and those weights.
+pub struct Presented {
+    /// Start and goal.
+    pub task: Task,
+    /// The path planned under `w` and `u`.
+    pub path: Vec<VertexId>,
+    /// The cell weights it was planned under.
+    pub w: Vec<f64>,
+    /// The motion weights it was planned under.
+    pub u: Vec<f64>,
+}
+
+/// `n` tasks on `lattice` drawn with `seed`, each with a path planned under its own random
+/// weights (cells in [0.1, 6), motions in [1, 3)).
+pub fn presented_paths(lattice: &Lattice, n: usize, seed: u64) -> Vec<Presented> {
+    let mut planner = Planner::new(lattice.clone());
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let tasks = draw_tasks(&mut planner, &mut rng, n, &[]).expect("tasks");
+    tasks
+        .into_iter()
+        .map(|task| {
+            let w: Vec<f64> = (0..lattice.cells())
+                .map(|_| rng.random_range(0.1..6.0))
+                .collect();
+            let u: Vec<f64> = (0..lattice.primitives().len())
+                .map(|_| rng.random_range(1.0..3.0))
+                .collect();
+            let path = planner
+                .plan(&w, &u, task.start, task.goal)
+                .expect("plan")
+                .vertices;
+            Presented { task, path, w, u }
+        })
+        .collect()
 }
 
 /// A fresh temporary directory for one test.

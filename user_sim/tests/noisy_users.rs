@@ -5,49 +5,15 @@
 //! mistaken user is the optimal user at p = 0, the second person at p = 1, and a mixture in
 //! between; bad β and p are refused naming the flag.
 
-use planner::{draw_tasks, Lattice, Planner, PrimitiveSet, Task, VertexId};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+mod common;
+
+use planner::{Lattice, Planner, Task, VertexId};
 use user_sim::{hidden_preferences, setup, Session, Source, UserArgs, UserKind};
 use user_sim::{Answer, HiddenPreferences, NoiseParams, OTHER_PERSON_SEED, TRIAL_AREAS};
 
 const SOURCE: Source<'static> = Source::Library { count: 25 };
 
-struct Presented {
-    task: Task,
-    path: Vec<VertexId>,
-    w: Vec<f64>,
-    u: Vec<f64>,
-}
-
-fn campus() -> (planner::CostMap, Lattice) {
-    let map = planner::CostMap::load("campus", 1).expect("campus");
-    let lattice = Lattice::build(&map, &PrimitiveSet::paper());
-    (map, lattice)
-}
-
-/// Paths planned under random weights, as a learner's would be.
-fn presented_paths(lattice: &Lattice, n: usize, seed: u64) -> Vec<Presented> {
-    let mut planner = Planner::new(lattice.clone());
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let tasks = draw_tasks(&mut planner, &mut rng, n, &[]).expect("tasks");
-    tasks
-        .into_iter()
-        .map(|task| {
-            let w: Vec<f64> = (0..lattice.cells())
-                .map(|_| rng.random_range(0.1..6.0))
-                .collect();
-            let u: Vec<f64> = (0..lattice.primitives().len())
-                .map(|_| rng.random_range(1.0..3.0))
-                .collect();
-            let path = planner
-                .plan(&w, &u, task.start, task.goal)
-                .expect("plan")
-                .vertices;
-            Presented { task, path, w, u }
-        })
-        .collect()
-}
+use common::{campus, presented_paths, Presented};
 
 fn cost(lattice: &Lattice, hidden: &HiddenPreferences, path: &[VertexId]) -> f64 {
     hidden.cost(&lattice.path_features(path).expect("a lattice path"))
@@ -286,12 +252,9 @@ fn args(kind: UserKind, beta: f64, p: f64) -> UserArgs {
     UserArgs {
         world: user_sim::WorldArgs {
             run_id: "in-process".into(),
-            map: "campus".into(),
-            downsample: 1,
             seed: 1,
             lattice: None,
-            primitives: planner::PrimitiveChoice::Paper,
-            angular_speed: planner::DEFAULT_ANGULAR_SPEED,
+            world: planner::WorldArgs::default(),
         },
         kind,
         hidden: user_sim::HiddenArgs {

@@ -34,7 +34,7 @@ fn motion_weights_follow_the_turn_direction() {
 /// turns in place 2, reverse 3.
 #[test]
 fn motion_weights_extend_to_turns_in_place_and_reverse() {
-    let Some(path) = lfc_shared::testkit::shared_primitives("sbpl_pr2_10cm.mprim") else {
+    let Some(path) = common::shared_primitives("sbpl_pr2_10cm.mprim") else {
         return;
     };
     let set = planner::load_primitive_file(&path, 1.0).expect("pr2 loads");

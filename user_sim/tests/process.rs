@@ -10,11 +10,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use common::{campus, presented_paths};
 use lfc_shared::messages::{correct, score};
 use lfc_shared::ChildProcess;
 use lfc_shared::{cleanup_run, run_files, wait_ready, ErrorCode, Layout, RequestKind, RunId};
 use lfc_shared::{Client, RpcError};
-use planner::{draw_tasks, CostMap, Lattice, Planner, PrimitiveSet, Task, VertexId};
+use planner::{CostMap, Lattice, Planner, Task, VertexId};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use user_sim::{Answer, ConstraintLibrary, HiddenPreferences, MotionPreferences};
@@ -44,13 +45,6 @@ fn assert_clean(run: &RunId) {
     assert!(left.is_empty(), "files of run {run} left: {left:#?}");
 }
 
-/// The campus map at downsample 1, as the processes load it from `--map campus --downsample 1`.
-fn campus() -> (CostMap, Lattice) {
-    let map = CostMap::load("campus", 1).expect("campus map");
-    let lattice = Lattice::build(&map, &PrimitiveSet::paper());
-    (map, lattice)
-}
-
 /// The hidden preferences a user with `seed` holds (the way `user_sim` and the via-point user
 /// build them), for checking answers in the test.
 fn hidden(map: &CostMap, lattice: &Lattice, seed: u64) -> HiddenPreferences {
@@ -74,39 +68,6 @@ fn appended(run: &RunId, seed: u64) -> Vec<String> {
     .iter()
     .map(|s| s.to_string())
     .collect()
-}
-
-/// A presented path: the task, the path planned under random weights, and those weights.
-struct Presented {
-    task: Task,
-    path: Vec<VertexId>,
-    w: Vec<f64>,
-    u: Vec<f64>,
-}
-
-/// `n` paths on campus, each planned under its own random weights.
-fn presented_paths(lattice: &Lattice, n: usize, seed: u64) -> Vec<Presented> {
-    let mut planner = Planner::new(lattice.clone());
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let tasks = draw_tasks(&mut planner, &mut rng, n, &[]).expect("tasks");
-    tasks
-        .into_iter()
-        .map(|task| {
-            let w: Vec<f64> = (0..lattice.cells())
-                .map(|_| rng.random_range(0.1..6.0))
-                .collect();
-            let u: Vec<f64> = (0..lattice.primitives().len())
-                .map(|_| rng.random_range(1.0..3.0))
-                .collect();
-            let plan = planner.plan(&w, &u, task.start, task.goal).expect("plan");
-            Presented {
-                task,
-                path: plan.vertices,
-                w,
-                u,
-            }
-        })
-        .collect()
 }
 
 /// What came back over the wire, copied out of shared memory.
@@ -835,27 +796,10 @@ fn sigterm_stops_it_cleanly() {
 /// `target/release/examples/via_point_user` next to this test's executable, or `None` (with a
 /// message) when it was not built; under `CI=true` a missing example fails.
 fn via_point_example() -> Option<PathBuf> {
-    let exe = std::env::current_exe().ok()?;
-    // …/target/release/deps/process-<hash> → …/target/release/examples/via_point_user
-    let path = exe
-        .parent()?
-        .parent()?
-        .join("examples")
-        .join("via_point_user");
-    if path.exists() {
-        return Some(path);
-    }
-    if std::env::var("CI").as_deref() == Ok("true") {
-        panic!(
-            "{} is missing under CI=true: build it with `cargo build --release -p user_sim --examples`",
-            path.display()
-        );
-    }
-    eprintln!(
-        "skipping: {} not built (cargo build --release -p user_sim --examples)",
-        path.display()
-    );
-    None
+    common::needs::example(
+        "via_point_user",
+        "cargo build --release -p user_sim --examples",
+    )
 }
 
 #[test]

@@ -4,15 +4,16 @@
 //! them; bad ones get the documented status codes; random and damaged CORRECT and SCORE payloads
 //! (a property test, 2,000 cases per target, `PROPTEST_CASES` overrides) never make it panic.
 
+mod common;
+
+use common::{campus, presented_paths, Presented};
 use lfc_shared::messages::{correct, score};
 use lfc_shared::{answer_in_process, Answer, UserHandler, UserModel};
 use lfc_shared::{ErrorCode, RequestKind, ServiceError};
 use lfc_shared::{Layout, PayloadWriter, RequestHeader, Section, MAX_SECTIONS};
-use planner::{draw_tasks, Lattice, Planner, Task, VertexId};
+use planner::Task;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use user_sim::{setup, SimulatedUser, UserArgs};
 use user_sim::{Session, Source, UserKind};
 
@@ -20,12 +21,9 @@ fn args(kind: UserKind, seed: u64) -> UserArgs {
     UserArgs {
         world: user_sim::WorldArgs {
             run_id: "in-process".into(),
-            map: "campus".into(),
-            downsample: 1,
             seed,
             lattice: None,
-            primitives: planner::PrimitiveChoice::Paper,
-            angular_speed: planner::DEFAULT_ANGULAR_SPEED,
+            world: planner::WorldArgs::default(),
         },
         kind,
         hidden: user_sim::HiddenArgs {
@@ -39,12 +37,6 @@ fn args(kind: UserKind, seed: u64) -> UserArgs {
 
 fn user(kind: UserKind, seed: u64) -> SimulatedUser {
     setup(&args(kind, seed)).expect("setup").1
-}
-
-fn campus() -> (planner::CostMap, Lattice) {
-    let map = planner::CostMap::load("campus", 1).expect("campus");
-    let lattice = Lattice::build(&map, &planner::PrimitiveSet::paper());
-    (map, lattice)
 }
 
 /// A request: its header and payload words, laid out as the Rust writer lays them out.
@@ -61,35 +53,6 @@ fn request(
         RequestHeader::new(kind, 1, scalars, layout.sections()),
         words,
     )
-}
-
-struct Presented {
-    task: Task,
-    path: Vec<VertexId>,
-    w: Vec<f64>,
-    u: Vec<f64>,
-}
-
-fn presented(lattice: &Lattice, n: usize, seed: u64) -> Vec<Presented> {
-    let mut planner = Planner::new(lattice.clone());
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let tasks = draw_tasks(&mut planner, &mut rng, n, &[]).expect("tasks");
-    tasks
-        .into_iter()
-        .map(|task| {
-            let w: Vec<f64> = (0..lattice.cells())
-                .map(|_| rng.random_range(0.1..6.0))
-                .collect();
-            let u: Vec<f64> = (0..lattice.primitives().len())
-                .map(|_| rng.random_range(1.0..3.0))
-                .collect();
-            let path = planner
-                .plan(&w, &u, task.start, task.goal)
-                .expect("plan")
-                .vertices;
-            Presented { task, path, w, u }
-        })
-        .collect()
 }
 
 fn correct_request(it: f64, p: &Presented) -> (RequestHeader, Vec<u64>) {
@@ -138,7 +101,7 @@ fn good_requests_are_answered_as_the_session_answers_them() {
         let mut session =
             Session::new(&map, &lattice, kind, Source::Library { count: 25 }, 7).expect("session");
         let mut handler = UserHandler::new(&mut model);
-        let ps = presented(&lattice, 4, 3);
+        let ps = presented_paths(&lattice, 4, 3);
         for (k, p) in ps.iter().enumerate() {
             let (h, words) = correct_request((k + 1) as f64, p);
             let got = answer_in_process(&mut handler, &h, &words).expect("answer");
@@ -172,7 +135,7 @@ fn bad_requests_get_the_documented_codes() {
     let n = lattice.num_vertices() as u32;
     let mut model = user(UserKind::Optimal, 3);
     let mut h = UserHandler::new(&mut model);
-    let ps = presented(&lattice, 2, 99);
+    let ps = presented_paths(&lattice, 2, 99);
     let (a, b) = (&ps[0], &ps[1]);
     let with = |f: &dyn Fn(&mut Presented)| {
         let mut p = Presented {
@@ -372,7 +335,7 @@ fn random_and_damaged_requests_never_panic_and_get_valid_codes() {
     let n = lattice.num_vertices() as u32;
     let mut model = user(UserKind::Uniform, 5);
     let h = std::cell::RefCell::new(UserHandler::new(&mut model));
-    let ps = presented(&lattice, 3, 11);
+    let ps = presented_paths(&lattice, 3, 11);
     let mut runner = TestRunner::new(Config::with_cases(cases()));
 
     // Random headers and payloads of the user's kinds.

@@ -4,6 +4,11 @@
 
 use std::sync::Arc;
 
+/// What a test needs from outside the repository (skip, or fail under `CI=true`): the one
+/// helper of the workspace, shared with the tests crate.
+#[path = "../../tests/src/needs.rs"]
+mod needs;
+
 use lfc_shared::testkit::random_weights;
 use planner::{CostMap, Lattice, Planner, Pose, PrimitiveSet, VertexId, HEADINGS};
 use rand::{Rng, SeedableRng};
@@ -323,7 +328,7 @@ fn edits_too_large_or_off_the_map_are_refused_before_any_search() {
 
 #[test]
 fn via_points_snap_on_a_sixteen_heading_lattice() {
-    let Some(file) = lfc_shared::testkit::shared_primitives("nav2_diff_r0.5_res0.05.json") else {
+    let Some(file) = needs::shared_primitives("nav2_diff_r0.5_res0.05.json") else {
         return;
     };
     let set =

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use lfc_shared::testkit::EchoHandler;
 use lfc_shared::{cleanup_run, run_files, RunId};
-use lfc_shared::{RpcError, Server, StopReason};
+use lfc_shared::{Handler, RpcError, Server, StopReason};
 
 /// Removes the run's files when dropped, also when a test panics.
 pub struct RunGuard(pub RunId);
@@ -31,10 +31,22 @@ pub fn assert_clean(run: &RunId) {
     assert!(left.is_empty(), "files of run {run} left: {left:#?}");
 }
 
-/// Starts an echo server in its own thread (its own node); returns once it is serving.
+/// Starts an echo server in its own thread (its own node); returns once it is serving. The
+/// thread's result is why it stopped and how many requests it handled.
 pub fn echo_server_thread(
     run: &RunId,
     service: &str,
+) -> JoinHandle<Result<(StopReason, u64), RpcError>> {
+    server_thread(run, service, EchoHandler::default(), |h| h.handled)
+}
+
+/// Starts a server with `handler` in its own thread (its own node); returns once it is
+/// serving. The thread's result is why it stopped and `count(handler)` then.
+pub fn server_thread<H: Handler + Send + 'static>(
+    run: &RunId,
+    service: &str,
+    mut handler: H,
+    count: fn(&H) -> u64,
 ) -> JoinHandle<Result<(StopReason, u64), RpcError>> {
     let run = run.clone();
     let service = service.to_string();
@@ -51,9 +63,8 @@ pub fn echo_server_thread(
                 return Err(e);
             }
         };
-        let mut handler = EchoHandler::default();
         let reason = server.serve(&mut handler, &mut || false)?;
-        Ok((reason, handler.handled))
+        Ok((reason, count(&handler)))
     });
     match rx.recv_timeout(Duration::from_secs(10)) {
         Ok(Ok(())) => {}
