@@ -48,7 +48,7 @@ impl LearnerService {
     fn sample(&mut self, header: &RequestHeader, seed: u64) -> Result<Reply, ServiceError> {
         let Some(sampler) = self.sampler.as_mut() else {
             return Err(ServiceError::new(
-                ErrorCode::UNSUPPORTED,
+                ErrorCode::Unsupported,
                 "this learner draws no samples",
             ));
         };
@@ -68,9 +68,9 @@ impl LearnerService {
         let set = match sampler.sample(count as usize, seed, scale) {
             Ok(set) => set,
             Err(e @ LearnError::Infeasible { .. }) => {
-                return Err(ServiceError::new(ErrorCode::INFEASIBLE, e.to_string()))
+                return Err(ServiceError::new(ErrorCode::Infeasible, e.to_string()))
             }
-            Err(e) => return Err(ServiceError::new(ErrorCode::FAILED, e.to_string())),
+            Err(e) => return Err(ServiceError::new(ErrorCode::Failed, e.to_string())),
         };
         let reply = Reply {
             layout: messages::sample::response_layout(set.drawn, self.cells, self.primitives),
@@ -104,7 +104,7 @@ impl LearnerService {
                 })
             }
             Err(LearnError::Infeasible { .. }) => Err(ServiceError::new(
-                ErrorCode::INFEASIBLE,
+                ErrorCode::Infeasible,
                 r.err().map(|e| e.to_string()).unwrap_or_default(),
             )),
             Err(e) => Err(ServiceError::invalid_value(e.to_string())),
@@ -123,8 +123,8 @@ impl Handler for LearnerService {
         self.samples = None;
         let m = self.primitives;
         let bad = |e: lfc_shared::ProtocolError| ServiceError::malformed(e.to_string());
-        match header.kind {
-            RequestKind::UPDATE => {
+        match header.request_kind() {
+            Ok(RequestKind::Update) => {
                 use messages::update::*;
                 let p = read_features(r, P_CELLS, P_LENGTHS, P_MOTION, m).map_err(bad)?;
                 let q = read_features(r, Q_CELLS, Q_LENGTHS, Q_MOTION, m).map_err(bad)?;
@@ -136,7 +136,7 @@ impl Handler for LearnerService {
                 }
                 self.reply(result)
             }
-            RequestKind::RESET => {
+            Ok(RequestKind::Reset) => {
                 let pairs = messages::reset::read_request(r, m).map_err(bad)?;
                 let rows: Vec<Correction> = pairs
                     .into_iter()
@@ -151,11 +151,11 @@ impl Handler for LearnerService {
                 }
                 self.reply(result)
             }
-            RequestKind::SAMPLE => {
+            Ok(RequestKind::Sample) => {
                 let seed = messages::sample::read_request(r)?;
                 self.sample(header, seed)
             }
-            other => Err(ServiceError::unknown_kind(other)),
+            _ => Err(ServiceError::unknown_kind(header.kind)),
         }
     }
 

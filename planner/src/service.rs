@@ -18,7 +18,7 @@ pub struct PlannerService {
     paths: Vec<WirePath>,
     batch_paths: Vec<messages::plan_batch::BatchPath>,
     /// The kind of the answer `handle` prepared for `write`.
-    prepared: Option<u32>,
+    prepared: Option<RequestKind>,
 }
 
 impl PlannerService {
@@ -63,8 +63,8 @@ impl Handler for PlannerService {
         self.paths.clear();
         self.batch_paths.clear();
         self.prepared = None;
-        let reply = match header.kind {
-            RequestKind::PLAN => {
+        let reply = match header.request_kind() {
+            Ok(RequestKind::Plan) => {
                 let (w, u) = self.weights(r, messages::plan::W, messages::plan::U)?;
                 let raw = r
                     .u32(messages::plan::TASKS)
@@ -98,7 +98,7 @@ impl Handler for PlannerService {
                     flags: 0,
                 })
             }
-            RequestKind::FEATURES => {
+            Ok(RequestKind::Features) => {
                 let (w, u) = self.weights(r, messages::features::W, messages::features::U)?;
                 check_weights(self.planner.lattice(), w, u)
                     .map_err(|e| ServiceError::invalid_value(e.to_string()))?;
@@ -123,7 +123,7 @@ impl Handler for PlannerService {
                     flags: 0,
                 })
             }
-            RequestKind::PLAN_BATCH => {
+            Ok(RequestKind::PlanBatch) => {
                 use messages::plan_batch::{self, BatchRule};
                 let lat = self.planner.lattice();
                 let rule = BatchRule::from_scalar(header.scalars[0])
@@ -167,20 +167,20 @@ impl Handler for PlannerService {
                     flags: 0,
                 })
             }
-            other => Err(ServiceError::unknown_kind(other)),
+            _ => Err(ServiceError::unknown_kind(header.kind)),
         }?;
         // Only a request that succeeded leaves an answer for `write`.
-        self.prepared = Some(header.kind);
+        self.prepared = header.request_kind().ok();
         Ok(reply)
     }
 
     fn write(&mut self, out: &mut PayloadWriter<'_>) {
         match self.prepared.take() {
-            Some(RequestKind::PLAN) => messages::plan::write_response(out, &self.paths),
-            Some(RequestKind::PLAN_BATCH) => {
+            Some(RequestKind::Plan) => messages::plan::write_response(out, &self.paths),
+            Some(RequestKind::PlanBatch) => {
                 messages::plan_batch::write_response(out, &self.batch_paths)
             }
-            Some(RequestKind::FEATURES) => {
+            Some(RequestKind::Features) => {
                 if let Some(p) = self.paths.first() {
                     use messages::features::*;
                     write_features(out, &p.features, ENV_CELLS, ENV_LENGTHS, MOTION);

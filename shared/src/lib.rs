@@ -35,7 +35,8 @@ pub use process::{
 };
 pub use protocol::{
     ErrorCode, Layout, PayloadReader, PayloadWriter, ProtocolError, RequestHeader, RequestKind,
-    ResponseHeader, Section, SectionType, MAX_SECTIONS, MESSAGE_CAPACITY, PROTOCOL_VERSION,
+    ResponseHeader, Section, SectionType, UnknownCode, MAX_SECTIONS, MESSAGE_CAPACITY,
+    PROTOCOL_VERSION,
 };
 pub use rpc::{
     prepare_service, wait_ready, Client, Handler, PreparedService, Reply, Response, RpcError,

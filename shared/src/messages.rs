@@ -712,7 +712,7 @@ impl SectionError {
     }
 
     /// The [`crate::ErrorCode`] it is answered with (`MALFORMED`, or `BAD_VERSION`).
-    pub fn code(&self) -> u32 {
+    pub fn code(&self) -> crate::ErrorCode {
         self.source.code()
     }
 }

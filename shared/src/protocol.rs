@@ -73,16 +73,21 @@ pub struct RequestHeader {
 }
 
 impl RequestHeader {
+    /// The request's kind, if its `kind` names one.
+    pub fn request_kind(&self) -> Result<RequestKind, UnknownCode> {
+        RequestKind::try_from(self.kind)
+    }
+
     /// A header of the current [`PROTOCOL_VERSION`].
     pub fn new(
-        kind: u32,
+        kind: impl Into<u32>,
         sequence: u64,
         scalars: [f64; 4],
         sections: [Section; MAX_SECTIONS],
     ) -> Self {
         Self {
             version: PROTOCOL_VERSION,
-            kind,
+            kind: kind.into(),
             sequence,
             scalars,
             sections,
@@ -101,7 +106,7 @@ pub struct ResponseHeader {
     pub kind: u32,
     /// Sequence number of the request this answers.
     pub sequence: u64,
-    /// [`ErrorCode::OK`] (0) on success, else an [`ErrorCode`].
+    /// [`ErrorCode::Ok`] (0) on success, else an [`ErrorCode`].
     pub status: u32,
     /// Kind-specific flags.
     pub flags: u32,
@@ -121,7 +126,7 @@ impl Default for ResponseHeader {
             version: PROTOCOL_VERSION,
             kind: 0,
             sequence: 0,
-            status: ErrorCode::OK,
+            status: ErrorCode::Ok.code(),
             flags: 0,
             scalars: [0.0; 4],
             sections: [Section::default(); MAX_SECTIONS],
@@ -151,88 +156,199 @@ impl ResponseHeader {
     }
 }
 
-/// Request kinds (the `kind` field).
-#[derive(Debug, Clone, Copy)]
-pub struct RequestKind;
+/// Request kinds (the `kind` field of [`RequestHeader`] and [`ResponseHeader`]; on the wire
+/// the `u32` of [`RequestKind::code`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum RequestKind {
+    /// Ping; the server answers with its role and version in the message text.
+    Hello = 1,
+    /// Planner: compute a path.
+    Plan = 10,
+    /// Planner: features of a path.
+    Features = 11,
+    /// Planner: plan a set of tasks under each of a set of weight vectors.
+    PlanBatch = 12,
+    /// Learner: weight update.
+    Update = 20,
+    /// Learner: reset its state.
+    Reset = 21,
+    /// Learner: weight vectors drawn from the set consistent with the corrections.
+    Sample = 22,
+    /// User: correct a path.
+    Correct = 30,
+    /// User: score a path.
+    Score = 31,
+    /// Any server: answer and stop serving.
+    Shutdown = 99,
+}
 
 impl RequestKind {
-    /// Ping; the server answers with its role and version in the message text.
-    pub const HELLO: u32 = 1;
-    /// Planner: compute a path.
-    pub const PLAN: u32 = 10;
-    /// Planner: features of a path.
-    pub const FEATURES: u32 = 11;
-    /// Planner: plan a set of tasks under each of a set of weight vectors.
-    pub const PLAN_BATCH: u32 = 12;
-    /// Learner: weight update.
-    pub const UPDATE: u32 = 20;
-    /// Learner: reset its state.
-    pub const RESET: u32 = 21;
-    /// Learner: weight vectors drawn from the set consistent with the corrections.
-    pub const SAMPLE: u32 = 22;
-    /// User: correct a path.
-    pub const CORRECT: u32 = 30;
-    /// User: score a path.
-    pub const SCORE: u32 = 31;
-    /// Any server: answer and stop serving.
-    pub const SHUTDOWN: u32 = 99;
+    /// Every kind, in the order of their codes.
+    pub const ALL: [RequestKind; 10] = [
+        RequestKind::Hello,
+        RequestKind::Plan,
+        RequestKind::Features,
+        RequestKind::PlanBatch,
+        RequestKind::Update,
+        RequestKind::Reset,
+        RequestKind::Sample,
+        RequestKind::Correct,
+        RequestKind::Score,
+        RequestKind::Shutdown,
+    ];
 
-    /// Name of a kind, for messages (`"UNKNOWN"` for others).
-    pub fn name(kind: u32) -> &'static str {
-        match kind {
-            Self::HELLO => "HELLO",
-            Self::PLAN => "PLAN",
-            Self::FEATURES => "FEATURES",
-            Self::PLAN_BATCH => "PLAN_BATCH",
-            Self::UPDATE => "UPDATE",
-            Self::RESET => "RESET",
-            Self::SAMPLE => "SAMPLE",
-            Self::CORRECT => "CORRECT",
-            Self::SCORE => "SCORE",
-            Self::SHUTDOWN => "SHUTDOWN",
-            _ => "UNKNOWN",
+    /// The kind's code on the wire.
+    pub const fn code(self) -> u32 {
+        self as u32
+    }
+
+    /// The kind's name, as the protocol document writes it (`PLAN_BATCH`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            RequestKind::Hello => "HELLO",
+            RequestKind::Plan => "PLAN",
+            RequestKind::Features => "FEATURES",
+            RequestKind::PlanBatch => "PLAN_BATCH",
+            RequestKind::Update => "UPDATE",
+            RequestKind::Reset => "RESET",
+            RequestKind::Sample => "SAMPLE",
+            RequestKind::Correct => "CORRECT",
+            RequestKind::Score => "SCORE",
+            RequestKind::Shutdown => "SHUTDOWN",
         }
+    }
+
+    /// The name of a code read from the wire, for messages (`"UNKNOWN"` for no kind).
+    pub fn name_of(code: u32) -> &'static str {
+        RequestKind::try_from(code).map_or("UNKNOWN", RequestKind::name)
     }
 }
 
-/// Status codes (the response `status` field).
-#[derive(Debug, Clone, Copy)]
-pub struct ErrorCode;
+impl TryFrom<u32> for RequestKind {
+    type Error = UnknownCode;
+    fn try_from(code: u32) -> Result<Self, UnknownCode> {
+        RequestKind::ALL
+            .into_iter()
+            .find(|k| k.code() == code)
+            .ok_or(UnknownCode(code))
+    }
+}
+
+impl From<RequestKind> for u32 {
+    fn from(kind: RequestKind) -> u32 {
+        kind.code()
+    }
+}
+
+impl std::fmt::Display for RequestKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
+/// A `kind` read from the wire is the kind of this code.
+impl PartialEq<RequestKind> for u32 {
+    fn eq(&self, kind: &RequestKind) -> bool {
+        *self == kind.code()
+    }
+}
+
+/// A `u32` from the wire that names no [`RequestKind`] or [`ErrorCode`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("unknown code {0}")]
+pub struct UnknownCode(pub u32);
+
+/// Status codes (the response `status` field; on the wire the `u32` of [`ErrorCode::code`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum ErrorCode {
+    /// Success.
+    Ok = 0,
+    /// The request's `version` is not [`PROTOCOL_VERSION`].
+    BadVersion = 1,
+    /// The server does not know the request kind.
+    UnknownKind = 2,
+    /// Wrong lengths or sections.
+    Malformed = 3,
+    /// An index or id out of range.
+    OutOfRange = 4,
+    /// A value is invalid (NaN, negative where not allowed, ...).
+    InvalidValue = 5,
+    /// The problem has no solution (no path, infeasible QP, ...).
+    Infeasible = 6,
+    /// The computation failed.
+    Failed = 7,
+    /// The request is understood but not supported by this server.
+    Unsupported = 8,
+}
 
 impl ErrorCode {
-    /// Success.
-    pub const OK: u32 = 0;
-    /// The request's `version` is not [`PROTOCOL_VERSION`].
-    pub const BAD_VERSION: u32 = 1;
-    /// The server does not know the request kind.
-    pub const UNKNOWN_KIND: u32 = 2;
-    /// Wrong lengths or sections.
-    pub const MALFORMED: u32 = 3;
-    /// An index or id out of range.
-    pub const OUT_OF_RANGE: u32 = 4;
-    /// A value is invalid (NaN, negative where not allowed, ...).
-    pub const INVALID_VALUE: u32 = 5;
-    /// The problem has no solution (no path, infeasible QP, ...).
-    pub const INFEASIBLE: u32 = 6;
-    /// The computation failed.
-    pub const FAILED: u32 = 7;
-    /// The request is understood but not supported by this server.
-    pub const UNSUPPORTED: u32 = 8;
+    /// Every code, in order.
+    pub const ALL: [ErrorCode; 9] = [
+        ErrorCode::Ok,
+        ErrorCode::BadVersion,
+        ErrorCode::UnknownKind,
+        ErrorCode::Malformed,
+        ErrorCode::OutOfRange,
+        ErrorCode::InvalidValue,
+        ErrorCode::Infeasible,
+        ErrorCode::Failed,
+        ErrorCode::Unsupported,
+    ];
 
-    /// Name of a code, for messages (`"UNKNOWN_CODE"` for others).
-    pub fn name(code: u32) -> &'static str {
-        match code {
-            Self::OK => "OK",
-            Self::BAD_VERSION => "BAD_VERSION",
-            Self::UNKNOWN_KIND => "UNKNOWN_KIND",
-            Self::MALFORMED => "MALFORMED",
-            Self::OUT_OF_RANGE => "OUT_OF_RANGE",
-            Self::INVALID_VALUE => "INVALID_VALUE",
-            Self::INFEASIBLE => "INFEASIBLE",
-            Self::FAILED => "FAILED",
-            Self::UNSUPPORTED => "UNSUPPORTED",
-            _ => "UNKNOWN_CODE",
+    /// The code on the wire.
+    pub const fn code(self) -> u32 {
+        self as u32
+    }
+
+    /// The code's name, as the protocol document writes it (`OUT_OF_RANGE`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            ErrorCode::Ok => "OK",
+            ErrorCode::BadVersion => "BAD_VERSION",
+            ErrorCode::UnknownKind => "UNKNOWN_KIND",
+            ErrorCode::Malformed => "MALFORMED",
+            ErrorCode::OutOfRange => "OUT_OF_RANGE",
+            ErrorCode::InvalidValue => "INVALID_VALUE",
+            ErrorCode::Infeasible => "INFEASIBLE",
+            ErrorCode::Failed => "FAILED",
+            ErrorCode::Unsupported => "UNSUPPORTED",
         }
+    }
+
+    /// The name of a status read from the wire, for messages (`"UNKNOWN_CODE"` for no code).
+    pub fn name_of(code: u32) -> &'static str {
+        ErrorCode::try_from(code).map_or("UNKNOWN_CODE", ErrorCode::name)
+    }
+}
+
+impl TryFrom<u32> for ErrorCode {
+    type Error = UnknownCode;
+    fn try_from(code: u32) -> Result<Self, UnknownCode> {
+        ErrorCode::ALL
+            .into_iter()
+            .find(|c| c.code() == code)
+            .ok_or(UnknownCode(code))
+    }
+}
+
+impl From<ErrorCode> for u32 {
+    fn from(code: ErrorCode) -> u32 {
+        code.code()
+    }
+}
+
+/// A `status` read from the wire is this code.
+impl PartialEq<ErrorCode> for u32 {
+    fn eq(&self, code: &ErrorCode) -> bool {
+        *self == code.code()
+    }
+}
+
+impl std::fmt::Display for ErrorCode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
     }
 }
 
@@ -337,10 +453,10 @@ pub enum ProtocolError {
 
 impl ProtocolError {
     /// The [`ErrorCode`] this error is reported with in a response.
-    pub fn code(&self) -> u32 {
+    pub fn code(&self) -> ErrorCode {
         match self {
-            ProtocolError::BadVersion { .. } => ErrorCode::BAD_VERSION,
-            _ => ErrorCode::MALFORMED,
+            ProtocolError::BadVersion { .. } => ErrorCode::BadVersion,
+            _ => ErrorCode::Malformed,
         }
     }
 }

@@ -133,7 +133,7 @@ pub enum RpcError {
         reason: String,
     },
     /// The server answered with an error status.
-    #[error("{service}: {} (code {code}): {message}", ErrorCode::name(*code))]
+    #[error("{service}: {} (code {code}): {message}", ErrorCode::name_of(*code))]
     Remote {
         /// Service name.
         service: String,
@@ -178,52 +178,52 @@ fn iox<E: std::fmt::Debug>(service: &str, context: &str) -> impl FnOnce(E) -> Rp
 /// An error a [`Handler`] returns: the response gets this status code and message, and the
 /// server keeps serving.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{} (code {code}): {message}", ErrorCode::name(*code))]
+#[error("{code} (code {}): {message}", code.code())]
 pub struct ServiceError {
-    /// An [`ErrorCode`] (not [`ErrorCode::OK`]).
-    pub code: u32,
+    /// Not [`ErrorCode::Ok`].
+    pub code: ErrorCode,
     /// Text for the response (truncated to 252 bytes on the wire).
     pub message: String,
 }
 
 impl ServiceError {
     /// An error with a code and message.
-    pub fn new(code: u32, message: impl Into<String>) -> Self {
+    pub fn new(code: ErrorCode, message: impl Into<String>) -> Self {
         Self {
             code,
             message: message.into(),
         }
     }
-    /// [`ErrorCode::MALFORMED`].
+    /// [`ErrorCode::Malformed`].
     pub fn malformed(message: impl Into<String>) -> Self {
-        Self::new(ErrorCode::MALFORMED, message)
+        Self::new(ErrorCode::Malformed, message)
     }
-    /// [`ErrorCode::UNKNOWN_KIND`] for a request kind.
+    /// [`ErrorCode::UnknownKind`] for a request kind.
     pub fn unknown_kind(kind: u32) -> Self {
         Self::new(
-            ErrorCode::UNKNOWN_KIND,
+            ErrorCode::UnknownKind,
             format!("unknown request kind {kind}"),
         )
     }
-    /// [`ErrorCode::OUT_OF_RANGE`].
+    /// [`ErrorCode::OutOfRange`].
     pub fn out_of_range(message: impl Into<String>) -> Self {
-        Self::new(ErrorCode::OUT_OF_RANGE, message)
+        Self::new(ErrorCode::OutOfRange, message)
     }
-    /// [`ErrorCode::INVALID_VALUE`].
+    /// [`ErrorCode::InvalidValue`].
     pub fn invalid_value(message: impl Into<String>) -> Self {
-        Self::new(ErrorCode::INVALID_VALUE, message)
+        Self::new(ErrorCode::InvalidValue, message)
     }
-    /// [`ErrorCode::INFEASIBLE`].
+    /// [`ErrorCode::Infeasible`].
     pub fn infeasible(message: impl Into<String>) -> Self {
-        Self::new(ErrorCode::INFEASIBLE, message)
+        Self::new(ErrorCode::Infeasible, message)
     }
-    /// [`ErrorCode::FAILED`].
+    /// [`ErrorCode::Failed`].
     pub fn failed(message: impl Into<String>) -> Self {
-        Self::new(ErrorCode::FAILED, message)
+        Self::new(ErrorCode::Failed, message)
     }
-    /// [`ErrorCode::UNSUPPORTED`].
+    /// [`ErrorCode::Unsupported`].
     pub fn unsupported(message: impl Into<String>) -> Self {
-        Self::new(ErrorCode::UNSUPPORTED, message)
+        Self::new(ErrorCode::Unsupported, message)
     }
 }
 
@@ -641,7 +641,9 @@ impl Server {
         {
             let header = *active.user_header();
             let outcome = self.answer(&active, &header, handler);
-            if header.kind == RequestKind::SHUTDOWN && header.version == PROTOCOL_VERSION {
+            if header.request_kind() == Ok(RequestKind::Shutdown)
+                && header.version == PROTOCOL_VERSION
+            {
                 stop = Some(StopReason::Shutdown);
             }
             if let Err(e) = &outcome {
@@ -682,13 +684,13 @@ impl Server {
         } else {
             match PayloadReader::new(active.payload(), &header.sections) {
                 Err(e) => Err(ServiceError::from(e)),
-                Ok(reader) => match header.kind {
-                    RequestKind::HELLO => Ok(Reply {
+                Ok(reader) => match header.request_kind() {
+                    Ok(RequestKind::Hello) => Ok(Reply {
                         layout: Layout::new(),
                         scalars: [PROTOCOL_VERSION as f64, std::process::id() as f64, 0.0, 0.0],
                         flags: 0,
                     }),
-                    RequestKind::SHUTDOWN => {
+                    Ok(RequestKind::Shutdown) => {
                         handler.on_shutdown();
                         Ok(Reply::default())
                     }
@@ -709,7 +711,7 @@ impl Server {
                 response_header.scalars = reply.scalars;
                 response_header.flags = reply.flags;
                 response_header.sections = reply.layout.sections();
-                if header.kind == RequestKind::HELLO {
+                if header.request_kind() == Ok(RequestKind::Hello) {
                     response_header.set_message(&self.info);
                 }
                 let words = reply.layout.total_words();
@@ -752,10 +754,10 @@ impl Server {
         let mut response_header = ResponseHeader {
             kind: header.kind,
             sequence: header.sequence,
-            status: if err.code == ErrorCode::OK {
-                ErrorCode::FAILED
+            status: if err.code == ErrorCode::Ok {
+                ErrorCode::Failed.code()
             } else {
-                err.code
+                err.code.code()
             },
             ..ResponseHeader::default()
         };
@@ -901,7 +903,7 @@ impl Client {
     /// away, [`RpcError::Remote`] if it answers with an error status.
     pub fn call<F>(
         &mut self,
-        kind: u32,
+        kind: impl Into<u32>,
         scalars: [f64; 4],
         layout: &Layout,
         fill: F,
@@ -911,6 +913,7 @@ impl Client {
     where
         F: FnOnce(&mut PayloadWriter<'_>),
     {
+        let kind = kind.into();
         self.sequence += 1;
         let sequence = self.sequence;
         let mut loan = self
@@ -1024,7 +1027,7 @@ impl Client {
                 got: header.version,
             }));
         }
-        if header.status != ErrorCode::OK {
+        if header.status != ErrorCode::Ok.code() {
             return Err(RpcError::Remote {
                 service: self.name.clone(),
                 code: header.status,
@@ -1051,7 +1054,7 @@ impl Client {
     /// Sends HELLO; returns the server's info text.
     pub fn hello(&mut self, timeout: Duration) -> Result<String, RpcError> {
         let r = self.call(
-            RequestKind::HELLO,
+            RequestKind::Hello,
             [0.0; 4],
             &Layout::new(),
             |_| {},
@@ -1068,7 +1071,7 @@ impl Client {
         liveness: &mut dyn FnMut() -> Result<(), RpcError>,
     ) -> Result<(), RpcError> {
         self.call(
-            RequestKind::SHUTDOWN,
+            RequestKind::Shutdown,
             [0.0; 4],
             &Layout::new(),
             |_| {},

@@ -78,10 +78,14 @@ impl Handler for EchoHandler {
             }
             FAIL => {
                 let code = header.scalars[0];
-                if !(1.0..=u32::MAX as f64).contains(&code) {
-                    return Err(ServiceError::invalid_value(format!("error code {code}")));
+                let known = (1.0..=u32::MAX as f64)
+                    .contains(&code)
+                    .then(|| crate::ErrorCode::try_from(code as u32).ok())
+                    .flatten();
+                match known {
+                    Some(code) => Err(ServiceError::new(code, FAIL_MESSAGE)),
+                    None => Err(ServiceError::invalid_value(format!("error code {code}"))),
                 }
-                Err(ServiceError::new(code as u32, FAIL_MESSAGE))
             }
             SUM => {
                 let v = payload.f64(0)?;

@@ -257,16 +257,17 @@ impl Handler for UserHandler<'_> {
     ) -> Result<Reply, ServiceError> {
         self.prepared = Prepared::Empty;
         let start = Instant::now();
-        let mut reply = match header.kind {
-            RequestKind::CORRECT => self.correct(header, payload),
-            RequestKind::SCORE => self.score(payload),
-            other => Err(ServiceError::new(
-                ErrorCode::UNKNOWN_KIND,
+        let mut reply = match header.request_kind() {
+            Ok(RequestKind::Correct) => self.correct(header, payload),
+            Ok(RequestKind::Score) => self.score(payload),
+            _ => Err(ServiceError::new(
+                ErrorCode::UnknownKind,
                 format!(
-                    "a user answers CORRECT ({}) and SCORE ({}), not kind {other} ({})",
-                    RequestKind::CORRECT,
-                    RequestKind::SCORE,
-                    RequestKind::name(other)
+                    "a user answers CORRECT ({}) and SCORE ({}), not kind {} ({})",
+                    RequestKind::Correct.code(),
+                    RequestKind::Score.code(),
+                    header.kind,
+                    RequestKind::name_of(header.kind)
                 ),
             )),
         };
@@ -325,8 +326,8 @@ pub fn answer_in_process(
         .into());
     }
     let reader = PayloadReader::new(words, &header.sections)?;
-    let reply = match header.kind {
-        RequestKind::HELLO | RequestKind::SHUTDOWN => Reply::with_layout(Layout::new()),
+    let reply = match header.request_kind() {
+        Ok(RequestKind::Hello | RequestKind::Shutdown) => Reply::with_layout(Layout::new()),
         _ => handler.handle(header, &reader)?,
     };
     let mut out = vec![0u64; reply.layout.total_words()];

@@ -239,8 +239,34 @@ fn message_text_roundtrip_and_truncation() {
     h.message_len = 10_000;
     h.message[0] = 0xff;
     let _ = h.message();
-    assert_eq!(ErrorCode::name(ErrorCode::MALFORMED), "MALFORMED");
-    assert_eq!(RequestKind::name(RequestKind::PLAN), "PLAN");
+    assert_eq!(ErrorCode::Malformed.name(), "MALFORMED");
+    assert_eq!(RequestKind::Plan.name(), "PLAN");
+}
+
+#[test]
+fn kinds_and_codes_round_trip_through_their_wire_values() {
+    for kind in RequestKind::ALL {
+        assert_eq!(RequestKind::try_from(kind.code()), Ok(kind));
+        assert_eq!(RequestKind::name_of(kind.code()), kind.name());
+    }
+    for code in ErrorCode::ALL {
+        assert_eq!(ErrorCode::try_from(code.code()), Ok(code));
+        assert_eq!(ErrorCode::name_of(code.code()), code.name());
+    }
+    // the values the protocol document gives
+    assert_eq!(
+        (RequestKind::PlanBatch.code(), RequestKind::Shutdown.code()),
+        (12, 99)
+    );
+    assert_eq!(
+        (ErrorCode::Ok.code(), ErrorCode::Unsupported.code()),
+        (0, 8)
+    );
+    // a value from the wire that names nothing
+    assert_eq!(RequestKind::try_from(13), Err(lfc_shared::UnknownCode(13)));
+    assert_eq!(RequestKind::name_of(13), "UNKNOWN");
+    assert_eq!(ErrorCode::try_from(9), Err(lfc_shared::UnknownCode(9)));
+    assert_eq!(ErrorCode::name_of(9), "UNKNOWN_CODE");
 }
 
 /// Write a payload with `layout` and read it back with its sections.

@@ -37,7 +37,7 @@ fn wait_gone(pid: u32, within: Duration) -> Option<Duration> {
 fn hello_pid(client: &mut Client) -> u32 {
     let r = client
         .call(
-            lfc_shared::RequestKind::HELLO,
+            lfc_shared::RequestKind::Hello,
             [0.0; 4],
             &Layout::new(),
             |_| {},

@@ -115,7 +115,7 @@ fn handler_error_arrives_and_server_goes_on() {
         let err = client
             .call(
                 FAIL,
-                [ErrorCode::INFEASIBLE as f64, 0.0, 0.0, 0.0],
+                [ErrorCode::Infeasible.code() as f64, 0.0, 0.0, 0.0],
                 &Layout::new(),
                 |_| {},
                 T,
@@ -128,7 +128,7 @@ fn handler_error_arrives_and_server_goes_on() {
                 message,
                 service,
             } => {
-                assert_eq!(*code, ErrorCode::INFEASIBLE);
+                assert_eq!(*code, ErrorCode::Infeasible);
                 assert_eq!(message, FAIL_MESSAGE);
                 assert!(service.ends_with("/echo"));
             }
@@ -137,9 +137,16 @@ fn handler_error_arrives_and_server_goes_on() {
         assert!(err.to_string().contains("INFEASIBLE"), "{err}");
         // Unknown kind.
         let err = client
-            .call(4242, [0.0; 4], &Layout::new(), |_| {}, T, &mut always_alive)
+            .call(
+                4242u32,
+                [0.0; 4],
+                &Layout::new(),
+                |_| {},
+                T,
+                &mut always_alive,
+            )
             .unwrap_err();
-        assert_eq!(err.remote_code(), Some(ErrorCode::UNKNOWN_KIND));
+        assert_eq!(err.remote_code(), Some(ErrorCode::UnknownKind.code()));
         // Wrong section type for ECHO slot 0 (a u32 section of 3 elements needs 2 words but
         // f64 needs 3): the handler's bounds check gives MALFORMED.
         let err = client
@@ -152,7 +159,11 @@ fn handler_error_arrives_and_server_goes_on() {
                 &mut always_alive,
             )
             .unwrap_err();
-        assert_eq!(err.remote_code(), Some(ErrorCode::MALFORMED), "{err}");
+        assert_eq!(
+            err.remote_code(),
+            Some(ErrorCode::Malformed.code()),
+            "{err}"
+        );
         // The server still answers.
         echo(&mut client, &[1.0, 2.0, 3.0], &[4, 5], [1.0; 4]);
         client.shutdown(T, &mut always_alive).unwrap();
@@ -219,7 +230,7 @@ fn malformed_and_bad_version_headers_from_a_foreign_client() {
             len: u32::MAX,
         };
         let h = send(PROTOCOL_VERSION, bad, 4);
-        assert_eq!(h.status, ErrorCode::MALFORMED, "{}", h.message());
+        assert_eq!(h.status, ErrorCode::Malformed, "{}", h.message());
         assert_eq!(h.sequence, 7);
         assert!(
             h.message().contains("exceeds the payload"),
@@ -227,11 +238,11 @@ fn malformed_and_bad_version_headers_from_a_foreign_client() {
             h.message()
         );
         let h = send(PROTOCOL_VERSION + 1, [Section::default(); MAX_SECTIONS], 0);
-        assert_eq!(h.status, ErrorCode::BAD_VERSION, "{}", h.message());
+        assert_eq!(h.status, ErrorCode::BadVersion, "{}", h.message());
         let mut ok = [Section::default(); MAX_SECTIONS];
         ok[0] = Section { offset: 0, len: 2 };
         let h = send(PROTOCOL_VERSION, ok, 2);
-        assert_eq!(h.status, ErrorCode::OK, "{}", h.message());
+        assert_eq!(h.status, ErrorCode::Ok, "{}", h.message());
     }
     {
         let mut client = Client::connect(&run, "echo", T).unwrap();
@@ -329,7 +340,7 @@ fn timeout_and_liveness_are_reported() {
         release.send(()).unwrap();
         let r = client
             .call(
-                RequestKind::HELLO,
+                RequestKind::Hello,
                 [0.0; 4],
                 &Layout::new(),
                 |_| {},

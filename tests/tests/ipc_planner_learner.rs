@@ -135,7 +135,7 @@ fn malformed_planner_requests_get_error_responses() {
     let mut call = |w: Vec<f64>, u: Vec<f64>, tasks: Vec<(u32, u32)>| {
         let layout = messages::plan::request_layout(w.len(), u.len(), tasks.len());
         let r = client.call(
-            RequestKind::PLAN,
+            RequestKind::Plan,
             [0.0; 4],
             &layout,
             |out| messages::plan::write_request(out, &w, &u, &tasks),
@@ -152,22 +152,22 @@ fn malformed_planner_requests_get_error_responses() {
     };
     let good = ((30 * 64 + 10) * 4, (30 * 64 + 30) * 4);
     let e = call(vec![1.0; n - 1], vec![1.0; m], vec![good]).unwrap_err();
-    assert_eq!(e.0, ErrorCode::MALFORMED, "{e:?}");
+    assert_eq!(e.0, ErrorCode::Malformed, "{e:?}");
     assert!(e.1.contains("cell weights"), "{e:?}");
     let mut neg = vec![1.0; n];
     neg[7] = -0.5;
     let e = call(neg, vec![1.0; m], vec![good]).unwrap_err();
-    assert_eq!(e.0, ErrorCode::INVALID_VALUE, "{e:?}");
+    assert_eq!(e.0, ErrorCode::InvalidValue, "{e:?}");
     assert!(e.1.contains("w[7]"), "{e:?}");
     let e = call(vec![1.0; n], vec![1.0; m], vec![(good.0, 999_999)]).unwrap_err();
-    assert_eq!(e.0, ErrorCode::OUT_OF_RANGE, "{e:?}");
+    assert_eq!(e.0, ErrorCode::OutOfRange, "{e:?}");
     assert!(e.1.contains("999999"), "{e:?}");
     // and it still serves
     assert_eq!(call(vec![1.0; n], vec![1.0; m], vec![good]).unwrap(), 1);
     // HELLO right after a malformed PLAN: the failed request leaves nothing for the server's
     // own reply to write (it made the planner panic: "section slot 0 is absent, not u32").
     let e = call(vec![1.0; n - 1], vec![1.0; m], vec![good]).unwrap_err();
-    assert_eq!(e.0, ErrorCode::MALFORMED, "{e:?}");
+    assert_eq!(e.0, ErrorCode::Malformed, "{e:?}");
     let hello = client.hello(t).expect("HELLO after a malformed PLAN");
     assert!(hello.contains("planner"), "{hello}");
     let _ = client.shutdown(Duration::from_secs(2), &mut || Ok(()));

@@ -280,7 +280,7 @@ fn python_user_answers_bad_requests_with_errors_and_keeps_serving() {
         .plan(&vec![1.0; n], &vec![1.0; m], start, goal)
         .expect("path")
         .vertices;
-    let mut call = |kind: u32,
+    let mut call = |kind: RequestKind,
                     k: f64,
                     task: [u32; 2],
                     path: &[u32],
@@ -317,7 +317,7 @@ fn python_user_answers_bad_requests_with_errors_and_keeps_serving() {
     let ones = || (vec![1.0; n], vec![1.0; m]);
     let (w, u) = ones();
     let e = call(
-        RequestKind::CORRECT,
+        RequestKind::Correct,
         1.0,
         [start, goal],
         &path,
@@ -325,24 +325,24 @@ fn python_user_answers_bad_requests_with_errors_and_keeps_serving() {
         vec![1.0; m - 1],
     )
     .unwrap_err();
-    assert_eq!(e.0, ErrorCode::MALFORMED, "{e:?}");
+    assert_eq!(e.0, ErrorCode::Malformed, "{e:?}");
     let (w, u1) = ones();
-    let e = call(RequestKind::CORRECT, 1.0, [start, 999_999], &path, w, u1).unwrap_err();
-    assert_eq!(e.0, ErrorCode::OUT_OF_RANGE, "{e:?}");
+    let e = call(RequestKind::Correct, 1.0, [start, 999_999], &path, w, u1).unwrap_err();
+    assert_eq!(e.0, ErrorCode::OutOfRange, "{e:?}");
     assert!(e.1.contains("999999"), "{e:?}");
     let (w, u1) = ones();
-    let e = call(RequestKind::CORRECT, 0.5, [start, goal], &path, w, u1).unwrap_err();
-    assert_eq!(e.0, ErrorCode::INVALID_VALUE, "{e:?}");
+    let e = call(RequestKind::Correct, 0.5, [start, goal], &path, w, u1).unwrap_err();
+    assert_eq!(e.0, ErrorCode::InvalidValue, "{e:?}");
     let (w, u1) = ones();
-    let e = call(RequestKind::CORRECT, 1.0, [start, goal], &path[1..], w, u1).unwrap_err();
-    assert_eq!(e.0, ErrorCode::INVALID_VALUE, "{e:?}");
+    let e = call(RequestKind::Correct, 1.0, [start, goal], &path[1..], w, u1).unwrap_err();
+    assert_eq!(e.0, ErrorCode::InvalidValue, "{e:?}");
     let (w, u1) = ones();
-    let e = call(RequestKind::PLAN, 0.0, [start, goal], &path, w, u1).unwrap_err();
-    assert_eq!(e.0, ErrorCode::UNKNOWN_KIND, "{e:?}");
+    let e = call(RequestKind::Plan, 0.0, [start, goal], &path, w, u1).unwrap_err();
+    assert_eq!(e.0, ErrorCode::UnknownKind, "{e:?}");
     // and it still serves: the prior path is at least 10 % worse than the hidden optimum here,
     // or it is accepted; either way the answer holds Assumption 1.
     let (w, _) = ones();
-    let (flags, q) = call(RequestKind::CORRECT, 1.0, [start, goal], &path, w, u).expect("answer");
+    let (flags, q) = call(RequestKind::Correct, 1.0, [start, goal], &path, w, u).expect("answer");
     let hidden = HiddenPreferences::from_grid_file(
         &weights,
         &map,

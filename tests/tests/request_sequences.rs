@@ -243,14 +243,14 @@ enum Step {
 
 fn kinds() -> impl Strategy<Value = u32> {
     prop_oneof![
-        Just(RequestKind::PLAN),
-        Just(RequestKind::FEATURES),
-        Just(RequestKind::UPDATE),
-        Just(RequestKind::RESET),
-        Just(RequestKind::CORRECT),
-        Just(RequestKind::SCORE),
-        Just(RequestKind::PLAN_BATCH),
-        Just(RequestKind::SAMPLE),
+        Just(RequestKind::Plan.code()),
+        Just(RequestKind::Features.code()),
+        Just(RequestKind::Update.code()),
+        Just(RequestKind::Reset.code()),
+        Just(RequestKind::Correct.code()),
+        Just(RequestKind::Score.code()),
+        Just(RequestKind::PlanBatch.code()),
+        Just(RequestKind::Sample.code()),
         Just(999u32),
         any::<u32>(),
     ]
@@ -399,7 +399,7 @@ fn planner_answers_valid_requests_alike_whatever_came_before() {
         .expect("path")
         .vertices;
     let plan = |w: Vec<f64>, u: Vec<f64>, tasks: Vec<u32>| Request {
-        kind: RequestKind::PLAN,
+        kind: RequestKind::Plan.code(),
         scalars: [0.0; 4],
         sections: vec![
             (messages::plan::W, Data::F64(w)),
@@ -415,7 +415,7 @@ fn planner_answers_valid_requests_alike_whatever_came_before() {
             vec![START, GOAL, START, GOAL2],
         ),
         Request {
-            kind: RequestKind::FEATURES,
+            kind: RequestKind::Features.code(),
             scalars: [0.0; 4],
             sections: vec![
                 (messages::features::W, Data::F64(ramp(n))),
@@ -425,7 +425,7 @@ fn planner_answers_valid_requests_alike_whatever_came_before() {
         },
         // two weight vectors, two tasks
         Request {
-            kind: RequestKind::PLAN_BATCH,
+            kind: RequestKind::PlanBatch.code(),
             scalars: [0.0; 4],
             sections: vec![
                 (
@@ -444,7 +444,7 @@ fn planner_answers_valid_requests_alike_whatever_came_before() {
         },
         // the max-regret rule, against each task's path under uniform weights
         Request {
-            kind: RequestKind::PLAN_BATCH,
+            kind: RequestKind::PlanBatch.code(),
             scalars: [1.0, 0.0, 0.0, 0.0],
             sections: vec![
                 (
@@ -516,7 +516,7 @@ fn planner_answers_valid_requests_alike_whatever_came_before() {
     ] {
         match served.send(&request) {
             Answer::Err { code, message } => {
-                assert_eq!(code, lfc_shared::ErrorCode::INVALID_VALUE, "{message}");
+                assert_eq!(code, lfc_shared::ErrorCode::InvalidValue, "{message}");
                 assert!(message.contains(needle), "{message}");
             }
             other => panic!("answered {other:?}"),
@@ -557,7 +557,7 @@ fn reset_request(pairs: &[(PathFeatures, PathFeatures, f64)], m: usize) -> Reque
         })
         .collect();
     Request {
-        kind: RequestKind::RESET,
+        kind: RequestKind::Reset.code(),
         scalars: [0.0; 4],
         sections,
     }
@@ -568,7 +568,7 @@ fn update_request(p: &PathFeatures, q: &PathFeatures, cost: f64) -> Request {
     let cells = |f: &PathFeatures| Data::U32(f.env.iter().map(|&(j, _)| j).collect());
     let lens = |f: &PathFeatures| Data::F64(f.env.iter().map(|&(_, l)| l).collect());
     Request {
-        kind: RequestKind::UPDATE,
+        kind: RequestKind::Update.code(),
         scalars: [cost, 0.0, 0.0, 0.0],
         sections: vec![
             (P_CELLS, cells(p)),
@@ -609,7 +609,7 @@ fn learner_answers_valid_requests_alike_whatever_came_before() {
     };
     let update = update_request(&all[0].0, &all[0].1, all[0].2);
     let sample = |seed: u64| Request {
-        kind: RequestKind::SAMPLE,
+        kind: RequestKind::Sample.code(),
         scalars: [4.0, 1.0, 0.0, 0.0],
         sections: vec![(
             messages::sample::SEED,
@@ -636,7 +636,7 @@ fn user_requests(planner: &mut Planner, n: usize, m: usize) -> Vec<Request> {
         .expect("p")
         .vertices;
     let correct = |k: f64, goal: VertexId, path: Vec<u32>| Request {
-        kind: RequestKind::CORRECT,
+        kind: RequestKind::Correct.code(),
         scalars: [k, 0.0, 0.0, 0.0],
         sections: vec![
             (messages::correct::TASK, Data::U32(vec![START, goal])),
@@ -652,7 +652,7 @@ fn user_requests(planner: &mut Planner, n: usize, m: usize) -> Vec<Request> {
             offsets.push(offsets.last().copied().unwrap_or(0) + p.len() as u32);
         }
         Request {
-            kind: RequestKind::SCORE,
+            kind: RequestKind::Score.code(),
             scalars: [0.0; 4],
             sections: vec![
                 (messages::score::TASKS, Data::U32(tasks)),

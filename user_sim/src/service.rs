@@ -120,18 +120,18 @@ pub fn user_error(e: UserError) -> ServiceError {
         UserError::Path {
             source: planner::PathError::OutOfRange { .. },
             ..
-        } => ErrorCode::OUT_OF_RANGE,
-        UserError::Plan(PlanError::OutOfRange { .. }) => ErrorCode::OUT_OF_RANGE,
+        } => ErrorCode::OutOfRange,
+        UserError::Plan(PlanError::OutOfRange { .. }) => ErrorCode::OutOfRange,
         UserError::Plan(PlanError::Unreachable { .. } | PlanError::Blocked { .. }) => {
-            ErrorCode::INFEASIBLE
+            ErrorCode::Infeasible
         }
         UserError::Path { .. }
         | UserError::PathEnds { .. }
         | UserError::Weights(_)
         | UserError::Plan(PlanError::Weights(_))
-        | UserError::Degenerate { .. } => ErrorCode::INVALID_VALUE,
-        UserError::Length { .. } => ErrorCode::MALFORMED,
-        _ => ErrorCode::FAILED,
+        | UserError::Degenerate { .. } => ErrorCode::InvalidValue,
+        UserError::Length { .. } => ErrorCode::Malformed,
+        _ => ErrorCode::Failed,
     };
     ServiceError::new(code, e.to_string())
 }

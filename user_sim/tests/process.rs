@@ -92,7 +92,7 @@ fn call_correct(
 ) -> Result<Wire, RpcError> {
     let layout = correct::request_layout(path.len(), w.len(), u.len());
     let r = client.call(
-        RequestKind::CORRECT,
+        RequestKind::Correct,
         [iteration, 0.0, 0.0, 0.0],
         &layout,
         |out| {
@@ -122,7 +122,7 @@ fn call_score(
 ) -> Result<Wire, RpcError> {
     let layout = score::request_layout(paths);
     let r = client.call(
-        RequestKind::SCORE,
+        RequestKind::Score,
         [0.0; 4],
         &layout,
         |out| score::write_request(out, tasks, paths),
@@ -178,7 +178,13 @@ impl Wire {
 /// distinctive hidden cell weights (those of the drawn areas, not the default 1.0 and not the
 /// published motion preferences), and the response's shape is checked to be exactly the one
 /// documented.
-fn assert_no_leak(wire: &Wire, secret: &HashSet<u64>, kind: u32, tasks: usize, cells: usize) {
+fn assert_no_leak(
+    wire: &Wire,
+    secret: &HashSet<u64>,
+    kind: RequestKind,
+    tasks: usize,
+    cells: usize,
+) {
     for (slot, s) in wire.sections.iter().enumerate() {
         if slot != 0 {
             assert_eq!(
@@ -191,12 +197,12 @@ fn assert_no_leak(wire: &Wire, secret: &HashSet<u64>, kind: u32, tasks: usize, c
     assert_eq!(wire.message_len, 0, "a successful answer carries no text");
     let s0 = wire.sections[0];
     match kind {
-        RequestKind::CORRECT => {
+        RequestKind::Correct => {
             // u32 vertex ids only: exactly ceil(len / 2) words.
             assert_eq!(wire.words.len(), (s0.len as usize).div_ceil(2));
             assert!(wire.words.len() < cells, "a correction cannot hold w*");
         }
-        RequestKind::SCORE => {
+        RequestKind::Score => {
             assert_eq!(s0.len as usize, tasks, "one error per task");
             assert_eq!(wire.words.len(), tasks);
         }
@@ -330,7 +336,7 @@ fn exercise_with(
             &p.u,
         )
         .unwrap_or_else(|e| panic!("{who}: CORRECT {k}: {e}"));
-        assert_no_leak(&wire, &secret, RequestKind::CORRECT, 0, lattice.cells());
+        assert_no_leak(&wire, &secret, RequestKind::Correct, 0, lattice.cells());
         let answer = wire.answer();
         if assumption_1(who, &lattice, hidden, p.task, &p.path, &answer) {
             corrections += 1;
@@ -360,7 +366,7 @@ fn exercise_with(
     assert_no_leak(
         &wire,
         &secret,
-        RequestKind::SCORE,
+        RequestKind::Score,
         tasks.len(),
         lattice.cells(),
     );
@@ -378,17 +384,16 @@ fn exercise_with(
     assert!(remote.iter().all(|&e| e >= 0.0 && e.is_finite()));
 }
 
-fn expect_remote(result: Result<Wire, RpcError>, code: u32, needle: &str, what: &str) {
+fn expect_remote(result: Result<Wire, RpcError>, code: ErrorCode, needle: &str, what: &str) {
     match result {
         Err(RpcError::Remote {
             code: got, message, ..
         }) => {
             assert_eq!(
                 got,
-                code,
-                "{what}: expected {}, got {} ({message})",
-                ErrorCode::name(code),
-                ErrorCode::name(got)
+                code.code(),
+                "{what}: expected {code}, got {} ({message})",
+                ErrorCode::name_of(got)
             );
             assert!(
                 message.contains(needle),
@@ -444,13 +449,13 @@ fn malformed_requests_get_errors_and_the_server_keeps_serving() {
         let short_w = &a.w[..a.w.len() - 1];
         expect_remote(
             call_correct(c, ch, 1.0, task, &a.path, short_w, &a.u),
-            ErrorCode::MALFORMED,
+            ErrorCode::Malformed,
             "w (slot 2",
             "w one short",
         );
         expect_remote(
             call_correct(c, ch, 1.0, task, &a.path, &a.w, &a.u[..3]),
-            ErrorCode::MALFORMED,
+            ErrorCode::Malformed,
             "u (slot 3",
             "u too short",
         );
@@ -458,25 +463,25 @@ fn malformed_requests_get_errors_and_the_server_keeps_serving() {
         bad_path[1] = n + 7;
         expect_remote(
             call_correct(c, ch, 1.0, task, &bad_path, &a.w, &a.u),
-            ErrorCode::OUT_OF_RANGE,
+            ErrorCode::OutOfRange,
             &format!("vertex {}", n + 7),
             "path vertex out of range",
         );
         expect_remote(
             call_correct(c, ch, 1.0, (n, task.1), &a.path, &a.w, &a.u),
-            ErrorCode::OUT_OF_RANGE,
+            ErrorCode::OutOfRange,
             "task start",
             "task start out of range",
         );
         expect_remote(
             call_correct(c, ch, 1.0, task, &b.path, &a.w, &a.u),
-            ErrorCode::INVALID_VALUE,
+            ErrorCode::InvalidValue,
             "expected it to start at",
             "path of another task",
         );
         expect_remote(
             call_correct(c, ch, 1.0, task, &[task.0, task.1], &a.w, &a.u),
-            ErrorCode::INVALID_VALUE,
+            ErrorCode::InvalidValue,
             "not a lattice path",
             "not a lattice path",
         );
@@ -484,20 +489,20 @@ fn malformed_requests_get_errors_and_the_server_keeps_serving() {
         nan_w[0] = f64::NAN;
         expect_remote(
             call_correct(c, ch, 1.0, task, &a.path, &nan_w, &a.u),
-            ErrorCode::INVALID_VALUE,
+            ErrorCode::InvalidValue,
             "planned with",
             "NaN weight",
         );
         expect_remote(
             call_correct(c, ch, -1.5, task, &a.path, &a.w, &a.u),
-            ErrorCode::INVALID_VALUE,
+            ErrorCode::InvalidValue,
             "iteration",
             "bad iteration",
         );
         // A task section of the wrong length.
         let layout = Layout::new().u32(correct::TASK, 3);
         let r = c.call(
-            RequestKind::CORRECT,
+            RequestKind::Correct,
             [1.0, 0.0, 0.0, 0.0],
             &layout,
             |o| o.u32_mut(correct::TASK).fill(0),
@@ -505,7 +510,7 @@ fn malformed_requests_get_errors_and_the_server_keeps_serving() {
             &mut ch.liveness(),
         );
         match r {
-            Err(e) => assert_eq!(e.remote_code(), Some(ErrorCode::MALFORMED), "{e}"),
+            Err(e) => assert_eq!(e.remote_code(), Some(ErrorCode::Malformed.code()), "{e}"),
             Ok(_) => panic!("a 3-element task was accepted"),
         }
         // SCORE: offsets that do not end at the vertex count, and a vertex out of range.
@@ -514,7 +519,7 @@ fn malformed_requests_get_errors_and_the_server_keeps_serving() {
             .u32(score::PATH_OFFSETS, 2)
             .u32(score::VERTICES, 2);
         let r = c.call(
-            RequestKind::SCORE,
+            RequestKind::Score,
             [0.0; 4],
             &layout,
             |o| {
@@ -528,7 +533,7 @@ fn malformed_requests_get_errors_and_the_server_keeps_serving() {
         );
         match r {
             Err(e) => {
-                assert_eq!(e.remote_code(), Some(ErrorCode::MALFORMED), "{e}");
+                assert_eq!(e.remote_code(), Some(ErrorCode::Malformed.code()), "{e}");
                 assert!(e.to_string().contains("offsets"), "{e}");
             }
             Ok(_) => panic!("bad offsets were accepted"),
@@ -537,13 +542,13 @@ fn malformed_requests_get_errors_and_the_server_keeps_serving() {
         bad_path[0] = u32::MAX;
         expect_remote(
             call_score(c, ch, &[task], &[bad_path]),
-            ErrorCode::OUT_OF_RANGE,
+            ErrorCode::OutOfRange,
             "task 0",
             "SCORE vertex out of range",
         );
         // An unknown kind.
         let r = c.call(
-            4242,
+            4242u32,
             [0.0; 4],
             &Layout::new(),
             |_| {},
@@ -551,7 +556,7 @@ fn malformed_requests_get_errors_and_the_server_keeps_serving() {
             &mut ch.liveness(),
         );
         match r {
-            Err(e) => assert_eq!(e.remote_code(), Some(ErrorCode::UNKNOWN_KIND), "{e}"),
+            Err(e) => assert_eq!(e.remote_code(), Some(ErrorCode::UnknownKind.code()), "{e}"),
             Ok(_) => panic!("kind 4242 was answered"),
         }
         // Still serving: a valid CORRECT and SCORE are answered.

@@ -41,7 +41,7 @@ fn user(kind: UserKind, seed: u64) -> SimulatedUser {
 
 /// A request: its header and payload words, laid out as the Rust writer lays them out.
 fn request(
-    kind: u32,
+    kind: impl Into<u32>,
     scalars: [f64; 4],
     layout: &Layout,
     fill: impl FnOnce(&mut PayloadWriter<'_>),
@@ -63,7 +63,7 @@ fn correct_request(it: f64, p: &Presented) -> (RequestHeader, Vec<u64>) {
         u: &p.u,
     };
     request(
-        RequestKind::CORRECT,
+        RequestKind::Correct,
         [it, 0.0, 0.0, 0.0],
         &req.layout(),
         |o| correct::write_request(o, &req),
@@ -72,20 +72,20 @@ fn correct_request(it: f64, p: &Presented) -> (RequestHeader, Vec<u64>) {
 
 fn score_request(tasks: &[(u32, u32)], paths: &[Vec<u32>]) -> (RequestHeader, Vec<u64>) {
     request(
-        RequestKind::SCORE,
+        RequestKind::Score,
         [0.0; 4],
         &score::request_layout(paths),
         |o| score::write_request(o, tasks, paths),
     )
 }
 
-fn expect_error(r: Result<impl std::fmt::Debug, ServiceError>, code: u32, needle: &str) {
+fn expect_error(r: Result<impl std::fmt::Debug, ServiceError>, code: ErrorCode, needle: &str) {
     match r {
         Err(e) => {
-            assert_eq!(e.code, code, "expected {}, got {e}", ErrorCode::name(code));
+            assert_eq!(e.code, code, "expected {code}, got {e}");
             assert!(e.message.contains(needle), "{e} should name {needle:?}");
         }
-        Ok(v) => panic!("expected {} ({needle}), got {v:?}", ErrorCode::name(code)),
+        Ok(v) => panic!("expected {code} ({needle}), got {v:?}"),
     }
 }
 
@@ -153,58 +153,58 @@ fn bad_requests_get_the_documented_codes() {
         ask(with(&|p| {
             p.w.pop();
         })),
-        ErrorCode::MALFORMED,
+        ErrorCode::Malformed,
         "CORRECT: w (slot 2",
     );
     expect_error(
         ask(with(&|p| p.u.truncate(3))),
-        ErrorCode::MALFORMED,
+        ErrorCode::Malformed,
         "u (slot 3",
     );
     expect_error(
         ask(with(&|p| p.path[1] = n + 7)),
-        ErrorCode::OUT_OF_RANGE,
+        ErrorCode::OutOfRange,
         &format!("vertex {}", n + 7),
     );
     expect_error(
         ask(with(&|p| p.task.start = n)),
-        ErrorCode::OUT_OF_RANGE,
+        ErrorCode::OutOfRange,
         "task start",
     );
     expect_error(
         ask(with(&|p| p.path = b.path.clone())),
-        ErrorCode::INVALID_VALUE,
+        ErrorCode::InvalidValue,
         "expected it to start at",
     );
     expect_error(
         ask(with(&|p| p.path = vec![p.task.start, p.task.goal])),
-        ErrorCode::INVALID_VALUE,
+        ErrorCode::InvalidValue,
         "not a lattice path",
     );
     expect_error(
         ask(with(&|p| p.w[0] = f64::NAN)),
-        ErrorCode::INVALID_VALUE,
+        ErrorCode::InvalidValue,
         "planned with",
     );
     expect_error(
         ask(correct_request(-1.5, a)),
-        ErrorCode::INVALID_VALUE,
+        ErrorCode::InvalidValue,
         "iteration",
     );
     expect_error(
         ask(correct_request(f64::NAN, a)),
-        ErrorCode::INVALID_VALUE,
+        ErrorCode::InvalidValue,
         "iteration",
     );
     // A task of 3 elements.
     expect_error(
         ask(request(
-            RequestKind::CORRECT,
+            RequestKind::Correct,
             [1.0; 4],
             &Layout::new().u32(correct::TASK, 3),
             |_| {},
         )),
-        ErrorCode::MALFORMED,
+        ErrorCode::Malformed,
         "task (slot 0",
     );
     // A section outside the payload.
@@ -212,17 +212,17 @@ fn bad_requests_get_the_documented_codes() {
     hd.sections[correct::W].offset = words.len() as u32;
     expect_error(
         ask((hd, words)),
-        ErrorCode::MALFORMED,
+        ErrorCode::Malformed,
         "exceeds the payload",
     );
     // Another protocol version.
     let (mut hd, words) = correct_request(1.0, a);
     hd.version = 99;
-    expect_error(ask((hd, words)), ErrorCode::BAD_VERSION, "version 99");
+    expect_error(ask((hd, words)), ErrorCode::BadVersion, "version 99");
     // An unknown kind.
     expect_error(
-        ask(request(4242, [0.0; 4], &Layout::new(), |_| {})),
-        ErrorCode::UNKNOWN_KIND,
+        ask(request(4242u32, [0.0; 4], &Layout::new(), |_| {})),
+        ErrorCode::UnknownKind,
         "4242",
     );
     // SCORE: offsets that do not end at the vertex count, a vertex out of range.
@@ -232,24 +232,24 @@ fn bad_requests_get_the_documented_codes() {
         .u32(score::VERTICES, 2);
     let t = (a.task.start, a.task.goal);
     expect_error(
-        ask(request(RequestKind::SCORE, [0.0; 4], &layout, |o| {
+        ask(request(RequestKind::Score, [0.0; 4], &layout, |o| {
             o.u32_mut(score::TASKS).copy_from_slice(&[t.0, t.1]);
             o.u32_mut(score::PATH_OFFSETS).copy_from_slice(&[0, 5]);
             o.u32_mut(score::VERTICES).copy_from_slice(&[t.0, t.1]);
         })),
-        ErrorCode::MALFORMED,
+        ErrorCode::Malformed,
         "offsets",
     );
     let mut bad = a.path.clone();
     bad[0] = u32::MAX;
     expect_error(
         ask(score_request(&[t], &[bad])),
-        ErrorCode::OUT_OF_RANGE,
+        ErrorCode::OutOfRange,
         "SCORE: task 0",
     );
     expect_error(
         ask(score_request(&[t], &[vec![t.0, t.1]])),
-        ErrorCode::INVALID_VALUE,
+        ErrorCode::InvalidValue,
         "SCORE: task 0",
     );
     // Still answering.
@@ -274,7 +274,7 @@ fn a_model_without_score_answers_unsupported() {
     let (hd, words) = score_request(&[(0, 0)], &[vec![0]]);
     expect_error(
         answer_in_process(&mut h, &hd, &words),
-        ErrorCode::UNSUPPORTED,
+        ErrorCode::Unsupported,
         "SCORE",
     );
     // Without limits nothing is checked but the sections: any CORRECT is passed on.
@@ -298,15 +298,15 @@ fn cases() -> u32 {
 }
 
 /// The codes a user may answer with.
-const CODES: [u32; 8] = [
-    ErrorCode::BAD_VERSION,
-    ErrorCode::UNKNOWN_KIND,
-    ErrorCode::MALFORMED,
-    ErrorCode::OUT_OF_RANGE,
-    ErrorCode::INVALID_VALUE,
-    ErrorCode::INFEASIBLE,
-    ErrorCode::FAILED,
-    ErrorCode::UNSUPPORTED,
+const CODES: [ErrorCode; 8] = [
+    ErrorCode::BadVersion,
+    ErrorCode::UnknownKind,
+    ErrorCode::Malformed,
+    ErrorCode::OutOfRange,
+    ErrorCode::InvalidValue,
+    ErrorCode::Infeasible,
+    ErrorCode::Failed,
+    ErrorCode::Unsupported,
 ];
 
 /// Checks one answer: an error has a code a user may send; a success is a well-formed
@@ -319,7 +319,7 @@ fn check(
         Err(e) => prop_assert!(CODES.contains(&e.code), "code {} ({e})", e.code),
         Ok(got) => {
             prop_assert_eq!(got.words.len(), got.reply.layout.total_words());
-            if header.kind == RequestKind::CORRECT {
+            if header.kind == RequestKind::Correct {
                 prop_assert!(
                     got.reply.flags == correct::ACCEPT || got.reply.flags == correct::CORRECTED
                 );
@@ -341,8 +341,8 @@ fn random_and_damaged_requests_never_panic_and_get_valid_codes() {
     // Random headers and payloads of the user's kinds.
     let random = (
         prop_oneof![
-            Just(RequestKind::CORRECT),
-            Just(RequestKind::SCORE),
+            Just(RequestKind::Correct.code()),
+            Just(RequestKind::Score.code()),
             any::<u32>()
         ],
         prop_oneof![Just(lfc_shared::PROTOCOL_VERSION), any::<u32>()],
@@ -362,7 +362,7 @@ fn random_and_damaged_requests_never_panic_and_get_valid_codes() {
             if version != lfc_shared::PROTOCOL_VERSION {
                 prop_assert_eq!(
                     r.as_ref().err().map(|e| e.code),
-                    Some(ErrorCode::BAD_VERSION)
+                    Some(ErrorCode::BadVersion)
                 );
             }
             check(&header, r)
@@ -415,7 +415,7 @@ fn random_and_damaged_requests_never_panic_and_get_valid_codes() {
                         let r = answer_in_process(&mut h.borrow_mut(), &header, &words);
                         prop_assert_eq!(
                             r.as_ref().err().map(|e| e.code),
-                            Some(ErrorCode::OUT_OF_RANGE),
+                            Some(ErrorCode::OutOfRange),
                             "{:?}",
                             r
                         );
@@ -430,7 +430,7 @@ fn random_and_damaged_requests_never_panic_and_get_valid_codes() {
                 if beyond {
                     prop_assert_eq!(
                         r.as_ref().err().map(|e| e.code),
-                        Some(ErrorCode::MALFORMED),
+                        Some(ErrorCode::Malformed),
                         "a section outside the payload: {:?}",
                         r
                     );

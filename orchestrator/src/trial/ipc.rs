@@ -150,7 +150,7 @@ impl Peer {
 /// `Ok(Err(text))`, everything else that fails is fatal.
 fn call<T>(
     peer: &mut Peer,
-    kind: u32,
+    kind: RequestKind,
     scalars: [f64; 4],
     layout: &Layout,
     fill: impl FnOnce(&mut lfc_shared::PayloadWriter<'_>),
@@ -170,13 +170,13 @@ fn call<T>(
         match client.call(kind, scalars, layout, fill, *timeout, &mut alive) {
             Ok(resp) => {
                 *compute_ms += resp.scalars()[0].max(0.0);
-                Ok(Ok(read(&resp).map_err(|e| (ErrorCode::MALFORMED, e))))
+                Ok(Ok(read(&resp).map_err(|e| (ErrorCode::Malformed.code(), e))))
             }
             Err(RpcError::Remote { code, message, .. }) => Ok(Err((code, message))),
             // A message that breaks the wire format (a bad version, sections out of bounds) is
             // the peer's fault in that one answer: the caller decides whether it is fatal.
             Err(RpcError::Protocol { error, .. }) => Ok(Err((
-                ErrorCode::MALFORMED,
+                ErrorCode::Malformed.code(),
                 format!("malformed message: {error}"),
             ))),
             Err(e) => Err(e),
@@ -202,7 +202,7 @@ impl PlannerPort for IpcPlanner {
         let layout = messages::plan::request_layout(w.len(), u.len(), tasks.len());
         let r = call(
             &mut self.peer,
-            RequestKind::PLAN,
+            RequestKind::Plan,
             [0.0; 4],
             &layout,
             |out| messages::plan::write_request(out, w, u, &pairs),
@@ -225,7 +225,7 @@ impl PlannerPort for IpcPlanner {
             .into()),
             Err((code, e)) => Err(ProcessError(format!(
                 "the planner refused to plan ({}): {e}",
-                ErrorCode::name(code)
+                ErrorCode::name_of(code)
             ))
             .into()),
         }
@@ -242,7 +242,7 @@ impl PlannerPort for IpcPlanner {
         let layout = request_layout(w.len(), u.len(), path.len());
         let r = call(
             &mut self.peer,
-            RequestKind::FEATURES,
+            RequestKind::Features,
             [0.0; 4],
             &layout,
             |out| {
@@ -283,7 +283,7 @@ impl PlannerPort for IpcPlanner {
         };
         let r = call(
             &mut self.peer,
-            RequestKind::PLAN_BATCH,
+            RequestKind::PlanBatch,
             [rule.scalar(), 0.0, 0.0, 0.0],
             &layout,
             |out| {
@@ -303,7 +303,7 @@ impl PlannerPort for IpcPlanner {
             }
             Err((code, e)) => Err(ProcessError(format!(
                 "the planner refused the batched plan ({}): {e}",
-                ErrorCode::name(code)
+                ErrorCode::name_of(code)
             ))
             .into()),
         }
@@ -355,13 +355,13 @@ impl LearnerPort for IpcLearner {
         let layout = messages::update::request_layout(presented, corrected);
         let r = call(
             &mut self.peer,
-            RequestKind::UPDATE,
+            RequestKind::Update,
             [presented_cost, 0.0, 0.0, 0.0],
             &layout,
             |out| messages::update::write_request(out, presented, corrected),
             |resp| read_weights(resp, n, m),
         )?;
-        Ok(r.map_err(|(code, e)| format!("{}: {e}", ErrorCode::name(code))))
+        Ok(r.map_err(|(code, e)| format!("{}: {e}", ErrorCode::name_of(code))))
     }
 
     fn reset(
@@ -372,13 +372,13 @@ impl LearnerPort for IpcLearner {
         let layout = messages::reset::request_layout(pairs, m);
         let r = call(
             &mut self.peer,
-            RequestKind::RESET,
+            RequestKind::Reset,
             [pairs.len() as f64, 0.0, 0.0, 0.0],
             &layout,
             |out| messages::reset::write_request(out, pairs),
             |resp| read_weights(resp, n, m),
         )?;
-        Ok(r.map_err(|(code, e)| format!("{}: {e}", ErrorCode::name(code))))
+        Ok(r.map_err(|(code, e)| format!("{}: {e}", ErrorCode::name_of(code))))
     }
 
     fn sample(
@@ -390,7 +390,7 @@ impl LearnerPort for IpcLearner {
         let (n, m) = (self.cells, self.primitives);
         let r = call(
             &mut self.peer,
-            RequestKind::SAMPLE,
+            RequestKind::Sample,
             [count as f64, scale, 0.0, 0.0],
             &messages::sample::request_layout(),
             |out| messages::sample::write_request(out, seed),
@@ -408,7 +408,7 @@ impl LearnerPort for IpcLearner {
                 })
             },
         )?;
-        Ok(r.map_err(|(code, e)| format!("{}: {e}", ErrorCode::name(code))))
+        Ok(r.map_err(|(code, e)| format!("{}: {e}", ErrorCode::name_of(code))))
     }
 
     fn take_compute_ms(&mut self) -> f64 {
@@ -439,7 +439,7 @@ impl UserPort for IpcUser {
         };
         let r = call(
             &mut self.peer,
-            RequestKind::CORRECT,
+            RequestKind::Correct,
             [iteration as f64, 0.0, 0.0, 0.0],
             &request.layout(),
             |out| correct::write_request(out, &request),
@@ -449,7 +449,7 @@ impl UserPort for IpcUser {
                 Err(e) => Err(e.to_string()),
             },
         )?;
-        Ok(r.map_err(|(code, e)| format!("the user answered {}: {e}", ErrorCode::name(code))))
+        Ok(r.map_err(|(code, e)| format!("the user answered {}: {e}", ErrorCode::name_of(code))))
     }
 
     fn score(&mut self, tasks: &[Task], paths: &[Vec<VertexId>]) -> Result<Option<Vec<f64>>> {
@@ -459,7 +459,7 @@ impl UserPort for IpcUser {
         let n = tasks.len();
         let r = call(
             &mut self.peer,
-            RequestKind::SCORE,
+            RequestKind::Score,
             [0.0; 4],
             &layout,
             |out| write_request(out, &pairs, paths),
@@ -467,10 +467,10 @@ impl UserPort for IpcUser {
         )?;
         match r {
             Ok(errors) => Ok(Some(errors)),
-            Err((ErrorCode::UNSUPPORTED, _)) => Ok(None),
+            Err((code, _)) if code == ErrorCode::Unsupported.code() => Ok(None),
             Err((code, e)) => Err(ProcessError(format!(
                 "the user could not score the paths ({}): {e}",
-                ErrorCode::name(code)
+                ErrorCode::name_of(code)
             ))
             .into()),
         }

@@ -187,7 +187,7 @@ impl UserModel for Bad {
     ) -> Result<Vec<f64>, ServiceError> {
         if self.mode == Mode::Inconsistent {
             return Err(ServiceError::new(
-                ErrorCode::UNSUPPORTED,
+                ErrorCode::Unsupported,
                 "this user has no hidden truth",
             ));
         }
@@ -220,7 +220,7 @@ impl Handler for NoSection<'_> {
         header: &RequestHeader,
         r: &PayloadReader<'_>,
     ) -> Result<Reply, ServiceError> {
-        if header.kind == RequestKind::CORRECT {
+        if header.kind == RequestKind::Correct {
             return Ok(Reply {
                 flags: correct::CORRECTED,
                 ..Reply::default()
@@ -357,13 +357,13 @@ fn raw_bad_version(
                 sequence: active.user_header().sequence,
                 ..ResponseHeader::default()
             };
-            if kind != RequestKind::CORRECT {
+            if kind != RequestKind::Correct {
                 // only the corrections are malformed; it has no hidden truth to score with
                 header.version = lfc_shared::PROTOCOL_VERSION;
-                header.status = if kind == RequestKind::SHUTDOWN {
-                    ErrorCode::OK
+                header.status = if kind == RequestKind::Shutdown {
+                    ErrorCode::Ok.code()
                 } else {
-                    ErrorCode::UNSUPPORTED
+                    ErrorCode::Unsupported.code()
                 };
             }
             let mut loan = active.loan_slice_uninit(0)?;
@@ -371,7 +371,7 @@ fn raw_bad_version(
             let response = loan.write_from_fn(|_| 0u64);
             response.send()?;
             notifier.notify()?;
-            if kind == RequestKind::SHUTDOWN {
+            if kind == RequestKind::Shutdown {
                 return Ok(());
             }
         }
