@@ -333,20 +333,20 @@ fn every_request_kind_is_documented() {
     let mut documented = BTreeSet::new();
     for r in &rows {
         let value = num(&r[1], &r[0]) as u32;
-        assert_eq!(RequestKind::name(value), r[0], "kind {value}");
+        assert_eq!(RequestKind::name_of(value), r[0], "kind {value}");
         documented.insert(value);
     }
     let known: BTreeSet<u32> = (0..10_000)
-        .filter(|&k| RequestKind::name(k) != "UNKNOWN")
+        .filter(|&k| RequestKind::name_of(k) != "UNKNOWN")
         .collect();
     assert_eq!(documented, known, "the kinds table lists every kind");
     for k in [
-        RequestKind::HELLO,
-        RequestKind::CORRECT,
-        RequestKind::SCORE,
-        RequestKind::SHUTDOWN,
+        RequestKind::Hello,
+        RequestKind::Correct,
+        RequestKind::Score,
+        RequestKind::Shutdown,
     ] {
-        assert!(documented.contains(&k));
+        assert!(documented.contains(&k.code()));
     }
 }
 
@@ -356,14 +356,14 @@ fn every_error_code_is_documented() {
     let mut documented = BTreeSet::new();
     for r in &rows {
         let value = num(&r[1], &r[0]) as u32;
-        assert_eq!(ErrorCode::name(value), r[0], "code {value}");
+        assert_eq!(ErrorCode::name_of(value), r[0], "code {value}");
         documented.insert(value);
     }
     let known: BTreeSet<u32> = (0..10_000)
-        .filter(|&c| ErrorCode::name(c) != "UNKNOWN_CODE")
+        .filter(|&c| ErrorCode::name_of(c) != "UNKNOWN_CODE")
         .collect();
     assert_eq!(documented, known, "the codes table lists every ErrorCode");
-    assert!(documented.contains(&ErrorCode::UNSUPPORTED));
+    assert!(documented.contains(&ErrorCode::Unsupported.code()));
 }
 
 #[test]
@@ -533,10 +533,10 @@ fn internal_message_slots_match_the_messages_module() {
     }
     assert_eq!(seen, expected.keys().copied().collect::<BTreeSet<_>>());
     // Every message kind's name appears in the document, as does every status code.
-    for k in (0..10_000).filter(|&k| RequestKind::name(k) != "UNKNOWN") {
+    for k in (0..10_000).filter(|&k| RequestKind::name_of(k) != "UNKNOWN") {
         assert!(
-            DOC.contains(&format!("{} ({k})", RequestKind::name(k)))
-                || DOC.contains(&format!("| {} | {k} |", RequestKind::name(k))),
+            DOC.contains(&format!("{} ({k})", RequestKind::name_of(k)))
+                || DOC.contains(&format!("| {} | {k} |", RequestKind::name_of(k))),
             "kind {k}"
         );
     }
@@ -625,4 +625,47 @@ fn service_names_prefix_and_arguments() {
     assert!(std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("examples/via_point_user.rs")
         .exists());
+}
+
+/// The Rust user of section 8, compiled with the package's examples and run in a trial by
+/// `tests/tests/rust_user.rs`.
+const RUST_EXAMPLE: &str = include_str!("../examples/minimal_user.rs");
+
+#[test]
+fn the_documented_rust_user_is_the_example_file() {
+    let marker = "<!-- check: rust-example -->\n```rust\n";
+    let (_, rest) = DOC
+        .split_once(marker)
+        .unwrap_or_else(|| panic!("docs/USER_PROTOCOL.md lacks {marker:?}"));
+    let (block, _) = rest
+        .split_once("```\n")
+        .expect("the Rust example's code block is closed");
+    assert_eq!(
+        block, RUST_EXAMPLE,
+        "the Rust example of docs/USER_PROTOCOL.md differs from user_sim/examples/minimal_user.rs"
+    );
+    // It is the page's only Rust code: none is left that nothing compiles.
+    assert_eq!(DOC.matches("```rust").count(), 1, "other Rust code blocks");
+}
+
+#[test]
+fn the_rust_example_takes_exactly_the_appended_arguments() {
+    // The flags of the example's `Args` (`#[arg(long)]` fields, kebab-cased by clap) …
+    let lines: Vec<&str> = RUST_EXAMPLE.lines().map(str::trim).collect();
+    let flags: Vec<String> = lines
+        .windows(2)
+        .filter(|w| w[0] == "#[arg(long)]")
+        .map(|w| {
+            let field = w[1].split(':').next().expect("a field");
+            format!("--{}", field.replace('_', "-"))
+        })
+        .collect();
+    // … are those section 1 says the orchestrator appends to a `--user-cmd` command.
+    let appended = "<cmd> --run-id ID --map MAP --downsample N --seed S --lattice PATH";
+    assert!(DOC.contains(appended), "section 1 lists {appended:?}");
+    let documented: Vec<&str> = appended
+        .split_whitespace()
+        .filter(|w| w.starts_with("--"))
+        .collect();
+    assert_eq!(flags, documented);
 }
