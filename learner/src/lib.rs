@@ -43,11 +43,11 @@ pub use error::LearnError;
 pub use naive::Naive;
 pub use planner::PathFeatures;
 pub use problem::{
-    objective, roughness, unshared_cells, Correction, Margin, QpShape, DEFAULT_EPSILON,
-    DEFAULT_LAMBDA, DEFAULT_MARGIN,
+    objective, roughness, unshared_cells, Correction, Margin, MarginError, QpShape,
+    DEFAULT_EPSILON, DEFAULT_LAMBDA, DEFAULT_MARGIN,
 };
 pub use sample::{SampleSet, Sampler, DEFAULT_SAMPLE_SCALE, MAX_SAMPLES};
-pub use service::LearnerService;
+pub use service::{sample_error_code, update_error_code, LearnerService};
 pub use slack::Slack;
 
 /// Which algorithm updates the weights (`--method`; in configurations `"dual"`, `"clarabel"`,

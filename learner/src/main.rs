@@ -2,7 +2,7 @@
 
 use std::process::ExitCode;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::Parser;
 use learner::LearnerService;
 use learner::{Margin, Method, QpShape};
@@ -25,9 +25,9 @@ struct Args {
     /// Generalisation weight λ ∈ [0, 1) of eq. (12).
     #[arg(long, default_value_t = learner::DEFAULT_LAMBDA)]
     lambda: f64,
-    /// Margin ε of every correction's inequality, in cost units [default: 3, `learner::DEFAULT_EPSILON`].
-    #[arg(long, conflicts_with = "epsilon_relative")]
-    epsilon: Option<f64>,
+    /// Margin ε of every correction's inequality, in cost units.
+    #[arg(long, default_value_t = learner::DEFAULT_EPSILON, conflicts_with = "epsilon_relative")]
+    epsilon: f64,
     /// Margin as a share of the presented path's cost: ε_k = r · C(P^k, w^k, u^k).
     #[arg(long, conflicts_with = "margin_loss")]
     epsilon_relative: Option<f64>,
@@ -51,15 +51,8 @@ fn setup(args: Args) -> Result<(RunId, Method, LearnerService)> {
         .load()
         .with_context(|| format!("--map {} --primitives {}", world.map, world.primitives))?;
     let method = args.method;
-    let margin = match (args.epsilon, args.epsilon_relative, args.margin_loss) {
-        (_, _, Some(a)) => Margin::Loss(a),
-        (_, Some(r), None) => Margin::RelativeToPresented(r),
-        (Some(e), None, None) => Margin::Absolute(e),
-        (None, None, None) => learner::DEFAULT_MARGIN,
-    };
-    if let Err(e) = margin.validate() {
-        bail!(e);
-    }
+    let margin = Margin::from_flags(Some(args.epsilon), args.epsilon_relative, args.margin_loss);
+    margin.validate()?;
     let shape = QpShape {
         width: map.width(),
         height: map.height(),

@@ -159,19 +159,45 @@ impl Margin {
         }
     }
 
+    /// The margin the flags `--epsilon`, `--epsilon-relative` and `--margin-loss` give: the
+    /// loss-augmented one over the relative one over the absolute one, and
+    /// [`DEFAULT_MARGIN`] when none is given.
+    pub fn from_flags(
+        epsilon: Option<f64>,
+        epsilon_relative: Option<f64>,
+        margin_loss: Option<f64>,
+    ) -> Margin {
+        match (margin_loss, epsilon_relative, epsilon) {
+            (Some(a), _, _) => Margin::Loss(a),
+            (None, Some(r), _) => Margin::RelativeToPresented(r),
+            (None, None, Some(e)) => Margin::Absolute(e),
+            (None, None, None) => DEFAULT_MARGIN,
+        }
+    }
+
     /// The margin's value (`ε`, `r` or `a`) must be finite and `> 0`; the error names the flag.
-    pub fn validate(&self) -> Result<(), String> {
-        let (flag, v) = match *self {
+    pub fn validate(&self) -> Result<(), MarginError> {
+        let (flag, value) = match *self {
             Margin::Absolute(e) => ("--epsilon", e),
             Margin::RelativeToPresented(r) => ("--epsilon-relative", r),
             Margin::Loss(a) => ("--margin-loss", a),
         };
-        if v > 0.0 && v.is_finite() {
+        if value > 0.0 && value.is_finite() {
             Ok(())
         } else {
-            Err(format!("{flag} {v}: expected a positive number"))
+            Err(MarginError { flag, value })
         }
     }
+}
+
+/// A margin whose value is not a finite positive number, by the flag that gives it.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("{flag} {value}: expected a positive number")]
+pub struct MarginError {
+    /// `--epsilon`, `--epsilon-relative` or `--margin-loss`.
+    pub flag: &'static str,
+    /// The value given.
+    pub value: f64,
 }
 
 /// `|cells(P) △ cells(Q)|`: the number of cells that exactly one of the two paths crosses (with
@@ -446,11 +472,23 @@ mod tests {
         // the other rules ignore the corrected path
         assert_eq!(Margin::Absolute(3.0).of(&p, &q, 100.0), 3.0);
         assert_eq!(Margin::RelativeToPresented(0.1).of(&p, &q, 100.0), 10.0);
-        assert!(Margin::Loss(0.0)
-            .validate()
-            .unwrap_err()
-            .contains("--margin-loss"));
+        let e = Margin::Loss(0.0).validate().unwrap_err();
+        assert_eq!(e.to_string(), "--margin-loss 0: expected a positive number");
         assert!(Margin::Loss(f64::NAN).validate().is_err());
+        // the flags: the loss-augmented margin over the relative one over the absolute one
+        assert_eq!(
+            Margin::from_flags(Some(2.0), Some(0.1), Some(0.5)),
+            Margin::Loss(0.5)
+        );
+        assert_eq!(
+            Margin::from_flags(Some(2.0), Some(0.1), None),
+            Margin::RelativeToPresented(0.1)
+        );
+        assert_eq!(
+            Margin::from_flags(Some(2.0), None, None),
+            Margin::Absolute(2.0)
+        );
+        assert_eq!(Margin::from_flags(None, None, None), DEFAULT_MARGIN);
     }
 
     #[test]

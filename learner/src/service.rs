@@ -20,6 +20,24 @@ pub struct LearnerService {
     samples: Option<SampleSet>,
 }
 
+/// The status an update (`UPDATE`, `RESET`) that failed with `e` is answered with: `Infeasible`
+/// for corrections no weights satisfy, else `InvalidValue` (the request's rows are unusable).
+pub fn update_error_code(e: &LearnError) -> ErrorCode {
+    match e {
+        LearnError::Infeasible { .. } => ErrorCode::Infeasible,
+        _ => ErrorCode::InvalidValue,
+    }
+}
+
+/// The status a `SAMPLE` that failed with `e` is answered with: `Infeasible` for no consistent
+/// weights, else `Failed`.
+pub fn sample_error_code(e: &LearnError) -> ErrorCode {
+    match e {
+        LearnError::Infeasible { .. } => ErrorCode::Infeasible,
+        _ => ErrorCode::Failed,
+    }
+}
+
 impl LearnerService {
     /// Serve `update` with margin rule `margin`.
     pub fn new(
@@ -67,10 +85,7 @@ impl LearnerService {
         let started = std::time::Instant::now();
         let set = match sampler.sample(count as usize, seed, scale) {
             Ok(set) => set,
-            Err(e @ LearnError::Infeasible { .. }) => {
-                return Err(ServiceError::new(ErrorCode::Infeasible, e.to_string()))
-            }
-            Err(e) => return Err(ServiceError::new(ErrorCode::Failed, e.to_string())),
+            Err(e) => return Err(ServiceError::new(sample_error_code(&e), e.to_string())),
         };
         let reply = Reply {
             layout: messages::sample::response_layout(set.drawn, self.cells, self.primitives),
@@ -103,11 +118,7 @@ impl LearnerService {
                     flags,
                 })
             }
-            Err(LearnError::Infeasible { .. }) => Err(ServiceError::new(
-                ErrorCode::Infeasible,
-                r.err().map(|e| e.to_string()).unwrap_or_default(),
-            )),
-            Err(e) => Err(ServiceError::invalid_value(e.to_string())),
+            Err(e) => Err(ServiceError::new(update_error_code(&e), e.to_string())),
         }
     }
 }

@@ -31,4 +31,4 @@ pub use trial::ipc::{find_binary, Children};
 pub use trial::SelectionState;
 pub use trial::World;
 pub use trial::{AnswerKind, Event, TrialState};
-pub use trial::{LearnerPort, PlannerPort};
+pub use trial::{LearnerPort, PlannerPort, Refusable, Refusal, UserPort};

@@ -50,7 +50,8 @@ fn plan_and_update_over_ipc_equal_in_process() {
         .features(&broken, &w, &u)
         .unwrap()
         .unwrap_err();
-    assert!(e.contains("no lattice edge joins"), "{e}");
+    assert!(e.message.contains("no lattice edge joins"), "{e}");
+    assert_eq!(e.code, lfc_shared::ErrorCode::OutOfRange, "{e:?}");
 
     // the learner process equals the library, step by step
     let shape = QpShape {

@@ -72,7 +72,6 @@ pub fn run(args: &RunArgs) -> Result<()> {
             (OutDir::create_new(&root, args.overwrite)?, config, false)
         }
     };
-    config.validate()?;
     let world = World::load(&config)?;
     let mut state = start_state(&world, &config, &key, Some(&out), resume)?;
     let mut tasks = json!({ "train": state.train, "test": state.test });

@@ -174,11 +174,11 @@ impl TrialOptions {
             test: self.test,
             constraints: self.constraints,
             lambda: self.lambda,
-            margin: match (self.margin_loss, self.epsilon_relative) {
-                (Some(a), _) => learner::Margin::Loss(a),
-                (None, Some(r)) => learner::Margin::RelativeToPresented(r),
-                (None, None) => learner::Margin::Absolute(self.epsilon),
-            },
+            margin: learner::Margin::from_flags(
+                Some(self.epsilon),
+                self.epsilon_relative,
+                self.margin_loss,
+            ),
             method: self.method,
             user: match (&self.user_cmd, self.user) {
                 (Some(c), _) => UserSpec::Command(c.clone()),

@@ -217,7 +217,9 @@ impl TrialConfig {
                 self.lambda
             ));
         }
-        self.margin.validate().map_err(InputError)?;
+        self.margin
+            .validate()
+            .map_err(|e| InputError(e.to_string()))?;
         if self.downsample == 0 {
             return bad("--downsample 0: expected a whole number of at least 1".into());
         }

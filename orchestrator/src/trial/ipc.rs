@@ -13,8 +13,8 @@ use lfc_shared::{
 use planner::{PathFeatures, Task, VertexId};
 
 use super::ports::{
-    BatchPath, BatchRule, LearnedWeights, LearnerPort, PlannedPath, PlannerPort, UserAnswer,
-    UserPort,
+    BatchPath, BatchRule, LearnedWeights, LearnerPort, PlannedPath, PlannerPort, Refusable,
+    Refusal, UserAnswer, UserPort,
 };
 use crate::config::{TrialConfig, UserSpec, WebUserSpec, ACTIONS_FILE, FINAL_WEIGHTS_FILE};
 use crate::exit::{InputError, ProcessError};
@@ -146,8 +146,16 @@ impl Peer {
     }
 }
 
+/// The refusal of a status read from the wire (`Failed` for one that names no code).
+fn refusal(code: u32, message: String) -> Refusal {
+    Refusal::new(
+        ErrorCode::try_from(code).unwrap_or(ErrorCode::Failed),
+        message,
+    )
+}
+
 /// Build a request, send it, and hand the response to `read`; a remote refusal becomes
-/// `Ok(Err(text))`, everything else that fails is fatal.
+/// `Ok(Err((status, text)))`, everything else that fails is fatal.
 fn call<T>(
     peer: &mut Peer,
     kind: RequestKind,
@@ -236,7 +244,7 @@ impl PlannerPort for IpcPlanner {
         path: &[VertexId],
         w: &[f64],
         u: &[f64],
-    ) -> Result<std::result::Result<(PathFeatures, f64), String>> {
+    ) -> Refusable<(PathFeatures, f64)> {
         use messages::features::*;
         let m = self.primitives;
         let layout = request_layout(w.len(), u.len(), path.len());
@@ -256,7 +264,7 @@ impl PlannerPort for IpcPlanner {
                     .map_err(|e| e.to_string())
             },
         )?;
-        Ok(r.map_err(|(_, e)| e))
+        Ok(r.map_err(|(code, e)| refusal(code, e)))
     }
 
     fn plan_batch(
@@ -350,7 +358,7 @@ impl LearnerPort for IpcLearner {
         presented: &PathFeatures,
         corrected: &PathFeatures,
         presented_cost: f64,
-    ) -> Result<std::result::Result<LearnedWeights, String>> {
+    ) -> Refusable<LearnedWeights> {
         let (n, m) = (self.cells, self.primitives);
         let layout = messages::update::request_layout(presented, corrected);
         let r = call(
@@ -361,13 +369,10 @@ impl LearnerPort for IpcLearner {
             |out| messages::update::write_request(out, presented, corrected),
             |resp| read_weights(resp, n, m),
         )?;
-        Ok(r.map_err(|(code, e)| format!("{}: {e}", ErrorCode::name_of(code))))
+        Ok(r.map_err(|(code, e)| refusal(code, format!("{}: {e}", ErrorCode::name_of(code)))))
     }
 
-    fn reset(
-        &mut self,
-        pairs: &[(PathFeatures, PathFeatures, f64)],
-    ) -> Result<std::result::Result<LearnedWeights, String>> {
+    fn reset(&mut self, pairs: &[(PathFeatures, PathFeatures, f64)]) -> Refusable<LearnedWeights> {
         let (n, m) = (self.cells, self.primitives);
         let layout = messages::reset::request_layout(pairs, m);
         let r = call(
@@ -378,15 +383,10 @@ impl LearnerPort for IpcLearner {
             |out| messages::reset::write_request(out, pairs),
             |resp| read_weights(resp, n, m),
         )?;
-        Ok(r.map_err(|(code, e)| format!("{}: {e}", ErrorCode::name_of(code))))
+        Ok(r.map_err(|(code, e)| refusal(code, format!("{}: {e}", ErrorCode::name_of(code)))))
     }
 
-    fn sample(
-        &mut self,
-        count: usize,
-        seed: u64,
-        scale: f64,
-    ) -> Result<std::result::Result<learner::SampleSet, String>> {
+    fn sample(&mut self, count: usize, seed: u64, scale: f64) -> Refusable<learner::SampleSet> {
         let (n, m) = (self.cells, self.primitives);
         let r = call(
             &mut self.peer,
@@ -408,7 +408,7 @@ impl LearnerPort for IpcLearner {
                 })
             },
         )?;
-        Ok(r.map_err(|(code, e)| format!("{}: {e}", ErrorCode::name_of(code))))
+        Ok(r.map_err(|(code, e)| refusal(code, format!("{}: {e}", ErrorCode::name_of(code)))))
     }
 
     fn take_compute_ms(&mut self) -> f64 {
@@ -429,7 +429,7 @@ impl UserPort for IpcUser {
         presented: &[VertexId],
         w: &[f64],
         u: &[f64],
-    ) -> Result<std::result::Result<UserAnswer, String>> {
+    ) -> Refusable<UserAnswer> {
         use messages::correct;
         let request = correct::Request {
             task: (task.start, task.goal),
@@ -449,7 +449,12 @@ impl UserPort for IpcUser {
                 Err(e) => Err(e.to_string()),
             },
         )?;
-        Ok(r.map_err(|(code, e)| format!("the user answered {}: {e}", ErrorCode::name_of(code))))
+        Ok(r.map_err(|(code, e)| {
+            refusal(
+                code,
+                format!("the user answered {}: {e}", ErrorCode::name_of(code)),
+            )
+        }))
     }
 
     fn score(&mut self, tasks: &[Task], paths: &[Vec<VertexId>]) -> Result<Option<Vec<f64>>> {

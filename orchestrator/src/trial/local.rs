@@ -5,9 +5,12 @@ use std::time::Instant;
 
 use anyhow::Result;
 use learner::{Correction, Margin, QpShape, Sampler, WeightUpdate};
+use lfc_shared::ErrorCode;
 use planner::{BatchPlanner, PathFeatures, Planner, Task, VertexId};
 
-use super::ports::{BatchPath, BatchRule, LearnedWeights, LearnerPort, PlannedPath, PlannerPort};
+use super::ports::{
+    BatchPath, BatchRule, LearnedWeights, LearnerPort, PlannedPath, PlannerPort, Refusable, Refusal,
+};
 
 /// The planner library as a port.
 pub struct LocalPlanner {
@@ -51,7 +54,7 @@ impl PlannerPort for LocalPlanner {
         path: &[VertexId],
         w: &[f64],
         u: &[f64],
-    ) -> Result<std::result::Result<(PathFeatures, f64), String>> {
+    ) -> Refusable<(PathFeatures, f64)> {
         let t = Instant::now();
         let r = self
             .planner
@@ -61,7 +64,7 @@ impl PlannerPort for LocalPlanner {
                 let c = f.cost(w, u);
                 (f, c)
             })
-            .map_err(|e| e.to_string());
+            .map_err(|e| Refusal::new(ErrorCode::OutOfRange, e.to_string()));
         self.compute_ms += t.elapsed().as_secs_f64() * 1e3;
         Ok(r)
     }
@@ -128,7 +131,7 @@ impl LocalLearner {
     fn answer(
         &mut self,
         r: Result<learner::Update, learner::LearnError>,
-    ) -> std::result::Result<LearnedWeights, String> {
+    ) -> std::result::Result<LearnedWeights, Refusal> {
         r.map(|up| {
             self.compute_ms += up.solve_time.as_secs_f64() * 1e3;
             LearnedWeights {
@@ -139,7 +142,7 @@ impl LocalLearner {
                 solve_ms: up.solve_time.as_secs_f64() * 1e3,
             }
         })
-        .map_err(|e| e.to_string())
+        .map_err(|e| Refusal::new(learner::update_error_code(&e), e.to_string()))
     }
 }
 
@@ -149,7 +152,7 @@ impl LearnerPort for LocalLearner {
         presented: &PathFeatures,
         corrected: &PathFeatures,
         presented_cost: f64,
-    ) -> Result<std::result::Result<LearnedWeights, String>> {
+    ) -> Refusable<LearnedWeights> {
         let c = Correction::new(
             presented.clone(),
             corrected.clone(),
@@ -162,10 +165,7 @@ impl LearnerPort for LocalLearner {
         Ok(self.answer(r))
     }
 
-    fn reset(
-        &mut self,
-        pairs: &[(PathFeatures, PathFeatures, f64)],
-    ) -> Result<std::result::Result<LearnedWeights, String>> {
+    fn reset(&mut self, pairs: &[(PathFeatures, PathFeatures, f64)]) -> Refusable<LearnedWeights> {
         let rows: Vec<Correction> = pairs
             .iter()
             .map(|(p, q, cost)| Correction::new(p.clone(), q.clone(), self.margin.of(p, q, *cost)))
@@ -177,17 +177,12 @@ impl LearnerPort for LocalLearner {
         Ok(self.answer(r))
     }
 
-    fn sample(
-        &mut self,
-        count: usize,
-        seed: u64,
-        scale: f64,
-    ) -> Result<std::result::Result<learner::SampleSet, String>> {
+    fn sample(&mut self, count: usize, seed: u64, scale: f64) -> Refusable<learner::SampleSet> {
         let t = Instant::now();
         let r = self
             .sampler
             .sample(count, seed, scale)
-            .map_err(|e| e.to_string());
+            .map_err(|e| Refusal::new(learner::sample_error_code(&e), e.to_string()));
         self.compute_ms += t.elapsed().as_secs_f64() * 1e3;
         Ok(r)
     }
@@ -221,7 +216,7 @@ impl super::ports::UserPort for LocalUser {
         presented: &[VertexId],
         w: &[f64],
         u: &[f64],
-    ) -> Result<std::result::Result<super::ports::UserAnswer, String>> {
+    ) -> Refusable<super::ports::UserAnswer> {
         let t = Instant::now();
         let r = self
             .session
@@ -230,7 +225,10 @@ impl super::ports::UserPort for LocalUser {
                 user_sim::Answer::Accept => super::ports::UserAnswer::Accept,
                 user_sim::Answer::Correction(q) => super::ports::UserAnswer::Correction(q),
             })
-            .map_err(|e| e.to_string());
+            .map_err(|e| {
+                let refused = user_sim::user_error(e);
+                Refusal::new(refused.code, refused.message)
+            });
         self.compute_ms += t.elapsed().as_secs_f64() * 1e3;
         Ok(r)
     }

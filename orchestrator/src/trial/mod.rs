@@ -10,6 +10,8 @@ mod state;
 mod world;
 
 pub use algorithm::{restore_learner, run_trial};
-pub use ports::{BatchRule, LearnerPort, PlannerPort, Ports, UserAnswer, UserPort};
+pub use ports::{
+    BatchRule, LearnerPort, PlannerPort, Ports, Refusable, Refusal, UserAnswer, UserPort,
+};
 pub use state::{AnswerKind, Event, IterationRecord, RecordedAnswer, SelectionState, TrialState};
 pub use world::World;

@@ -2,10 +2,36 @@
 //! processes over IPC or in this process.
 //!
 //! Every call returns `anyhow::Result` for faults of the transport or the process (fatal for the
-//! trial), and an inner `Result` for a refusal the trial can go on from.
+//! trial), and an inner `Result` with a [`Refusal`] for a refusal the trial can go on from.
 
 use anyhow::Result;
+use lfc_shared::ErrorCode;
 use planner::{PathFeatures, Task, VertexId};
+
+/// Why a part refused one request, which the trial goes on from: a refused correction is
+/// rejected and a refused update keeps the weights, the message recorded as the reason.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{message}")]
+pub struct Refusal {
+    /// The protocol's status of the refusal: the response's over IPC (`Failed` for a status
+    /// that names no code), and in this process the one the part's service answers with.
+    pub code: ErrorCode,
+    /// What the part said, as the trial records it.
+    pub message: String,
+}
+
+impl Refusal {
+    /// A refusal with `code` and `message`.
+    pub fn new(code: ErrorCode, message: impl Into<String>) -> Self {
+        Self {
+            code,
+            message: message.into(),
+        }
+    }
+}
+
+/// What a port answers a request it may refuse with.
+pub type Refusable<T> = Result<std::result::Result<T, Refusal>>;
 
 /// A path the planner found.
 #[derive(Debug, Clone, PartialEq)]
@@ -46,14 +72,14 @@ pub enum UserAnswer {
 pub trait PlannerPort {
     /// Plan every task under `w`, `u`.
     fn plan(&mut self, w: &[f64], u: &[f64], tasks: &[Task]) -> Result<Vec<PlannedPath>>;
-    /// Validate a vertex sequence and give its features and cost under `w`, `u`; `Err(text)` when
-    /// it is not a lattice path.
+    /// Validate a vertex sequence and give its features and cost under `w`, `u`; refused when it
+    /// is not a lattice path.
     fn features(
         &mut self,
         path: &[VertexId],
         w: &[f64],
         u: &[f64],
-    ) -> Result<std::result::Result<(PathFeatures, f64), String>>;
+    ) -> Refusable<(PathFeatures, f64)>;
     /// Plan every task under each weight vector `(w_v, u_v)`: `paths[v][t]`, vertices and cost
     /// (the active selection's candidates under the learner's samples), as `rule` says. The
     /// rules that need them ([`BatchRule::needs_references`]) take each task's current path in
@@ -81,28 +107,20 @@ pub use lfc_shared::messages::plan_batch::BatchRule;
 /// The learner: the weight update of eq. (11).
 pub trait LearnerPort {
     /// Add a correction (presented `P`, corrected `Q`, the cost of `P` under the weights it was
-    /// planned with) and solve; `Err(text)` when the update failed (e.g. infeasible) and the
+    /// planned with) and solve; refused when the update failed (e.g. infeasible) and the
     /// learner kept its previous state.
     fn update(
         &mut self,
         presented: &PathFeatures,
         corrected: &PathFeatures,
         presented_cost: f64,
-    ) -> Result<std::result::Result<LearnedWeights, String>>;
+    ) -> Refusable<LearnedWeights>;
     /// Forget every correction and rebuild from these (to resume a run).
-    fn reset(
-        &mut self,
-        pairs: &[(PathFeatures, PathFeatures, f64)],
-    ) -> Result<std::result::Result<LearnedWeights, String>>;
+    fn reset(&mut self, pairs: &[(PathFeatures, PathFeatures, f64)]) -> Refusable<LearnedWeights>;
     /// Draw `count` weight vectors consistent with the corrections from `seed`, with
-    /// perturbation scale `scale` (`learner::Sampler`); `Err(text)` when the learner has none
-    /// to give (no consistent weights, or it does not sample).
-    fn sample(
-        &mut self,
-        count: usize,
-        seed: u64,
-        scale: f64,
-    ) -> Result<std::result::Result<learner::SampleSet, String>>;
+    /// perturbation scale `scale` (`learner::Sampler`); refused when the learner has none to
+    /// give (no consistent weights, or it does not sample).
+    fn sample(&mut self, count: usize, seed: u64, scale: f64) -> Refusable<learner::SampleSet>;
     /// Milliseconds the learner spent computing since the last call of this.
     fn take_compute_ms(&mut self) -> f64;
 }
@@ -119,7 +137,7 @@ pub trait UserPort {
         presented: &[VertexId],
         w: &[f64],
         u: &[f64],
-    ) -> Result<std::result::Result<UserAnswer, String>>;
+    ) -> Refusable<UserAnswer>;
     /// Relative errors `C(P_j, w*, u*) / C(P*_j, w*, u*) − 1` of one path per task, or `None` when
     /// the user has no hidden truth (a real person).
     fn score(&mut self, tasks: &[Task], paths: &[Vec<VertexId>]) -> Result<Option<Vec<f64>>>;
