@@ -42,7 +42,7 @@ use crate::protocol::{
     ErrorCode, Layout, PayloadReader, PayloadWriter, ProtocolError, RequestHeader, RequestKind,
     ResponseHeader, Section, MAX_SECTIONS, PROTOCOL_VERSION,
 };
-use crate::supervise::SuperviseError;
+use crate::supervise::{ChildProcess, SuperviseError};
 
 /// Event id a client sends after a request and a server after a response.
 pub const EVENT_DATA: usize = 1;
@@ -1079,5 +1079,12 @@ impl Client {
             liveness,
         )
         .map(|_| ())
+    }
+}
+impl ChildProcess {
+    /// A liveness check for [`Client::call`]: fails once the child has exited. (It lives with
+    /// the client it serves, so supervision does not depend on the transport.)
+    pub fn liveness(&mut self) -> impl FnMut() -> Result<(), RpcError> + '_ {
+        move || self.check_alive().map_err(RpcError::from)
     }
 }

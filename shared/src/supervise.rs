@@ -193,11 +193,6 @@ impl ChildProcess {
         }
     }
 
-    /// A liveness check for [`crate::rpc::Client::call`]: fails once the child has exited.
-    pub fn liveness(&mut self) -> impl FnMut() -> Result<(), crate::rpc::RpcError> + '_ {
-        move || self.check_alive().map_err(crate::rpc::RpcError::from)
-    }
-
     /// Waits up to `timeout` for the child to exit; returns its status if it did.
     pub fn wait_timeout(&mut self, timeout: Duration) -> Option<ExitStatus> {
         let start = Instant::now();
@@ -373,7 +368,7 @@ impl ParentWatch {
     }
 }
 
-/// A `should_stop` check for [`crate::rpc::Server::serve`]: true once the parent has gone
+/// A `should_stop` check for a server's serve loop: true once the parent has gone
 /// (see [`ParentWatch`]).
 pub fn parent_watch() -> impl FnMut() -> bool {
     let watch = ParentWatch::new();

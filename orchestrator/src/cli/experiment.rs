@@ -27,8 +27,11 @@ pub struct ExperimentArgs {
     /// arms of overrides or a sweep.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Trials per arm [default: the file's `trials`, else 24].
-    #[arg(long)]
+    /// Trials per arm (the file's `trials`, else the default).
+    #[arg(long, help = format!(
+        "Trials per arm [default: the file's `trials`, else {}]",
+        crate::experiment::file::DEFAULT_TRIALS
+    ))]
     pub trials: Option<usize>,
     /// Trials run at the same time (each with its own processes and run id).
     #[arg(long, default_value_t = 2)]

@@ -57,11 +57,17 @@ pub struct TrialOptions {
     /// browser (`web_user`: it prints the address to open, with the session token).
     #[arg(long, default_value = "optimal", value_parser = parse_user)]
     pub user: UserChoice,
-    /// Rationality β > 0 of `--user boltzmann` (small is noisy) [default: 5].
-    #[arg(long, value_name = "B")]
+    /// Rationality β > 0 of `--user boltzmann` (small is noisy).
+    #[arg(long, value_name = "B", help = format!(
+        "Rationality β > 0 of `--user boltzmann` (small is noisy) [default: {}]",
+        user_sim::DEFAULT_BETA
+    ))]
     pub beta: Option<f64>,
-    /// Probability in [0, 1] that `--user mistaken` answers as a second person [default: 0.2].
-    #[arg(long, value_name = "P")]
+    /// Probability in [0, 1] that `--user mistaken` answers as a second person.
+    #[arg(long, value_name = "P", help = format!(
+        "Probability in [0, 1] that `--user mistaken` answers as a second person [default: {}]",
+        user_sim::DEFAULT_MISTAKE_P
+    ))]
     pub p: Option<f64>,
     /// Soft correction rows: a slack ξ_k ≥ 0 per correction, penalised by C · Σ ξ_k (without
     /// it, the paper's hard rows, with which contradicting corrections make the QP infeasible).
@@ -85,8 +91,9 @@ pub struct TrialOptions {
     #[arg(long)]
     pub show_preferences: bool,
     /// Any other user process, by its command line; `--run-id ID --map MAP --downsample N
-    /// --seed S` are appended.
-    #[arg(long)]
+    /// --seed S --lattice PATH` are appended (the primitive flags too, for a set other than
+    /// the paper's).
+    #[arg(long, conflicts_with = "user")]
     pub user_cmd: Option<String>,
     /// Hidden cell weights from a weight-grid file instead of the constraint library (one
     /// `orchestrator preferences` writes, or a run's `learned_weights.csv`).
@@ -95,9 +102,11 @@ pub struct TrialOptions {
     /// Seed of tasks, hidden preferences and the user's random choices.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Seconds a child may take to answer one request [default: 30; for `--user web`, the
-    /// person's answers have no limit unless it is given].
-    #[arg(long)]
+    /// Seconds a child may take to answer one request (for `--user web`, the person's answers
+    /// have no limit unless it is given).
+    #[arg(long, help = format!(
+        "Seconds a child may take to answer one request [default: {DEFAULT_TIMEOUT_S}; for `--user web`, the person's answers have no limit unless it is given]"
+    ))]
     pub timeout: Option<f64>,
     /// Rejected corrections in a row after which the trial stops.
     #[arg(long, default_value_t = 5)]

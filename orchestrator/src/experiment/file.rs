@@ -37,13 +37,29 @@ pub const PAPER_PRESETS: &[&str] = &["exp1", "exp2", "exp3"];
 /// Trials per arm when neither the file nor `--trials` says.
 pub const DEFAULT_TRIALS: usize = 24;
 
-/// Options of which one excludes the other (as their flags conflict, or one hides the other).
-const EXCLUSIVE: &[(&str, &str)] = &[
-    ("epsilon", "epsilon-relative"),
-    ("epsilon", "margin-loss"),
-    ("epsilon-relative", "margin-loss"),
-    ("user", "user-cmd"),
-];
+/// Options of which one excludes the other: the pairs of `run`'s flags that conflict (clap's
+/// `conflicts_with` of [`TrialOptions`]), by their keys.
+fn exclusive() -> &'static [(String, String)] {
+    static PAIRS: std::sync::OnceLock<Vec<(String, String)>> = std::sync::OnceLock::new();
+    PAIRS.get_or_init(|| {
+        use clap::Args as _;
+        let command = TrialOptions::augment_args(clap::Command::new("run"));
+        let key = |a: &clap::Arg| a.get_long().map(str::to_string);
+        let mut pairs = Vec::new();
+        for a in command.get_arguments() {
+            for b in command.get_arg_conflicts_with(a) {
+                if let (Some(x), Some(y)) = (key(a), key(b)) {
+                    let pair = if x < y { (x, y) } else { (y, x) };
+                    if !pairs.contains(&pair) {
+                        pairs.push(pair);
+                    }
+                }
+            }
+        }
+        pairs.sort();
+        pairs
+    })
+}
 
 /// An experiment file; `O` is [`TrialOptions`] for the first reading (which checks every key and value
 /// and reports the line) and [`Mapping`] for the second (which keeps only what the file sets).
@@ -251,8 +267,8 @@ fn check_name(what: &str, name: &str) -> Result<(), String> {
 
 /// One layer may not set both options of an exclusive pair.
 fn check_exclusive(what: &str, layer: &Mapping) -> Result<(), String> {
-    for (a, b) in EXCLUSIVE {
-        if layer.contains_key(*a) && layer.contains_key(*b) {
+    for (a, b) in exclusive() {
+        if layer.contains_key(a.as_str()) && layer.contains_key(b.as_str()) {
             return Err(format!(
                 "{what}: `{a}` and `{b}` exclude each other; keep one"
             ));
@@ -265,11 +281,11 @@ fn check_exclusive(what: &str, layer: &Mapping) -> Result<(), String> {
 fn overlay(merged: &mut Mapping, layer: &Mapping) {
     for (k, v) in layer {
         if let Some(key) = k.as_str() {
-            for (a, b) in EXCLUSIVE {
-                if key == *a {
-                    merged.remove(*b);
-                } else if key == *b {
-                    merged.remove(*a);
+            for (a, b) in exclusive() {
+                if key == a {
+                    merged.remove(b.as_str());
+                } else if key == b {
+                    merged.remove(a.as_str());
                 }
             }
         }
@@ -419,6 +435,23 @@ fn line_from(lines: &[&str], from: usize, key: &str) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_exclusive_options_are_the_conflicting_flags() {
+        let pairs: Vec<(&str, &str)> = exclusive()
+            .iter()
+            .map(|(a, b)| (a.as_str(), b.as_str()))
+            .collect();
+        assert_eq!(
+            pairs,
+            [
+                ("epsilon", "epsilon-relative"),
+                ("epsilon", "margin-loss"),
+                ("epsilon-relative", "margin-loss"),
+                ("user", "user-cmd"),
+            ]
+        );
+    }
     use crate::config::{TrialConfig, UserSpec};
 
     fn given(text: &str) -> Mapping {
