@@ -130,38 +130,6 @@ pub fn assert_released(run: &crate::RunId) {
     assert!(crate::run_files(run).is_empty());
 }
 
-/// A real map in `../shared/maps/` beside the checkout (data from other projects, never copied
-/// into the repository), or `None` with a message when that folder is absent. Under `CI=true`
-/// a missing map panics, so CI cannot pass by skipping.
-pub fn shared_map(name: &str) -> Option<std::path::PathBuf> {
-    shared_file("maps", name)
-}
-
-/// A real primitive file in `../shared/primitives/` (Nav2 and SBPL files), as [`shared_map`].
-pub fn shared_primitives(name: &str) -> Option<std::path::PathBuf> {
-    shared_file("primitives", name)
-}
-
-/// `../shared/<folder>/<name>` beside the checkout, or `None` with a message (a panic under
-/// `CI=true`).
-fn shared_file(folder: &str, name: &str) -> Option<std::path::PathBuf> {
-    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared")
-        .join(folder)
-        .join(name);
-    if p.exists() {
-        return Some(p);
-    }
-    if std::env::var("CI").as_deref() == Ok("true") {
-        panic!("{folder} file {} is missing under CI=true", p.display());
-    }
-    eprintln!(
-        "skipping: {} not found (no ../shared beside the checkout)",
-        p.display()
-    );
-    None
-}
-
 /// Random weights for planner tests: one cell in ten at weight 0 (the heuristic's hardest
 /// case), the others in [0.2, 4); motion weights in [1, 4).
 pub fn random_weights(

@@ -1,4 +1,4 @@
-//! The users who are not perfect and the soft update over the real processes (issue 19): each
+//! The users who are not perfect and the soft update over the real processes: each
 //! noisy user with `--slack` runs a trial over iceoryx2 that ends exactly where the same trial
 //! in process does (so `--beta`, `--p` and `--slack` reach the user and learner processes), the
 //! hard QP keeps the weights when a mistaken user's corrections contradict each other, and bad

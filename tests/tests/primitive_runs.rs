@@ -175,7 +175,8 @@ fn the_papers_set_gives_the_numbers_it_gave_before() {
     let o = dir.join("run").to_string_lossy().into_owned();
     ok(&["run", "--in-process", "--out", &o]);
     let s = json(&dir.join("run/summary.json"));
-    // Measured with the orchestrator of main at d4e688b (before this change).
+    // The figures of the default run on campus, pinned: any change to what the paper's set
+    // computes moves them.
     assert_eq!(s["final_train_error"].as_f64(), Some(0.0918697823187711));
     assert_eq!(s["final_test_error"].as_f64(), Some(0.07235251206309747));
     assert_eq!(

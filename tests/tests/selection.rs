@@ -155,7 +155,7 @@ fn a_pool_keeps_the_training_and_test_tasks_and_the_sampling_rules_run_over_ipc(
         };
         assert_eq!(chosen(&state), chosen(&local), "{rule:?}");
     }
-    // The default rule: random, as before.
+    // The default rule: random.
     assert!(plain.records[1..]
         .iter()
         .all(|r| r.selected_by == Some(Selection::Random) && r.samples == 0));

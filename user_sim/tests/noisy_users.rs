@@ -1,4 +1,4 @@
-//! The users who are not perfect (issue 19), in process on campus: the partial user corrects
+//! The users who are not perfect, in process on campus: the partial user corrects
 //! one window of at most a third of the path with the best gain (checked against every window
 //! by brute force); the Boltzmann user is the optimal user for a huge β, breaks Assumption 1
 //! sometimes for a small one, and answers the same for the same seed and iteration; the

@@ -258,8 +258,8 @@ fn a_stroke_is_followed_and_joined_to_the_start_and_goal() {
         snapped >= 10,
         "only {snapped} strokes through free space snapped"
     );
-    // The checkpoints keep the correction on the stroke in order (a corridor alone let 11 of
-    // these 20 strokes be cut short, issue 15).
+    // The checkpoints keep the correction on the stroke in order (a corridor alone lets 11 of
+    // these 20 strokes be cut short).
     assert!(
         followed * 10 >= snapped * 9,
         "only {followed} of {snapped} strokes were followed near their middle point"
