@@ -7,6 +7,7 @@ use std::time::Instant;
 use anyhow::Result;
 use serde_json::json;
 
+use crate::cli::run::OutputArgs;
 use crate::config::TrialOptions;
 use crate::exit::InputError;
 use crate::experiment::file as experiment_file;
@@ -57,16 +58,9 @@ pub struct ExperimentArgs {
     /// in exp3).
     #[command(flatten)]
     pub options: TrialOptions,
-    /// Folder for results [default: a new `out/experiment-<UTC date>-<time>`, with `out/latest`
-    /// pointing at it].
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Replace the results in `--out` if it holds some (without it, such a folder is refused).
-    #[arg(long)]
-    pub overwrite: bool,
-    /// Call planner, learner and user in this process instead of as processes.
-    #[arg(long)]
-    pub in_process: bool,
+    /// Where the results go and how the parts run.
+    #[command(flatten)]
+    pub output: OutputArgs,
 }
 
 /// The experiments `args` name, with `--trials` applied.
@@ -125,7 +119,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
     if args.slurm.slurm {
         let submission = Submission {
             slurm: &args.slurm,
-            out: args.out.as_deref(),
+            out: args.output.out.as_deref(),
             resume: args.resume,
             config: args.config.as_deref(),
             jobs: args.jobs,
@@ -138,9 +132,9 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
     }
     let shares = share(&experiments, args.shard);
     let plan = Plan::of(&experiments);
-    let out = match (&args.out, args.resume) {
+    let out = match (&args.output.out, args.resume) {
         (Some(dir), true) => OutDir::create(dir)?,
-        (Some(dir), false) => OutDir::create_new(dir, args.overwrite)?,
+        (Some(dir), false) => OutDir::create_new(dir, args.output.overwrite)?,
         (None, true) => {
             return Err(InputError(
                 "--resume: give the folder of the experiment to continue with --out DIR".into(),
@@ -166,7 +160,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
             "jobs": args.jobs,
             "experiments": plan,
             "orchestrator_version": env!("CARGO_PKG_VERSION"),
-            "transport": if args.in_process { "in-process" } else { "iceoryx2" },
+            "transport": if args.output.in_process { "in-process" } else { "iceoryx2" },
         }),
     )?;
     let mut all: Vec<ArmSummary> = Vec::new();
@@ -179,7 +173,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
         let opts = RunOptions {
             jobs: args.jobs,
             only: args.shard.map(|_| pairs),
-            in_process: args.in_process,
+            in_process: args.output.in_process,
             resume: args.resume,
             progress: true,
         };

@@ -20,16 +20,24 @@ pub struct RunArgs {
     /// The trial's options.
     #[command(flatten)]
     pub options: TrialOptions,
-    /// Folder for results [default: a new `out/run-<UTC date>-<time>` (`out/experiment-…`
-    /// for `experiment`), with `out/latest` pointing at it].
+    /// Where the results go and how the parts run.
+    #[command(flatten)]
+    pub output: OutputArgs,
+    /// Continue the interrupted run saved in this folder (its saved configuration is used).
+    #[arg(long)]
+    pub resume: Option<PathBuf>,
+}
+
+/// Where `run` and `experiment` write their results, and whether the parts run as processes.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct OutputArgs {
+    /// Folder for results [default: a new `out/<command>-<UTC date>-<time>`, with `out/latest`
+    /// pointing at it].
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Replace the results in `--out` if it holds some (without it, such a folder is refused).
     #[arg(long)]
     pub overwrite: bool,
-    /// Continue the interrupted run saved in this folder (its saved configuration is used).
-    #[arg(long)]
-    pub resume: Option<PathBuf>,
     /// Call planner, learner and user in this process instead of as processes.
     #[arg(long)]
     pub in_process: bool,
@@ -65,11 +73,15 @@ pub fn run(args: &RunArgs) -> Result<()> {
         None => {
             args.options.check_user_flags()?;
             let config = args.options.config()?;
-            let root = match &args.out {
+            let root = match &args.output.out {
                 Some(dir) => dir.clone(),
                 None => fresh_out_dir(Path::new(DEFAULT_OUT_PARENT), "run")?,
             };
-            (OutDir::create_new(&root, args.overwrite)?, config, false)
+            (
+                OutDir::create_new(&root, args.output.overwrite)?,
+                config,
+                false,
+            )
         }
     };
     let world = World::load(&config)?;
@@ -84,12 +96,12 @@ pub fn run(args: &RunArgs) -> Result<()> {
             "config": config,
             "tasks": tasks,
             "orchestrator_version": env!("CARGO_PKG_VERSION"),
-            "transport": if args.in_process { "in-process" } else { "iceoryx2" },
+            "transport": if args.output.in_process { "in-process" } else { "iceoryx2" },
         }),
     )?;
     if state.finished() {
         tracing::info!("the saved trial is already complete");
-    } else if args.in_process {
+    } else if args.output.in_process {
         run_in_process(&world, &mut state, &key, Some(&out))?;
     } else {
         run_over_ipc(&world, &mut state, &key, Some(&out))?;
