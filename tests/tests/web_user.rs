@@ -722,7 +722,7 @@ fn a_1024_square_map_opens_and_its_weights_come_as_an_image() {
         return;
     };
     let out = lfc_tests::fresh_dir("web_user", "map1024");
-    let big = CostMap::load(&berlin.display().to_string(), 1)
+    let big = CostMap::load(berlin.as_path(), 1)
         .and_then(|m| m.upsample(4))
         .expect("Berlin upsampled to 1024²");
     assert_eq!((big.width(), big.height()), (1024, 1024));
