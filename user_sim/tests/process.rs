@@ -625,7 +625,7 @@ fn bad_flags_and_unreadable_inputs_exit_2_with_one_line() {
     let run = RunId::fresh();
     let id = run.as_str();
     let cases: Vec<(Vec<&str>, &str)> = vec![
-        (vec!["--run-id", id], "--map"),
+        (vec!["--run-id", id], "--seed"),
         (
             vec![
                 "--run-id",
