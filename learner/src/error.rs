@@ -76,6 +76,9 @@ pub enum LearnError {
     /// `--slack` with a method that solves no QP.
     #[error("--slack needs a QP method (dual or clarabel), not {0}")]
     SlackUnsupported(crate::Method),
+    /// Tied motion weights with a method that solves no QP.
+    #[error("--motion-weights {1} needs a QP method (dual or clarabel), not {0} (it keeps the motion weights at the prior)")]
+    TyingUnsupported(crate::Method, crate::MotionWeights),
     /// A method name that is not one of `dual`, `clarabel`, `naive`.
     #[error("unknown weight-update method `{0}`: expected one of `dual`, `clarabel`, `naive`")]
     UnknownMethod(String),

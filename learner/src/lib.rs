@@ -30,6 +30,7 @@ mod sample;
 mod service;
 mod slack;
 mod sparse_chol;
+mod tying;
 
 use std::fmt;
 use std::str::FromStr;
@@ -49,6 +50,7 @@ pub use problem::{
 pub use sample::{SampleSet, Sampler, DEFAULT_SAMPLE_SCALE, MAX_SAMPLES};
 pub use service::{sample_error_code, update_error_code, LearnerService};
 pub use slack::Slack;
+pub use tying::{MotionTying, MotionWeights, Tied};
 
 /// Which algorithm updates the weights (`--method`; in configurations `"dual"`, `"clarabel"`,
 /// `"naive"`).
@@ -239,4 +241,35 @@ pub fn new_update_with_slack(
         Method::Clarabel => Box::new(clarabel_qp::ClarabelQp::new(shape, lambda)?.with_slack(c)),
         Method::Naive => return Err(LearnError::SlackUnsupported(method)),
     })
+}
+
+/// [`new_update_with_slack`] on motion weights tied by `tying` ([`MotionWeights`]): the same
+/// solver on the tied problem, its motion weights spread back over the classes; `None` is
+/// [`new_update_with_slack`] itself. The naive method keeps the motion weights at the prior
+/// and refuses a tying.
+pub fn new_update_tied(
+    method: Method,
+    shape: QpShape,
+    lambda: f64,
+    slack: Slack,
+    tying: Option<MotionTying>,
+) -> Result<Box<dyn WeightUpdate>, LearnError> {
+    let Some(tying) = tying else {
+        return new_update_with_slack(method, shape, lambda, slack);
+    };
+    if method == Method::Naive {
+        return Err(LearnError::TyingUnsupported(
+            method,
+            MotionWeights::PerDirection,
+        ));
+    }
+    if tying.primitives() != shape.primitives {
+        return Err(LearnError::ShapeMismatch {
+            what: "motion classes of the tying".into(),
+            expected: shape.primitives,
+            got: tying.primitives(),
+        });
+    }
+    let inner = new_update_with_slack(method, tying.tied_shape(shape), lambda, slack)?;
+    Ok(Box::new(Tied::new(inner, tying)))
 }

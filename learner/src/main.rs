@@ -41,6 +41,10 @@ struct Args {
     /// `fixed` (one C for all) or `adaptive` (a learned C_k ≤ C per correction; needs --slack).
     #[arg(long, value_enum, default_value_t = learner::Confidence::default())]
     confidence: learner::Confidence,
+    /// `per-primitive` (the paper's: one weight per motion class) or `per-direction` (one per
+    /// turn direction, shared by the classes that turn that way).
+    #[arg(long, value_enum, default_value_t = learner::MotionWeights::default())]
+    motion_weights: learner::MotionWeights,
 }
 
 /// The learner's update from the flags (an error here is bad input, exit 2).
@@ -60,10 +64,12 @@ fn setup(args: Args) -> Result<(RunId, Method, LearnerService)> {
     };
     let slack = learner::Slack::from_flags(args.slack, args.confidence)?;
     slack.validate()?;
-    let update = learner::new_update_with_slack(method, shape, args.lambda, slack)
-        .context("--lambda / --method / --slack")?;
+    let turns: Vec<_> = set.iter().map(|c| c.turn()).collect();
+    let tying = learner::MotionTying::of(args.motion_weights, &turns);
+    let update = learner::new_update_tied(method, shape, args.lambda, slack, tying.clone())
+        .context("--lambda / --method / --slack / --motion-weights")?;
     let handler = LearnerService::new(update, margin, shape.cells(), shape.primitives)
-        .with_sampler(learner::Sampler::new(shape, args.lambda));
+        .with_sampler(learner::Sampler::new(shape, args.lambda).with_tying(tying));
     Ok((run, method, handler))
 }
 

@@ -20,6 +20,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::dual::DualActiveSet;
+use crate::tying::MotionTying;
 use crate::{Correction, LearnError, QpShape, WeightUpdate};
 
 /// The perturbation's scale `σ` when none is given: the prior of eq. (12) itself.
@@ -56,6 +57,9 @@ pub struct Sampler {
     /// Built at the first request; holds the first `synced` rows.
     dual: Option<DualActiveSet>,
     synced: usize,
+    /// Motion weights tied by this (`shape` is then the tied problem's): rows are kept tied,
+    /// samples spread back over the classes.
+    tying: Option<MotionTying>,
 }
 
 /// A standard normal draw (Box–Muller); it takes two 64-bit words of the stream.
@@ -110,17 +114,40 @@ impl Sampler {
             rows: Vec::new(),
             dual: None,
             synced: 0,
+            tying: None,
+        }
+    }
+
+    /// A sampler of the weights consistent with the corrections on motion weights tied by
+    /// `tying` (the learner's [`crate::new_update_tied`]); `None` changes nothing.
+    pub fn with_tying(mut self, tying: Option<MotionTying>) -> Self {
+        if let Some(t) = &tying {
+            self.shape = t.tied_shape(self.shape);
+        }
+        self.tying = tying;
+        self
+    }
+
+    /// The row a correction is kept as: itself, or tied. The learner took the correction, so
+    /// its motion features fit the tying; one that does not is left out, as the learner left
+    /// it out.
+    fn row(&self, c: &Correction) -> Option<Correction> {
+        match &self.tying {
+            None => Some(c.clone()),
+            Some(t) => t.tie(c).ok(),
         }
     }
 
     /// Add a correction the learner learned from.
     pub fn push(&mut self, c: &Correction) {
-        self.rows.push(c.clone());
+        if let Some(row) = self.row(c) {
+            self.rows.push(row);
+        }
     }
 
     /// Forget every correction and keep these (the learner was reset to them).
     pub fn reset(&mut self, rows: &[Correction]) {
-        self.rows = rows.to_vec();
+        self.rows = rows.iter().filter_map(|c| self.row(c)).collect();
         self.dual = None;
         self.synced = 0;
     }
@@ -188,7 +215,10 @@ impl Sampler {
             match result {
                 Ok((ws, us)) => {
                     w.extend(ws);
-                    u.extend(us);
+                    match &self.tying {
+                        None => u.extend(us),
+                        Some(t) => u.extend(t.untie(&us)),
+                    }
                     drawn += 1;
                 }
                 Err(e) => {

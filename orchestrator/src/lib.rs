@@ -6,6 +6,7 @@ pub mod cli;
 mod config;
 mod exit;
 mod experiment;
+mod explain;
 mod figures;
 mod output;
 mod results;

@@ -39,6 +39,9 @@ enum Command {
     /// Run experiments from a file or the paper's (docs/DESIGN.md §9): their arms, many trials in
     /// parallel, a table each; a shard of one; or its shards as a Slurm array job.
     Experiment(Box<cli::experiment::ExperimentArgs>),
+    /// Take one update of a trial apart: what it did to the weights, and why the tasks whose
+    /// path got worse under the user's hidden weights did.
+    Explain(Box<cli::explain::ExplainArgs>),
     /// Combine shard folders into what one unsharded experiment writes.
     Merge(cli::merge::MergeArgs),
     /// Show an experiment's shards: done, running, stopped or missing.
@@ -134,6 +137,7 @@ fn main() -> ExitCode {
         Command::Plan(a) => cli::plan::run(a),
         Command::Run(a) => cli::run::run(a),
         Command::Experiment(a) => cli::experiment::run(a),
+        Command::Explain(a) => cli::explain::run(a),
         Command::Merge(a) => cli::merge::run(a),
         Command::Status(a) => cli::merge::status(a),
         Command::Plot(a) => cli::plot::run(a),

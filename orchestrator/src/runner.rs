@@ -20,12 +20,13 @@ pub fn run_in_process(
 ) -> Result<()> {
     let config = state.config.clone();
     let mut planner = LocalPlanner::new(Planner::shared(Arc::clone(&world.lattice)));
-    let mut learner = LocalLearner::with_slack(
+    let mut learner = LocalLearner::new(
         config.method,
         world.shape(),
         config.lambda,
         config.margin,
         config.slack,
+        config.motion_tying(world.lattice.primitives()),
     )?;
     let kind = match &config.user {
         UserSpec::Simulated(k) => *k,

@@ -188,6 +188,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
             .map(|(arm, s)| summarise(&exp.name, arm, s))
             .collect();
         crate::experiment::paired::annotate(exp, &trials, &mut summaries);
+        crate::experiment::paired::annotate_updates(exp, &trials, &mut summaries);
         walls.push(json!({"experiment": exp.name, "wall_s": wall}));
         all.extend(summaries.iter().cloned());
         // Saved before it is printed: a reader that goes away ends the printing, not the results.
@@ -296,6 +297,33 @@ pub fn print_table(
         }
         crate::outln!(
             "Δ: median over the same seeds of (this arm's final error − the reference's, random selection from the training tasks); test better: trials whose final test error is below the reference's; L>R u: share of trials whose learned left turns outweigh the right turns (hidden: 4 against 1.5)"
+        )?;
+    }
+    if arms.iter().any(|a| a.paired_vs_qp.is_some()) {
+        let width = arms.iter().map(|a| a.arm.len()).max().unwrap_or(3).max(3);
+        crate::out!("{:<width$} {:<width$}", "arm", "against")?;
+        for k in crate::experiment::COMPARED_AT {
+            crate::out!(" {:>22}", format!("k={k}"))?;
+        }
+        crate::outln!()?;
+        for a in arms {
+            let Some(d) = &a.paired_vs_qp else {
+                continue;
+            };
+            crate::out!("{:<width$} {:<width$}", a.arm, d.reference)?;
+            for p in &d.at {
+                crate::out!(
+                    " {:>22}",
+                    format!(
+                        "{:+.3}/{:+.3} ({}/{})",
+                        p.train_median, p.test_median, p.test_better, p.pairs
+                    )
+                )?;
+            }
+            crate::outln!()?;
+        }
+        crate::outln!(
+            "k=K: median over the same seeds of (this arm's error − the paper's QP's) after K iterations, training/test, and the trials whose test error is below the QP's"
         )?;
     }
     let noisy = arms.iter().any(|a| {

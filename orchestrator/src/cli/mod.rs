@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod experiment;
+pub mod explain;
 pub mod export;
 pub mod map;
 pub mod merge;

@@ -53,6 +53,12 @@ pub struct TrialOptions {
     /// `naive` (eq. 13).
     #[arg(long, value_enum, default_value_t = learner::Method::default())]
     pub method: learner::Method,
+    /// How the motion weights are learned: `per-primitive` (the paper's QP, one weight per
+    /// motion class) or `per-direction` (one weight per turn direction, shared by the classes
+    /// that turn that way: no rise of the errors at the first corrections,
+    /// `docs/UPDATES.md`).
+    #[arg(long, value_enum, default_value_t = learner::MotionWeights::default())]
+    pub motion_weights: learner::MotionWeights,
     /// Who corrects: a built-in simulated user (`optimal`, `uniform`) or `web`, a person in a
     /// browser (`web_user`: it prints the address to open, with the session token).
     #[arg(long, default_value = "optimal", value_parser = parse_user)]
@@ -189,6 +195,7 @@ impl TrialOptions {
                 self.margin_loss,
             ),
             method: self.method,
+            motion_weights: self.motion_weights,
             user: match (&self.user_cmd, self.user) {
                 (Some(c), _) => UserSpec::Command(c.clone()),
                 (None, UserChoice::Simulated(kind)) => UserSpec::Simulated(kind),

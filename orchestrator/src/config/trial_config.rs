@@ -159,6 +159,10 @@ pub struct TrialConfig {
     /// Angular speed ω of turns in place, rad/s (their travel time is `|Δθ| / ω`).
     #[serde(default = "default_angular_speed")]
     pub angular_speed: f64,
+    /// How the motion weights are learned (`--motion-weights`): one per motion class (the
+    /// paper's) or one per turn direction.
+    #[serde(default)]
+    pub motion_weights: learner::MotionWeights,
 }
 
 fn default_angular_speed() -> f64 {
@@ -166,6 +170,12 @@ fn default_angular_speed() -> f64 {
 }
 
 impl TrialConfig {
+    /// The tying of the motion weights `--motion-weights` asks for on `primitives`.
+    pub fn motion_tying(&self, primitives: &planner::PrimitiveSet) -> Option<learner::MotionTying> {
+        let turns: Vec<planner::Turn> = primitives.iter().map(|c| c.turn()).collect();
+        learner::MotionTying::of(self.motion_weights, &turns)
+    }
+
     /// The map and primitive set of the trial, as the world flags name them.
     pub fn world(&self) -> planner::WorldArgs {
         planner::WorldArgs {
@@ -235,6 +245,14 @@ impl TrialConfig {
         self.slack
             .validate()
             .map_err(|e| InputError(e.to_string()))?;
+        if self.motion_weights != learner::MotionWeights::PerPrimitive
+            && self.method == learner::Method::Naive
+        {
+            return bad(format!(
+                "--motion-weights {} with --method naive: expected --method dual or clarabel (the naive update keeps the motion weights at the prior)",
+                self.motion_weights
+            ));
+        }
         if self.slack.penalty().is_some() && self.method == learner::Method::Naive {
             return bad("--slack with --method naive: expected --method dual or clarabel (the naive update solves no QP)".into());
         }

@@ -29,6 +29,7 @@ pub const PRESETS: &[(&str, &str)] = &[
     ("exp3", include_str!("../../../experiments/exp3.yaml")),
     ("exp4", include_str!("../../../experiments/exp4.yaml")),
     ("exp5", include_str!("../../../experiments/exp5.yaml")),
+    ("exp6", include_str!("../../../experiments/exp6.yaml")),
 ];
 
 /// The presets `all` runs: the paper's three experiments (the later presets are this project's).

@@ -270,6 +270,7 @@ pub fn merge(dirs: &[PathBuf], out_dir: &Path, overwrite: bool) -> Result<(OutDi
             .map(|(arm, trials)| summarise(&exp.name, arm, trials))
             .collect();
         crate::experiment::paired::annotate(exp, arms, &mut these);
+        crate::experiment::paired::annotate_updates(exp, arms, &mut these);
         summaries.push(these);
     }
     let all: Vec<&ArmSummary> = summaries.iter().flatten().collect();

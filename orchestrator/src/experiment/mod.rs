@@ -14,4 +14,4 @@ mod summary;
 
 pub use arms::{trial_key, Arm, Experiment};
 pub use run::{load_record, run_experiment, RunOptions};
-pub use summary::{summarise, ArmSummary, FinishedTrial};
+pub use summary::{summarise, ArmSummary, FinishedTrial, COMPARED_AT};

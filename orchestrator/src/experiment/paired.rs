@@ -1,10 +1,12 @@
-//! Paired comparison of an experiment's selection rules with random selection on the same
-//! trial seeds (`exp5`): each arm whose `--select` is not `random` against the arm
-//! that differs from it only by choosing at random from the training tasks (no pool, the
-//! paper's Algorithm 1 line 5).
+//! Paired comparisons on the same trial seeds: each arm whose `--select` is not `random`
+//! against the arm that differs from it only by choosing at random from the training tasks (no
+//! pool, the paper's Algorithm 1 line 5; `exp5`), and each arm whose update is not the paper's
+//! QP against the arm that differs from it only by that (`exp6`), at several iterations.
 
 use super::arms::Experiment;
-use super::summary::{ArmSummary, FinishedTrial, PairedDifference};
+use super::summary::{
+    ArmSummary, FinishedTrial, PairedAt, PairedCurve, PairedDifference, COMPARED_AT,
+};
 use crate::config::{Selection, TrialConfig};
 use lfc_shared::stats::median_iqr;
 
@@ -84,6 +86,85 @@ pub fn annotate(exp: &Experiment, trials: &[Vec<FinishedTrial>], summaries: &mut
             continue;
         };
         s.paired_vs_random = difference(&exp.arms[r].name, mine, base);
+    }
+}
+
+/// The configuration of an arm's paper's-QP arm: the dual solver on one weight per motion
+/// class, every other option the same.
+fn paper_qp_config(c: &TrialConfig) -> TrialConfig {
+    TrialConfig {
+        method: learner::Method::Dual,
+        motion_weights: learner::MotionWeights::PerPrimitive,
+        ..c.clone()
+    }
+}
+
+/// Whether an arm's update is the paper's QP (either solver, one weight per motion class).
+fn is_paper_qp(c: &TrialConfig) -> bool {
+    c.method != learner::Method::Naive && c.motion_weights == learner::MotionWeights::PerPrimitive
+}
+
+/// This arm's trials against the reference's at each iteration of [`COMPARED_AT`] they reach.
+fn curve_difference(
+    reference: &str,
+    arm: &[FinishedTrial],
+    base: &[FinishedTrial],
+) -> Option<PairedCurve> {
+    let at: Vec<PairedAt> = COMPARED_AT
+        .iter()
+        .filter_map(|&k| {
+            let (mut train, mut test) = (Vec::new(), Vec::new());
+            for t in arm {
+                let Some(b) = base.iter().find(|b| b.trial == t.trial && b.seed == t.seed) else {
+                    continue;
+                };
+                let at = |e: &[Option<f64>]| e.get(k).copied().flatten();
+                if let (Some(x), Some(y)) = (at(&t.train_errors), at(&b.train_errors)) {
+                    train.push(x - y);
+                }
+                if let (Some(x), Some(y)) = (at(&t.test_errors), at(&b.test_errors)) {
+                    test.push(x - y);
+                }
+            }
+            (!train.is_empty() && !test.is_empty()).then(|| PairedAt {
+                k,
+                pairs: test.len(),
+                train_median: median_iqr(&train).0,
+                test_median: median_iqr(&test).0,
+                test_better: test.iter().filter(|&&d| d < 0.0).count(),
+                test_worse: test.iter().filter(|&&d| d > 0.0).count(),
+            })
+        })
+        .collect();
+    (!at.is_empty()).then(|| PairedCurve {
+        reference: reference.into(),
+        at,
+    })
+}
+
+/// Fill in `paired_vs_qp` of every summary of `exp` whose arm's update is not the paper's QP
+/// and whose paper's-QP arm ran in `exp` (`trials[a]`: arm `a`'s finished trials).
+pub fn annotate_updates(
+    exp: &Experiment,
+    trials: &[Vec<FinishedTrial>],
+    summaries: &mut [ArmSummary],
+) {
+    for s in summaries.iter_mut() {
+        let Some(a) = exp.arms.iter().position(|arm| arm.name == s.arm) else {
+            continue;
+        };
+        let config = &exp.arms[a].config;
+        if is_paper_qp(config) {
+            continue;
+        }
+        let want = paper_qp_config(config);
+        let Some(r) = exp.arms.iter().position(|arm| arm.config == want) else {
+            continue;
+        };
+        let (Some(mine), Some(base)) = (trials.get(a), trials.get(r)) else {
+            continue;
+        };
+        s.paired_vs_qp = curve_difference(&exp.arms[r].name, mine, base);
     }
 }
 

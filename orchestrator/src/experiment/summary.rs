@@ -133,6 +133,11 @@ pub struct ArmSummary {
     /// (`super::paired`; `None` for a random arm or where no such arm ran).
     #[serde(default)]
     pub paired_vs_random: Option<PairedDifference>,
+    /// This arm's errors against the paper's QP on the same seeds, at the iterations of
+    /// [`COMPARED_AT`] (`super::paired`; only for an arm whose update is not the paper's QP,
+    /// where the arm of the paper's QP with its other options ran).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub paired_vs_qp: Option<PairedCurve>,
 }
 
 /// Summarise the finished trials of one arm.
@@ -193,6 +198,7 @@ pub fn summarise(experiment: &str, arm: &Arm, trials: &[FinishedTrial]) -> ArmSu
         },
         left_above_right_share: left_above_right_share(&comparisons),
         paired_vs_random: None,
+        paired_vs_qp: None,
         trial_weights: trials
             .iter()
             .map(|t| TrialWeights {
@@ -219,4 +225,33 @@ pub struct PairedDifference {
     pub test_better: usize,
     /// Trials whose final test error is above the reference's.
     pub test_worse: usize,
+}
+
+/// The iterations `k` at which an update is compared with the paper's QP.
+pub const COMPARED_AT: [usize; 6] = [1, 2, 3, 5, 10, 20];
+
+/// An arm's errors after `k` iterations minus its reference arm's, trial by trial.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PairedAt {
+    /// The iteration.
+    pub k: usize,
+    /// Trials with errors at `k` in both arms.
+    pub pairs: usize,
+    /// Median of (this arm's training error − the reference's).
+    pub train_median: f64,
+    /// Median of the test error differences.
+    pub test_median: f64,
+    /// Trials whose test error is below the reference's.
+    pub test_better: usize,
+    /// Trials whose test error is above the reference's.
+    pub test_worse: usize,
+}
+
+/// An arm's errors against a reference arm's at several iterations.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PairedCurve {
+    /// The reference arm.
+    pub reference: String,
+    /// One entry per iteration of [`COMPARED_AT`] the trials reached.
+    pub at: Vec<PairedAt>,
 }

@@ -714,6 +714,9 @@ impl Children {
         if config.slack.confidence() == learner::Confidence::Adaptive {
             cmd.args(["--confidence", "adaptive"]);
         }
+        if config.motion_weights != learner::MotionWeights::PerPrimitive {
+            cmd.args(["--motion-weights".into(), config.motion_weights.to_string()]);
+        }
         let learner = Peer::start("learner", cmd, &run, LEARNER, timeout)?;
 
         let mut user_args = base.clone();

@@ -110,20 +110,21 @@ pub struct LocalLearner {
 
 impl LocalLearner {
     /// A learner of `method` for a map of `shape`, with soft rows when `slack` says so
-    /// (`--slack C`).
-    pub fn with_slack(
+    /// (`--slack C`) and motion weights tied by `tying` (`--motion-weights`).
+    pub fn new(
         method: learner::Method,
         shape: QpShape,
         lambda: f64,
         margin: Margin,
         slack: learner::Slack,
+        tying: Option<learner::MotionTying>,
     ) -> Result<Self> {
-        let update = learner::new_update_with_slack(method, shape, lambda, slack)
+        let update = learner::new_update_tied(method, shape, lambda, slack, tying.clone())
             .map_err(crate::exit::input)?;
         Ok(Self {
             update,
             margin,
-            sampler: Sampler::new(shape, lambda),
+            sampler: Sampler::new(shape, lambda).with_tying(tying),
             compute_ms: 0.0,
         })
     }
