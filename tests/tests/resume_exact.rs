@@ -89,6 +89,18 @@ fn raising_the_iterations_of_a_finished_trial_continues_it_exactly() {
         },
         3,
     );
+    // motion weights tied by direction, with a rule that samples (the tied sampler too)
+    check(
+        "per-direction",
+        TrialConfig {
+            iterations: 9,
+            motion_weights: learner::MotionWeights::PerDirection,
+            select: Selection::MaxRegret,
+            samples: 4,
+            ..TrialConfig::default()
+        },
+        4,
+    );
     if let Some(nav2) = lfc_tests::needs::shared_primitives("nav2_diff_r0.5_res0.05.json") {
         check(
             "the Nav2 diff set",

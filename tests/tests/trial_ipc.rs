@@ -121,3 +121,39 @@ fn ipc_and_in_process_trials_agree_and_resume_continues_exactly() {
         "one header and one row per iteration:\n{csv}"
     );
 }
+
+#[test]
+fn tied_motion_weights_over_ipc_equal_the_library_and_keep_every_correction() {
+    let config = TrialConfig {
+        motion_weights: learner::MotionWeights::PerDirection,
+        ..small(learner::Method::Dual, user_sim::UserKind::Optimal, 5)
+    };
+    let world = World::load(&config).unwrap();
+    let mut a = start_state(&world, &config, &key(), None, false).unwrap();
+    run_in_process(&world, &mut a, &key(), None).unwrap();
+    let mut b = start_state(&world, &config, &key(), None, false).unwrap();
+    run_over_ipc(&world, &mut b, &key(), None).unwrap();
+    assert!(!b.pairs.is_empty(), "no correction at all");
+    assert_eq!(
+        a.pairs, b.pairs,
+        "the learner process ties the weights as the library"
+    );
+    let diff =
+        a.w.iter()
+            .chain(&a.u)
+            .zip(b.w.iter().chain(&b.u))
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+    assert!(diff < 1e-9, "in-process and IPC weights differ by {diff}");
+    // one weight per direction: straight, the three left turns, the three right turns
+    assert_eq!((b.u[1], b.u[1]), (b.u[2], b.u[3]));
+    assert_eq!((b.u[4], b.u[4]), (b.u[5], b.u[6]));
+    for pair in &b.pairs {
+        let d = pair.corrected_features.cost(&b.w, &b.u) - pair.presented_features.cost(&b.w, &b.u);
+        assert!(
+            d <= -3.0 + 1e-6,
+            "row of iteration {} violated by {d}",
+            pair.iteration
+        );
+    }
+}

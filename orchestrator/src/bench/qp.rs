@@ -8,19 +8,34 @@ use super::{LearnedTrial, Row};
 /// The QP rows: the corrections of a real default trial, learned by `dual` and by `clarabel`
 /// (the whole sequence, factorisation included), against the paper's 9 s per solve; and the
 /// same sequence by `dual` with soft rows (`--slack C`, exp4's `C`) against the hard `dual`
-/// (target: within 2×).
+/// (target: within 2×); and by `dual` on motion weights tied by direction
+/// (`--motion-weights per-direction`) against the hard `dual` (target: within 3×).
 pub fn qp_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
     let (world, config) = (&trial.world, &trial.state.config);
     let rows = trial.corrections();
     let n = rows.len();
-    let sequence_with = |method: learner::Method, slack: learner::Slack| -> Result<Duration> {
+    let tying = learner::MotionTying::of(
+        learner::MotionWeights::PerDirection,
+        &world
+            .lattice
+            .primitives()
+            .iter()
+            .map(|c| c.turn())
+            .collect::<Vec<_>>(),
+    );
+    let sequence_tied = |method: learner::Method,
+                         slack: learner::Slack,
+                         tying: Option<learner::MotionTying>|
+     -> Result<Duration> {
         let t = Instant::now();
-        let mut up = learner::new_update_with_slack(method, world.shape(), config.lambda, slack)?;
+        let mut up = learner::new_update_tied(method, world.shape(), config.lambda, slack, tying)?;
         for r in &rows {
             up.push(r)?;
         }
         Ok(t.elapsed())
     };
+    let sequence_with =
+        |method: learner::Method, slack: learner::Slack| sequence_tied(method, slack, None);
     let sequence = |method: learner::Method| sequence_with(method, learner::Slack::Hard);
     let reps = if quick { 3 } else { 11 };
     let dual: Vec<Duration> = (0..reps)
@@ -53,5 +68,15 @@ pub fn qp_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
         &soft,
     )
     .against("hard dual, same sequence", dual_row.value);
-    Ok(vec![dual_row, clar_row, per_solve, soft_row])
+    let tied: Vec<Duration> = (0..reps)
+        .map(|_| sequence_tied(learner::Method::Dual, learner::Slack::Hard, tying.clone()))
+        .collect::<Result<_>>()?;
+    let tied_row = Row::timing(
+        format!(
+            "QP: {n}-correction sequence of a real trial, dual with --motion-weights per-direction"
+        ),
+        &tied,
+    )
+    .against("hard dual, same sequence", dual_row.value);
+    Ok(vec![dual_row, clar_row, per_solve, soft_row, tied_row])
 }
