@@ -17,6 +17,15 @@ pub fn orchestrator() -> Command {
     Command::new(::orchestrator::find_binary("orchestrator").unwrap_or_else(|e| panic!("{e:#}")))
 }
 
+/// `orchestrator --quiet ARGS` run to its end: its exit status and what it printed.
+pub fn quiet_run(args: &[&str]) -> std::process::Output {
+    orchestrator()
+        .arg("--quiet")
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("running orchestrator {args:?}: {e}"))
+}
+
 /// The embedded `campus` map (downsample 1, as `--map campus --downsample 1` loads it) and its
 /// lattice under the paper's primitives.
 pub fn campus() -> (planner::CostMap, planner::Lattice) {

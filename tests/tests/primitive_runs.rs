@@ -6,15 +6,8 @@
 
 use std::path::{Path, PathBuf};
 
+use lfc_tests::quiet_run as orchestrator;
 use planner::CostMap;
-
-fn orchestrator(args: &[&str]) -> std::process::Output {
-    lfc_tests::orchestrator()
-        .arg("--quiet")
-        .args(args)
-        .output()
-        .expect("run the orchestrator")
-}
 
 fn ok(args: &[&str]) {
     let out = orchestrator(args);

@@ -4,8 +4,9 @@
 //! later run's `--preferences`, and the document's pandas example, run on a real run.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
+use lfc_tests::quiet_run as orchestrator;
 use orchestrator::load_state_file;
 use orchestrator::TrialState;
 use orchestrator::{motion_order_right, pearson, MotionWeightsFile};
@@ -14,14 +15,6 @@ use serde_json::Value;
 
 fn temp(name: &str) -> PathBuf {
     lfc_tests::fresh_dir("results", name)
-}
-
-fn orchestrator(args: &[&str]) -> Output {
-    lfc_tests::orchestrator()
-        .arg("--quiet")
-        .args(args)
-        .output()
-        .expect("run orchestrator")
 }
 
 fn ok(args: &[&str]) {

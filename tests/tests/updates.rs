@@ -2,15 +2,8 @@
 //! a trial's update apart with the trial's own figures, and bad combinations are refused with
 //! exit code 2 naming the flag and what works.
 
+use lfc_tests::quiet_run as orchestrator;
 use std::process::Output;
-
-fn orchestrator(args: &[&str]) -> Output {
-    lfc_tests::orchestrator()
-        .arg("--quiet")
-        .args(args)
-        .output()
-        .expect("run orchestrator")
-}
 
 fn json(out: &Output) -> serde_json::Value {
     assert!(
