@@ -403,7 +403,7 @@ fn bad_experiment_files_and_flags_exit_2_naming_what_is_wrong() {
     }
     input_error(
         &["experiment", "--preset", "exp9"],
-        &["exp1, exp2, exp3, exp4, exp5 or all"],
+        &["exp1, exp2, exp3, exp4, exp5, exp6 or all"],
     );
     let (code, _, err) = {
         let out = orchestrator()
