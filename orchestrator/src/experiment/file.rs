@@ -691,6 +691,6 @@ mod tests {
         let e = error("name: x\noptions: {epsilon: 1, epsilon-relative: 0.1}\narms: [{name: a}]\n");
         assert!(e.contains("exclude each other"), "{e}");
         let e = preset("exp9", &Mapping::new()).expect_err("unknown").0;
-        assert!(e.contains("exp1, exp2, exp3, exp4, exp5 or all"), "{e}");
+        assert!(e.contains("exp1, exp2, exp3, exp4, exp5, exp6 or all"), "{e}");
     }
 }
