@@ -5,7 +5,8 @@ quartiles as bands, from the experiment's summary.json.
 
     python3 scripts/update_curves.py OUT/summary.json FIGURE.png [--title TEXT]
 
-Needs matplotlib (python/.venv has it after the test command)."""
+Needs matplotlib: python/.venv has it once the tests ran, so run it as
+python/.venv/bin/python scripts/update_curves.py …"""
 
 import argparse
 import json
@@ -32,8 +33,12 @@ def main() -> int:
     except (OSError, ValueError, KeyError) as e:
         print(f"{a.summary}: not an experiment summary ({e})", file=sys.stderr)
         return 2
+    order = ["optimal", "uniform", "mistaken"]
     users = sorted({name.split("_user=")[1] for name in arms if "_user=" in name},
-                   key=["optimal", "uniform", "mistaken"].index)
+                   key=lambda u: (order.index(u) if u in order else len(order), u))
+    if not users:
+        print(f"{a.summary}: no arms named <update>_user=<user>", file=sys.stderr)
+        return 2
     fig, axes = plt.subplots(2, len(users), figsize=(4.2 * len(users), 6.4), sharex=True,
                              sharey="row", squeeze=False)
     for col, user in enumerate(users):
@@ -49,10 +54,12 @@ def main() -> int:
                 ax.fill_between(k, [x[0] for x in q], [x[1] for x in q], color=colour,
                                 alpha=0.15, linewidth=0)
                 ax.plot(k, med, color=colour, label=label, linewidth=1.8)
-            ax.axhline(arms[f"qp_user={user}"][f"{part}_curve_median"][0], color="black",
-                       linewidth=0.8, linestyle=":", label="prior (k = 0)")
+            prior = arms.get(f"qp_user={user}")
+            if prior is not None:
+                ax.axhline(prior[f"{part}_curve_median"][0], color="black", linewidth=0.8,
+                           linestyle=":", label="prior (k = 0)")
             ax.set_title(f"{user} user: {part}")
-            ax.set_xticks(range(0, 21, 5))
+            ax.set_xticks(range(0, len(med), 5) if med else [])
             ax.grid(alpha=0.3)
             if row == 1:
                 ax.set_xlabel("corrections so far, k")

@@ -55,7 +55,7 @@ fn setup(args: Args) -> Result<(RunId, Method, LearnerService)> {
         .load()
         .with_context(|| format!("--map {} --primitives {}", world.map, world.primitives))?;
     let method = args.method;
-    let margin = Margin::from_flags(Some(args.epsilon), args.epsilon_relative, args.margin_loss);
+    let margin = Margin::from_flags(args.epsilon, args.epsilon_relative, args.margin_loss);
     margin.validate()?;
     let shape = QpShape {
         width: map.width(),
@@ -64,8 +64,7 @@ fn setup(args: Args) -> Result<(RunId, Method, LearnerService)> {
     };
     let slack = learner::Slack::from_flags(args.slack, args.confidence)?;
     slack.validate()?;
-    let turns: Vec<_> = set.iter().map(|c| c.turn()).collect();
-    let tying = learner::MotionTying::of(args.motion_weights, &turns);
+    let tying = learner::MotionTying::for_set(args.motion_weights, &set);
     let update = learner::new_update_tied(method, shape, args.lambda, slack, tying.clone())
         .context("--lambda / --method / --slack / --motion-weights")?;
     let handler = LearnerService::new(update, margin, shape.cells(), shape.primitives)

@@ -159,19 +159,17 @@ impl Margin {
         }
     }
 
-    /// The margin the flags `--epsilon`, `--epsilon-relative` and `--margin-loss` give: the
-    /// loss-augmented one over the relative one over the absolute one, and
-    /// [`DEFAULT_MARGIN`] when none is given.
+    /// The margin the flags `--epsilon` (with its default), `--epsilon-relative` and
+    /// `--margin-loss` give: the loss-augmented one over the relative one over the absolute one.
     pub fn from_flags(
-        epsilon: Option<f64>,
+        epsilon: f64,
         epsilon_relative: Option<f64>,
         margin_loss: Option<f64>,
     ) -> Margin {
-        match (margin_loss, epsilon_relative, epsilon) {
-            (Some(a), _, _) => Margin::Loss(a),
-            (None, Some(r), _) => Margin::RelativeToPresented(r),
-            (None, None, Some(e)) => Margin::Absolute(e),
-            (None, None, None) => DEFAULT_MARGIN,
+        match (margin_loss, epsilon_relative) {
+            (Some(a), _) => Margin::Loss(a),
+            (None, Some(r)) => Margin::RelativeToPresented(r),
+            (None, None) => Margin::Absolute(epsilon),
         }
     }
 
@@ -477,18 +475,18 @@ mod tests {
         assert!(Margin::Loss(f64::NAN).validate().is_err());
         // the flags: the loss-augmented margin over the relative one over the absolute one
         assert_eq!(
-            Margin::from_flags(Some(2.0), Some(0.1), Some(0.5)),
+            Margin::from_flags(2.0, Some(0.1), Some(0.5)),
             Margin::Loss(0.5)
         );
         assert_eq!(
-            Margin::from_flags(Some(2.0), Some(0.1), None),
+            Margin::from_flags(2.0, Some(0.1), None),
             Margin::RelativeToPresented(0.1)
         );
+        assert_eq!(Margin::from_flags(2.0, None, None), Margin::Absolute(2.0));
         assert_eq!(
-            Margin::from_flags(Some(2.0), None, None),
-            Margin::Absolute(2.0)
+            Margin::from_flags(DEFAULT_EPSILON, None, None),
+            DEFAULT_MARGIN
         );
-        assert_eq!(Margin::from_flags(None, None, None), DEFAULT_MARGIN);
     }
 
     #[test]

@@ -134,7 +134,11 @@ impl Sampler {
     fn row(&self, c: &Correction) -> Option<Correction> {
         match &self.tying {
             None => Some(c.clone()),
-            Some(t) => t.tie(c).ok(),
+            Some(t) => {
+                let row = t.tie(c);
+                debug_assert!(row.is_ok(), "a correction the learner took fits its tying");
+                row.ok()
+            }
         }
     }
 

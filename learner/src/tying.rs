@@ -19,7 +19,10 @@
 //! one weight and one prior term per direction, as the paper has per primitive. Every solver of
 //! the paper's QP solves it unchanged, on a shape with one "primitive" per direction, and
 //! `u = T v` satisfies every correction of the original problem with its margin (the rows are
-//! the same sums), so Algorithm 1 still ends with every training task optimal.
+//! the same sums), so Algorithm 1 still ends with every training task optimal, as long as the
+//! corrections admit tied weights: a person whose turns of one direction cost differently can
+//! give rows no tied weights satisfy, and the hard update then says infeasible and keeps the
+//! weights, as the paper's does for contradicting corrections (`--slack` never is).
 
 use planner::Turn;
 
@@ -81,6 +84,12 @@ impl MotionTying {
             MotionWeights::PerPrimitive => None,
             MotionWeights::PerDirection => Some(Self::by_direction(turns)),
         }
+    }
+
+    /// The tying `weights` asks for on the motion classes of `set`.
+    pub fn for_set(weights: MotionWeights, set: &planner::PrimitiveSet) -> Option<Self> {
+        let turns: Vec<Turn> = set.iter().map(|c| c.turn()).collect();
+        Self::of(weights, &turns)
     }
 
     /// One group per direction that occurs, numbered in the order the classes first turn
@@ -157,6 +166,16 @@ impl MotionTying {
     /// `u = T v`.
     pub fn untie(&self, v: &[f64]) -> Vec<f64> {
         self.group.iter().map(|&g| v[g]).collect()
+    }
+
+    /// `v` of motion weights `u` that are tied (each group's weight, read at its first class).
+    pub fn tie_weights(&self, u: &[f64]) -> Vec<f64> {
+        (0..self.groups)
+            .map(|g| {
+                let first = self.group.iter().position(|&x| x == g).unwrap_or(0);
+                u[first]
+            })
+            .collect()
     }
 }
 

@@ -18,18 +18,14 @@ const ROW: f64 = 1e-9;
 
 /// The tying of the paper's seven primitives by direction: straight, three left, three right.
 fn paper_tying() -> MotionTying {
-    let set = planner::PrimitiveSet::paper();
-    let turns: Vec<_> = set.iter().map(|c| c.turn()).collect();
-    MotionTying::of(MotionWeights::PerDirection, &turns).expect("a tying")
+    MotionTying::for_set(MotionWeights::PerDirection, &planner::PrimitiveSet::paper())
+        .expect("a tying")
 }
 
 /// A scenario whose hidden motion weights are tied too (so every sequence is feasible).
 fn tied_scenario(seed: u64, tying: &MotionTying) -> Scenario {
     let mut sc = Scenario::new(DEFAULT, seed);
-    let per_group: Vec<f64> = (0..tying.groups())
-        .map(|g| sc.u_star[tying.group_of().iter().position(|&x| x == g).unwrap_or(0)])
-        .collect();
-    sc.u_star = tying.untie(&per_group);
+    sc.u_star = tying.untie(&tying.tie_weights(&sc.u_star));
     sc
 }
 
@@ -74,15 +70,14 @@ fn both_solvers_of_the_tied_problem_agree_and_keep_every_correction() {
                 );
                 assert!(up.w.iter().all(|&w| w >= 0.0) && up.u.iter().all(|&u| u >= 1.0));
                 // one weight per direction
-                for (l, &g) in tying.group_of().iter().enumerate() {
-                    let first = tying.group_of().iter().position(|&x| x == g).unwrap();
-                    assert_eq!(up.u[l], up.u[first], "seed {seed} step {k}: {name} u[{l}]");
-                }
+                assert_eq!(
+                    tying.untie(&tying.tie_weights(&up.u)),
+                    up.u,
+                    "seed {seed} step {k}: {name}"
+                );
                 // the optimum of the tied problem
                 let tied_rows: Vec<_> = rows.iter().map(|c| tying.tie(c).unwrap()).collect();
-                let v: Vec<f64> = (0..tying.groups())
-                    .map(|g| up.u[tying.group_of().iter().position(|&x| x == g).unwrap()])
-                    .collect();
+                let v = tying.tie_weights(&up.u);
                 let rep = kkt::check(&tied_shape, lambda, &tied_rows, &up.w, &v).unwrap();
                 assert!(
                     rep.max_violation() <= KKT,
@@ -127,10 +122,7 @@ fn the_samples_keep_the_tying_and_every_correction() {
     for s in 0..set.drawn {
         let (w, u) = (&set.w[s * n..(s + 1) * n], &set.u[s * m..(s + 1) * m]);
         assert!(worst_row(&rows, w, u) <= ROW, "sample {s} violates a row");
-        for (l, &g) in tying.group_of().iter().enumerate() {
-            let first = tying.group_of().iter().position(|&x| x == g).unwrap();
-            assert_eq!(u[l], u[first], "sample {s}: u[{l}]");
-        }
+        assert_eq!(tying.untie(&tying.tie_weights(u)), u, "sample {s}");
     }
 }
 

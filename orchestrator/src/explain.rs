@@ -106,7 +106,7 @@ fn run_quietly(world: &World, config: &TrialConfig, key: &TrialKey) -> Result<Tr
     })
 }
 
-/// The trial of `config` after `iterations` iterations: its tasks and weights.
+/// The weights of the trial of `config` after `iterations` iterations.
 fn weights_after(
     world: &World,
     config: &TrialConfig,
@@ -161,7 +161,7 @@ pub fn explain(config: &TrialConfig, k: usize) -> Result<Explained> {
         .unwrap_or_default();
     let (w1, u1) = (state.w.clone(), state.u.clone());
 
-    let moves = |up: bool| {
+    let cell_moves = |up: bool| {
         let mut m = CellMoves::default();
         for (a, b) in w0.iter().zip(&w1) {
             let d = b - a;
@@ -217,9 +217,9 @@ pub fn explain(config: &TrialConfig, k: usize) -> Result<Explained> {
             let (before, after) = (error(&old), error(&new));
             errors[s][0].push(before);
             errors[s][1].push(after);
-            let cells =
+            let cells_cost =
                 |f: &PathFeatures| f.env.iter().map(|&(j, l)| hw[j as usize] * l).sum::<f64>();
-            let moves =
+            let motion_cost =
                 |f: &PathFeatures| f.motion.iter().zip(&hu).map(|(t, u)| t * u).sum::<f64>();
             let extra = new.cost(&hw, &hu) - old.cost(&hw, &hu);
             if extra > MOVED * best.max(1.0) {
@@ -231,8 +231,8 @@ pub fn explain(config: &TrialConfig, k: usize) -> Result<Explained> {
                     error_before: before,
                     error_after: after,
                     extra_cost: extra,
-                    extra_cells: cells(&new) - cells(&old),
-                    extra_motion: moves(&new) - moves(&old),
+                    extra_cells: cells_cost(&new) - cells_cost(&old),
+                    extra_motion: motion_cost(&new) - motion_cost(&old),
                     new_cells: new
                         .env
                         .iter()
@@ -258,8 +258,8 @@ pub fn explain(config: &TrialConfig, k: usize) -> Result<Explained> {
     Ok(Explained {
         iteration: k,
         event,
-        lowered: moves(false),
-        raised: moves(true),
+        lowered: cell_moves(false),
+        raised: cell_moves(true),
         motion,
         train_error: (mean(&errors[0][0]), mean(&errors[0][1])),
         test_error: (mean(&errors[1][0]), mean(&errors[1][1])),

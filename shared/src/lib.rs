@@ -35,7 +35,7 @@ pub use process::{
 };
 pub use protocol::{
     ErrorCode, Layout, PayloadReader, PayloadWriter, ProtocolError, RequestHeader, RequestKind,
-    ResponseHeader, Section, SectionType, UnknownCode, MAX_SECTIONS, MESSAGE_CAPACITY,
+    ResponseHeader, Section, SectionType, UnknownCode, WireKind, MAX_SECTIONS, MESSAGE_CAPACITY,
     PROTOCOL_VERSION,
 };
 pub use rpc::{

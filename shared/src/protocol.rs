@@ -80,14 +80,14 @@ impl RequestHeader {
 
     /// A header of the current [`PROTOCOL_VERSION`].
     pub fn new(
-        kind: impl Into<u32>,
+        kind: impl WireKind,
         sequence: u64,
         scalars: [f64; 4],
         sections: [Section; MAX_SECTIONS],
     ) -> Self {
         Self {
             version: PROTOCOL_VERSION,
-            kind: kind.into(),
+            kind: kind.wire(),
             sequence,
             scalars,
             sections,
@@ -244,6 +244,25 @@ impl From<RequestKind> for u32 {
 impl std::fmt::Display for RequestKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.pad(self.name())
+    }
+}
+
+/// What a request's `kind` field can be written from: a [`RequestKind`], or a raw `u32` (what a
+/// foreign peer may send, and what tests send to see it refused).
+pub trait WireKind {
+    /// The value of the `kind` field.
+    fn wire(self) -> u32;
+}
+
+impl WireKind for RequestKind {
+    fn wire(self) -> u32 {
+        self.code()
+    }
+}
+
+impl WireKind for u32 {
+    fn wire(self) -> u32 {
+        self
     }
 }
 

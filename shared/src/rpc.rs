@@ -38,6 +38,7 @@ use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::request_response::PortFactory as RrFactory;
 
 use crate::naming::{self, NamingError, RunId};
+use crate::protocol::WireKind;
 use crate::protocol::{
     ErrorCode, Layout, PayloadReader, PayloadWriter, ProtocolError, RequestHeader, RequestKind,
     ResponseHeader, Section, MAX_SECTIONS, PROTOCOL_VERSION,
@@ -903,7 +904,7 @@ impl Client {
     /// away, [`RpcError::Remote`] if it answers with an error status.
     pub fn call<F>(
         &mut self,
-        kind: impl Into<u32>,
+        kind: impl WireKind,
         scalars: [f64; 4],
         layout: &Layout,
         fill: F,
@@ -913,7 +914,7 @@ impl Client {
     where
         F: FnOnce(&mut PayloadWriter<'_>),
     {
-        let kind = kind.into();
+        let kind = kind.wire();
         self.sequence += 1;
         let sequence = self.sequence;
         let mut loan = self

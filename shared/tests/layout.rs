@@ -243,8 +243,50 @@ fn message_text_roundtrip_and_truncation() {
     assert_eq!(RequestKind::Plan.name(), "PLAN");
 }
 
+/// The position of every kind and code in `ALL`, by an exhaustive match: a variant added without
+/// its place in `ALL` fails to compile here or fails the test.
+fn kind_index(k: RequestKind) -> usize {
+    match k {
+        RequestKind::Hello => 0,
+        RequestKind::Plan => 1,
+        RequestKind::Features => 2,
+        RequestKind::PlanBatch => 3,
+        RequestKind::Update => 4,
+        RequestKind::Reset => 5,
+        RequestKind::Sample => 6,
+        RequestKind::Correct => 7,
+        RequestKind::Score => 8,
+        RequestKind::Shutdown => 9,
+    }
+}
+
+fn code_index(c: ErrorCode) -> usize {
+    match c {
+        ErrorCode::Ok => 0,
+        ErrorCode::BadVersion => 1,
+        ErrorCode::UnknownKind => 2,
+        ErrorCode::Malformed => 3,
+        ErrorCode::OutOfRange => 4,
+        ErrorCode::InvalidValue => 5,
+        ErrorCode::Infeasible => 6,
+        ErrorCode::Failed => 7,
+        ErrorCode::Unsupported => 8,
+    }
+}
+
 #[test]
 fn kinds_and_codes_round_trip_through_their_wire_values() {
+    for (i, kind) in RequestKind::ALL.into_iter().enumerate() {
+        assert_eq!(kind_index(kind), i, "{kind} at its place in ALL");
+    }
+    assert_eq!(
+        RequestKind::ALL.len(),
+        kind_index(RequestKind::Shutdown) + 1
+    );
+    for (i, code) in ErrorCode::ALL.into_iter().enumerate() {
+        assert_eq!(code_index(code), i, "{code} at its place in ALL");
+    }
+    assert_eq!(ErrorCode::ALL.len(), code_index(ErrorCode::Unsupported) + 1);
     for kind in RequestKind::ALL {
         assert_eq!(RequestKind::try_from(kind.code()), Ok(kind));
         assert_eq!(RequestKind::name_of(kind.code()), kind.name());

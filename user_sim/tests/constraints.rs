@@ -1,4 +1,4 @@
-//! The constraint library: placement, determinism, drawing and painting (SPEC §5).
+//! The constraint library: placement, determinism, drawing and painting (docs/DESIGN.md §5).
 
 mod common;
 

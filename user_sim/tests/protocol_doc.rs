@@ -117,7 +117,7 @@ fn type_sizes_alignments_and_names() {
         expected.keys().copied().collect(),
         "types table: every type documented once"
     );
-    // The sizes the brief and SPEC name.
+    // The header sizes docs/USER_PROTOCOL.md names.
     assert_eq!(size_of::<RequestHeader>(), 112);
     assert_eq!(size_of::<ResponseHeader>(), 376);
 }

@@ -1,4 +1,4 @@
-//! The scorer's relative errors (SPEC §8).
+//! The scorer's relative errors (docs/DESIGN.md §8).
 
 mod common;
 

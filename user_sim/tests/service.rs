@@ -41,7 +41,7 @@ fn user(kind: UserKind, seed: u64) -> SimulatedUser {
 
 /// A request: its header and payload words, laid out as the Rust writer lays them out.
 fn request(
-    kind: impl Into<u32>,
+    kind: impl lfc_shared::WireKind,
     scalars: [f64; 4],
     layout: &Layout,
     fill: impl FnOnce(&mut PayloadWriter<'_>),

@@ -1,4 +1,4 @@
-//! Simulated users against Assumption 1 (paper §III-A, SPEC §6).
+//! Simulated users against Assumption 1 (paper §III-A, docs/DESIGN.md §6).
 
 mod common;
 

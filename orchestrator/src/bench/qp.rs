@@ -14,14 +14,9 @@ pub fn qp_rows(quick: bool, trial: &LearnedTrial) -> Result<Vec<Row>> {
     let (world, config) = (&trial.world, &trial.state.config);
     let rows = trial.corrections();
     let n = rows.len();
-    let tying = learner::MotionTying::of(
+    let tying = learner::MotionTying::for_set(
         learner::MotionWeights::PerDirection,
-        &world
-            .lattice
-            .primitives()
-            .iter()
-            .map(|c| c.turn())
-            .collect::<Vec<_>>(),
+        world.lattice.primitives(),
     );
     let sequence_tied = |method: learner::Method,
                          slack: learner::Slack,

@@ -302,7 +302,13 @@ pub fn print_table(
     if arms.iter().any(|a| a.paired_vs_qp.is_some()) {
         let width = arms.iter().map(|a| a.arm.len()).max().unwrap_or(3).max(3);
         crate::out!("{:<width$} {:<width$}", "arm", "against")?;
-        for k in crate::experiment::COMPARED_AT {
+        let reached = arms
+            .iter()
+            .filter_map(|a| a.paired_vs_qp.as_ref())
+            .map(|d| d.at.len())
+            .max()
+            .unwrap_or(0);
+        for k in crate::experiment::COMPARED_AT.iter().take(reached) {
             crate::out!(" {:>22}", format!("k={k}"))?;
         }
         crate::outln!()?;

@@ -190,7 +190,7 @@ impl TrialOptions {
             constraints: self.constraints,
             lambda: self.lambda,
             margin: learner::Margin::from_flags(
-                Some(self.epsilon),
+                self.epsilon,
                 self.epsilon_relative,
                 self.margin_loss,
             ),

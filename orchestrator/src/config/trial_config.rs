@@ -172,8 +172,7 @@ fn default_angular_speed() -> f64 {
 impl TrialConfig {
     /// The tying of the motion weights `--motion-weights` asks for on `primitives`.
     pub fn motion_tying(&self, primitives: &planner::PrimitiveSet) -> Option<learner::MotionTying> {
-        let turns: Vec<planner::Turn> = primitives.iter().map(|c| c.turn()).collect();
-        learner::MotionTying::of(self.motion_weights, &turns)
+        learner::MotionTying::for_set(self.motion_weights, primitives)
     }
 
     /// The map and primitive set of the trial, as the world flags name them.
@@ -187,8 +186,7 @@ impl TrialConfig {
     }
 
     /// The flags that give a child process (planner, learner, `user_sim`) the primitive set:
-    /// none for the paper's set at the default angular speed (so its command lines stay as
-    /// they were).
+    /// none for the paper's set at the default angular speed (the children's defaults).
     pub fn primitive_args(&self) -> Vec<String> {
         if self.primitives.is_paper() && self.angular_speed == planner::DEFAULT_ANGULAR_SPEED {
             return Vec::new();

@@ -3,8 +3,8 @@
 //! options, or a sweep whose product makes the arms. The paper's three experiments are such files
 //! (`experiments/exp1.yaml` …), embedded in the binary as the presets.
 //!
-//! An arm's options are [`TrialOptions`] read by their flag names, so every option `run` has (today's
-//! and any added later) can be set in a file. A trial's configuration is built in layers, each
+//! An arm's options are [`TrialOptions`] read by their flag names, so every option `run` has can be set
+//! in a file. A trial's configuration is built in layers, each
 //! later one winning: `run`'s defaults, the file's `options`, the flags given on the command
 //! line, the arm's `options`, the arm's sweep point. Within one layer `epsilon`,
 //! `epsilon-relative` and `margin-loss` (and `user` and `user-cmd`) exclude each other; a later layer's one
@@ -22,7 +22,7 @@ use crate::config::TrialOptions;
 use crate::exit::InputError;
 use crate::experiment::{Arm, Experiment};
 
-/// The presets: the paper's experiments, as shipped in `experiments/`.
+/// The presets: the paper's experiments and the project's own, as shipped in `experiments/`.
 pub const PRESETS: &[(&str, &str)] = &[
     ("exp1", include_str!("../../../experiments/exp1.yaml")),
     ("exp2", include_str!("../../../experiments/exp2.yaml")),
@@ -691,6 +691,9 @@ mod tests {
         let e = error("name: x\noptions: {epsilon: 1, epsilon-relative: 0.1}\narms: [{name: a}]\n");
         assert!(e.contains("exclude each other"), "{e}");
         let e = preset("exp9", &Mapping::new()).expect_err("unknown").0;
-        assert!(e.contains("exp1, exp2, exp3, exp4, exp5, exp6 or all"), "{e}");
+        assert!(
+            e.contains("exp1, exp2, exp3, exp4, exp5, exp6 or all"),
+            "{e}"
+        );
     }
 }

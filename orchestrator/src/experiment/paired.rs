@@ -89,11 +89,14 @@ pub fn annotate(exp: &Experiment, trials: &[Vec<FinishedTrial>], summaries: &mut
     }
 }
 
-/// The configuration of an arm's paper's-QP arm: the dual solver on one weight per motion
-/// class, every other option the same.
+/// The configuration of an arm's paper's-QP arm: one weight per motion class, the same solver
+/// (the dual one for naive), every other option the same.
 fn paper_qp_config(c: &TrialConfig) -> TrialConfig {
     TrialConfig {
-        method: learner::Method::Dual,
+        method: match c.method {
+            learner::Method::Naive => learner::Method::Dual,
+            solver => solver,
+        },
         motion_weights: learner::MotionWeights::PerPrimitive,
         ..c.clone()
     }
