@@ -128,11 +128,8 @@ fn a_second_run_into_a_held_folder_is_refused_and_results_are_never_mixed() {
         &root,
         &[&["run", "--out", d, "--seed", "4"][..], &SMALL].concat(),
     );
-    assert_one_line_input_error(
-        code,
-        &err,
-        &["holds the results", "--overwrite", "--resume"],
-    );
+    let resume = format!("`--resume {d}`");
+    assert_one_line_input_error(code, &err, &["holds the results", "--overwrite", &resume]);
     let (code, err) = run_in(
         &root,
         &[
@@ -145,8 +142,28 @@ fn a_second_run_into_a_held_folder_is_refused_and_results_are_never_mixed() {
             d,
         ],
     );
-    assert_one_line_input_error(code, &err, &["holds the results", "--overwrite"]);
+    // experiment continues a folder with `--out DIR --resume` (its --resume takes no folder)
+    let resume = format!("`--out {d} --resume`");
+    assert_one_line_input_error(code, &err, &["holds the results", "--overwrite", &resume]);
     assert_eq!(config_seed(&dir), 3);
+    // --resume into a folder that does not exist is refused, not a fresh experiment
+    let missing = root.join("no-such-experiment");
+    let m = missing.to_str().expect("utf-8 path");
+    let (code, err) = run_in(
+        &root,
+        &[
+            "experiment",
+            "--preset",
+            "exp3",
+            "--trials",
+            "1",
+            "--out",
+            m,
+            "--resume",
+        ],
+    );
+    assert_one_line_input_error(code, &err, &["--resume", "no such folder", m]);
+    assert!(!missing.exists(), "a refused --resume creates no folder");
 
     // With --overwrite the new run replaces them whole: its configuration and only its rows.
     let (code, err) = run_in(

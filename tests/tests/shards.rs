@@ -203,7 +203,7 @@ fn shards_merged_are_the_unsharded_run_and_merge_refuses_what_is_missing_or_othe
             s(&shard(1)),
             "--resume",
         ],
-        &["holds shard 1/3, not shard 2/3"],
+        &["holds shard 1/3, not shard 2/3", "add --shard 1/3"],
     );
     let status = ok(&["status", s(&shard(2))]);
     assert!(
@@ -350,8 +350,8 @@ fn a_killed_shard_leaves_merge_refusing_and_resume_runs_only_its_missing_trials(
         s(&merged),
     ]);
     lfc_tests::assert_merged_equals_whole(&merged, &whole);
-    // A merged folder is not merged over without --overwrite.
-    input_error(
+    // A merged folder is not merged over without --overwrite (merge has no --resume to offer).
+    let refused = input_error(
         &[
             "merge",
             s(&shard(1)),
@@ -362,6 +362,7 @@ fn a_killed_shard_leaves_merge_refusing_and_resume_runs_only_its_missing_trials(
         ],
         &["holds the results", "--overwrite"],
     );
+    assert!(!refused.contains("--resume"), "{refused}");
 }
 
 #[test]
@@ -569,4 +570,36 @@ fn flags_given_override_the_files_shared_options_and_arms_override_flags() {
         (arm(1)["test"].as_u64(), arm(1)["lambda"].as_f64()),
         (Some(1), Some(0.2))
     );
+}
+
+#[test]
+fn resuming_a_finished_experiment_keeps_the_time_it_took() {
+    let dir = lfc_tests::fresh_dir("shards", "wall");
+    let file = write(&dir, "small.yaml", SMALL);
+    let out = dir.join("out");
+    let args = [
+        "experiment",
+        "--config",
+        s(&file),
+        "--jobs",
+        "1",
+        "--out",
+        s(&out),
+    ];
+    ok(&args);
+    let wall = |key: &str| -> f64 {
+        let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
+        let v: serde_json::Value = serde_json::from_str(&text).expect("JSON");
+        match key {
+            "total" => v["total_wall_s"].as_f64(),
+            _ => v["wall"][0]["wall_s"].as_f64(),
+        }
+        .expect("a wall time")
+    };
+    let (total, first) = (wall("total"), wall("small"));
+    assert!(total > 0.0 && first > 0.0);
+    // every trial has its record: the resumed run does nothing, and adds its own time
+    ok(&[&args[..], &["--resume"]].concat());
+    assert!(wall("total") >= total, "{} < {total}", wall("total"));
+    assert!(wall("small") >= first, "{} < {first}", wall("small"));
 }

@@ -133,8 +133,19 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
     let shares = share(&experiments, args.shard);
     let plan = Plan::of(&experiments);
     let out = match (&args.output.out, args.resume) {
+        (Some(dir), true) if !dir.is_dir() => {
+            return Err(InputError(format!(
+                "--out {} --resume: no such folder: give the folder of the experiment to continue (without --resume, a new experiment starts there)",
+                dir.display()
+            ))
+            .into())
+        }
         (Some(dir), true) => OutDir::create(dir)?,
-        (Some(dir), false) => OutDir::create_new(dir, args.output.overwrite)?,
+        (Some(dir), false) => OutDir::create_new(
+            dir,
+            args.output.overwrite,
+            Some(&format!("--out {} --resume", dir.display())),
+        )?,
         (None, true) => {
             return Err(InputError(
                 "--resume: give the folder of the experiment to continue with --out DIR".into(),
@@ -146,7 +157,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
                 Some(s) => format!("experiment-shard-{}-of-{}", s.index, s.count),
                 None => "experiment".into(),
             };
-            OutDir::create_new(&fresh_out_dir(Path::new(DEFAULT_OUT_PARENT), &stem)?, false)?
+            OutDir::create_new(&fresh_out_dir(Path::new(DEFAULT_OUT_PARENT), &stem)?, false, None)?
         }
     };
     if args.resume {
@@ -166,6 +177,12 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
     let mut all: Vec<ArmSummary> = Vec::new();
     let mut walls = Vec::new();
     let started = Instant::now();
+    // A resumed experiment's wall times add to what its earlier sessions spent.
+    let (earlier_total, earlier_walls) = if args.resume {
+        earlier_wall_times(out.root())
+    } else {
+        (0.0, Default::default())
+    };
     for (exp, pairs) in experiments.iter().zip(shares) {
         if pairs.is_empty() {
             continue;
@@ -179,7 +196,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
         };
         let t = Instant::now();
         let trials = run_experiment(exp, &out, &opts)?;
-        let wall = t.elapsed().as_secs_f64();
+        let wall = t.elapsed().as_secs_f64() + earlier_walls.get(&exp.name).copied().unwrap_or(0.0);
         let mut summaries: Vec<ArmSummary> = exp
             .arms
             .iter()
@@ -194,7 +211,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
         // Saved before it is printed: a reader that goes away ends the printing, not the results.
         out.write_json(
             "summary.json",
-            &json!({ "arms": all, "wall": walls, "total_wall_s": started.elapsed().as_secs_f64() }),
+            &json!({ "arms": all, "wall": walls, "total_wall_s": earlier_total + started.elapsed().as_secs_f64() }),
         )?;
         print_table(&exp.title, &exp.name, &summaries, wall)?;
     }
@@ -211,6 +228,29 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
         )?;
     }
     Ok(())
+}
+
+/// The wall times an experiment folder's `summary.json` records (in all, and per experiment):
+/// none for a folder without one, or one that does not read as a summary.
+fn earlier_wall_times(dir: &Path) -> (f64, std::collections::HashMap<String, f64>) {
+    let Ok(text) = std::fs::read_to_string(dir.join("summary.json")) else {
+        return (0.0, Default::default());
+    };
+    let Ok(summary) = serde_json::from_str::<serde_json::Value>(&text) else {
+        tracing::warn!(
+            "{}: summary.json is not JSON; its wall times start again",
+            dir.display()
+        );
+        return (0.0, Default::default());
+    };
+    let total = summary["total_wall_s"].as_f64().unwrap_or(0.0);
+    let walls = summary["wall"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|w| Some((w["experiment"].as_str()?.to_string(), w["wall_s"].as_f64()?)))
+        .collect();
+    (total, walls)
 }
 
 /// Print one experiment's table.

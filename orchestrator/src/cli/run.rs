@@ -78,7 +78,11 @@ pub fn run(args: &RunArgs) -> Result<()> {
                 None => fresh_out_dir(Path::new(DEFAULT_OUT_PARENT), "run")?,
             };
             (
-                OutDir::create_new(&root, args.output.overwrite)?,
+                OutDir::create_new(
+                    &root,
+                    args.output.overwrite,
+                    Some(&format!("--resume {}", root.display())),
+                )?,
                 config,
                 false,
             )

@@ -198,7 +198,7 @@ pub fn merge(dirs: &[PathBuf], out_dir: &Path, overwrite: bool) -> Result<(OutDi
         .into());
     }
 
-    let out = OutDir::create_new(out_dir, overwrite)?;
+    let out = OutDir::create_new(out_dir, overwrite, None)?;
     // The rows of iterations.csv, per trial, from the folder its record came from.
     let mut rows: Vec<HashMap<String, Vec<String>>> = Vec::new();
     for input in &inputs {

@@ -174,8 +174,12 @@ pub fn check_resumable(dir: &Path, plan: &Plan, shard: Option<Shard>) -> Result<
     if saved.shard != shard {
         let name =
             |s: Option<Shard>| s.map_or("the whole experiment".into(), |s| format!("shard {s}"));
+        let fix = match saved.shard {
+            Some(s) => format!("add --shard {s} to continue it"),
+            None => "leave out --shard to continue it".into(),
+        };
         return Err(InputError(format!(
-            "--resume {}: the folder holds {}, not {}",
+            "--resume {}: the folder holds {}, not {}: {fix}",
             dir.display(),
             name(saved.shard),
             name(shard)

@@ -134,17 +134,20 @@ impl OutDir {
 
     /// Create and lock the folder for a new run. A folder that holds results already is bad
     /// input unless `overwrite` is set; then those results are removed first (only the files
-    /// and folders a run writes: anything else in the folder stays).
-    pub fn create_new(root: &Path, overwrite: bool) -> Result<Self> {
+    /// and folders a run writes: anything else in the folder stays). The refusal offers
+    /// `continue_with`, the command line that continues those results, where the command has one.
+    pub fn create_new(root: &Path, overwrite: bool, continue_with: Option<&str>) -> Result<Self> {
         let out = Self::create(root)?;
         let found = out.results_present();
         if !found.is_empty() {
             if !overwrite {
+                let continuing = continue_with
+                    .map(|c| format!(", `{c}` to continue them"))
+                    .unwrap_or_default();
                 return Err(InputError(format!(
-                    "{} holds the results of an earlier run ({}): give another --out, `--resume {}` to continue it, or --overwrite to replace it",
+                    "{} holds the results of an earlier run ({}): give another --out{continuing}, or --overwrite to replace them",
                     root.display(),
                     found.join(", "),
-                    root.display()
                 ))
                 .into());
             }
@@ -495,7 +498,7 @@ mod tests {
         let threads = 8;
         for round in 0..40 {
             let _ = std::fs::remove_dir_all(&dir);
-            let out = OutDir::create_new(&dir, false).expect("create");
+            let out = OutDir::create_new(&dir, false, None).expect("create");
             let start = std::sync::Barrier::new(threads);
             std::thread::scope(|scope| {
                 for t in 0..threads {
@@ -531,7 +534,7 @@ mod tests {
     fn a_held_folder_is_refused_naming_the_holder_and_results_are_kept() {
         let dir = std::env::temp_dir().join(format!("lfc-results-lock-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
-        let first = OutDir::create_new(&dir, false).expect("first");
+        let first = OutDir::create_new(&dir, false, None).expect("first");
         let e = OutDir::create(&dir).expect_err("held");
         let text = format!("{e:#}");
         assert!(e.is::<InputError>(), "{text}");
@@ -539,10 +542,10 @@ mod tests {
         assert!(text.contains("in use by another run"), "{text}");
         first.write_json("config.json", &1).expect("write");
         drop(first);
-        let e = OutDir::create_new(&dir, false).expect_err("holds results");
+        let e = OutDir::create_new(&dir, false, Some("--resume DIR")).expect_err("holds results");
         assert!(format!("{e:#}").contains("--overwrite"), "{e:#}");
         std::fs::write(dir.join("notes.txt"), "mine").expect("write");
-        let again = OutDir::create_new(&dir, true).expect("overwrite");
+        let again = OutDir::create_new(&dir, true, None).expect("overwrite");
         assert!(again.results_present().is_empty());
         assert!(
             dir.join("notes.txt").exists(),
