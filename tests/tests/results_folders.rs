@@ -123,13 +123,21 @@ fn a_second_run_into_a_held_folder_is_refused_and_results_are_never_mixed() {
     );
 
     drop(first);
-    // Its results stay: a new run into the folder is refused without --overwrite.
+    // Its results stay: a new run into the folder is refused without --overwrite, and the
+    // refused run leaves the lock file naming the run that wrote them.
+    let lock = || std::fs::read_to_string(dir.join(".lock")).expect("the lock file");
+    let holder = lock();
     let (code, err) = run_in(
         &root,
         &[&["run", "--out", d, "--seed", "4"][..], &SMALL].concat(),
     );
     let resume = format!("`--resume {d}`");
     assert_one_line_input_error(code, &err, &["holds the results", "--overwrite", &resume]);
+    assert_eq!(
+        lock(),
+        holder,
+        "a refused run does not name itself in the lock file"
+    );
     let (code, err) = run_in(
         &root,
         &[

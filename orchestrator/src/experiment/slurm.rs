@@ -133,6 +133,12 @@ pub fn submit(args: &Submission<'_>, experiments: &[Experiment]) -> Result<()> {
         .canonicalize()
         .with_context(|| format!("resolving {}", dir.display()))?;
     let scripts = dir.join(SLURM_DIR);
+    // Every task continues its shard's folder (`--resume`), the first time too: the folders
+    // exist from the submission on.
+    for i in 1..=s.shards {
+        let shard = shard_dir(&dir, i);
+        std::fs::create_dir_all(&shard).with_context(|| format!("creating {}", shard.display()))?;
+    }
     let cwd = std::env::current_dir().context("the working directory")?;
     let exe = std::env::current_exe().context("the orchestrator's own path")?;
 

@@ -122,6 +122,13 @@ impl OutDir {
     /// Create (or reuse) the folder and lock it; a folder another run holds is bad input naming
     /// the holder. Results already in it are kept (to resume or extend them).
     pub fn create(root: &Path) -> Result<Self> {
+        let out = Self::locked(root)?;
+        out.name_holder()?;
+        Ok(out)
+    }
+
+    /// The folder created and locked, its lock file not yet naming this process.
+    fn locked(root: &Path) -> Result<Self> {
         std::fs::create_dir_all(root.join("state"))
             .with_context(|| format!("creating {}", root.join("state").display()))?;
         let lock = lock_folder(root)?;
@@ -132,12 +139,28 @@ impl OutDir {
         })
     }
 
+    /// Write this process's pid and command line into the lock file, for a run refused while
+    /// this one holds the folder.
+    fn name_holder(&self) -> Result<()> {
+        let path = self.root.join(LOCK_FILE);
+        let command: Vec<String> = std::env::args().collect();
+        let mut f: &File = &self._lock;
+        f.set_len(0)
+            .and_then(|_| {
+                use std::io::Seek;
+                f.seek(std::io::SeekFrom::Start(0))?;
+                writeln!(f, "{}\n{}", std::process::id(), command.join(" "))
+            })
+            .with_context(|| format!("writing the lock file {}", path.display()))
+    }
+
     /// Create and lock the folder for a new run. A folder that holds results already is bad
     /// input unless `overwrite` is set; then those results are removed first (only the files
     /// and folders a run writes: anything else in the folder stays). The refusal offers
     /// `continue_with`, the command line that continues those results, where the command has one.
     pub fn create_new(root: &Path, overwrite: bool, continue_with: Option<&str>) -> Result<Self> {
-        let out = Self::create(root)?;
+        // Refused, the folder's lock file keeps naming the run that wrote its results.
+        let out = Self::locked(root)?;
         let found = out.results_present();
         if !found.is_empty() {
             if !overwrite {
@@ -163,6 +186,7 @@ impl OutDir {
             std::fs::create_dir_all(root.join("state"))
                 .with_context(|| format!("creating {}", root.join("state").display()))?;
         }
+        out.name_holder()?;
         Ok(out)
     }
 
@@ -376,12 +400,12 @@ fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
         .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
 }
 
-/// Lock `root/.lock` with `flock` (exclusive, not waiting) and write this process's pid and
-/// command line into it. Held by another process: bad input naming that process.
+/// Lock `root/.lock` with `flock` (exclusive, not waiting); held by another process: bad input
+/// naming that process (the pid and command line its holder wrote, [`OutDir::create`]).
 fn lock_folder(root: &Path) -> Result<File> {
     use std::os::fd::AsRawFd;
     let path = root.join(LOCK_FILE);
-    let mut f = OpenOptions::new()
+    let f = OpenOptions::new()
         .read(true)
         .write(true)
         .create(true)
@@ -408,14 +432,6 @@ fn lock_folder(root: &Path) -> Result<File> {
         }
         return Err(err).with_context(|| format!("locking {}", path.display()));
     }
-    let command: Vec<String> = std::env::args().collect();
-    f.set_len(0)
-        .and_then(|_| {
-            use std::io::Seek;
-            f.seek(std::io::SeekFrom::Start(0))?;
-            writeln!(f, "{}\n{}", std::process::id(), command.join(" "))
-        })
-        .with_context(|| format!("writing the lock file {}", path.display()))?;
     Ok(f)
 }
 
