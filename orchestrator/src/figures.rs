@@ -86,6 +86,8 @@ where
             .configure_mesh()
             .x_desc("iteration")
             .y_desc("relative error")
+            .x_labels(k.min(10) + 1)
+            .x_label_formatter(&integer_label)
             .label_style(("sans-serif", 13))
             .draw()
             .map_err(|e| anyhow!("{e}"))?;
@@ -385,4 +387,13 @@ fn draw_legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>
         .label_font(("sans-serif", 13))
         .draw()
         .map_err(|e| anyhow!("{e}"))
+}
+
+/// An iteration axis's label: iterations are whole numbers, so a tick between two is left blank.
+fn integer_label(x: &f64) -> String {
+    if (x - x.round()).abs() < 1e-9 {
+        format!("{}", x.round() as i64)
+    } else {
+        String::new()
+    }
 }

@@ -136,6 +136,26 @@ fn figures_are_drawn_from_saved_results() {
     }
     let png = std::fs::read(dir.join("map_weights.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
+    // The iteration axis counts whole iterations: labels `0`, `1`, …, never `2.0` (the error
+    // axis has `0.0`, and stays below 1).
+    let svg = std::fs::read_to_string(dir.join("curves_exp3.svg")).unwrap();
+    let labels: Vec<&str> = svg
+        .split("</text>")
+        .filter_map(|t| t.rsplit('>').next())
+        .map(str::trim)
+        .collect();
+    let k = exp.arms[0].config.iterations;
+    for i in 0..=k {
+        assert!(
+            labels.contains(&i.to_string().as_str()),
+            "no tick {i}: {labels:?}"
+        );
+        // (the error axis has its own `0.0`, and stays below 1)
+        assert!(
+            i == 0 || !labels.contains(&format!("{i}.0").as_str()),
+            "tick {i}.0: {labels:?}"
+        );
+    }
 }
 
 #[test]
