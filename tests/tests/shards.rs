@@ -603,3 +603,21 @@ fn resuming_a_finished_experiment_keeps_the_time_it_took() {
     assert!(wall("total") >= total, "{} < {total}", wall("total"));
     assert!(wall("small") >= first, "{} < {first}", wall("small"));
 }
+
+#[test]
+fn experiment_help_lists_each_flag_once() {
+    let (code, out, err) = run(&["experiment", "--help"]);
+    assert_eq!(code, 0, "{err}");
+    // a flag's line is indented by at most six spaces (its description, and a wrapped
+    // description's lines, by ten)
+    let flags: Vec<&str> = out
+        .lines()
+        .filter(|l| l.len() - l.trim_start().len() <= 6 && l.trim_start().starts_with('-'))
+        .filter_map(|l| l.split([' ', ',', '=']).find(|w| w.starts_with("--")))
+        .collect();
+    assert!(flags.contains(&"--resume"), "{out}");
+    for f in &flags {
+        let n = flags.iter().filter(|g| g == &f).count();
+        assert_eq!(n, 1, "{f} is listed {n} times:\n{out}");
+    }
+}
