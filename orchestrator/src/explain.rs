@@ -1,8 +1,8 @@
 //! One update taken apart (`orchestrator explain`): what iteration `k`'s correction did to the
 //! weights, and why each task whose path got worse under the user's hidden weights did.
 //!
-//! The trial is run in this process up to iteration `k − 1` and up to `k` (the random selection
-//! depends on the seed and `k` alone, so both runs share their first iterations). Every
+//! The trial is run in this process up to iteration `k − 1`, its weights kept, and continued to
+//! `k` (a continued trial is the trial run whole). Every
 //! training and test task is planned under the weights before and after; a task got worse when
 //! its new path costs more under the hidden weights `(w*, u*)` than its old one. The extra
 //! hidden cost of such a task splits exactly into the cells part `φ(P')·w* − φ(P)·w*` and the
@@ -96,38 +96,12 @@ pub struct Explained {
     pub worse: Vec<WorseTask>,
 }
 
-/// The trial of `config` run in this process, without its per-iteration log (the report says
-/// what the iterations did).
-fn run_quietly(world: &World, config: &TrialConfig, key: &TrialKey) -> Result<TrialState> {
+/// Run `state`'s remaining iterations in this process, without their per-iteration log (the
+/// report says what the iterations did).
+fn run_quietly(world: &World, state: &mut TrialState, key: &TrialKey) -> Result<()> {
     tracing::subscriber::with_default(tracing::subscriber::NoSubscriber::default(), || {
-        let mut state = start_state(world, config, key, None, false)?;
-        run_in_process(world, &mut state, key, None)?;
-        Ok(state)
+        run_in_process(world, state, key, None)
     })
-}
-
-/// The weights of the trial of `config` after `iterations` iterations.
-fn weights_after(
-    world: &World,
-    config: &TrialConfig,
-    iterations: usize,
-) -> Result<(Vec<f64>, Vec<f64>)> {
-    if iterations == 0 {
-        let cells = world.map.cells();
-        let prims = world.lattice.primitives().len();
-        return Ok((vec![1.0; cells], vec![1.0; prims]));
-    }
-    let config = TrialConfig {
-        iterations,
-        ..config.clone()
-    };
-    let key = TrialKey {
-        experiment: "explain".into(),
-        arm: "explain".into(),
-        trial: 0,
-    };
-    let state = run_quietly(world, &config, &key)?;
-    Ok((state.w, state.u))
 }
 
 /// Iteration `k`'s update of the trial `config` describes, taken apart; the user must be a
@@ -143,17 +117,19 @@ pub fn explain(config: &TrialConfig, k: usize) -> Result<Explained> {
     let hidden = hidden_of(&world, config)?.ok_or_else(|| {
         input("explain needs a simulated user: its hidden weights measure the paths")
     })?;
-    let (w0, u0) = weights_after(&world, config, k - 1)?;
-    let full = TrialConfig {
-        iterations: k,
-        ..config.clone()
-    };
     let key = TrialKey {
         experiment: "explain".into(),
         arm: "explain".into(),
         trial: 0,
     };
-    let state = run_quietly(&world, &full, &key)?;
+    // One trial: run up to iteration k − 1, its weights kept, then continued to k (a trial
+    // continued is the trial run whole, tests/tests/resume_exact.rs).
+    let mut state = start_state(&world, config, &key, None, false)?;
+    state.config.iterations = k - 1;
+    run_quietly(&world, &mut state, &key)?;
+    let (w0, u0) = (state.w.clone(), state.u.clone());
+    state.config.iterations = k;
+    run_quietly(&world, &mut state, &key)?;
     let event = state
         .records
         .get(k)
