@@ -62,6 +62,7 @@ class Status:
     INFEASIBLE = 6
     FAILED = 7
     UNSUPPORTED = 8
+    NO_ANSWER = 9
 
     @staticmethod
     def name(code: int) -> str:

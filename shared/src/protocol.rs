@@ -300,11 +300,14 @@ pub enum ErrorCode {
     Failed = 7,
     /// The request is understood but not supported by this server.
     Unsupported = 8,
+    /// The user gave no answer within its time limit (a person who took longer than the web
+    /// user's `--answer-timeout`): the path is skipped and the run goes on.
+    NoAnswer = 9,
 }
 
 impl ErrorCode {
     /// Every code, in order.
-    pub const ALL: [ErrorCode; 9] = [
+    pub const ALL: [ErrorCode; 10] = [
         ErrorCode::Ok,
         ErrorCode::BadVersion,
         ErrorCode::UnknownKind,
@@ -314,6 +317,7 @@ impl ErrorCode {
         ErrorCode::Infeasible,
         ErrorCode::Failed,
         ErrorCode::Unsupported,
+        ErrorCode::NoAnswer,
     ];
 
     /// The code on the wire.
@@ -333,6 +337,7 @@ impl ErrorCode {
             ErrorCode::Infeasible => "INFEASIBLE",
             ErrorCode::Failed => "FAILED",
             ErrorCode::Unsupported => "UNSUPPORTED",
+            ErrorCode::NoAnswer => "NO_ANSWER",
         }
     }
 

@@ -226,6 +226,10 @@ impl ServiceError {
     pub fn unsupported(message: impl Into<String>) -> Self {
         Self::new(ErrorCode::Unsupported, message)
     }
+    /// [`ErrorCode::NoAnswer`].
+    pub fn no_answer(message: impl Into<String>) -> Self {
+        Self::new(ErrorCode::NoAnswer, message)
+    }
 }
 
 impl From<ProtocolError> for ServiceError {

@@ -271,6 +271,7 @@ fn code_index(c: ErrorCode) -> usize {
         ErrorCode::Infeasible => 6,
         ErrorCode::Failed => 7,
         ErrorCode::Unsupported => 8,
+        ErrorCode::NoAnswer => 9,
     }
 }
 
@@ -286,7 +287,7 @@ fn kinds_and_codes_round_trip_through_their_wire_values() {
     for (i, code) in ErrorCode::ALL.into_iter().enumerate() {
         assert_eq!(code_index(code), i, "{code} at its place in ALL");
     }
-    assert_eq!(ErrorCode::ALL.len(), code_index(ErrorCode::Unsupported) + 1);
+    assert_eq!(ErrorCode::ALL.len(), code_index(ErrorCode::NoAnswer) + 1);
     for kind in RequestKind::ALL {
         assert_eq!(RequestKind::try_from(kind.code()), Ok(kind));
         assert_eq!(RequestKind::name_of(kind.code()), kind.name());
@@ -301,14 +302,18 @@ fn kinds_and_codes_round_trip_through_their_wire_values() {
         (12, 99)
     );
     assert_eq!(
-        (ErrorCode::Ok.code(), ErrorCode::Unsupported.code()),
-        (0, 8)
+        (
+            ErrorCode::Ok.code(),
+            ErrorCode::Unsupported.code(),
+            ErrorCode::NoAnswer.code()
+        ),
+        (0, 8, 9)
     );
     // a value from the wire that names nothing
     assert_eq!(RequestKind::try_from(13), Err(lfc_shared::UnknownCode(13)));
     assert_eq!(RequestKind::name_of(13), "UNKNOWN");
-    assert_eq!(ErrorCode::try_from(9), Err(lfc_shared::UnknownCode(9)));
-    assert_eq!(ErrorCode::name_of(9), "UNKNOWN_CODE");
+    assert_eq!(ErrorCode::try_from(10), Err(lfc_shared::UnknownCode(10)));
+    assert_eq!(ErrorCode::name_of(10), "UNKNOWN_CODE");
 }
 
 /// Write a payload with `layout` and read it back with its sections.
