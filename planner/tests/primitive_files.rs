@@ -257,7 +257,10 @@ fn damaged_sbpl_files_are_named_with_line_and_expectation() {
         &good.replacen("endpose_c: 17 0 0", "endpose_c: 16 0 0", 1),
     );
     assert!(e.contains("primID 1 at startangle_c 0"), "{e}");
-    assert!(e.contains("is not endpose_c (16, 0)"), "{e}");
+    assert!(
+        e.contains("lies in cell (17, 0) at heading 0") && e.contains("not endpose_c (16, 0, 0)"),
+        "{e}"
+    );
     let e = err_of(
         "count.mprim",
         &good.replacen(
@@ -271,7 +274,10 @@ fn damaged_sbpl_files_are_named_with_line_and_expectation() {
         "theta.mprim",
         &good.replacen("endpose_c: 17 4 1", "endpose_c: 17 4 2", 1),
     );
-    assert!(e.contains("ends at yaw"), "{e}");
+    assert!(
+        e.contains("not endpose_c (17, 4, 2): SBPL refuses it too"),
+        "{e}"
+    );
     let e = err_of("word.mprim", &good.replacen("primID: 3", "primid: 3", 1));
     assert!(e.contains("expected `primID:`"), "{e}");
 }
@@ -295,4 +301,63 @@ fn primitive_choice_reads_paper_and_file_names() {
         PrimitiveChoice::Paper.load(1.0).unwrap(),
         PrimitiveSet::paper()
     );
+}
+
+/// A 16-heading file of one straight and one turning primitive per heading, the turn's last
+/// intermediate pose `end` (x, y, yaw) for `endpose_c: 2 1 1`.
+fn one_turn_file(end: (f64, f64, f64)) -> String {
+    let mut text =
+        String::from("resolution_m: 0.100000\nnumberofangles: 16\ntotalnumberofprimitives: 32\n");
+    for h in 0..16 {
+        let a = std::f64::consts::TAU * h as f64 / 16.0;
+        // a turn in place to the next heading
+        text += &format!(
+            "primID: 0\nstartangle_c: {h}\nendpose_c: 0 0 {}\nadditionalactioncostmult: 1\nintermediateposes: 2\n0.0000 0.0000 {a:.4}\n0.0000 0.0000 {:.4}\n",
+            h + 1,
+            a + std::f64::consts::TAU / 16.0
+        );
+        // at heading 0 the turn under test; elsewhere a turn in place to the heading before
+        let (ex, ey, eyaw) = if h == 0 {
+            end
+        } else {
+            (0.0, 0.0, a - std::f64::consts::TAU / 16.0)
+        };
+        let ep = if h == 0 {
+            "2 1 1".to_string()
+        } else {
+            format!("0 0 {}", h - 1)
+        };
+        text += &format!(
+            "primID: 1\nstartangle_c: {h}\nendpose_c: {ep}\nadditionalactioncostmult: 1\nintermediateposes: 3\n0.0000 0.0000 {a:.4}\n{:.4} {:.4} {a:.4}\n{ex:.4} {ey:.4} {eyaw:.4}\n",
+            ex / 2.0,
+            ey / 2.0
+        );
+    }
+    text
+}
+
+/// SBPL loads a primitive whose last intermediate pose lies in the end cell with its yaw
+/// nearest the end heading (its sample files have yaws up to a third of a heading step off),
+/// and refuses one whose pose is in another cell or whose yaw is nearer another heading.
+#[test]
+fn sbpl_files_are_read_by_sbpls_own_rule_for_the_end_pose() {
+    let step = std::f64::consts::TAU / 16.0;
+    // 0.2 m east, 0.1 m north: cell (2, 1); yaw 0.6654 rad is nearest heading 2 (0.785), not 1
+    let accepted = |end| {
+        let path = tmp("sbpl_rule.mprim");
+        std::fs::write(&path, one_turn_file(end)).expect("write");
+        load(&path, 1.0)
+    };
+    // yaw a third of a step off heading 1, the position 0.3 cells off the cell centre
+    let set = accepted((0.23, 0.07, step * (1.0 + 1.0 / 3.0)))
+        .unwrap_or_else(|e| panic!("SBPL loads it: {e}"));
+    assert_eq!(set.headings(), 16);
+    let e = accepted((0.23, 0.07, step * 1.6)).expect_err("yaw nearer heading 2");
+    assert!(
+        e.to_string()
+            .contains("at heading 2 (the nearest to its yaw), not endpose_c (2, 1, 1)"),
+        "{e}"
+    );
+    let e = accepted((0.26, 0.1, step)).expect_err("in cell (3, 1)");
+    assert!(e.to_string().contains("lies in cell (3, 1)"), "{e}");
 }

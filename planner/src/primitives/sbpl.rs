@@ -8,12 +8,26 @@
 //! optionally `turning_radius:`, `intermediateposes: K` and `K` lines `x y θ` in metres and
 //! radians, the first the start pose. The motion class is the `primID` (SBPL numbers the same
 //! motion alike at every start heading); `additionalactioncostmult` multiplies the travel time.
+//!
+//! A primitive is loaded when SBPL loads it: its last intermediate pose, measured from the start
+//! cell's centre, lies in the `endpose_c` cell and its yaw is nearest (among the headings) the
+//! end heading. It then ends on that lattice point: the swept path runs through the
+//! intermediate poses as given to the end cell's centre, the last pose moved there, and the
+//! swept cells and length are taken from that path.
 
 use std::f64::consts::TAU;
 use std::path::Path;
 
 use super::raw::{build_set, ClassKey, PrimitiveFileError, RawMotion};
 use super::set::PrimitiveSet;
+
+/// The heading whose angle is nearest `yaw` (SBPL's `ContTheta2DiscNew`).
+fn nearest_heading(angles: &[f64], yaw: f64) -> usize {
+    let off = |a: f64| super::raw::wrap_angle(yaw - a).abs();
+    (0..angles.len())
+        .min_by(|&i, &j| off(angles[i]).total_cmp(&off(angles[j])))
+        .unwrap_or(0)
+}
 
 /// The lines of a file with their 1-based numbers, blank lines skipped.
 struct Lines<'a> {
@@ -215,17 +229,26 @@ pub fn parse(text: &str, path: &Path, omega: f64) -> Result<PrimitiveSet, Primit
             let (_, v) = lines.values("an intermediate pose `x y theta`", 3)?;
             poses.push((v[0], v[1], v[2]));
         }
-        let (lx, ly, _) = poses[poses.len() - 1];
-        if (lx / res - dx as f64).abs() > super::raw::END_TOLERANCE_CELLS
-            || (ly / res - dy as f64).abs() > super::raw::END_TOLERANCE_CELLS
-        {
+        let end_heading = dt.rem_euclid(n as i64) as usize;
+        // SBPL's own rule (`ReadinMotionPrimitive`): the last intermediate pose, from the start
+        // cell's centre, must lie in the end cell and its yaw be nearest the end heading.
+        let (lx, ly, lyaw) = poses[poses.len() - 1];
+        let cell = |v: f64| (0.5 + v / res).floor() as i64;
+        let nearest = nearest_heading(&angles, lyaw);
+        if (cell(lx), cell(ly), nearest) != (dx, dy, end_heading) {
             return Err(lines.err(
                 line,
                 format!(
-                    "{label}: its last intermediate pose ({lx}, {ly}) m is not endpose_c ({dx}, {dy}) cells at resolution {res}"
+                    "{label}: its last intermediate pose ({lx}, {ly}, {lyaw}) lies in cell ({}, {}) at heading {nearest} (the nearest to its yaw), not endpose_c ({dx}, {dy}, {end_heading}): SBPL refuses it too",
+                    cell(lx),
+                    cell(ly)
                 ),
             ));
         }
+        // The motion ends on the lattice point SBPL takes it to: the end cell's centre, facing
+        // the end heading.
+        let last = poses.len() - 1;
+        poses[last] = (dx as f64 * res, dy as f64 * res, angles[end_heading]);
         let end_heading = dt.rem_euclid(n as i64) as usize;
         raw.push(RawMotion {
             label,
