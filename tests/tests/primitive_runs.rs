@@ -103,6 +103,31 @@ fn a_nav2_run_records_its_primitives_and_exports_weights_nav2_loads() {
     ] {
         assert!(smac.contains(key), "{key} missing:\n{smac}");
     }
+    // the primitive file travels with the export, named relatively, or by the robot's path
+    let name = "nav2_diff_r0.5_res0.05.json";
+    assert!(
+        smac.contains(&format!("lattice_filepath: \"{name}\"")),
+        "{smac}"
+    );
+    assert_eq!(
+        std::fs::read(t.join(name)).expect("the copied primitive file"),
+        std::fs::read(&file).expect("the primitive file")
+    );
+    let robot = dir.join("nav2-robot");
+    ok(&[
+        "export",
+        &o,
+        "--nav2",
+        &robot.to_string_lossy(),
+        "--lattice-path",
+        "/opt/robot/lattice.json",
+    ]);
+    let smac = std::fs::read_to_string(robot.join("run-run-0/smac_planner.yaml"))
+        .expect("smac_planner.yaml");
+    assert!(
+        smac.contains("lattice_filepath: \"/opt/robot/lattice.json\""),
+        "{smac}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

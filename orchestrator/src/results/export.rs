@@ -17,6 +17,9 @@
 //!   place over straight (Nav2's default 5.0 when there are none); `change_penalty` = 0 (the
 //!   weights say nothing about changing direction).
 //! - `mapping.yaml`: the scale `s`, the quantisation step and the inverse formula.
+//! - the run's primitive file (a Nav2 or SBPL file), copied, which `smac_planner.yaml`'s
+//!   `lattice_filepath` names: by `--lattice-path` (where it will be on the robot), else by its
+//!   name in the folder.
 
 use std::path::{Path, PathBuf};
 
@@ -142,7 +145,14 @@ fn saved_config(dir: &Path) -> Result<TrialConfig> {
 }
 
 /// Export every trial's learned weights of `results` into `out`; the trial folders written.
-pub fn export_nav2(results: &Path, out: &Path) -> Result<Vec<PathBuf>> {
+/// The run's primitive file is copied into each trial's folder, and `smac_planner.yaml`'s
+/// `lattice_filepath` is `lattice_path` (the path the file will have on the robot) or, without
+/// it, the copy's name, relative to the folder.
+pub fn export_nav2(
+    results: &Path,
+    out: &Path,
+    lattice_path: Option<&Path>,
+) -> Result<Vec<PathBuf>> {
     let config = saved_config(results)?;
     let world = World::load(&config)?;
     let map = &world.map;
@@ -214,19 +224,37 @@ pub fn export_nav2(results: &Path, out: &Path) -> Result<Vec<PathBuf>> {
             csv.display()
         );
         std::fs::write(dir.join("mapping.yaml"), mapping)?;
+        let lattice_filepath = match &config.primitives {
+            planner::PrimitiveChoice::File(f) => {
+                let name = f
+                    .file_name()
+                    .map(PathBuf::from)
+                    .unwrap_or_else(|| f.clone());
+                std::fs::copy(f, dir.join(&name)).map_err(|e| {
+                    InputError(format!(
+                        "{}: cannot copy the run's primitive file into the export: {e}",
+                        f.display()
+                    ))
+                })?;
+                lattice_path
+                    .map_or(name, Path::to_path_buf)
+                    .display()
+                    .to_string()
+            }
+            planner::PrimitiveChoice::Paper => String::new(),
+        };
         let p = SmacPenalties::of(&motion.primitives);
         let mut smac = String::from(
             "# Smac lattice planner parameters from the learned motion weights u (orchestrator export --nav2).\n\
              # non_straight_penalty = mean(left, right weights) / mean(straight); reverse_penalty = mean(reverse) / straight\n\
              # (Nav2's default 2.1 without reverse motions); rotation_penalty = mean(turns in place) / straight (default 5.0\n\
-             # without them); change_penalty = 0 (not learned). The per-class weights in full: lfc_motion_weights.\n",
+             # without them); change_penalty = 0 (not learned). The per-class weights in full: lfc_motion_weights.\n\
+             # lattice_filepath: the run's primitive file, copied beside this file; a relative path is taken from\n\
+             # planner_server's working directory, so give the path it has on the robot (export --lattice-path).\n",
         );
         smac.push_str(&format!(
             "planner_server:\n  ros__parameters:\n    GridBased:\n      plugin: \"nav2_smac_planner::SmacPlannerLattice\"\n      lattice_filepath: \"{}\"\n      non_straight_penalty: {}\n      change_penalty: {}\n      reverse_penalty: {}\n      rotation_penalty: {}\n",
-            match &config.primitives {
-                planner::PrimitiveChoice::File(f) => f.display().to_string(),
-                planner::PrimitiveChoice::Paper => String::new(),
-            },
+            lattice_filepath,
             p.non_straight_penalty,
             p.change_penalty,
             p.reverse_penalty,
