@@ -41,5 +41,6 @@ pub use snap::{
     path_cost, Edit, SnapError, Snapped, Snapper, CHECKPOINT_RADIUS, CHECKPOINT_SPACING,
     CORRIDOR_PENALTY, CORRIDOR_RADIUS, MAX_CHECKPOINTS, MAX_STROKE_POINTS, MAX_VIA_POINTS,
 };
+pub use snap::{Blocked, CANCEL_POLL, MAX_EXPANSIONS};
 pub use study::{cell_text, motion_text, score, Study, StudyError};
 pub use user_sim::SetupError;
