@@ -8,16 +8,19 @@ mod exit;
 mod experiment;
 mod explain;
 mod figures;
-mod output;
+pub mod output;
 mod results;
 mod runner;
 mod trial;
 
-pub use config::{parse_user, UserChoice, WebUserSpec, ACTIONS_FILE, FINAL_WEIGHTS_FILE};
+pub use config::{
+    parse_user, UserChoice, WebUserSpec, ACTIONS_FILE, FINAL_MOTIONS_FILE, FINAL_WEIGHTS_FILE,
+    WEB_ANSWER_GRACE,
+};
 pub use config::{Selection, TrialConfig, UserSpec, DEFAULT_SAMPLES};
 pub use exit::{report, ProcessError, EXIT_INPUT, EXIT_PROCESS};
 pub use experiment::file::{
-    given_options, load as load_experiment, parse as parse_experiment, preset,
+    given_options, load as load_experiment, parse as parse_experiment, preset, PRESETS,
 };
 pub use experiment::merge::{merge, Merged};
 pub use experiment::shard::Shard;

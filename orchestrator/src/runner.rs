@@ -106,7 +106,7 @@ pub fn run_over_ipc(
         Ok(()) => {
             if let (crate::config::UserSpec::Web(_), Some(out)) = (&config.user, out) {
                 // before SHUTDOWN: the web user's summary shows w^K from it
-                crate::results::leave_final_weights(out, world.map.width(), &state.w)?;
+                crate::results::leave_final_weights(out, world.map.width(), &state.w, &state.u)?;
             }
             children.shutdown()
         }

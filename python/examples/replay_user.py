@@ -3,7 +3,7 @@
 
 Every run records the user's answers in ``answers/<trial>.jsonl`` of its output folder (one
 JSON object a line: ``iteration``, ``task``, ``presented``, ``answer`` = accept / correct /
-malformed, ``path``). Given such a file (``--answers``), this user gives the same answers
+malformed / timed-out, ``path``). Given such a file (``--answers``), this user gives the same answers
 again, so a session with a real person can be replayed exactly: run the orchestrator with the
 same configuration and seed, and the trial learns the same weights. It has no hidden truth:
 SCORE gets UNSUPPORTED; a correction the orchestrator rejected then is answered with an error
@@ -48,8 +48,8 @@ def load_answers(path: str) -> Dict[int, Dict[str, Any]]:
                 if len(task) != 2:
                     raise ValueError(f"task {task}: expected [start, goal]")
                 answer = rec["answer"]
-                if answer not in ("accept", "correct", "malformed"):
-                    raise ValueError(f"answer {answer!r}: expected accept, correct or malformed")
+                if answer not in ("accept", "correct", "malformed", "timed-out"):
+                    raise ValueError(f"answer {answer!r}: expected accept, correct, malformed or timed-out")
                 entry = {
                     "task": task,
                     "presented": _ids(rec["presented"], "presented"),
@@ -97,6 +97,9 @@ def main() -> int:
             return None
         if rec["answer"] == "malformed":
             raise RequestError(Status.FAILED, f"iteration {task.iteration}: the recorded answer was malformed")
+        if rec["answer"] == "timed-out":
+            # the person gave no answer in time then: the same skip now
+            raise RequestError(Status.NO_ANSWER, f"iteration {task.iteration}: no answer was given in time")
         if rec["outcome"].startswith("rejected"):
             # Rejected then, perhaps by a check this replay cannot repeat (the recorded user's
             # own score): an error has the same effect on the trial, a rejection.

@@ -279,7 +279,13 @@ impl Handler for UserHandler<'_> {
             }
             Err(e) => {
                 self.prepared = Prepared::Empty;
-                tracing::warn!("{e}");
+                // A user without a hidden truth answers every SCORE so, and a person's skipped
+                // path is reported by the orchestrator: those are routine, the rest is not.
+                if matches!(e.code, ErrorCode::Unsupported | ErrorCode::NoAnswer) {
+                    tracing::debug!("{e}");
+                } else {
+                    tracing::warn!("{e}");
+                }
             }
         }
         reply

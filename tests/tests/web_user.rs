@@ -14,339 +14,19 @@
 //! Without `chromium` and `chromedriver` the test skips with a message (under `CI=true` that
 //! is a failure: `.ci/run` installs them).
 
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::TcpStream;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
+mod browser;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use browser::*;
 use fantoccini::actions::{InputSource, MouseActions, PointerAction, MOUSE_BUTTON_LEFT};
-use fantoccini::{Client, ClientBuilder, Locator};
-use planner::{CostMap, Lattice, LatticeFile, VertexId};
+use fantoccini::Locator;
+use planner::{LatticeFile, VertexId};
 use serde_json::{json, Value};
 
-const CHROMIUM: &str = "/usr/bin/chromium";
-const CHROMEDRIVER: &str = "/usr/bin/chromedriver";
 const K: usize = 5;
-
-fn bin(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable");
-    exe.parent()
-        .and_then(Path::parent)
-        .map(|d| d.join(name))
-        .expect("target dir")
-}
-
-/// Kills (and reaps) a child started by this test when dropped.
-struct Reaped(Child);
-
-impl Drop for Reaped {
-    fn drop(&mut self) {
-        if self.0.try_wait().ok().flatten().is_none() {
-            let _ = self.0.kill();
-        }
-        let _ = self.0.wait();
-    }
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port")
-}
-
-/// A plain HTTP GET; the status code.
-fn http_status(host: &str, path: &str) -> u16 {
-    let mut s = TcpStream::connect(host).expect("connect to the web user");
-    write!(
-        s,
-        "GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"
-    )
-    .expect("send");
-    let mut bytes = Vec::new();
-    s.read_to_end(&mut bytes).expect("read");
-    let text = String::from_utf8_lossy(&bytes);
-    text.split_whitespace()
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .unwrap_or_else(|| panic!("no status line in {text:?}"))
-}
-
-fn browser_available() -> bool {
-    let found = Path::new(CHROMIUM).is_file() && Path::new(CHROMEDRIVER).is_file();
-    if !found {
-        lfc_tests::needs::skip(&format!(
-            "{CHROMIUM} or {CHROMEDRIVER} is missing (apt-get install chromium chromium-driver; .ci/run installs them)"
-        ));
-    }
-    found
-}
-
-async fn js(c: &Client, script: &str) -> Value {
-    c.execute(script, vec![])
-        .await
-        .unwrap_or_else(|e| panic!("script {script:?}: {e}"))
-}
-
-/// Poll `script` (an expression) until it is truthy; its value.
-async fn wait_for(c: &Client, script: &str, what: &str) -> Value {
-    let started = Instant::now();
-    loop {
-        let v = js(c, &format!("return ({script});")).await;
-        let truthy =
-            !matches!(&v, Value::Null | Value::Bool(false)) && v != json!(0) && v != json!("");
-        if truthy {
-            return v;
-        }
-        if started.elapsed() > Duration::from_secs(30) {
-            let err = js(c, "return document.getElementById('error').textContent").await;
-            panic!("timed out waiting for {what} ({script}); the page's error line: {err}");
-        }
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
-}
-
-/// The cell's centre in viewport pixels.
-async fn at_cell(c: &Client, col: i64, row: i64) -> (f64, f64) {
-    let p = js(c, &format!("return lfc.cellToClient({col}, {row});")).await;
-    (p["x"].as_f64().expect("x"), p["y"].as_f64().expect("y"))
-}
-
-async fn click_cell(c: &Client, col: i64, row: i64, button: u64) {
-    let (x, y) = at_cell(c, col, row).await;
-    let mouse = MouseActions::new("mouse".into())
-        .then(PointerAction::MoveTo {
-            duration: None,
-            x,
-            y,
-        })
-        .then(PointerAction::Down { button })
-        .then(PointerAction::Up { button });
-    c.perform_actions(mouse).await.expect("click");
-}
-
-/// Press at the first point, move through the others, release (points in cell units).
-async fn drag_through(c: &Client, points: &[(f64, f64)]) {
-    let cell = js(c, "return lfc.state.cell;")
-        .await
-        .as_f64()
-        .expect("cell");
-    let rect = js(
-        c,
-        "const r = document.getElementById('map').getBoundingClientRect(); return [r.left, r.top];",
-    )
-    .await;
-    let (left, top) = (
-        rect[0].as_f64().expect("left"),
-        rect[1].as_f64().expect("top"),
-    );
-    let px = |(x, y): (f64, f64)| ((left + x * cell).round(), (top + y * cell).round());
-    let (x0, y0) = px(points[0]);
-    let mut mouse = MouseActions::new("mouse".into())
-        .then(PointerAction::MoveTo {
-            duration: None,
-            x: x0,
-            y: y0,
-        })
-        .then(PointerAction::Down {
-            button: MOUSE_BUTTON_LEFT,
-        });
-    for &p in &points[1..] {
-        let (x, y) = px(p);
-        mouse = mouse.then(PointerAction::MoveTo {
-            duration: Some(Duration::from_millis(5)),
-            x,
-            y,
-        });
-    }
-    mouse = mouse.then(PointerAction::Up {
-        button: MOUSE_BUTTON_LEFT,
-    });
-    c.perform_actions(mouse).await.expect("drag");
-}
-
-async fn press(c: &Client, keys: &str) {
-    c.find(Locator::Id("map"))
-        .await
-        .expect("the canvas")
-        .send_keys(keys)
-        .await
-        .expect("keys");
-}
-
-/// The id of the path presented now, once one is (and drawn).
-async fn presented_after(c: &Client, previous: u64) -> u64 {
-    wait_for(
-        c,
-        &format!("lfc.state.present && lfc.state.mapImg && lfc.state.present.id > {previous} && lfc.state.present.id"),
-        "the next presented path",
-    )
-    .await
-    .as_u64()
-    .expect("an id")
-}
-
-/// Wait for the preview of the current edit; its `ok`.
-async fn previewed(c: &Client) -> bool {
-    wait_for(
-        c,
-        "lfc.state.previewSeq === lfc.state.seq && !lfc.state.inFlight && !lfc.state.dirty",
-        "the snapped preview",
-    )
-    .await;
-    js(c, "return lfc.state.preview !== null;").await == json!(true)
-}
-
-/// Free cells whose every neighbour is free, at 3 to 6 cells from the presented path, the
-/// nearest such cell to the path point at `fraction` of its length.
-fn cell_beside(map: &CostMap, path: &[(f64, f64)], fraction: f64) -> (i64, i64) {
-    let target = path[((path.len() - 1) as f64 * fraction) as usize];
-    let dist_to_path = |x: f64, y: f64| {
-        path.iter()
-            .map(|p| (p.0 - x).hypot(p.1 - y))
-            .fold(f64::INFINITY, f64::min)
-    };
-    let mut best: Option<((i64, i64), f64)> = None;
-    for row in 1..map.height() as i64 - 1 {
-        for col in 1..map.width() as i64 - 1 {
-            let interior = (-1..=1).all(|dr| (-1..=1).all(|dc| map.is_free(col + dc, row + dr)));
-            if !interior {
-                continue;
-            }
-            let (x, y) = (col as f64 + 0.5, row as f64 + 0.5);
-            let d = dist_to_path(x, y);
-            if !(3.0..=6.0).contains(&d) {
-                continue;
-            }
-            let to_target = (target.0 - x).hypot(target.1 - y);
-            if best.is_none_or(|(_, b)| to_target < b) {
-                best = Some(((col, row), to_target));
-            }
-        }
-    }
-    best.expect("a free cell beside the path").0
-}
-
-async fn path_points(c: &Client) -> Vec<(f64, f64)> {
-    let v = js(c, "return lfc.state.present.path;").await;
-    v.as_array()
-        .expect("points")
-        .iter()
-        .map(|p| (p[0].as_f64().expect("x"), p[1].as_f64().expect("y")))
-        .collect()
-}
-
-async fn pixel(c: &Client, col: i64, row: i64) -> [u8; 3] {
-    let v = js(
-        c,
-        &format!(
-            "const cv = document.getElementById('map'); const s = lfc.state.cell;
-             const d = cv.getContext('2d').getImageData(Math.floor(({col} + 0.5) * s), Math.floor(({row} + 0.5) * s), 1, 1).data;
-             return [d[0], d[1], d[2]];"
-        ),
-    )
-    .await;
-    let n = |i: usize| v[i].as_u64().expect("a channel") as u8;
-    [n(0), n(1), n(2)]
-}
-
-async fn save_screenshot(c: &Client, path: &Path) {
-    let png = c.screenshot().await.expect("screenshot");
-    std::fs::write(path, png).unwrap_or_else(|e| panic!("write {}: {e}", path.display()));
-    eprintln!("screenshot: {}", path.display());
-}
-
-/// The cells a path passes, in order.
-fn cells_of(lattice: &Lattice, path: &[VertexId]) -> Vec<(i64, i64)> {
-    path.iter()
-        .map(|&v| {
-            let p = lattice.pose(v).expect("a vertex");
-            (p.col as i64, p.row as i64)
-        })
-        .collect()
-}
-
-/// Whether `path` passes the cells `via` in this order.
-fn passes_in_order(cells: &[(i64, i64)], via: &[(i64, i64)]) -> bool {
-    let mut at = 0;
-    for v in via {
-        match cells[at..].iter().position(|c| c == v) {
-            Some(i) => at += i,
-            None => return false,
-        }
-    }
-    true
-}
-
-/// `orchestrator run --user web --port 0 --out DIR ARGS…`, and the address it prints.
-fn start_web_run(dir: &Path, args: &[&str]) -> (Reaped, String) {
-    let mut orchestrator = Command::new(bin("orchestrator"));
-    orchestrator
-        .args(["run", "--user", "web", "--port", "0"])
-        .args(args)
-        .arg("--out")
-        .arg(dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit());
-    let mut orchestrator = Reaped(orchestrator.spawn().expect("start the orchestrator"));
-    let stdout = orchestrator.0.stdout.take().expect("stdout");
-    let (lines_tx, lines) = mpsc::channel::<String>();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-            if lines_tx.send(line).is_err() {
-                break;
-            }
-        }
-    });
-    let url = loop {
-        let line = lines
-            .recv_timeout(Duration::from_secs(120))
-            .expect("the orchestrator prints `open http://…`");
-        if let Some(u) = line.strip_prefix("open ") {
-            break u.to_string();
-        }
-    };
-    (orchestrator, url)
-}
-
-/// chromedriver on a free port.
-fn start_chromedriver() -> (Reaped, u16) {
-    let port = free_port();
-    let driver = Command::new(CHROMEDRIVER)
-        .arg(format!("--port={port}"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("start chromedriver");
-    (Reaped(driver), port)
-}
-
-/// A WebDriver session with headless Chromium.
-async fn webdriver(port: u16) -> Client {
-    let started = Instant::now();
-    loop {
-        let mut caps = serde_json::Map::new();
-        caps.insert("browserName".into(), json!("chrome"));
-        caps.insert(
-            "goog:chromeOptions".into(),
-            json!({"binary": CHROMIUM, "args": ["--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1400,900"]}),
-        );
-        let connector = hyper_util::client::legacy::connect::HttpConnector::new();
-        match ClientBuilder::new(connector)
-            .capabilities(caps)
-            .connect(&format!("http://127.0.0.1:{port}"))
-            .await
-        {
-            Ok(c) => return c,
-            Err(_) if started.elapsed() < Duration::from_secs(20) => {
-                tokio::time::sleep(Duration::from_millis(100)).await;
-            }
-            Err(e) => panic!("no WebDriver session with chromedriver: {e}"),
-        }
-    }
-}
 
 /// The trial the person and then the optimal user run: the same seed and tasks, so their errors
 /// compare iteration by iteration.
@@ -368,9 +48,9 @@ fn same_trial() -> Vec<String> {
 #[test]
 #[ignore = "long: drives Chromium through a whole run; run with --include-ignored"]
 fn a_person_corrects_five_paths_in_a_real_browser() {
-    if !browser_available() {
+    let Some(_one) = browser() else {
         return;
-    }
+    };
     let out = lfc_tests::fresh_dir("web_user", "run");
     let run_dir = out.join("run");
     let mut flags = same_trial();
@@ -541,7 +221,7 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
         wait_for(c, "lfc.state.done", "the end of the run").await;
         // The summary shows w^K, which the orchestrator left before the end.
         wait_for(c, "lfc.state.weightsFor === 'final' && lfc.state.weightsImg && lfc.state.weightsImg.naturalWidth", "the final learned weights in the summary").await;
-        assert!(js(c, "return document.getElementById('legend').textContent;").await.as_str().is_some_and(|t| t.starts_with("final cell weights")));
+        assert!(js(c, "return document.getElementById('scale').textContent;").await.as_str().is_some_and(|t| t.starts_with("final learned cell weights")));
         save_screenshot(c, &run_dir.join("web_user-done.png")).await;
         let timings = json!([timings_before, js(c, "return lfc.timings;").await]);
         client.close().await.expect("end the WebDriver session");
@@ -715,30 +395,13 @@ fn a_person_corrects_five_paths_in_a_real_browser() {
 #[test]
 #[ignore = "long: drives Chromium on a 1024 × 1024 map; run with --include-ignored"]
 fn a_1024_square_map_opens_and_its_weights_come_as_an_image() {
-    if !browser_available() {
-        return;
-    }
-    let Some(berlin) = lfc_tests::needs::shared_map("Berlin_1_256.map") else {
+    let Some(_one) = browser() else {
         return;
     };
     let out = lfc_tests::fresh_dir("web_user", "map1024");
-    let big = CostMap::load(berlin.as_path(), 1)
-        .and_then(|m| m.upsample(4))
-        .expect("Berlin upsampled to 1024²");
-    assert_eq!((big.width(), big.height()), (1024, 1024));
-    let mut text = format!(
-        "type octile\nheight {}\nwidth {}\nmap\n",
-        big.height(),
-        big.width()
-    );
-    for row in 0..big.height() as i64 {
-        for col in 0..big.width() as i64 {
-            text.push(if big.is_free(col, row) { '.' } else { '@' });
-        }
-        text.push('\n');
-    }
-    let map_file = out.join("berlin-1024.map");
-    std::fs::write(&map_file, text).expect("write the 1024² map");
+    let Some((_, map_file)) = berlin_1024(&out) else {
+        return;
+    };
     let run_dir = out.join("run");
     let map_arg = map_file.display().to_string();
     let (mut orchestrator, url) = start_web_run(

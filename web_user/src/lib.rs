@@ -26,7 +26,7 @@ mod snap;
 mod study;
 
 pub use model::WebUser;
-pub use page::{Board, FromPage};
+pub use page::{route, Board, FromPage};
 pub use picture::{
     map_png, path_points, preferences_png, weight_range, weights_png, PictureError, FREE_RGB,
     OBSTACLE_RGB,
@@ -34,8 +34,11 @@ pub use picture::{
 pub use record::{read_records, Action, ActionRecord, RecordError, Recorder};
 pub use server::{
     bind, open_url, router, spawn as serve_http, App, Token, DEFAULT_BIND, DEFAULT_PORT,
+    MAX_MESSAGE_BYTES,
 };
-pub use session::{AnswerError, PersonAnswer, Presented, Role, Session, Tally, View, WAIT_TICK};
+pub use session::{
+    AnswerError, PersonAnswer, Presented, Role, Session, Tally, View, Waited, WAIT_TICK,
+};
 pub use setup::{setup, WebArgs, WebSetup};
 pub use snap::{
     path_cost, Edit, SnapError, Snapped, Snapper, CHECKPOINT_RADIUS, CHECKPOINT_SPACING,

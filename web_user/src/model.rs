@@ -6,13 +6,14 @@
 
 use std::path::PathBuf;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use lfc_shared::{Answer, CorrectRequest, Limits, ParentWatch, ServiceError, UserModel};
 use planner::{CostMap, Lattice};
 use user_sim::Scorer;
 
 use crate::picture::{weight_range, weights_png};
-use crate::session::{FinalWeights, PersonAnswer, Session};
+use crate::session::{FinalWeights, PersonAnswer, Session, Waited};
 use crate::snap::path_cost;
 
 /// The web user's model: presents each path in the [`Session`] and waits for the answer.
@@ -23,6 +24,8 @@ pub struct WebUser {
     watch: ParentWatch,
     scorer: Option<Scorer>,
     final_weights: Option<PathBuf>,
+    final_motions: Option<PathBuf>,
+    answer_timeout: Option<Duration>,
 }
 
 impl std::fmt::Debug for WebUser {
@@ -49,6 +52,52 @@ impl WebUser {
             watch,
             scorer: None,
             final_weights: None,
+            final_motions: None,
+            answer_timeout: None,
+        }
+    }
+
+    /// The person may take at most `limit` per path; a path not answered by then is skipped
+    /// (CORRECT answered `NO_ANSWER`, the timeout recorded).
+    pub fn with_answer_timeout(mut self, limit: Duration) -> Self {
+        self.answer_timeout = Some(limit);
+        self
+    }
+
+    /// At SHUTDOWN, read the final learned motion weights `u^K` (a JSON array) from this file
+    /// for the end-of-run summary.
+    pub fn with_final_motions(mut self, path: PathBuf) -> Self {
+        self.final_motions = Some(path);
+        self
+    }
+
+    /// `u^K` from the final-motions file; `None` (and a warning) when there is none or it
+    /// cannot be read.
+    fn final_motions(&self) -> Option<Vec<f64>> {
+        let path = self.final_motions.as_ref()?;
+        let read = std::fs::read_to_string(path)
+            .map_err(|e| e.to_string())
+            .and_then(|text| serde_json::from_str::<Vec<f64>>(&text).map_err(|e| e.to_string()))
+            .and_then(|u| {
+                if u.len() == self.lattice.primitives().len() {
+                    Ok(u)
+                } else {
+                    Err(format!(
+                        "{} motion weights, expected {}",
+                        u.len(),
+                        self.lattice.primitives().len()
+                    ))
+                }
+            });
+        match read {
+            Ok(u) => Some(u),
+            Err(e) => {
+                tracing::warn!(
+                    "the summary shows the last motion weights presented: {}: {e}",
+                    path.display()
+                );
+                None
+            }
         }
     }
 
@@ -129,10 +178,15 @@ impl UserModel for WebUser {
         );
         let watch = &self.watch;
         let mut stop = || lfc_shared::stop_requested() || watch.gone();
-        match self.session.wait_answer(id, &mut stop) {
-            Some(PersonAnswer::Accept) => Ok(Answer::Accept),
-            Some(PersonAnswer::Correct(q)) => Ok(Answer::Correct(q)),
-            None => Err(ServiceError::failed(
+        let deadline = self.answer_timeout.map(|t| Instant::now() + t);
+        match self.session.wait_answer(id, deadline, &mut stop) {
+            Waited::Answer(PersonAnswer::Accept) => Ok(Answer::Accept),
+            Waited::Answer(PersonAnswer::Correct(q)) => Ok(Answer::Correct(q)),
+            Waited::TimedOut => Err(ServiceError::no_answer(format!(
+                "the person gave no answer within {} s (--answer-timeout): the path is skipped",
+                self.answer_timeout.map_or(0.0, |t| t.as_secs_f64())
+            ))),
+            Waited::Stopped => Err(ServiceError::failed(
                 "the web user is stopping (a signal, or its parent is gone) before the person answered",
             )),
         }
@@ -153,6 +207,7 @@ impl UserModel for WebUser {
 
     fn on_shutdown(&mut self) {
         let last = self.final_layer();
-        self.session.finish(last);
+        let motions = self.final_motions();
+        self.session.finish(last, motions);
     }
 }

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use planner::VertexId;
 use serde::{Deserialize, Serialize};
 
+use crate::session::Presented;
 use crate::snap::Edit;
 
 /// How the person answered.
@@ -23,6 +24,8 @@ pub enum Action {
     Via,
     /// Corrected it with a stroke.
     Stroke,
+    /// Gave no answer within `--answer-timeout`: the path was skipped.
+    Timeout,
 }
 
 /// One answer of the person, as written to the record file.
@@ -34,9 +37,9 @@ pub struct ActionRecord {
     pub task: (VertexId, VertexId),
     /// The presented path `P^k`.
     pub presented: Vec<VertexId>,
-    /// Accept, via-points or a stroke.
+    /// Accept, via-points, a stroke, or no answer in time.
     pub action: Action,
-    /// The edit as the person left it (`null` for an accept).
+    /// The edit as the person left it (`null` for an accept or a timeout).
     pub edit: Option<Edit>,
     /// The snapped correction `Q^k` sent to the orchestrator (`null` for an accept).
     pub correction: Option<Vec<VertexId>>,
@@ -52,10 +55,45 @@ pub struct ActionRecord {
     pub answered_unix_ms: u128,
     /// Milliseconds from display to submit as the server saw them.
     pub display_to_submit_ms: f64,
-    /// The same as the page measured it (`performance.now()`), when it said.
+    /// The same as the page measured it, from the first time any tab of this browser showed
+    /// the path (kept across reloads and tab takeovers), when it said.
     pub page_display_to_submit_ms: Option<f64>,
     /// Times the page was (re)opened while this path was presented.
     pub page_opens: u64,
+}
+
+impl ActionRecord {
+    /// The record of an answer to `p` made now: `correction` is the snapped `Q^k` and its
+    /// cost, `previews` and `opens` the session's counts while `p` was presented.
+    pub fn answered(
+        p: &Presented,
+        action: Action,
+        edit: Option<Edit>,
+        correction: Option<(Vec<VertexId>, f64)>,
+        page_ms: Option<f64>,
+        (previews, opens): (u64, u64),
+    ) -> Self {
+        let (correction, correction_cost) = match correction {
+            Some((q, c)) => (Some(q), Some(c)),
+            None => (None, None),
+        };
+        Self {
+            iteration: p.iteration,
+            task: p.task,
+            presented: p.vertices.clone(),
+            action,
+            edit,
+            correction,
+            correction_cost,
+            presented_cost: p.cost,
+            previews,
+            shown_unix_ms: p.shown_unix_ms,
+            answered_unix_ms: crate::session::now_unix_ms(),
+            display_to_submit_ms: p.shown.elapsed().as_secs_f64() * 1e3,
+            page_display_to_submit_ms: page_ms.filter(|x| x.is_finite() && *x >= 0.0),
+            page_opens: opens,
+        }
+    }
 }
 
 /// Why the record file could not be written.

@@ -11,6 +11,7 @@
 //! Every request without the token (as the `token` query parameter) gets 403 Forbidden.
 
 use std::net::{IpAddr, SocketAddr, TcpListener};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
@@ -23,7 +24,7 @@ use axum::Router;
 use rand::Rng;
 use serde_json::Value;
 
-use crate::page::{error, Board};
+use crate::page::{error, Board, FromPage};
 use crate::session::Session;
 
 /// The page, with its script and style put in at build time.
@@ -224,8 +225,13 @@ async fn weights_image(State(app): State<Arc<App>>, req: Request) -> Response {
     }
 }
 
+/// The largest text frame the page may send (a stroke of `MAX_STROKE_POINTS` points is about
+/// half a megabyte); a larger one closes the connection, and the page refuses to send one.
+pub const MAX_MESSAGE_BYTES: usize = 4 << 20;
+
 async fn websocket(State(app): State<Arc<App>>, ws: WebSocketUpgrade) -> Response {
-    ws.on_upgrade(move |socket| connection(socket, app))
+    ws.max_message_size(MAX_MESSAGE_BYTES)
+        .on_upgrade(move |socket| connection(socket, app))
 }
 
 async fn send(socket: &mut WebSocket, value: &Value) -> bool {
@@ -236,27 +242,61 @@ async fn send(socket: &mut WebSocket, value: &Value) -> bool {
 }
 
 /// One tab: told its role and what to show, then told every change (its role too: it may take
-/// control over when the controlling tab closes); its messages handled.
+/// control over when the controlling tab closes); its messages handled. Snapping runs on a
+/// blocking thread, so the tab keeps being told of changes meanwhile; each new message of the
+/// tab cancels the preview in progress (`generation` moves on).
 async fn connection(mut socket: WebSocket, app: Arc<App>) {
     let (id, role) = app.session.connect();
     tracing::info!(connection = id, role = role.as_str(), "a tab connected");
     let mut changes = app.session.subscribe();
+    let generation = Arc::new(AtomicU64::new(0));
+    let (done_tx, mut done_rx) = tokio::sync::mpsc::unbounded_channel::<Vec<Value>>();
     let ok = send(&mut socket, &app.board.hello(role)).await
         && send(&mut socket, &app.board.state(&app.session.view(), role)).await;
     if ok {
         loop {
             tokio::select! {
                 msg = socket.recv() => {
-                    let replies = match msg {
-                        Some(Ok(Message::Text(text))) => {
-                            app.board.handle(&app.session, id, text.as_str())
-                        }
+                    let text = match msg {
+                        Some(Ok(Message::Text(text))) => text,
                         Some(Ok(Message::Binary(_))) => {
-                            vec![error("malformed message, ignored: expected JSON text, got a binary frame".into())]
+                            let e = error("malformed message, ignored: expected JSON text, got a binary frame".into());
+                            if !send(&mut socket, &e).await { break; }
+                            continue;
                         }
                         Some(Ok(Message::Close(_))) | Some(Err(_)) | None => break,
-                        Some(Ok(_)) => Vec::new(),
+                        Some(Ok(_)) => continue,
                     };
+                    let mine = generation.fetch_add(1, Ordering::SeqCst) + 1;
+                    let msg = match FromPage::parse(text.as_str()) {
+                        Ok(m) => m,
+                        Err(e) => {
+                            if !send(&mut socket, &e).await { break; }
+                            continue;
+                        }
+                    };
+                    let (app, generation, done) = (Arc::clone(&app), Arc::clone(&generation), done_tx.clone());
+                    // accepts are quick; previews and submits snap, off the async threads
+                    tokio::task::spawn_blocking(move || {
+                        let replies = match msg {
+                            FromPage::Preview { seq, id: path, edit } => {
+                                let cancelled = || generation.load(Ordering::SeqCst) != mine;
+                                app.board
+                                    .preview(&app.session, id, seq, path, &edit, &cancelled)
+                                    .into_iter()
+                                    .collect()
+                            }
+                            FromPage::Submit { id: path, edit, page_ms } => {
+                                app.board.submit(&app.session, id, path, edit, page_ms)
+                            }
+                            FromPage::Accept { id: path, page_ms } => {
+                                app.board.accept(&app.session, id, path, page_ms)
+                            }
+                        };
+                        let _ = done.send(replies);
+                    });
+                }
+                Some(replies) = done_rx.recv() => {
                     let mut alive = true;
                     for r in &replies {
                         alive &= send(&mut socket, r).await;
@@ -277,6 +317,8 @@ async fn connection(mut socket: WebSocket, app: Arc<App>) {
             }
         }
     }
+    // a preview still running for this tab is moot
+    generation.fetch_add(1, Ordering::SeqCst);
     app.session.disconnect(id);
     tracing::info!(connection = id, "a tab went away");
 }

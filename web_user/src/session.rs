@@ -11,7 +11,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use planner::VertexId;
 
-use crate::record::{ActionRecord, Recorder};
+use crate::record::{Action, ActionRecord, Recorder};
 
 /// How often a waiting [`Session::wait_answer`] checks whether it should stop.
 pub const WAIT_TICK: Duration = Duration::from_millis(200);
@@ -69,13 +69,41 @@ impl Role {
     }
 }
 
-/// Answers so far.
+/// Answers so far (a resumed run counts the answers its record file holds).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Tally {
-    /// Paths accepted.
+    /// Paths accepted (each takes its task out of play).
     pub accepted: u64,
     /// Paths corrected.
     pub corrected: u64,
+    /// Paths skipped because the person's time ran out.
+    pub timed_out: u64,
+}
+
+impl Tally {
+    /// The tally of the answers in `records` (a resumed run's record file).
+    pub fn of(records: &[ActionRecord]) -> Self {
+        let mut t = Tally::default();
+        for r in records {
+            match r.action {
+                Action::Accept => t.accepted += 1,
+                Action::Via | Action::Stroke => t.corrected += 1,
+                Action::Timeout => t.timed_out += 1,
+            }
+        }
+        t
+    }
+}
+
+/// How waiting for the person's answer ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Waited {
+    /// The person answered.
+    Answer(PersonAnswer),
+    /// The person's time ran out: the path was skipped (and recorded as such).
+    TimedOut,
+    /// The process is stopping (a signal, or its parent is gone).
+    Stopped,
 }
 
 /// The final learned cell weights `w^K` for the end-of-run summary.
@@ -100,6 +128,15 @@ pub struct View {
     pub last_weights: Option<Arc<Vec<u8>>>,
     /// `w^K`, once the run has ended and the orchestrator left it (for the summary).
     pub final_weights: Option<Arc<FinalWeights>>,
+    /// `u^K`, likewise.
+    pub final_motions: Option<Arc<Vec<f64>>>,
+    /// The iteration of the last path presented.
+    pub last_iteration: Option<u64>,
+    /// The last motion weights presented (the summary shows them when `u^K` is missing).
+    pub last_u: Option<Arc<Vec<f64>>>,
+    /// The iteration whose path was skipped because the person's time ran out, until the
+    /// next answer.
+    pub timed_out: Option<u64>,
 }
 
 #[derive(Debug, Default)]
@@ -111,6 +148,10 @@ struct Inner {
     connected: Vec<u64>,
     next_connection: u64,
     final_weights: Option<Arc<FinalWeights>>,
+    final_motions: Option<Arc<Vec<f64>>>,
+    last_iteration: Option<u64>,
+    last_u: Option<Arc<Vec<f64>>>,
+    timed_out: Option<u64>,
     done: bool,
     tally: Tally,
     last_weights: Option<Arc<Vec<u8>>>,
@@ -140,7 +181,8 @@ pub enum AnswerError {
     ReadOnly,
 }
 
-fn now_unix_ms() -> u128 {
+/// Milliseconds since the Unix epoch (for records).
+pub(crate) fn now_unix_ms() -> u128 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map(|d| d.as_millis())
@@ -156,10 +198,16 @@ impl Default for Session {
 impl Session {
     /// A session recording each answer with `recorder`, when given.
     pub fn new(recorder: Option<Recorder>) -> Self {
+        Self::resumed(recorder, Tally::default())
+    }
+
+    /// A session that goes on from the answers counted in `tally` (a resumed run's).
+    pub fn resumed(recorder: Option<Recorder>, tally: Tally) -> Self {
         let (changed, _) = tokio::sync::watch::channel(0);
         Self {
             inner: Mutex::new(Inner {
                 recorder,
+                tally,
                 ..Inner::default()
             }),
             answered: Condvar::new(),
@@ -198,6 +246,8 @@ impl Session {
         let id = inner.next_id;
         let weights_png = Arc::new(weights_png);
         inner.last_weights = Some(Arc::clone(&weights_png));
+        inner.last_iteration = Some(iteration);
+        inner.last_u = Some(Arc::new(u.clone()));
         inner.presented = Some(Arc::new(Presented {
             id,
             iteration,
@@ -218,25 +268,62 @@ impl Session {
         id
     }
 
-    /// Wait for the answer to path `id` (the iceoryx2 side), checking `stop` every
-    /// [`WAIT_TICK`]; `None` once `stop` says so.
-    pub fn wait_answer(&self, id: u64, stop: &mut dyn FnMut() -> bool) -> Option<PersonAnswer> {
+    /// Wait for the answer to path `id` (the iceoryx2 side) until `deadline`, checking `stop`
+    /// every [`WAIT_TICK`]. When the deadline passes first, the path is taken off the page,
+    /// the timeout recorded, and every tab told.
+    pub fn wait_answer(
+        &self,
+        id: u64,
+        deadline: Option<Instant>,
+        stop: &mut dyn FnMut() -> bool,
+    ) -> Waited {
         let mut inner = self.lock();
         loop {
             if let Some((answered, _)) = &inner.answer {
                 if *answered == id {
-                    return inner.answer.take().map(|(_, a)| a);
+                    if let Some((_, a)) = inner.answer.take() {
+                        return Waited::Answer(a);
+                    }
                 }
             }
             if stop() {
-                return None;
+                return Waited::Stopped;
             }
+            let now = Instant::now();
+            if deadline.is_some_and(|d| now >= d) {
+                self.time_out(inner, id);
+                return Waited::TimedOut;
+            }
+            let tick = deadline.map_or(WAIT_TICK, |d| WAIT_TICK.min(d - now));
             inner = self
                 .answered
-                .wait_timeout(inner, WAIT_TICK)
+                .wait_timeout(inner, tick)
                 .unwrap_or_else(|p| p.into_inner())
                 .0;
         }
+    }
+
+    /// Path `id`'s time ran out: record it, take it off the page, tell every tab.
+    fn time_out(&self, mut inner: MutexGuard<'_, Inner>, id: u64) {
+        let Some(p) = inner.presented.clone().filter(|p| p.id == id) else {
+            return;
+        };
+        let line = ActionRecord::answered(
+            &p,
+            Action::Timeout,
+            None,
+            None,
+            None,
+            (inner.previews, inner.opens),
+        );
+        if let Some(Err(e)) = inner.recorder.as_mut().map(|r| r.append(&line)) {
+            tracing::error!("{e}");
+        }
+        inner.tally.timed_out += 1;
+        inner.timed_out = Some(p.iteration);
+        inner.presented = None;
+        drop(inner);
+        self.bump();
     }
 
     /// Take the person's answer to path `id` from tab `connection`: record it, hand it to the
@@ -271,6 +358,7 @@ impl Session {
             PersonAnswer::Accept => inner.tally.accepted += 1,
             PersonAnswer::Correct(_) => inner.tally.corrected += 1,
         }
+        inner.timed_out = None;
         inner.answer = Some((id, answer));
         inner.presented = None;
         drop(inner);
@@ -331,10 +419,12 @@ impl Session {
 
     /// The run has ended (SHUTDOWN): tabs show the summary, with the final learned cell
     /// weights when the orchestrator left them.
-    pub fn finish(&self, final_weights: Option<FinalWeights>) {
+    pub fn finish(&self, final_weights: Option<FinalWeights>, final_motions: Option<Vec<f64>>) {
         let mut inner = self.lock();
         inner.done = true;
+        inner.presented = None;
         inner.final_weights = final_weights.map(Arc::new);
+        inner.final_motions = final_motions.map(Arc::new);
         drop(inner);
         self.bump();
     }
@@ -348,16 +438,15 @@ impl Session {
             tally: inner.tally,
             last_weights: inner.last_weights.clone(),
             final_weights: inner.final_weights.clone(),
+            final_motions: inner.final_motions.clone(),
+            last_iteration: inner.last_iteration,
+            last_u: inner.last_u.clone(),
+            timed_out: inner.timed_out,
         }
     }
 
     /// The path presented now, if one is.
     pub fn presented(&self) -> Option<Arc<Presented>> {
         self.lock().presented.clone()
-    }
-
-    /// Milliseconds since the Unix epoch (for records).
-    pub fn now_unix_ms() -> u128 {
-        now_unix_ms()
     }
 }

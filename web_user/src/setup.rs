@@ -12,9 +12,9 @@ use user_sim::{HiddenArgs, SetupError, WorldArgs};
 use crate::model::WebUser;
 use crate::page::Board;
 use crate::picture::map_png;
-use crate::record::Recorder;
+use crate::record::{read_records, Recorder};
 use crate::server::{self, App, Token, DEFAULT_BIND, DEFAULT_PORT};
-use crate::session::Session;
+use crate::session::{Session, Tally};
 use crate::snap::Snapper;
 use crate::study::Study;
 
@@ -50,6 +50,14 @@ pub struct WebArgs {
     /// The run's iterations K, shown as "iteration k of K".
     #[arg(long, value_name = "K")]
     pub iterations: Option<u64>,
+    /// The tasks in play at the start (the training tasks, or the query pool): the page says
+    /// how many are left (an accepted path takes its task out of play).
+    #[arg(long, value_name = "N")]
+    pub tasks: Option<u64>,
+    /// Seconds the person may take per path; a path not answered in time is skipped (CORRECT
+    /// answered `NO_ANSWER`, the timeout recorded) and the page says so.
+    #[arg(long, value_name = "S", value_parser = positive_seconds)]
+    pub answer_timeout: Option<f64>,
     /// Append what the person did, one JSON line per answer, to this file.
     #[arg(long, value_name = "FILE")]
     pub record: Option<PathBuf>,
@@ -57,6 +65,17 @@ pub struct WebArgs {
     /// `w^K` before it shuts the user down; the end-of-run summary shows them.
     #[arg(long, value_name = "FILE")]
     pub final_weights: Option<PathBuf>,
+    /// The JSON file in which the orchestrator leaves the final learned motion weights `u^K`
+    /// beside `--final-weights`; the summary's motion bars show them.
+    #[arg(long, value_name = "FILE")]
+    pub final_motions: Option<PathBuf>,
+}
+
+fn positive_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x > 0.0 && x.is_finite() => Ok(x),
+        _ => Err(format!("{s:?}: expected positive seconds")),
+    }
 }
 
 /// Everything the web user serves: the run, the model, the socket and the server's state.
@@ -89,8 +108,15 @@ pub fn setup(args: &WebArgs) -> Result<WebSetup, SetupError> {
         None
     };
     let (map, lattice) = (Arc::new(map), Arc::new(lattice));
+    // A resumed run appends to its record file and goes on counting from its answers.
+    let mut tally = Tally::default();
     let recorder = match &args.record {
         Some(p) => {
+            if p.is_file() {
+                let done =
+                    read_records(p).map_err(SetupError::at(format!("--record {}", p.display())))?;
+                tally = Tally::of(&done);
+            }
             Some(Recorder::open(p).map_err(SetupError::at(format!("--record {}", p.display())))?)
         }
         None => None,
@@ -105,12 +131,14 @@ pub fn setup(args: &WebArgs) -> Result<WebSetup, SetupError> {
     )))?;
     let token = Token::random();
     let png = map_png(&map).map_err(SetupError::at("the map image"))?;
-    let session = Arc::new(Session::new(recorder));
+    let session = Arc::new(Session::resumed(recorder, tally));
     let board = Board {
         map: Arc::clone(&map),
         lattice: Arc::clone(&lattice),
         snapper: Snapper::new(Arc::clone(&map), Arc::clone(&lattice)),
         iterations: args.iterations,
+        tasks: args.tasks,
+        answer_timeout_s: args.answer_timeout,
         instruction: study.as_ref().map(|s| s.instruction.clone()),
     };
     let mut app = App::new(Arc::clone(&session), board, token.clone(), png);
@@ -135,6 +163,12 @@ pub fn setup(args: &WebArgs) -> Result<WebSetup, SetupError> {
     }
     if let Some(path) = &args.final_weights {
         model = model.with_final_weights(path.clone());
+    }
+    if let Some(path) = &args.final_motions {
+        model = model.with_final_motions(path.clone());
+    }
+    if let Some(s) = args.answer_timeout {
+        model = model.with_answer_timeout(std::time::Duration::from_secs_f64(s));
     }
     Ok(WebSetup {
         run,

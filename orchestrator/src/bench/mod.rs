@@ -12,6 +12,7 @@ mod scaling;
 mod selection;
 mod snap;
 mod transport;
+mod web;
 mod workload;
 
 use std::path::PathBuf;
@@ -69,6 +70,7 @@ pub fn run(opts: &Options) -> Result<()> {
     rows.extend(qp::qp_rows(opts.quick, &trial)?);
     rows.extend(selection::selection_rows(opts.quick, &trial)?);
     rows.extend(snap::snap_rows(opts.quick, &trial)?);
+    rows.extend(web::web_rows(opts.quick, &opts.maps, &opts.out)?);
     rows.extend(ipc::ipc_rows(opts.quick)?);
     rows.extend(transport::transport_rows(opts.quick)?);
     rows.extend(scaling::scaling_rows(

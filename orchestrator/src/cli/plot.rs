@@ -5,7 +5,6 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use planner::{Planner, Task};
 
-use crate::config::UserSpec;
 use crate::exit::InputError;
 use crate::experiment::{summarise, Arm, ArmSummary, FinishedTrial};
 use crate::figures::{learning_curves, map_figure, MapFigure};
@@ -110,7 +109,7 @@ pub fn draw_all(dir: &Path) -> Result<Vec<PathBuf>> {
         match map_of(state)? {
             Some(f) => files.extend(f(dir)?),
             None => tracing::info!(
-                "{}: no map figure: the user is not a simulated one, so its hidden weights are unknown here",
+                "{}: no map figure: the user holds no hidden weights known here (a person not in study mode)",
                 path.display()
             ),
         }
@@ -123,9 +122,6 @@ type Drawer = Box<dyn Fn(&Path) -> Result<Vec<PathBuf>>>;
 /// The map figure of a trial: hidden weights rebuilt from the trial's seed (a simulated user's
 /// are a function of the map, the seed and the configuration), learned ones from its state.
 fn map_of(state: &TrialState) -> Result<Option<Drawer>> {
-    if !matches!(state.config.user, UserSpec::Simulated(_)) {
-        return Ok(None);
-    }
     let world = World::load(&state.config)?;
     let Some(hidden) = hidden_of(&world, &state.config)? else {
         return Ok(None);

@@ -9,4 +9,7 @@ mod user;
 pub use options::TrialOptions;
 pub use strict_keys::KnownKeys;
 pub use trial_config::{SaveWeights, Selection, TrialConfig, UserSpec, DEFAULT_SAMPLES};
-pub use user::{parse_user, UserChoice, WebUserSpec, ACTIONS_FILE, FINAL_WEIGHTS_FILE};
+pub use user::{
+    parse_user, UserChoice, WebUserSpec, ACTIONS_FILE, FINAL_MOTIONS_FILE, FINAL_WEIGHTS_FILE,
+    WEB_ANSWER_GRACE,
+};

@@ -59,9 +59,9 @@ pub struct TrialOptions {
     /// `docs/UPDATES.md`).
     #[arg(long, value_enum, default_value_t = learner::MotionWeights::default())]
     pub motion_weights: learner::MotionWeights,
-    /// Who corrects: a built-in simulated user (`optimal`, `uniform`) or `web`, a person in a
-    /// browser (`web_user`: it prints the address to open, with the session token).
-    #[arg(long, default_value = "optimal", value_parser = parse_user)]
+    /// Who corrects: a built-in simulated user or `web`, a person in a browser (the help lists
+    /// every kind).
+    #[arg(long, default_value = "optimal", value_parser = parse_user, help = user_help())]
     pub user: UserChoice,
     /// Rationality β > 0 of `--user boltzmann` (small is noisy).
     #[arg(long, value_name = "B", help = format!(
@@ -108,10 +108,11 @@ pub struct TrialOptions {
     /// Seed of tasks, hidden preferences and the user's random choices.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Seconds a child may take to answer one request (for `--user web`, the person's answers
-    /// have no limit unless it is given).
+    /// Seconds a child may take to answer one request; for `--user web`, also the seconds the
+    /// person may take per path (none unless given): a path not answered in time is skipped
+    /// (`timed-out`) and the run goes on.
     #[arg(long, help = format!(
-        "Seconds a child may take to answer one request [default: {DEFAULT_TIMEOUT_S}; for `--user web`, the person's answers have no limit unless it is given]"
+        "Seconds a child may take to answer one request [default: {DEFAULT_TIMEOUT_S}]; for `--user web`, also the seconds the person may take per path (no limit unless given): a path not answered in time is skipped (event `timed-out`) and the run goes on"
     ))]
     pub timeout: Option<f64>,
     /// Rejected corrections in a row after which the trial stops.
@@ -152,6 +153,20 @@ impl Default for TrialOptions {
             .and_then(|m| TrialOptions::from_arg_matches(&m))
             .expect("every flag of `run` has a default")
     }
+}
+
+/// `--user`'s help: every simulated user's kind, and `web`.
+fn user_help() -> String {
+    use clap::ValueEnum as _;
+    let kinds: Vec<String> = user_sim::UserKind::value_variants()
+        .iter()
+        .map(|k| format!("`{k}`"))
+        .collect();
+    format!(
+        "Who corrects: a built-in simulated user ({}) or `{}`, a person in a browser (`web_user`: it prints the address to open, with the session token)",
+        kinds.join(", "),
+        super::user::WEB
+    )
 }
 
 impl KnownKeys for TrialOptions {

@@ -170,6 +170,12 @@ fn default_angular_speed() -> f64 {
 }
 
 impl TrialConfig {
+    /// How many tasks are in play at the start: the `--query-pool` tasks, or the training
+    /// tasks (a task leaves play when its path is accepted).
+    pub fn candidates(&self) -> usize {
+        self.query_pool.unwrap_or(self.train)
+    }
+
     /// The tying of the motion weights `--motion-weights` asks for on `primitives`.
     pub fn motion_tying(&self, primitives: &planner::PrimitiveSet) -> Option<learner::MotionTying> {
         learner::MotionTying::for_set(self.motion_weights, primitives)

@@ -81,11 +81,17 @@ impl Default for WebUserSpec {
     }
 }
 
+/// How much longer than the person's time limit the orchestrator waits for the web user's
+/// answer before it takes the process for hung: the web user itself answers `NO_ANSWER` when
+/// the person's time is up, so this only covers a process that stopped working.
+pub const WEB_ANSWER_GRACE: Duration = Duration::from_secs(60);
+
 impl WebUserSpec {
-    /// How long the orchestrator waits for one answer of the person.
+    /// How long the orchestrator waits for one answer of the web user process: the person's
+    /// limit and [`WEB_ANSWER_GRACE`], or no limit.
     pub fn timeout(&self) -> Duration {
         match self.timeout_s {
-            Some(s) => Duration::from_secs_f64(s),
+            Some(s) => Duration::from_secs_f64(s) + WEB_ANSWER_GRACE,
             None => Duration::MAX,
         }
     }
@@ -97,3 +103,7 @@ pub const ACTIONS_FILE: &str = "web/actions.jsonl";
 /// Where, in a results folder, the orchestrator leaves the final learned cell weights `w^K`
 /// (a weight grid file) for the web user's end-of-run summary, before it shuts the user down.
 pub const FINAL_WEIGHTS_FILE: &str = "web/final_weights.csv";
+
+/// Where, beside [`FINAL_WEIGHTS_FILE`], the orchestrator leaves the final learned motion
+/// weights `u^K` (a JSON array, one number per motion class) for the end-of-run summary.
+pub const FINAL_MOTIONS_FILE: &str = "web/final_motion_weights.json";

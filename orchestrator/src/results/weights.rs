@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 use user_sim::HiddenPreferences;
 
 use super::folder::{OutDir, TrialKey};
-use crate::config::{SaveWeights, TrialConfig, UserSpec, FINAL_WEIGHTS_FILE};
+use crate::config::{SaveWeights, TrialConfig, UserSpec, FINAL_MOTIONS_FILE, FINAL_WEIGHTS_FILE};
 use crate::exit::input;
 use crate::trial::TrialState;
 use crate::trial::World;
@@ -240,9 +240,12 @@ pub fn arm_figures(comparisons: &[Comparison]) -> (Option<f64>, Option<f64>) {
 /// A simulated user's hidden preferences for `config` on `world` (the same ones its `user_sim`
 /// holds); `None` for a user process given by command line.
 pub fn hidden_of(world: &World, config: &TrialConfig) -> Result<Option<HiddenPreferences>> {
-    let UserSpec::Simulated(_) = &config.user else {
-        return Ok(None);
-    };
+    // a simulated user holds them; a person in study mode was shown them
+    match &config.user {
+        UserSpec::Simulated(_) => {}
+        UserSpec::Web(web) if web.show_preferences => {}
+        _ => return Ok(None),
+    }
     user_sim::hidden_preferences(
         &world.map,
         world.lattice.primitives(),
@@ -319,10 +322,13 @@ pub fn finish_trial(
     Ok(comparison)
 }
 
-/// Leave `w^K` in [`FINAL_WEIGHTS_FILE`] of `out` for the web user's summary.
-pub fn leave_final_weights(out: &OutDir, width: usize, w: &[f64]) -> Result<()> {
+/// Leave `w^K` in [`FINAL_WEIGHTS_FILE`] and `u^K` in [`FINAL_MOTIONS_FILE`] of `out` for the
+/// web user's summary.
+pub fn leave_final_weights(out: &OutDir, width: usize, w: &[f64], u: &[f64]) -> Result<()> {
     let grid = user_sim::format_grid(w, width).context("formatting w^K as a weight grid")?;
-    out.write_text(std::path::Path::new(FINAL_WEIGHTS_FILE), &grid)
+    out.write_text(std::path::Path::new(FINAL_WEIGHTS_FILE), &grid)?;
+    let motions = serde_json::to_string(u).context("formatting u^K as JSON")?;
+    out.write_text(std::path::Path::new(FINAL_MOTIONS_FILE), &motions)
 }
 
 #[cfg(test)]

@@ -3,6 +3,7 @@
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
+use lfc_shared::ErrorCode;
 use planner::{Task, VertexId};
 
 use super::ports::{Clock, PlannedPath, Ports, UserAnswer};
@@ -199,9 +200,10 @@ pub fn run_trial(
     Ok(())
 }
 
+/// Each iteration at `-v` (`run` prints its table; an experiment, one line per trial).
 fn log_record(r: &IterationRecord) {
     let err = |e: Option<f64>| e.map(|x| format!("{x:.4}")).unwrap_or_else(|| "-".into());
-    tracing::info!(
+    tracing::debug!(
         "iteration {:>2}: {:<11} task {:<4} train {} test {} corrections {} solver {:.2} ms{}",
         r.iteration,
         r.event,
@@ -299,6 +301,16 @@ fn step(
             recorded.answer = AnswerKind::Correct;
             recorded.path = q.clone();
             q
+        }
+        Err(e) if e.code == ErrorCode::NoAnswer => {
+            // A person who took longer than the time limit: the path is skipped, not rejected,
+            // and its task stays in play.
+            recorded.answer = AnswerKind::TimedOut;
+            state.answers.push(recorded);
+            tracing::warn!("iteration {k}: no answer in time, the path is skipped: {e}");
+            record.event = Event::TimedOut;
+            record.detail = e.message;
+            return Ok(());
         }
         Err(e) => {
             recorded.answer = AnswerKind::Malformed;

@@ -16,7 +16,9 @@ use super::ports::{
     BatchPath, BatchRule, LearnedWeights, LearnerPort, PlannedPath, PlannerPort, Refusable,
     Refusal, UserAnswer, UserPort,
 };
-use crate::config::{TrialConfig, UserSpec, WebUserSpec, ACTIONS_FILE, FINAL_WEIGHTS_FILE};
+use crate::config::{
+    TrialConfig, UserSpec, WebUserSpec, ACTIONS_FILE, FINAL_MOTIONS_FILE, FINAL_WEIGHTS_FILE,
+};
 use crate::exit::{InputError, ProcessError};
 
 /// How long a child may take to come up.
@@ -120,7 +122,7 @@ impl Peer {
             Ok(c) => c,
             Err(e) => return Err(fatal(&mut process, e).context(format!("{name} never came up"))),
         };
-        tracing::info!("started {name} (pid {})", process.pid());
+        tracing::debug!("started {name} (pid {})", process.pid());
         Ok(Self {
             client: Some(client),
             process,
@@ -863,11 +865,16 @@ pub fn web_user_command(
         .arg(lattice)
         .args(["--bind".into(), web.bind.to_string()])
         .args(["--port".into(), web.port.to_string()])
-        .args(["--iterations".into(), config.iterations.to_string()]);
+        .args(["--iterations".into(), config.iterations.to_string()])
+        .args(["--tasks".into(), config.candidates().to_string()]);
+    if let Some(s) = web.timeout_s {
+        cmd.args(["--answer-timeout".into(), s.to_string()]);
+    }
     if let Some(dir) = out {
         let record: PathBuf = dir.join(ACTIONS_FILE);
         cmd.arg("--record").arg(record);
         cmd.arg("--final-weights").arg(dir.join(FINAL_WEIGHTS_FILE));
+        cmd.arg("--final-motions").arg(dir.join(FINAL_MOTIONS_FILE));
     }
     if web.show_preferences {
         cmd.arg("--show-preferences")

@@ -45,6 +45,9 @@ pub enum Event {
     Infeasible,
     /// Every training task was accepted: nothing is left to present.
     NoTaskLeft,
+    /// The user gave no answer within its time limit (a person slower than `--timeout`): the
+    /// path is skipped, its task stays in play, and the run goes on.
+    TimedOut,
 }
 
 impl Event {
@@ -57,6 +60,7 @@ impl Event {
             Event::Rejected => "rejected",
             Event::Infeasible => "infeasible",
             Event::NoTaskLeft => "no-task-left",
+            Event::TimedOut => "timed-out",
         }
     }
 }
@@ -77,6 +81,9 @@ pub enum AnswerKind {
     Correct,
     /// An answer that could not be read.
     Malformed,
+    /// No answer within the user's time limit (`NO_ANSWER`).
+    #[serde(rename = "timed-out")]
+    TimedOut,
 }
 
 /// What happened in one iteration, and the errors after it.
