@@ -208,6 +208,65 @@ fn weight_color(w: f64) -> RGBColor {
     }
 }
 
+/// The map figure's key: the colour of a cell weight from 0 (reward) through the prior 1 to 10
+/// (penalty), obstacles, and the two paths.
+fn draw_weight_key<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let (x0, y0, width, height) = (100i32, 6i32, 420i32, 14i32);
+    let text = ("sans-serif", 13).into_font();
+    for i in 0..width {
+        // 0 … 1 on the first fifth, 1 … 10 on the rest
+        let f = i as f64 / width as f64;
+        let w = if f < 0.2 {
+            f / 0.2
+        } else {
+            1.0 + (f - 0.2) / 0.8 * 9.0
+        };
+        area.draw(&Rectangle::new(
+            [(x0 + i, y0), (x0 + i + 1, y0 + height)],
+            weight_color(w).filled(),
+        ))?;
+    }
+    for (w, x) in [(0.0, 0), (1.0, width / 5), (10.0, width)] {
+        area.draw(&Text::new(
+            format!("{w}"),
+            (x0 + x - 4, y0 + height + 3),
+            text.clone(),
+        ))?;
+    }
+    area.draw(&Text::new("cell weight:", (8, y0), text.clone()))?;
+    area.draw(&Text::new(
+        "green: reward (< 1), grey: the prior 1, red: penalty (> 1)",
+        (x0 + width + 16, y0),
+        text.clone(),
+    ))?;
+    let right = x0 + width + 16;
+    area.draw(&Rectangle::new(
+        [(right, y0 + 20), (right + 14, y0 + 34)],
+        RGBColor(20, 20, 20).filled(),
+    ))?;
+    area.draw(&Text::new("obstacle", (right + 20, y0 + 20), text.clone()))?;
+    for (i, (color, name)) in [
+        (BLUE, "path under the learned weights"),
+        (
+            RGBColor(128, 0, 160),
+            "path under the hidden weights (optimal)",
+        ),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let x = right + 110 + 280 * i as i32;
+        area.draw(&PathElement::new(
+            [(x, y0 + 27), (x + 24, y0 + 27)],
+            color.stroke_width(3),
+        ))?;
+        area.draw(&Text::new(name, (x + 30, y0 + 20), text.clone()))?;
+    }
+    Ok(())
+}
+
 fn draw_map<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &MapFigure<'_>) -> Result<()>
 where
     DB::ErrorType: 'static,
@@ -215,6 +274,8 @@ where
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e}");
     area.fill(&WHITE).map_err(e)?;
     let (top, bottom) = area.split_vertically(area.dim_in_pixel().1 * 2 / 3);
+    let (top, key) = top.split_vertically(top.dim_in_pixel().1.saturating_sub(44));
+    draw_weight_key(&key).map_err(e)?;
     let maps = top.split_evenly((1, 2));
     for (panel, (w, title)) in maps.iter().zip([
         (

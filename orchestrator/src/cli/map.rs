@@ -106,12 +106,27 @@ pub fn movingai_text(map: &CostMap) -> String {
     s
 }
 
-/// The map as text (`#` obstacle, `.` free), scaled down to at most `max_cols` columns.
+/// The map as text (`#` obstacle, `.` free), scaled down to at most `max_cols` columns, with
+/// the cells' coordinates: a ruler of column numbers on top (every tenth character, the column
+/// of the first cell it covers) and each line's row on the left, so that `--from COL,ROW,H` and
+/// `--to` can be read off it.
 pub fn draw(map: &CostMap, max_cols: usize) -> String {
     let step = map.width().div_ceil(max_cols.max(1)).max(1);
-    let mut s = String::new();
+    let cols: Vec<usize> = (0..map.width()).step_by(step).collect();
+    let margin = format!("{}", map.height().saturating_sub(1)).len().max(3) + 2;
+    let mut ruler = vec![' '; cols.len() + 8];
+    for (i, &col) in cols.iter().enumerate().step_by(10) {
+        for (k, ch) in col.to_string().chars().enumerate() {
+            if let Some(slot) = ruler.get_mut(i + k) {
+                *slot = ch;
+            }
+        }
+    }
+    let ruler: String = ruler.into_iter().collect();
+    let mut s = format!("{}{}\n", " ".repeat(margin), ruler.trim_end());
     for row in (0..map.height()).step_by(step) {
-        for col in (0..map.width()).step_by(step) {
+        s += &format!("{row:>w$}  ", w = margin - 2);
+        for &col in &cols {
             let blocked = (row..(row + step).min(map.height()))
                 .flat_map(|r| (col..(col + step).min(map.width())).map(move |c| (c, r)))
                 .filter(|&(c, r)| map.is_obstacle(map.index(c, r)))
@@ -121,5 +136,35 @@ pub fn draw(map: &CostMap, max_cols: usize) -> String {
         }
         s.push('\n');
     }
+    if step > 1 {
+        s += &format!("(each character: {step} × {step} cells; columns and rows count cells)\n");
+    } else {
+        s += "(columns and rows count cells: --from COL,ROW,HEADING)\n";
+    }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_drawing_has_column_and_row_numbers() {
+        let text = draw(&CostMap::campus(), 120);
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(
+            lines[0],
+            format!(
+                "{}0         10        20        30        40        50        60",
+                " ".repeat(5)
+            )
+        );
+        assert!(lines[1].starts_with("  0  #"), "{}", lines[1]);
+        assert!(lines[43].starts_with(" 42  #"), "{}", lines[43]);
+        // the cell a row and column name is the one drawn there
+        let map = CostMap::campus();
+        let (col, row) = (17, 7);
+        let ch = lines[1 + row].as_bytes()[5 + col] as char;
+        assert_eq!(ch == '#', map.is_obstacle(map.index(col, row)));
+    }
 }
