@@ -265,3 +265,57 @@ fn a_sharded_experiment_on_slurm_survives_a_scancel_and_merges_to_the_unsharded_
         "{status}"
     );
 }
+
+/// A Slurm controller that cannot be reached (the real `sbatch`, pointed at a port nothing
+/// listens on): Slurm's own message and exit code 3, a fault of the cluster, not of the program.
+#[test]
+#[ignore = "long: sbatch retries a controller that is down for about ten seconds; run with --include-ignored"]
+fn a_slurm_controller_that_is_down_gives_slurms_message_and_exit_code_3() {
+    if orchestrator::on_path("sbatch").is_none() {
+        skip("sbatch is not on the PATH (apt-get install slurm-wlm munge)");
+        return;
+    }
+    let dir = lfc_tests::fresh_dir("slurm", "down");
+    let conf = std::env::var_os("SLURM_CONF")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("/etc/slurm/slurm.conf"));
+    let Ok(text) = std::fs::read_to_string(&conf) else {
+        skip(&format!("no Slurm configuration at {}", conf.display()));
+        return;
+    };
+    let mut down: String = text
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("SlurmctldPort"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    down.push_str("SlurmctldPort=1\n");
+    let down_conf = dir.join("slurm.conf");
+    std::fs::write(&down_conf, down).expect("write the configuration");
+    let file = dir.join("small.yaml");
+    std::fs::write(
+        &file,
+        "name: down\ntrials: 1\noptions:\n  iterations: 1\nsweep:\n  lambda: [0, 0.5]\n",
+    )
+    .expect("write the experiment");
+    let out = lfc_tests::orchestrator()
+        .args([
+            "experiment",
+            "--config",
+            s(&file),
+            "--slurm",
+            "--shards",
+            "2",
+        ])
+        .arg("--out")
+        .arg(dir.join("out"))
+        .env("SLURM_CONF", &down_conf)
+        .output()
+        .expect("run orchestrator");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    let last = err.lines().last().unwrap_or_default();
+    assert!(
+        last.contains("sbatch") && last.contains("Unable to contact slurm controller"),
+        "{last}"
+    );
+}

@@ -254,12 +254,15 @@ fn run_sbatch(sbatch: &Path, args: &[String]) -> Result<String> {
         .output()
         .with_context(|| format!("running {}", sbatch.display()))?;
     if !out.status.success() {
-        anyhow::bail!(
+        // Slurm refused (a controller that is down, an option the cluster does not take): a
+        // fault of the cluster, exit code 3, with Slurm's own message.
+        return Err(crate::exit::ProcessError(format!(
             "sbatch {} failed ({}): {}",
             args.join(" "),
             out.status,
             String::from_utf8_lossy(&out.stderr).trim()
-        );
+        ))
+        .into());
     }
     let text = String::from_utf8_lossy(&out.stdout);
     // `--parsable` prints `id` or `id;cluster`.
@@ -270,7 +273,11 @@ fn run_sbatch(sbatch: &Path, args: &[String]) -> Result<String> {
         .unwrap_or_default()
         .to_string();
     if id.is_empty() || !id.chars().all(|c| c.is_ascii_digit()) {
-        anyhow::bail!("sbatch printed no job id: {}", text.trim());
+        return Err(crate::exit::ProcessError(format!(
+            "sbatch printed no job id: {}",
+            text.trim()
+        ))
+        .into());
     }
     Ok(id)
 }
