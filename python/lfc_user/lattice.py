@@ -21,7 +21,7 @@ file's rules, as the planner does:
   summed in that order, the cells in footprint order (paper eq. 1); ``C(P) = sum of c(e)``
   along the path (eq. 5);
 * A* as in ``planner/src/search.rs``: heuristic ``(min w + min u * r) * sqrt(dx*dx + dy*dy)``
-  between cell centres (``r`` = ``time_per_length`` of a version-2 file, else 1), open list ordered by lowest ``f``, then highest ``g``, then lowest
+  between cell centres (``r`` = the file's ``time_per_length``, 1 for a version-1 file without it), open list ordered by lowest ``f``, then highest ``g``, then lowest
   vertex id; a vertex's predecessor is replaced only by a strictly cheaper one; the goal is a
   vertex (its heading must match).
 
@@ -198,8 +198,9 @@ class Lattice:
         self.headings: int = count
         """Number of headings ``N``."""
         self.time_per_length = 1.0
-        """The heuristic's factor on ``min u`` (version 2: the file's ``time_per_length``)."""
-        if classes:
+        """The heuristic's factor on ``min u``: the file's ``time_per_length`` (required in version 2; a
+        version-1 file without it: 1)."""
+        if classes or "time_per_length" in top:
             self.time_per_length = rd.num(rd.field(top, "time_per_length", "the file"), "time_per_length", True)
 
         prims = rd.list_(rd.field(top, "primitives", "the file"), "primitives")

@@ -58,8 +58,10 @@ pub struct LatticeFile {
     /// Per (start heading, motion) its footprint, heading-major; version 1: entry `h · |B| + l`
     /// for heading `h` and primitive `l`.
     pub footprints: Vec<FootprintEntry>,
-    /// Version 2: the least travel time per cell of swept length over the motions that move,
-    /// capped at 1 ([`Lattice::time_per_length`]): the A* heuristic's factor on `min u`.
+    /// The least travel time per cell of swept length over the motions that move, capped at 1
+    /// ([`Lattice::time_per_length`]): the A* heuristic's factor on `min u` (required in
+    /// version 2; written in version 1 too, where it is 1 up to rounding of the footprints'
+    /// lengths, and 1 when absent).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_per_length: Option<f64>,
 }
@@ -255,7 +257,7 @@ impl LatticeFile {
             },
             primitives,
             footprints,
-            time_per_length: (!paper).then(|| lattice.time_per_length()),
+            time_per_length: Some(lattice.time_per_length()),
         }
     }
 
