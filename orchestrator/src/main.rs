@@ -9,13 +9,17 @@ use orchestrator::report;
 
 /// Learning user preferences from corrections on state lattices.
 #[derive(Debug, Parser)]
-#[command(version, about)]
+#[command(
+    version,
+    about,
+    after_help = "Without a command, `orchestrator` is `orchestrator run` with its defaults: one trial on the embedded campus map. `orchestrator COMMAND --help` lists a command's options."
+)]
 struct Cli {
-    /// Only warnings and errors.
-    #[arg(long, global = true)]
+    /// Only warnings and errors (and where the results are).
+    #[arg(long, global = true, help_heading = "Global options")]
     quiet: bool,
     /// More detail (repeat for even more).
-    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    #[arg(short, long, global = true, action = clap::ArgAction::Count, help_heading = "Global options")]
     verbose: u8,
     #[command(subcommand)]
     command: Option<Command>,
@@ -116,6 +120,7 @@ fn main() -> ExitCode {
         std::env::set_var(lfc_shared::LOG_ENV, level);
     }
     lfc_shared::init_logging(level);
+    orchestrator::output::set_quiet(cli.quiet);
     // With no subcommand: a full default trial on the embedded campus map.
     let command = cli
         .command
@@ -129,7 +134,10 @@ fn main() -> ExitCode {
         lfc_shared::report_own_sigbus(i32::from(orchestrator::EXIT_PROCESS));
         // An orchestrator that was killed leaves its run's files behind: remove them now.
         for run in lfc_shared::cleanup_stale_runs() {
-            tracing::info!("removed the leftover iceoryx2 files of the dead run {run}");
+            // routine after a killed run: its shared-memory files are of no use to anyone
+            tracing::debug!(
+                "removed the iceoryx2 shared-memory files left by run {run}, whose orchestrator was killed"
+            );
         }
     }
     let result = match &command {

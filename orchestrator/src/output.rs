@@ -6,6 +6,19 @@
 //! with exit code 0 and no message for it, as ripgrep does.
 
 use std::io::Write;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+static QUIET: AtomicBool = AtomicBool::new(false);
+
+/// `--quiet`: commands print their results' location and nothing else they can leave out.
+pub fn set_quiet(quiet: bool) {
+    QUIET.store(quiet, Ordering::Relaxed);
+}
+
+/// Whether `--quiet` was given.
+pub fn quiet() -> bool {
+    QUIET.load(Ordering::Relaxed)
+}
 
 /// Writes formatted text to standard output (no newline added).
 pub fn write_out(args: std::fmt::Arguments<'_>) -> std::io::Result<()> {

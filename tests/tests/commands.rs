@@ -221,3 +221,82 @@ fn every_command_ends_quietly_when_its_reader_goes_away() {
     }
     assert!(grid.exists());
 }
+
+fn output_of(args: &[&str]) -> (String, String) {
+    let out = lfc_tests::orchestrator()
+        .args(args)
+        .output()
+        .expect("run orchestrator");
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// `run` prints each iteration once (its table, the columns explained), `--quiet` only where
+/// the results are, and `status` tells of a run folder; the help says what no command means
+/// and keeps the web user's options out of `experiment`'s.
+#[test]
+fn run_prints_its_table_once_and_quiet_only_the_results_folder() {
+    let dir = temp("printing");
+    let d = dir.join("loud").display().to_string();
+    let small = ["--iterations", "2", "--train", "2", "--test", "1"];
+    let mut args = vec!["run", "--out", &d];
+    args.extend(small);
+    let (stdout, stderr) = output_of(&args);
+    assert!(
+        stdout.contains("   1  corrected") || stdout.contains("   1  accepted"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("(train, test: the mean relative error"),
+        "the columns explained: {stdout}"
+    );
+    assert!(
+        !stderr.contains("iteration  1:"),
+        "each iteration once, not also in the log: {stderr}"
+    );
+    assert!(!stdout.contains("straight wrong"), "{stdout}");
+    let q = dir.join("quiet").display().to_string();
+    let mut args = vec!["--quiet", "run", "--out", &q];
+    args.extend(small);
+    let (stdout, _) = output_of(&args);
+    assert_eq!(stdout, format!("results in {q}\n"));
+    // `status` of a run folder counts its iterations
+    let (status, _) = output_of(&["status", &q]);
+    assert!(
+        status.starts_with("run          done, 2 of 2 iterations"),
+        "{status}"
+    );
+    let (help, _) = output_of(&["--help"]);
+    assert!(
+        help.contains("Without a command, `orchestrator` is `orchestrator run`"),
+        "{help}"
+    );
+    assert!(help.contains("Global options:"), "{help}");
+    let (help, _) = output_of(&["experiment", "--help"]);
+    for web in ["--port", "--bind", "--show-preferences"] {
+        assert!(!help.contains(web), "experiment --help lists {web}");
+    }
+    // the help comes from the code: every preset, every user
+    for (name, _) in orchestrator::PRESETS {
+        assert!(
+            help.contains(&format!("`{name}`: ")),
+            "experiment --help names {name}"
+        );
+    }
+    let (help, _) = output_of(&["run", "--help"]);
+    use clap::ValueEnum as _;
+    for kind in user_sim::UserKind::value_variants() {
+        assert!(
+            help.contains(&format!("`{kind}`")),
+            "run --help names the user {kind}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -621,3 +621,63 @@ fn experiment_help_lists_each_flag_once() {
         assert_eq!(n, 1, "{f} is listed {n} times:\n{out}");
     }
 }
+
+/// A map an experiment file names that is not there: the file, its line, and what a relative
+/// path is taken from, before anything runs.
+#[test]
+fn a_missing_map_names_the_experiment_file_its_line_and_the_base_of_relative_paths() {
+    let dir = lfc_tests::fresh_dir("shards", "missing-map");
+    let file = write(
+        &dir,
+        "den.yaml",
+        "name: den\ntrials: 1\narms:\n  - name: a\n    options: { map: maps/den520d.map }\n",
+    );
+    let out = dir.join("out");
+    let cwd = std::env::current_dir().expect("the working directory");
+    input_error(
+        &["experiment", "--config", s(&file), "--out", s(&out)],
+        &[
+            &format!(
+                "{}:5: arm a: map maps/den520d.map: no such file",
+                file.display()
+            ),
+            &format!("taken from the working directory, {}", cwd.display()),
+        ],
+    );
+    assert!(!out.exists(), "nothing ran");
+}
+
+/// The example of a bad experiment file in `docs/EXPERIMENTS.md` gives the message printed
+/// there.
+#[test]
+fn the_docs_example_of_a_bad_file_gives_the_message_the_docs_print() {
+    let doc = std::fs::read_to_string(lfc_tests::workspace_root().join("docs/EXPERIMENTS.md"))
+        .expect("docs/EXPERIMENTS.md");
+    let marker = "This\n`my.yaml`:\n\n";
+    let from = doc.find(marker).expect("the bad file's example") + marker.len();
+    let block: String = doc[from..]
+        .lines()
+        .take_while(|l| !l.trim().is_empty())
+        .map(|l| format!("{}\n", l.strip_prefix("    ").unwrap_or(l)))
+        .collect();
+    let shown = doc
+        .lines()
+        .find(|l| l.starts_with("    error: my.yaml"))
+        .expect("the message shown")
+        .trim()
+        .trim_end_matches('…')
+        .to_string();
+    let dir = lfc_tests::fresh_dir("shards", "docs-bad");
+    std::fs::write(dir.join("my.yaml"), &block).expect("write my.yaml");
+    let out = lfc_tests::orchestrator()
+        .current_dir(&dir)
+        .args(["experiment", "--config", "my.yaml", "--out", "out"])
+        .output()
+        .expect("run orchestrator");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.trim().starts_with(&shown),
+        "printed {err:?}, the docs show {shown:?}"
+    );
+}

@@ -17,12 +17,18 @@ use crate::experiment::slurm::Submission;
 use crate::experiment::{run_experiment, summarise, ArmSummary, Experiment, RunOptions};
 use crate::results::{fresh_out_dir, OutDir, DEFAULT_OUT_PARENT};
 
-/// Options of `orchestrator experiment`.
+/// Options of `orchestrator experiment`. The web user's options are hidden from its help: a
+/// person answers one run at a time (`run --user web`).
 #[derive(Debug, clap::Args)]
+#[command(
+    mut_arg("port", |a| a.hide(true)),
+    mut_arg("bind", |a| a.hide(true)),
+    mut_arg("show_preferences", |a| a.hide(true))
+)]
 pub struct ExperimentArgs {
-    /// The paper's experiments shipped in `experiments/`: `exp1` (λ), `exp2` (naive vs QP),
-    /// `exp3` (user types) or `all` [default: all, without --config].
-    #[arg(long, conflicts_with = "config")]
+    /// An experiment shipped in `experiments/` (`exp1` … `exp6`), or `all`, the paper's three
+    /// (the help lists each with its title).
+    #[arg(long, conflicts_with = "config", help = crate::experiment::file::preset_help())]
     pub preset: Option<String>,
     /// An experiment file (YAML; `docs/EXPERIMENTS.md`): name, trials, shared options of `run`,
     /// arms of overrides or a sweep.

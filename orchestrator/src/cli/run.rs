@@ -45,11 +45,7 @@ pub struct OutputArgs {
 
 /// The key of the single trial of `run`.
 pub fn run_key() -> TrialKey {
-    TrialKey {
-        experiment: "run".into(),
-        arm: "run".into(),
-        trial: 0,
-    }
+    TrialKey::of_run()
 }
 
 /// Run one trial and print its learning curve.
@@ -115,9 +111,11 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let comparison = finish_trial(&world, &state, &key, Some(&out))?;
     out.write_json("summary.json", &trial_summary(&state, &comparison))?;
     let figures = crate::cli::plot::draw_or_warn(out.root());
-    print_curve(&state)?;
-    print_comparison(&comparison)?;
-    crate::cli::plot::print_drawn(&figures)?;
+    if !crate::output::quiet() {
+        print_curve(&state)?;
+        print_comparison(&comparison)?;
+        crate::cli::plot::print_drawn(&figures)?;
+    }
     crate::outln!("results in {}", out.root().display())?;
     Ok(())
 }
@@ -146,13 +144,13 @@ pub fn print_comparison(c: &Comparison) -> std::io::Result<()> {
     match (c.cell_weight_correlation, c.motion_order_right) {
         (None, None) => crate::outln!("learned weights: no hidden truth to compare with"),
         (r, order) => crate::outln!(
-            "learned against hidden weights: cell correlation {} over {} cells the paths touched; motion order left > right > straight {}",
+            "learned against hidden weights: cell correlation {} over {} cells the paths touched; {}",
             r.map_or("undefined".into(), |r| format!("{r:.3}")),
             c.cells_compared,
             match order {
-                Some(true) => "right",
-                Some(false) => "wrong",
-                None => "undefined",
+                Some(true) => "the learned motion weights order the motions as the hidden ones do",
+                Some(false) => "the learned motion weights do not (yet) order the motions as the hidden ones do",
+                None => "the motion order is undefined (the hidden motion weights tie)",
             }
         ),
     }
@@ -181,6 +179,9 @@ pub fn print_curve(state: &TrialState) -> std::io::Result<()> {
             r.solver_ms
         )?;
     }
+    crate::outln!(
+        "(train, test: the mean relative error of the paths planned for the training and the test tasks, under the user's hidden weights, - without them; corr: corrections learned from so far; solver ms: the learner's QP)"
+    )?;
     let total: f64 = state.records.iter().map(|r| r.total_ms).sum();
     let ipc: f64 = state.records.iter().map(|r| r.ipc_ms).sum();
     let solver: f64 = state.records.iter().map(|r| r.solver_ms).sum();

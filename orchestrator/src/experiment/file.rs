@@ -35,6 +35,26 @@ pub const PRESETS: &[(&str, &str)] = &[
 /// The presets `all` runs: the paper's three experiments (the later presets are this project's).
 pub const PAPER_PRESETS: &[&str] = &["exp1", "exp2", "exp3"];
 
+/// `--preset`'s help: every preset with its file's title, and what `all` runs.
+pub fn preset_help() -> String {
+    let titles: Vec<String> = PRESETS
+        .iter()
+        .map(|(name, text)| {
+            let title = text
+                .lines()
+                .find_map(|l| l.strip_prefix("title:"))
+                .map(|t| t.trim().trim_matches('"').to_string())
+                .unwrap_or_default();
+            format!("`{name}`: {title}")
+        })
+        .collect();
+    format!(
+        "An experiment shipped in `experiments/`, or `all`: the paper's, {} [default: all, without --config]. {}.",
+        PAPER_PRESETS.join(", "),
+        titles.join("; ")
+    )
+}
+
 /// Trials per arm when neither the file nor `--trials` says.
 pub const DEFAULT_TRIALS: usize = 24;
 
@@ -117,7 +137,7 @@ struct PaperFile {
 }
 
 /// Read the experiment file at `path`; `given` are the options given on the command line
-/// ([`given_options`]).
+/// ([`given_options`]). The maps and preference files its arms name must exist.
 pub fn load(path: &Path, given: &Mapping) -> Result<Experiment, InputError> {
     let text = std::fs::read_to_string(path).map_err(|e| {
         InputError(format!(
@@ -125,7 +145,10 @@ pub fn load(path: &Path, given: &Mapping) -> Result<Experiment, InputError> {
             path.display()
         ))
     })?;
-    parse(&text, &path.display().to_string(), given)
+    let origin = path.display().to_string();
+    let exp = parse(&text, &origin, given)?;
+    check_files(&text, &origin, &exp)?;
+    Ok(exp)
 }
 
 /// The experiments of a preset: one of [`PRESETS`], or `all` ([`PAPER_PRESETS`] in order).
@@ -149,6 +172,41 @@ pub fn preset(name: &str, given: &Mapping) -> Result<Vec<Experiment>, InputError
                 .join(", ")
         ))),
     }
+}
+
+/// Every map and preferences file the arms of `exp` name must exist: else the file of the
+/// experiment and the line naming it, and what a relative path is taken from.
+fn check_files(text: &str, origin: &str, exp: &Experiment) -> Result<(), InputError> {
+    for arm in &exp.arms {
+        let files = [
+            ("map", arm.config.map.path().map(Path::to_path_buf)),
+            (
+                "preferences",
+                arm.config
+                    .preferences
+                    .as_ref()
+                    .map(std::path::PathBuf::from),
+            ),
+        ];
+        for (key, path) in files {
+            let Some(path) = path.filter(|p| !p.is_file()) else {
+                continue;
+            };
+            let shown = path.display().to_string();
+            let line = text
+                .lines()
+                .position(|l| l.contains(key) && l.contains(&shown))
+                .map_or(String::new(), |i| format!(":{}", i + 1));
+            let cwd = std::env::current_dir()
+                .map(|d| d.display().to_string())
+                .unwrap_or_else(|_| "?".into());
+            return Err(InputError(format!(
+                "{origin}{line}: arm {}: {key} {shown}: no such file (a relative path in an experiment file is taken from the working directory, {cwd}, as on the command line)",
+                arm.name
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// The options of `run` set on the command line (`ids`: the flags' clap ids, `epsilon_relative`

@@ -36,10 +36,12 @@ pub struct FolderStatus {
     pub shard: Option<Shard>,
     /// Where it stands.
     pub state: State,
-    /// Its finished trials.
+    /// Its finished trials (of a run folder: its iterations).
     pub done: usize,
-    /// Its trials in all (0 when missing).
+    /// Its trials in all (0 when missing; of a run folder: its iterations).
     pub total: usize,
+    /// Whether the folder is a single trial's (`orchestrator run`), counted in iterations.
+    pub run: bool,
 }
 
 /// The status of the experiment in `dir`: a folder `--slurm` wrote (its shards), or one
@@ -75,16 +77,13 @@ pub fn folder_status(dir: &Path, expected: Option<Shard>) -> Result<FolderStatus
         state: State::Missing,
         done: 0,
         total: 0,
+        run: false,
     };
     let Some(config) = read_folder_config(dir)? else {
         return Ok(missing);
     };
     let Some(plan) = config.experiments else {
-        return Err(InputError(format!(
-            "{}: written by an older orchestrator without a recorded plan",
-            dir.display()
-        ))
-        .into());
+        return run_status(dir);
     };
     let experiments = plan.experiments();
     let mut total = 0;
@@ -111,6 +110,41 @@ pub fn folder_status(dir: &Path, expected: Option<Shard>) -> Result<FolderStatus
         state,
         done,
         total,
+        run: false,
+    })
+}
+
+/// Where a folder of `orchestrator run` stands: its iterations done of its `--iterations`.
+fn run_status(dir: &Path) -> Result<FolderStatus> {
+    let key = crate::results::TrialKey::of_run();
+    let path = dir.join("state").join(format!("{}.bin", key.stem()));
+    let not_a_run = || {
+        InputError(format!(
+            "{}: neither an experiment folder (no recorded plan) nor a run folder ({} is missing)",
+            dir.display(),
+            path.display()
+        ))
+    };
+    if !path.is_file() {
+        return Err(not_a_run().into());
+    }
+    let state = crate::results::load_state_file(&path)?;
+    let done = state.records.len().saturating_sub(1);
+    let total = state.config.iterations;
+    let state = if is_locked(&dir.join(LOCK_FILE)) {
+        State::Running
+    } else if done >= total {
+        State::Done
+    } else {
+        State::Stopped
+    };
+    Ok(FolderStatus {
+        dir: dir.to_path_buf(),
+        shard: None,
+        state,
+        done,
+        total,
+        run: true,
     })
 }
 
@@ -156,14 +190,17 @@ pub fn squeue(jobs: &Jobs) -> Option<String> {
 pub fn print(dir: &Path) -> Result<()> {
     let (folders, jobs) = status(dir)?;
     for f in &folders {
-        let what = f
-            .shard
-            .map_or("experiment".to_string(), |s| format!("shard {s}"));
+        let what = match f.shard {
+            Some(s) => format!("shard {s}"),
+            None if f.run => "run".to_string(),
+            None => "experiment".to_string(),
+        };
+        let unit = if f.run { "iterations" } else { "trials" };
         let state = match f.state {
-            State::Done => "done".to_string(),
-            State::Running => format!("running, {} of {} trials finished", f.done, f.total),
+            State::Done => format!("done, {} of {} {unit}", f.done, f.total),
+            State::Running => format!("running, {} of {} {unit} finished", f.done, f.total),
             State::Stopped => format!(
-                "stopped with {} of {} trials finished (failed or killed; --resume continues it)",
+                "stopped with {} of {} {unit} finished (failed or killed; --resume continues it)",
                 f.done, f.total
             ),
             State::Missing => "missing (not started)".to_string(),

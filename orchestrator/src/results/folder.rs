@@ -29,6 +29,15 @@ pub struct TrialKey {
 }
 
 impl TrialKey {
+    /// The key of the single trial of `orchestrator run` (its files are `run-run-0.*`).
+    pub fn of_run() -> Self {
+        TrialKey {
+            experiment: "run".into(),
+            arm: "run".into(),
+            trial: 0,
+        }
+    }
+
     /// File name stem of this trial's state.
     pub fn stem(&self) -> String {
         format!("{}-{}-{}", self.experiment, self.arm, self.trial)
