@@ -32,19 +32,21 @@
 //!   and the last leg of a stroke), from the leg's end stop to the first vertex of its start
 //!   stop, which gives `LB_i`, the leg's least cost over every choice of headings;
 //! * for a stroke, one forward A* per leg between its first and last cell, and one backward A*
-//!   over each window of up to 24 of those legs together (layered like the main
-//!   search), which gives each window's least cost.
+//!   over each window of up to 24 of those legs together (layered like the main search),
+//!   which gives each window's least cost.
 //!
 //! The heuristic of `(i, v)` is the largest of: the cost of `v` to the end of its leg, or of
 //! its window, (exact where that search closed `v`, else bounded) plus the least costs of the
 //! legs and windows after it, chained; and the distance to each of a few later stops plus the
-//! bound from there. Distances are in the motions' norm (the gauge of the convex hull of their
-//! velocities, up to 11 % above the straight line on the diagonals of the paper's set) times
-//! `min w + min u · t`, plus on a stroke's legs the corridor penalty on the length a path from
-//! `v` must run outside the corridor. Every term is consistent, across stage changes too, so
-//! the path found is the cheapest over every choice of headings at once and no state is
-//! expanded twice; and the search keeps close to that path, where a straight-line bound alone
-//! would let every stage search as far as the whole path's slack.
+//! bound from there. Distances are priced by the motions' cost norm (the gauge of the convex
+//! hull of each motion's offset over its least cost `min w · length + u_l · t`: at least
+//! `min w + min u · t` per cell of straight distance, up to 11 % more on the diagonals of the
+//! paper's set, where the robot must weave, and more where the motion weights differ), plus on
+//! a stroke's legs the corridor penalty on the length a path from `v` must run outside the
+//! corridor. Every term is consistent, across stage changes too, so the path found is the
+//! cheapest over every choice of headings at once and no state is expanded twice; and the
+//! search keeps close to that path, where a straight-line bound alone would let every stage
+//! search as far as the whole path's slack.
 //!
 //! **Work is bounded**: the searches of one edit expand at most [`MAX_EXPANSIONS`] states
 //! (backward and forward together). An edit that would need more is refused with
@@ -308,9 +310,9 @@ struct Graph {
     /// Per end heading: the motions that end at it, with their start heading and the end
     /// cell's offset from the start cell.
     preds: Vec<Vec<Pred>>,
-    /// The motions' norm: how far apart two vertices' cells are, at most the length of any
-    /// path between them.
-    norm: Norm,
+    /// Per motion with an end cell other than its start cell: the end cell's offset, its swept
+    /// length, class and travel time (what a snap's [`Norm`] is made of).
+    moves: Vec<((f64, f64), f64, usize, f64)>,
     /// Per vertex, bit `k` set if motion `k` leaves it (empty when a heading has more than 32
     /// motions: then the vertex's edges are searched).
     motions: Vec<u32>,
@@ -335,32 +337,69 @@ impl std::fmt::Debug for Graph {
     }
 }
 
-/// The gauge of the convex hull of the motions' velocities (end cell offset over swept
-/// length, each also reversed): a norm no greater than the length of any lattice path between
-/// two cells and no smaller than the straight distance (each swept path is at least as long
-/// as its chord). On the paper's set it exceeds the straight distance by up to 11 % on
-/// diagonals, where the robot must weave.
+/// Per motion that leaves its cell: its end cell's offset, swept length, class and time.
+fn moves_of(lat: &Lattice) -> Vec<((f64, f64), f64, usize, f64)> {
+    let mut out = Vec::new();
+    for h in 0..lat.headings() {
+        for k in 0..lat.motions_at(h) {
+            let f = lat.footprint(h, k);
+            let length: f64 = f.cells.iter().map(|c| c.2).sum();
+            if f.end != (0, 0) {
+                let end = (f.end.0 as f64, f.end.1 as f64);
+                out.push((end, length, lat.class_of(h, k), lat.time_of(h, k)));
+            }
+        }
+    }
+    out
+}
+
+/// A lower bound on the cost of any lattice path between two points, by their offset: the
+/// gauge of the convex hull of the motions' offsets each over its least cost
+/// `min w · length + u_l · t` (each also reversed, so the bound holds both ways). No motion
+/// costs less than the gauge of its offset, and a gauge is sublinear, so the bound is
+/// consistent; it is at least `min w + min u · t` times the straight distance, and on the
+/// paper's set up to 11 % more on diagonals, where the robot must weave, or more where the
+/// motion weights differ.
 #[derive(Debug, Clone)]
 struct Norm {
-    /// Per hull edge, `n` with `n · x = 1` along it: the norm is the largest `n · x`.
+    /// Per hull edge, `n` with `n · x = 1` along it: the bound is the largest `n · x`.
     facets: Vec<(f64, f64)>,
-    /// The norm of the longest unit vector (the largest `|n|`), at least 1.
+    /// The bound of the longest unit offset (the largest `|n|`).
     widest: f64,
+    /// Without a hull around the origin (some motion free): the bound is this times the
+    /// straight distance.
+    flat: f64,
 }
 
 impl Norm {
-    fn of_lattice(lat: &Lattice) -> Self {
-        let mut points: Vec<(f64, f64)> = Vec::new();
-        for h in 0..lat.headings() {
-            for k in 0..lat.motions_at(h) {
-                let f = lat.footprint(h, k);
-                let length: f64 = f.cells.iter().map(|c| c.2).sum();
-                let (dx, dy) = (f.end.0 as f64, f.end.1 as f64);
-                if length > 0.0 && (dx != 0.0 || dy != 0.0) {
-                    points.push((dx / length, dy / length));
-                    points.push((-dx / length, -dy / length));
-                }
+    /// The norm of `moves` under weights with least cell weight `min_w` and motion weights `u`.
+    fn new(moves: &[((f64, f64), f64, usize, f64)], min_w: f64, u: &[f64]) -> Self {
+        let mut points: Vec<(f64, f64)> = Vec::with_capacity(2 * moves.len());
+        // the least cost per unit of swept length, itself a bound per unit of distance
+        let mut per_length = f64::INFINITY;
+        for &((dx, dy), length, class, time) in moves {
+            let cost = min_w * length + u.get(class).copied().unwrap_or(0.0) * time;
+            if cost > 0.0 && cost.is_finite() {
+                points.push((dx / cost, dy / cost));
+                points.push((-dx / cost, -dy / cost));
             }
+            if length > 0.0 {
+                per_length = per_length.min(cost / length);
+            }
+        }
+        let per_length = if per_length.is_finite() {
+            per_length.max(0.0)
+        } else {
+            0.0
+        };
+        let flat = Self {
+            facets: Vec::new(),
+            widest: per_length,
+            flat: per_length,
+        };
+        if points.len() < 2 * moves.len() {
+            // some motion costs nothing
+            return flat;
         }
         let hull = convex_hull(points);
         let mut facets = Vec::with_capacity(hull.len());
@@ -368,29 +407,26 @@ impl Norm {
             let b = hull[(i + 1) % hull.len()];
             let cross = a.0 * b.1 - a.1 * b.0;
             if cross.is_nan() || cross <= 1e-12 {
-                // no hull around the origin: the straight distance
-                return Self::euclid();
+                return flat;
             }
             facets.push(((b.1 - a.1) / cross, (a.0 - b.0) / cross));
         }
         if facets.len() < 3 {
-            return Self::euclid();
+            return flat;
         }
-        let widest = facets.iter().map(|n| n.0.hypot(n.1)).fold(1.0f64, f64::max);
-        Self { facets, widest }
-    }
-
-    fn euclid() -> Self {
+        let widest = facets.iter().map(|n| n.0.hypot(n.1)).fold(0.0f64, f64::max);
         Self {
-            facets: Vec::new(),
-            widest: 1.0,
+            facets,
+            widest,
+            flat: 0.0,
         }
     }
 
+    /// The bound for the offset `(x, y)`.
     #[inline]
     fn of(&self, x: f64, y: f64) -> f64 {
         if self.facets.is_empty() {
-            return distance((0.0, 0.0), (x, y));
+            return self.flat * distance((0.0, 0.0), (x, y));
         }
         self.facets
             .iter()
@@ -539,7 +575,7 @@ impl Graph {
             in_at,
             into,
             preds,
-            norm: Norm::of_lattice(lat),
+            moves: moves_of(lat),
             motions,
             giant,
             in_giant,
@@ -1562,7 +1598,7 @@ impl Snapper {
             points,
             radii,
             // Every edge costs at least this much per cell of length (legs only add to w).
-            scale,
+            norm: Norm::new(&self.graph.moves, min_w, u),
             width: open_width(scale, w, u),
             penalty: corridor.map_or(0.0, |c| c.penalty),
             off: corridor.map_or(&[], |c| c.off.as_slice()),
@@ -1731,7 +1767,8 @@ struct Layers<'s> {
     reach: &'s Reach<'s>,
     points: Vec<(f64, f64)>,
     radii: Vec<f64>,
-    scale: f64,
+    /// Lower bounds on costs by offset.
+    norm: Norm,
     /// The open lists' bucket width.
     width: f64,
     /// On a stroke's legs `1 … n − 1`: the corridor penalty per unit of length, and per cell
@@ -1830,17 +1867,17 @@ impl Layers<'_> {
         }
     }
 
-    /// A lower bound on the cost between `v` and stop `j`, either way (consistent: the scale
-    /// times the motions' norm, which no motion's cost per unit of it falls below).
+    /// A lower bound on the cost between `v` and stop `j`, either way (consistent: see
+    /// [`Norm`]).
     #[inline]
     fn to_stop(&self, j: usize, v: VertexId) -> f64 {
         let lat = &self.snapper.lattice;
         let c = lat.cell_of(v);
         let width = lat.width();
         let (x, y) = ((c % width) as f64, (c / width) as f64);
-        let norm = &self.snapper.graph.norm;
+        let norm = &self.norm;
         let d = norm.of(self.points[j].0 - x, self.points[j].1 - y) - self.radii[j] * norm.widest;
-        self.scale * d.max(0.0)
+        d.max(0.0)
     }
 
     /// A lower bound on the cost of leg `k` between `v` and stop `j` (one of the leg's stops):
@@ -1858,10 +1895,10 @@ impl Layers<'_> {
 
     /// A lower bound on the cost from any vertex of stop `i` to any of stop `j`.
     fn gap(&self, i: usize, j: usize) -> f64 {
-        let norm = &self.snapper.graph.norm;
+        let norm = &self.norm;
         let (a, b) = (self.points[i], self.points[j]);
         let d = norm.of(b.0 - a.0, b.1 - a.1) - (self.radii[i] + self.radii[j]) * norm.widest;
-        self.scale * d.max(0.0)
+        d.max(0.0)
     }
 
     /// The anchors the forward bound of stage `k` looks ahead to: the first [`ANCHORS`] stops
