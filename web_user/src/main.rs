@@ -2,13 +2,15 @@
 //!
 //! ```text
 //! web_user --run-id ID --map MAP --downsample N --seed S [--lattice FILE]
-//!          [--bind 127.0.0.1] [--port 8080] [--iterations K] [--record FILE]
+//!          [--bind 127.0.0.1] [--port 8080] [--iterations K] [--tasks N]
+//!          [--answer-timeout S] [--record FILE] [--final-weights FILE] [--final-motions FILE]
 //! ```
 //!
 //! It prints `open http://127.0.0.1:8080/?token=…` on stdout, serves the page (HTTP and a
 //! WebSocket on a thread of their own) and the user service `lfc/<run-id>/user` on this
-//! thread with `lfc_shared::serve_user_until`. Each CORRECT waits for the person (no
-//! time limit of its own); SCORE is answered `UNSUPPORTED`. Exit codes as every child process
+//! thread with `lfc_shared::serve_user_until`. Each CORRECT waits for the person (up to
+//! `--answer-timeout`, then it is answered `NO_ANSWER`); SCORE is answered `UNSUPPORTED`
+//! (with the hidden preferences in study mode). Exit codes as every child process
 //! (`lfc_shared::child_main`): 0 after SHUTDOWN, a signal or the parent's end; 1 when serving
 //! fails; 2 for bad flags, an unreadable lattice file or a port that cannot be bound.
 

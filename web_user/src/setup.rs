@@ -20,8 +20,9 @@ use crate::study::Study;
 
 /// Command line of the web user. The orchestrator appends `--run-id --map --downsample --seed
 /// --lattice` to any user command; `orchestrator run --user web` adds `--bind`, `--port`,
-/// `--iterations`, `--record` and `--final-weights` (and, with `--show-preferences`,
-/// `--constraints` or `--preferences`).
+/// `--iterations`, `--tasks`, `--record`, `--final-weights` and `--final-motions`, with
+/// `--timeout` also `--answer-timeout` (and, with `--show-preferences`, `--constraints` or
+/// `--preferences`).
 #[derive(Debug, Clone, clap::Parser)]
 #[command(
     name = "web_user",
