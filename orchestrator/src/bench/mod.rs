@@ -70,6 +70,7 @@ pub fn run(opts: &Options) -> Result<()> {
     rows.extend(qp::qp_rows(opts.quick, &trial)?);
     rows.extend(selection::selection_rows(opts.quick, &trial)?);
     rows.extend(snap::snap_rows(opts.quick, &trial)?);
+    rows.extend(snap::snap_edit_rows(opts.quick, &trial, &opts.maps)?);
     rows.extend(web::web_rows(opts.quick, &opts.maps, &opts.out)?);
     rows.extend(ipc::ipc_rows(opts.quick)?);
     rows.extend(transport::transport_rows(opts.quick)?);
