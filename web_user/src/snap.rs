@@ -666,17 +666,20 @@ fn components(lat: &Lattice) -> Vec<u32> {
         low[root] = next;
         next += 1;
         stack.push(root as VertexId);
-        frames.push((root, lat.out_edges(root as VertexId)));
-        while let Some((v, edges)) = frames.last_mut() {
-            let v = *v;
-            if let Some((_, t, _)) = edges.next() {
+        // (vertex, index of its next out-edge): small, for a depth up to every vertex
+        frames.push((root as VertexId, 0u32));
+        while let Some(&mut (v, ref mut next_edge)) = frames.last_mut() {
+            let v = v as usize;
+            let edge = lat.out_edges(v as VertexId).nth(*next_edge as usize);
+            *next_edge += 1;
+            if let Some((_, t, _)) = edge {
                 let t = t as usize;
                 if index[t] == NONE {
                     index[t] = next;
                     low[t] = next;
                     next += 1;
                     stack.push(t as VertexId);
-                    frames.push((t, lat.out_edges(t as VertexId)));
+                    frames.push((t as VertexId, 0));
                 } else if comp[t] == NONE {
                     // visited and not yet in a component: on the stack
                     low[v] = low[v].min(index[t]);
@@ -685,6 +688,7 @@ fn components(lat: &Lattice) -> Vec<u32> {
             }
             frames.pop();
             if let Some(&(p, _)) = frames.last() {
+                let p = p as usize;
                 low[p] = low[p].min(low[v]);
             }
             if low[v] == index[v] {
