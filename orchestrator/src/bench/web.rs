@@ -21,7 +21,8 @@ const BERLIN: &str = "Berlin_1_256.map";
 
 /// The rows: campus, and Berlin at 1024² when `maps` holds it.
 pub fn web_rows(quick: bool, maps: &Path, out: &Path) -> Result<Vec<Row>> {
-    let corrections = if quick { 3 } else { 8 };
+    // the last answer ends the run: each row times one answer fewer than it gives
+    let corrections = if quick { 4 } else { 9 };
     let campus = CostMap::campus();
     let mut rows = vec![submit_row(
         "campus",
@@ -50,7 +51,7 @@ pub fn web_rows(quick: bool, maps: &Path, out: &Path) -> Result<Vec<Row>> {
         "Berlin upsampled to 1024²",
         &big,
         &["--map", &map_arg],
-        if quick { 2 } else { 4 },
+        if quick { 3 } else { 5 },
         1000.0,
         &dir.join("run"),
     )?);
@@ -104,7 +105,7 @@ fn submit_row(
     let max = samples.iter().copied().max().unwrap_or_default();
     Ok(Row::timing(
         format!(
-            "web user: submit → next path on {name} ({} corrections, max {:.0} ms)",
+            "web user: submit → next path on {name} ({} answers, max {:.0} ms)",
             samples.len(),
             max.as_secs_f64() * 1e3
         ),
