@@ -549,7 +549,7 @@ fn the_lattice_file_and_its_rules_are_documented() {
         "## 10. The lattice file",
         "`format` | string | always `\"lfc-lattice\"`",
         "lowest `f`, then the highest `g`, then the lowest vertex id",
-        "s = max(min_j w_j, 0) + max(min_l u_l, 0)",
+        "s = max(min_j w_j, 0) + max(min_l u_l, 0) · r",
         "--export-lattice FILE",
     ] {
         assert!(DOC.contains(needle), "the doc lacks {needle:?}");
@@ -559,8 +559,9 @@ fn the_lattice_file_and_its_rules_are_documented() {
             || DOC.contains(planner::LATTICE_FORMAT)
     );
     assert!(DOC.contains(&format!(
-        "`{}`; a reader rejects any other",
-        planner::LATTICE_VERSION
+        "`{}` for the paper's set (this table), `{}` for a set read from a primitive file",
+        planner::LATTICE_VERSION,
+        planner::LATTICE_VERSION_CLASSES
     )));
     // Every field the Rust writer writes is in the field table.
     let map = planner::CostMap::open(2, 2).expect("a map");
