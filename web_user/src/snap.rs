@@ -258,6 +258,17 @@ impl SnapError {
             _ => None,
         }
     }
+
+    /// Name a refused point as via-point `index` and offer `cell`.
+    fn set_suggestion(&mut self, index: usize, cell: Option<[i64; 2]>) {
+        if let SnapError::Obstacle { via, nearest, .. }
+        | SnapError::Hemmed { via, nearest, .. }
+        | SnapError::Unpassable { via, nearest, .. } = self
+        {
+            *via = Some(index);
+            *nearest = cell;
+        }
+    }
 }
 
 /// `; try column C, row R` for a suggested cell.
@@ -950,7 +961,8 @@ impl<T: Copy> Pages<T> {
     }
 }
 
-/// A backward search's state of a vertex: its cost to the leg's end stop (exact once closed).
+/// A leg's or window's search state of a vertex: its cost to (or from) the stop the search
+/// starts at (exact once closed).
 #[derive(Debug, Clone, Copy)]
 struct Back {
     cost: f64,
@@ -958,6 +970,13 @@ struct Back {
     h: f64,
     closed: bool,
 }
+
+/// A search state of a vertex never reached.
+const UNSEEN_BACK: Back = Back {
+    cost: f64::INFINITY,
+    h: f64::NAN,
+    closed: false,
+};
 
 /// A forward search's state of `(stage, vertex)`.
 #[derive(Debug, Clone, Copy)]
@@ -1081,7 +1100,7 @@ impl Open {
     }
 }
 
-/// The work of one edit's searches so far, its limit, and the cancel check.
+/// The work of one edit's searches so far (at most [`MAX_EXPANSIONS`]), and the cancel check.
 struct Work<'c> {
     expanded: usize,
     cancelled: &'c dyn Fn() -> bool,
@@ -2101,13 +2120,6 @@ impl Layers<'_> {
     }
 }
 
-/// A backward search's state of a vertex never reached.
-const UNSEEN_BACK: Back = Back {
-    cost: f64::INFINITY,
-    h: f64::NAN,
-    closed: false,
-};
-
 impl Segment {
     /// The backward heuristic of `(k, v)`: a lower bound on the cost from stop `first` to `v`
     /// in stage `k`, through the stops between (consistent, across stage changes too).
@@ -2130,19 +2142,6 @@ impl Segment {
             node.cost
         } else {
             (self.least - self.h(layers, from, k, v)).max(0.0)
-        }
-    }
-}
-
-impl SnapError {
-    /// Name a refused point as via-point `index` and offer `nearest`.
-    fn set_suggestion(&mut self, index: usize, cell: Option<[i64; 2]>) {
-        if let SnapError::Obstacle { via, nearest, .. }
-        | SnapError::Hemmed { via, nearest, .. }
-        | SnapError::Unpassable { via, nearest, .. } = self
-        {
-            *via = Some(index);
-            *nearest = cell;
         }
     }
 }
