@@ -108,11 +108,11 @@ pub struct TrialOptions {
     /// Seed of tasks, hidden preferences and the user's random choices.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Seconds a child may take to answer one request; for `--user web`, also the seconds the
-    /// person may take per path (none unless given): a path not answered in time is skipped
-    /// (`timed-out`) and the run goes on.
+    /// Seconds a child may take to answer one request; for `--user web`, the seconds the person
+    /// may take per path instead (none unless given; the processes keep the default): a path
+    /// not answered in time is skipped (`timed-out`) and the run goes on.
     #[arg(long, help = format!(
-        "Seconds a child may take to answer one request [default: {DEFAULT_TIMEOUT_S}]; for `--user web`, also the seconds the person may take per path (no limit unless given): a path not answered in time is skipped (event `timed-out`) and the run goes on"
+        "Seconds a child may take to answer one request [default: {DEFAULT_TIMEOUT_S}]; for `--user web`, the seconds the person may take per path instead (no limit unless given; the planner and the learner keep {DEFAULT_TIMEOUT_S} s): a path not answered in time is skipped (event `timed-out`) and the run goes on"
     ))]
     pub timeout: Option<f64>,
     /// Rejected corrections in a row after which the trial stops.
@@ -223,7 +223,11 @@ impl TrialOptions {
             },
             preferences: self.preferences.clone(),
             seed: self.seed,
-            timeout_s: self.timeout.unwrap_or(DEFAULT_TIMEOUT_S),
+            // with a person, --timeout is the person's limit per path; the processes keep theirs
+            timeout_s: match (&self.user_cmd, self.user) {
+                (None, UserChoice::Web) => DEFAULT_TIMEOUT_S,
+                _ => self.timeout.unwrap_or(DEFAULT_TIMEOUT_S),
+            },
             max_rejections: self.max_rejections,
             save_weights: self.save_weights,
             noise: user_sim::NoiseParams {
