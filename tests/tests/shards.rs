@@ -681,3 +681,97 @@ fn the_docs_example_of_a_bad_file_gives_the_message_the_docs_print() {
         "printed {err:?}, the docs show {shown:?}"
     );
 }
+
+/// The jobs' resources from the experiment file's `slurm` section and from the flags (a flag
+/// wins, extra sbatch arguments add up) reach both scripts; the tasks do not get them as
+/// experiment flags; each submission logs into its own folder; a key the section does not
+/// know is refused naming it.
+#[test]
+fn slurm_resources_come_from_the_file_and_the_flags_and_logs_are_kept_per_submission() {
+    let dir = lfc_tests::fresh_dir("shards", "resources");
+    let text = format!(
+        "{SMALL}slurm:\n  time: \"1:00:00\"\n  mem: 2G\n  account: lab\n  sbatch-args: [\"--constraint=avx2\"]\n"
+    );
+    let file = write(&dir, "small.yaml", &text);
+    let out = dir.join("cluster");
+    let submit = |resume: bool| {
+        let mut args = vec![
+            "experiment",
+            "--config",
+            s(&file),
+            "--slurm",
+            "--dry-run",
+            "--shards",
+            "2",
+            "--time",
+            "0:30:00",
+            "--qos",
+            "low",
+            "--cpus-per-task",
+            "3",
+            "--sbatch-arg=--comment=lfc",
+            "--out",
+            s(&out),
+        ];
+        if resume {
+            args.push("--resume");
+        }
+        ok(&args)
+    };
+    submit(false);
+    let logs = out.canonicalize().expect("the folder").join("slurm");
+    for script in ["array.sh", "merge.sh"] {
+        let text = std::fs::read_to_string(out.join("slurm").join(script)).expect("a script");
+        for needle in [
+            "#SBATCH --time=0:30:00",
+            "#SBATCH --mem=2G",
+            "#SBATCH --account=lab",
+            "#SBATCH --qos=low",
+            "#SBATCH --constraint=avx2",
+            "#SBATCH --comment=lfc",
+            &format!("#SBATCH --output={}/submission-1/", logs.display()),
+        ] {
+            assert!(text.contains(needle), "{script} lacks {needle:?}:\n{text}");
+        }
+        assert!(
+            !text.contains("--time=1:00:00"),
+            "the flag wins over the file"
+        );
+    }
+    let array = std::fs::read_to_string(out.join("slurm/array.sh")).expect("array.sh");
+    assert!(array.contains("#SBATCH --cpus-per-task=3"), "{array}");
+    let exec = array
+        .lines()
+        .find(|l| l.starts_with("exec "))
+        .unwrap_or_default();
+    for flag in ["--time", "--qos", "--cpus-per-task", "--sbatch-arg"] {
+        assert!(
+            !exec.contains(flag),
+            "the tasks are not given {flag}: {exec}"
+        );
+    }
+    // submitted again: the first submission's logs stay where they are
+    submit(true);
+    let array = std::fs::read_to_string(out.join("slurm/array.sh")).expect("array.sh");
+    assert!(
+        array.contains(&format!(
+            "#SBATCH --output={}/submission-2/task-%a.out",
+            logs.display()
+        )),
+        "{array}"
+    );
+    assert!(logs.join("submission-1").is_dir());
+    let bad = write(&dir, "bad.yaml", &format!("{SMALL}slurm:\n  walltime: 1\n"));
+    input_error(
+        &[
+            "experiment",
+            "--config",
+            s(&bad),
+            "--slurm",
+            "--dry-run",
+            "--out",
+            s(&dir.join("bad")),
+        ],
+        &["unknown field `walltime`", "`time`"],
+    );
+}

@@ -39,6 +39,14 @@ impl Drop for Cluster {
     }
 }
 
+static CLUSTER: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Hold this before [`cluster`]: a test that started the cluster stops it when it ends, so the
+/// tests that use it run one after the other.
+fn one_cluster_test_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    CLUSTER.lock().unwrap_or_else(|p| p.into_inner())
+}
+
 fn cluster() -> Option<Cluster> {
     let script = lfc_tests::workspace_root().join("scripts/slurm-one-node.sh");
     if orchestrator::on_path("sbatch").is_none() {
@@ -118,6 +126,7 @@ const SMALL: &str = "name: onslurm\ntrials: 2\noptions: {iterations: 3, train: 3
 #[test]
 #[ignore = "long: starts a one-node Slurm cluster and runs jobs on it; run with --include-ignored"]
 fn a_sharded_experiment_on_slurm_survives_a_scancel_and_merges_to_the_unsharded_run() {
+    let _one = one_cluster_test_at_a_time();
     let Some(_cluster) = cluster() else { return };
     let dir = lfc_tests::fresh_dir("slurm", "exp");
     let file = dir.join("small.yaml");
@@ -317,5 +326,60 @@ fn a_slurm_controller_that_is_down_gives_slurms_message_and_exit_code_3() {
     assert!(
         last.contains("sbatch") && last.contains("Unable to contact slurm controller"),
         "{last}"
+    );
+}
+
+/// The jobs' resources reach Slurm (`--time` and an extra `--sbatch-arg` as `scontrol` shows
+/// the submitted job), and an option sbatch does not know is refused with its message, exit
+/// code 2, nothing submitted.
+#[test]
+#[ignore = "long: starts a one-node Slurm cluster and submits jobs to it; run with --include-ignored"]
+fn slurm_options_reach_the_job_and_one_sbatch_refuses_submits_nothing() {
+    let _one = one_cluster_test_at_a_time();
+    let Some(_cluster) = cluster() else { return };
+    let dir = lfc_tests::fresh_dir("slurm", "options");
+    let file = dir.join("small.yaml");
+    std::fs::write(&file, SMALL).expect("write");
+    let submit = |out: &Path, extra: &[&str]| {
+        orchestrator()
+            .args([
+                "experiment",
+                "--config",
+                s(&file),
+                "--slurm",
+                "--shards",
+                "1",
+            ])
+            .args(extra)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .expect("run orchestrator")
+    };
+    let refused = dir.join("refused");
+    let o = submit(&refused, &["--sbatch-arg=--no-such-option=1"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let last = err.lines().last().unwrap_or_default();
+    assert!(
+        last.contains("nothing was submitted")
+            && last.contains("unrecognized option '--no-such-option=1'"),
+        "{last}"
+    );
+    assert!(
+        orchestrator::read_jobs(&refused).is_none(),
+        "nothing submitted"
+    );
+    let taken = dir.join("taken");
+    let o = submit(&taken, &["--time", "5", "--sbatch-arg=--comment=lfc-check"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j = jobs(&taken);
+    let shown = output("scontrol", &["show", "job", &j.array_job]);
+    let _ = Command::new("scancel")
+        .args([&j.array_job, &j.merge_job])
+        .status();
+    assert!(
+        shown.contains("TimeLimit=00:05:00") && shown.contains("Comment=lfc-check"),
+        "{shown}"
     );
 }

@@ -405,8 +405,9 @@ pub fn print_table(
 }
 
 /// The command line of this `experiment` invocation without what `--slurm` decides itself
-/// (`--slurm`, `--partition`, `--array-max`, `--shards`, `--dry-run`, `--out`, `--resume`,
-/// `--overwrite`, `--config`, `--shard`): every other flag reaches the tasks as given.
+/// (`--slurm`, its resources, `--partition`, `--array-max`, `--shards`, `--dry-run`, `--out`,
+/// `--resume`, `--overwrite`, `--config`, `--shard`): every other flag reaches the tasks as
+/// given.
 fn forwarded_args() -> Vec<String> {
     const WITH_VALUE: &[&str] = &[
         "--partition",
@@ -415,6 +416,12 @@ fn forwarded_args() -> Vec<String> {
         "--out",
         "--config",
         "--shard",
+        "--time",
+        "--mem",
+        "--cpus-per-task",
+        "--account",
+        "--qos",
+        "--sbatch-arg",
     ];
     const ALONE: &[&str] = &["--slurm", "--dry-run", "--resume", "--overwrite"];
     let mut out = Vec::new();

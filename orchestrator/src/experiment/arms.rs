@@ -28,6 +28,8 @@ pub struct Experiment {
     pub trials: usize,
     /// The arms.
     pub arms: Vec<Arm>,
+    /// What its Slurm jobs ask for (the file's `slurm` section; flags of `--slurm` win).
+    pub slurm: crate::experiment::slurm::SlurmResources,
 }
 
 /// The key of trial `t` of arm `a` of `exp`.

@@ -105,6 +105,9 @@ struct ExperimentFile<O> {
     /// each arm in `arms`, if there are any).
     #[serde(default)]
     sweep: Option<Mapping>,
+    /// What its Slurm jobs ask for (`experiment --slurm`).
+    #[serde(default)]
+    slurm: crate::experiment::slurm::SlurmResources,
 }
 
 /// One arm in a file.
@@ -309,6 +312,7 @@ pub fn parse(text: &str, origin: &str, given: &Mapping) -> Result<Experiment, In
         name: file.name,
         trials,
         arms,
+        slurm: file.slurm,
     })
 }
 

@@ -93,6 +93,7 @@ impl Plan {
                         paper_medians: (a.paper_train_median, a.paper_test_median),
                     })
                     .collect(),
+                slurm: Default::default(),
             })
             .collect()
     }

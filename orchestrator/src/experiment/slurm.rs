@@ -37,6 +37,84 @@ pub struct SlurmArgs {
     /// Only write the scripts (and print how to submit them).
     #[arg(long)]
     pub dry_run: bool,
+    /// What both jobs ask of the cluster; over the experiment file's `slurm` section.
+    #[command(flatten)]
+    pub resources: SlurmResources,
+}
+
+/// What the jobs of `--slurm` ask of the cluster: as flags, and as the experiment file's
+/// `slurm` section (`time: "2:00:00"`, `sbatch-args: ["--constraint=avx2"]`, …), a flag winning
+/// over the file. Slurm checks them (`sbatch --test-only`) before anything is submitted.
+#[derive(Debug, Clone, Default, PartialEq, clap::Args, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct SlurmResources {
+    /// Time limit of each task and of the merge job (`--time`, Slurm's forms: `MM`,
+    /// `HH:MM:SS`, `D-HH`, …).
+    #[arg(long, value_name = "TIME", requires = "slurm")]
+    #[serde(default)]
+    pub time: Option<String>,
+    /// Memory of each task and of the merge job (`--mem`, e.g. `4G`).
+    #[arg(long, value_name = "MEM", requires = "slurm")]
+    #[serde(default)]
+    pub mem: Option<String>,
+    /// CPUs of each task [default: `--jobs`, the trials a task runs at once].
+    #[arg(long, value_name = "N", requires = "slurm")]
+    #[serde(default)]
+    pub cpus_per_task: Option<usize>,
+    /// Account the jobs are charged to (`--account`).
+    #[arg(long, value_name = "ACCOUNT", requires = "slurm")]
+    #[serde(default)]
+    pub account: Option<String>,
+    /// Quality of service (`--qos`).
+    #[arg(long, value_name = "QOS", requires = "slurm")]
+    #[serde(default)]
+    pub qos: Option<String>,
+    /// Any other `sbatch` option, as sbatch takes it (`--sbatch-arg=--constraint=avx2`), for
+    /// both jobs; repeatable, after the experiment file's.
+    #[arg(
+        long = "sbatch-arg",
+        value_name = "ARG",
+        requires = "slurm",
+        allow_hyphen_values = true
+    )]
+    #[serde(default)]
+    pub sbatch_args: Vec<String>,
+}
+
+impl SlurmResources {
+    /// These flags over `file`'s: a flag given wins, the extra arguments add up.
+    pub fn over(&self, file: &SlurmResources) -> SlurmResources {
+        SlurmResources {
+            time: self.time.clone().or_else(|| file.time.clone()),
+            mem: self.mem.clone().or_else(|| file.mem.clone()),
+            cpus_per_task: self.cpus_per_task.or(file.cpus_per_task),
+            account: self.account.clone().or_else(|| file.account.clone()),
+            qos: self.qos.clone().or_else(|| file.qos.clone()),
+            sbatch_args: file
+                .sbatch_args
+                .iter()
+                .chain(&self.sbatch_args)
+                .cloned()
+                .collect(),
+        }
+    }
+
+    /// The `#SBATCH` lines of both jobs (not the CPUs, which differ).
+    fn header_lines(&self) -> Vec<String> {
+        let mut lines = Vec::new();
+        for (flag, value) in [
+            ("time", &self.time),
+            ("mem", &self.mem),
+            ("account", &self.account),
+            ("qos", &self.qos),
+        ] {
+            if let Some(v) = value {
+                lines.push(format!("#SBATCH --{flag}={v}"));
+            }
+        }
+        lines.extend(self.sbatch_args.iter().map(|a| format!("#SBATCH {a}")));
+        lines
+    }
 }
 
 /// The job ids of a submitted experiment (`DIR/slurm/jobs.json`).
@@ -153,7 +231,23 @@ pub fn submit(args: &Submission<'_>, experiments: &[Experiment]) -> Result<()> {
         forwarded.push(copy.display().to_string());
     }
     let n = s.shards;
-    let cpus = args.jobs;
+    // the file's section (the first experiment's, for several) under the flags
+    let file_resources = experiments
+        .first()
+        .map(|e| e.slurm.clone())
+        .unwrap_or_default();
+    let resources = s.resources.over(&file_resources);
+    if resources.cpus_per_task == Some(0) {
+        return Err(InputError("--cpus-per-task 0: expected at least 1".into()).into());
+    }
+    let cpus = resources.cpus_per_task.unwrap_or(args.jobs);
+    // Each submission keeps its own logs: a resubmitted task does not overwrite the first
+    // one's.
+    let submission = (1..)
+        .find(|k| !scripts.join(format!("submission-{k}")).exists())
+        .unwrap_or(1);
+    let logs = scripts.join(format!("submission-{submission}"));
+    std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
     let mut head = vec![
         "#!/bin/bash".to_string(),
         format!("# Array job of `orchestrator experiment`: task i runs shard i+1 of {n} into {}/shard-<i+1>.", dir.join(SHARDS_DIR).display()),
@@ -163,11 +257,12 @@ pub fn submit(args: &Submission<'_>, experiments: &[Experiment]) -> Result<()> {
         format!("#SBATCH --job-name=lfc-{}", job_name(experiments)),
         format!("#SBATCH --array=0-{}{}", n - 1, s.array_max.map(|k| format!("%{k}")).unwrap_or_default()),
         format!("#SBATCH --cpus-per-task={cpus}"),
-        format!("#SBATCH --output={}/task-%a.out", scripts.display()),
+        format!("#SBATCH --output={}/task-%a.out", logs.display()),
     ];
     if let Some(p) = &s.partition {
         head.push(format!("#SBATCH --partition={p}"));
     }
+    head.extend(resources.header_lines());
     let array = format!(
         "{}\nset -euo pipefail\ncd {}\n: \"${{SLURM_ARRAY_TASK_ID:?submit this script with sbatch, as an array job}}\"\n# The shard count is the one the experiment was split into (SLURM_ARRAY_TASK_COUNT when the\n# whole array runs; a task submitted again on its own still runs its own shard of {n}).\nN={n}\nif [ \"${{SLURM_ARRAY_TASK_COUNT:-$N}}\" != \"$N\" ]; then echo \"note: SLURM_ARRAY_TASK_COUNT is ${{SLURM_ARRAY_TASK_COUNT}}; running shard $((SLURM_ARRAY_TASK_ID + 1)) of $N\" >&2; fi\nI=$((SLURM_ARRAY_TASK_ID + 1))\nexec {} {} --shard \"$I/$N\" --out {}/shard-\"$I\" --resume\n",
         head.join("\n"),
@@ -184,11 +279,12 @@ pub fn submit(args: &Submission<'_>, experiments: &[Experiment]) -> Result<()> {
         format!("# Merge job: after every task of the array succeeded, the {n} shards into {} (shared filesystem assumed).", dir.display()),
         format!("#SBATCH --job-name=lfc-{}-merge", job_name(experiments)),
         "#SBATCH --cpus-per-task=1".into(),
-        format!("#SBATCH --output={}/merge.out", scripts.display()),
+        format!("#SBATCH --output={}/merge.out", logs.display()),
     ];
     if let Some(p) = &s.partition {
         merge_head.push(format!("#SBATCH --partition={p}"));
     }
+    merge_head.extend(resources.header_lines());
     let merge = format!(
         "{}\nset -euo pipefail\ncd {}\nexec {} merge {} --out {} --overwrite\n",
         merge_head.join("\n"),
@@ -214,6 +310,8 @@ pub fn submit(args: &Submission<'_>, experiments: &[Experiment]) -> Result<()> {
         )?;
         return Ok(());
     };
+    // Slurm checks the jobs first: an option it refuses submits nothing.
+    test_only(&sbatch, &array_path)?;
     if let Some(old) = &old {
         // The merge job of the earlier submission waits on an array that failed: it never runs.
         if let Some(scancel) = on_path("scancel") {
@@ -246,6 +344,41 @@ pub fn submit(args: &Submission<'_>, experiments: &[Experiment]) -> Result<()> {
     Ok(())
 }
 
+/// What a Slurm command wrote, on one line (an error is one line, `docs/FAULTS.md`).
+fn one_line(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes)
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// `sbatch --test-only SCRIPT`: whether Slurm would take the job. A refusal of the job's
+/// options is bad input (exit code 2), a controller that cannot be reached a fault of the
+/// cluster (exit code 3); either way with Slurm's message, and nothing submitted.
+fn test_only(sbatch: &Path, script: &Path) -> Result<()> {
+    let out = Command::new(sbatch)
+        .arg("--test-only")
+        .arg(script)
+        .output()
+        .with_context(|| format!("running {}", sbatch.display()))?;
+    if out.status.success() {
+        return Ok(());
+    }
+    let said = one_line(&out.stderr);
+    let message = format!(
+        "sbatch refused the job of {} ({}), nothing was submitted: {said}",
+        script.display(),
+        out.status
+    );
+    if said.contains("Unable to contact slurm controller") {
+        Err(crate::exit::ProcessError(message).into())
+    } else {
+        Err(InputError(message).into())
+    }
+}
+
 /// `sbatch --parsable ARGS`: the job id it prints.
 fn run_sbatch(sbatch: &Path, args: &[String]) -> Result<String> {
     let out = Command::new(sbatch)
@@ -254,13 +387,13 @@ fn run_sbatch(sbatch: &Path, args: &[String]) -> Result<String> {
         .output()
         .with_context(|| format!("running {}", sbatch.display()))?;
     if !out.status.success() {
-        // Slurm refused (a controller that is down, an option the cluster does not take): a
-        // fault of the cluster, exit code 3, with Slurm's own message.
+        // The jobs passed `--test-only`: a refusal now is a fault of the cluster (the
+        // controller went away, the queue is full), exit code 3, with Slurm's own message.
         return Err(crate::exit::ProcessError(format!(
             "sbatch {} failed ({}): {}",
             args.join(" "),
             out.status,
-            String::from_utf8_lossy(&out.stderr).trim()
+            one_line(&out.stderr)
         ))
         .into());
     }
