@@ -178,6 +178,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
             "experiments": plan,
             "orchestrator_version": env!("CARGO_PKG_VERSION"),
             "transport": if args.output.in_process { "in-process" } else { "iceoryx2" },
+            "provenance": crate::results::provenance(),
         }),
     )?;
     let mut all: Vec<ArmSummary> = Vec::new();
@@ -217,7 +218,8 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
         // Saved before it is printed: a reader that goes away ends the printing, not the results.
         out.write_json(
             "summary.json",
-            &json!({ "arms": all, "wall": walls, "total_wall_s": earlier_total + started.elapsed().as_secs_f64() }),
+            &json!({ "arms": all, "wall": walls, "total_wall_s": earlier_total + started.elapsed().as_secs_f64(),
+                "provenance": crate::results::provenance() }),
         )?;
         print_table(&exp.title, &exp.name, &summaries, wall)?;
     }

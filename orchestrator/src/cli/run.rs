@@ -97,6 +97,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
             "tasks": tasks,
             "orchestrator_version": env!("CARGO_PKG_VERSION"),
             "transport": if args.output.in_process { "in-process" } else { "iceoryx2" },
+            "provenance": crate::results::provenance(),
         }),
     )?;
     if state.finished() {
@@ -109,7 +110,9 @@ pub fn run(args: &RunArgs) -> Result<()> {
     // Everything is saved before anything is printed: a reader that goes away (`| head`)
     // ends the printing, never the results.
     let comparison = finish_trial(&world, &state, &key, Some(&out))?;
-    out.write_json("summary.json", &trial_summary(&state, &comparison))?;
+    let mut summary = trial_summary(&state, &comparison);
+    summary["provenance"] = crate::results::provenance();
+    out.write_json("summary.json", &summary)?;
     let figures = crate::cli::plot::draw_or_warn(out.root());
     if !crate::output::quiet() {
         print_curve(&state)?;

@@ -280,6 +280,7 @@ pub fn merge(dirs: &[PathBuf], out_dir: &Path, overwrite: bool) -> Result<(OutDi
             "arms": all,
             "wall": experiments.iter().zip(&walls).map(|(e, w)| json!({"experiment": e.name, "wall_s": w})).collect::<Vec<_>>(),
             "total_wall_s": walls.iter().copied().fold(0.0, f64::max),
+            "provenance": crate::results::provenance(),
         }),
     )?;
     Ok((
