@@ -25,7 +25,7 @@ pub use experiment::file::{
 pub use experiment::merge::{merge, Merged};
 pub use experiment::shard::Shard;
 pub use experiment::slurm::{on_path, read_jobs, shard_dir, Jobs as SlurmJobs};
-pub use experiment::{run_experiment, summarise, Experiment, RunOptions};
+pub use experiment::{load_record, run_experiment, summarise, trial_key, Experiment, RunOptions};
 pub use figures::DEFAULT_FONT;
 pub use results::{export_nav2, CostScale, SmacPenalties};
 pub use results::{load_state_file, OutDir, TrialKey, CSV_HEADER};

@@ -50,6 +50,9 @@ enum Command {
     Merge(cli::merge::MergeArgs),
     /// Show an experiment's shards: done, running, stopped or missing.
     Status(cli::merge::StatusArgs),
+    /// Compare two arms of an experiment trial by trial on the same seeds: paired differences,
+    /// a bootstrap interval of their median and the Wilcoxon signed-rank test.
+    Compare(cli::compare::CompareArgs),
     /// Write a simulated user's hidden cell weights as a weight grid file.
     Preferences(cli::preferences::PreferencesArgs),
     /// Export a results folder's learned weights for Nav2 (a ROS cost map and Smac parameters).
@@ -148,6 +151,7 @@ fn main() -> ExitCode {
         Command::Explain(a) => cli::explain::run(a),
         Command::Merge(a) => cli::merge::run(a),
         Command::Status(a) => cli::merge::status(a),
+        Command::Compare(a) => cli::compare::run(a),
         Command::Plot(a) => cli::plot::run(a),
         Command::Export(a) => cli::export::run(a),
         Command::Preferences(a) => cli::preferences::run(a),

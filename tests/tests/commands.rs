@@ -268,12 +268,26 @@ fn run_prints_its_table_once_and_quiet_only_the_results_folder() {
         let v: serde_json::Value = serde_json::from_str(&text).expect("JSON");
         let p = &v["provenance"];
         let line: Vec<String> = serde_json::from_value(p["command_line"].clone()).expect("args");
-        assert!(line.iter().any(|a| a == "run") && line.iter().any(|a| a == &d), "{file}: {p}");
-        assert!(p["host"].as_str().is_some_and(|h| !h.is_empty()), "{file}: {p}");
-        assert!(p["crates"]["iceoryx2"].as_str().is_some_and(|c| c.starts_with("0.10")), "{p}");
+        assert!(
+            line.iter().any(|a| a == "run") && line.iter().any(|a| a == &d),
+            "{file}: {p}"
+        );
+        assert!(
+            p["host"].as_str().is_some_and(|h| !h.is_empty()),
+            "{file}: {p}"
+        );
+        assert!(
+            p["crates"]["iceoryx2"]
+                .as_str()
+                .is_some_and(|c| c.starts_with("0.10")),
+            "{p}"
+        );
         if lfc_tests::workspace_root().join(".git").exists() {
             let commit = p["commit"].as_str().unwrap_or_default();
-            assert!(commit.len() == 40 && commit.chars().all(|c| c.is_ascii_hexdigit()), "{p}");
+            assert!(
+                commit.len() == 40 && commit.chars().all(|c| c.is_ascii_hexdigit()),
+                "{p}"
+            );
             assert!(p["tree_dirty"].is_boolean(), "{p}");
         }
     }

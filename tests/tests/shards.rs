@@ -775,3 +775,63 @@ fn slurm_resources_come_from_the_file_and_the_flags_and_logs_are_kept_per_submis
         &["unknown field `walltime`", "`time`"],
     );
 }
+
+/// `compare`: two arms trial against trial; the signed-rank sums it prints are the ones of the
+/// differences of the trials' recorded errors; an arm that is not there is refused, naming
+/// the arms there.
+#[test]
+fn compare_prints_the_paired_test_of_the_recorded_errors_and_refuses_unknown_arms() {
+    let dir = lfc_tests::fresh_dir("shards", "compare");
+    let file = write(
+        &dir,
+        "two.yaml",
+        "name: two\ntrials: 6\noptions:\n  iterations: 3\n  train: 3\n  test: 3\n  seed: 70\nsweep:\n  lambda: [0, 0.5]\n",
+    );
+    let out = dir.join("out");
+    ok(&[
+        "experiment",
+        "--config",
+        s(&file),
+        "--in-process",
+        "--out",
+        s(&out),
+    ]);
+    let text = ok(&["compare", s(&out), "lambda=0", "lambda=0.5"]);
+    let row = text
+        .lines()
+        .find(|l| l.starts_with("lambda=0 ") && l.contains(" test "))
+        .unwrap_or_else(|| panic!("a test row: {text}"));
+    let cols: Vec<&str> = row.split_whitespace().collect();
+    let w_plus: f64 = cols[cols.len() - 4].parse().expect("W+");
+    let w_minus: f64 = cols[cols.len() - 3].parse().expect("W-");
+    let exp = orchestrator::parse_experiment(
+        &std::fs::read_to_string(&file).expect("the file"),
+        "two.yaml",
+        &Default::default(),
+    )
+    .expect("the experiment");
+    let last = |a: usize, t: usize| -> f64 {
+        let r = orchestrator::load_record(&out, &orchestrator::trial_key(&exp, a, t))
+            .expect("a record")
+            .expect("finished");
+        r.test_errors
+            .last()
+            .copied()
+            .flatten()
+            .expect("a test error")
+    };
+    let d: Vec<f64> = (0..6).map(|t| last(0, t) - last(1, t)).collect();
+    let by_hand = lfc_shared::stats::signed_rank(&d);
+    assert_eq!(
+        (w_plus, w_minus),
+        (by_hand.w_plus, by_hand.w_minus),
+        "{row}"
+    );
+    input_error(
+        &["compare", s(&out), "lambda=0", "lambda=9"],
+        &[
+            "no arm lambda=9",
+            "the arms there: lambda=0 (two), lambda=0.5 (two)",
+        ],
+    );
+}

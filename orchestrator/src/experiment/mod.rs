@@ -2,6 +2,7 @@
 //! their merge, the plan a folder records, its status, and Slurm array jobs.
 
 mod arms;
+pub(crate) mod compare;
 pub(crate) mod file;
 pub(crate) mod merge;
 pub(crate) mod paired;

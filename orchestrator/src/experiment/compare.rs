@@ -1,0 +1,200 @@
+//! `orchestrator compare DIR`: two arms of an experiment folder, trial against trial on the
+//! same seeds: the paired differences of their errors at chosen iterations, their median with
+//! a bootstrap interval, and the Wilcoxon signed-rank test with its effect size.
+
+use std::path::Path;
+
+use anyhow::Result;
+use lfc_shared::stats::{bootstrap_median_interval, median, signed_rank, SignedRank};
+use rand::{Rng, SeedableRng};
+
+use crate::exit::InputError;
+use crate::experiment::plan::read_folder_config;
+use crate::experiment::{load_record, trial_key, Experiment, FinishedTrial};
+
+/// Bootstrap resamples of each interval (drawn from a fixed seed: the same folder gives the
+/// same interval).
+pub const RESAMPLES: usize = 10_000;
+
+/// The interval's level.
+pub const LEVEL: f64 = 0.95;
+
+/// One row: arm `a` against arm `b` at iteration `k`, on the training or the test tasks.
+#[derive(Debug, Clone)]
+pub struct PairedRow {
+    /// The arm compared.
+    pub arm: String,
+    /// The arm it is compared with.
+    pub against: String,
+    /// The iteration.
+    pub k: usize,
+    /// `train` or `test`.
+    pub tasks: &'static str,
+    /// Pairs (trials of the same seed in both arms, with both errors measured).
+    pub pairs: usize,
+    /// Median of `error(arm) − error(against)`.
+    pub median: f64,
+    /// Its bootstrap interval.
+    pub interval: (f64, f64),
+    /// Pairs in which the arm's error is lower.
+    pub better: usize,
+    /// Pairs in which it is higher.
+    pub worse: usize,
+    /// The signed-rank test of the differences.
+    pub test: SignedRank,
+}
+
+/// The finished trials of arm `a` of `exp` in `dir`.
+fn trials_of(dir: &Path, exp: &Experiment, a: usize) -> Result<Vec<FinishedTrial>> {
+    let mut out = Vec::new();
+    for t in 0..exp.trials {
+        if let Some(r) = load_record(dir, &trial_key(exp, a, t))? {
+            out.push(r);
+        }
+    }
+    Ok(out)
+}
+
+/// Compare the arms `pairs` (`(arm, against)` by name) of the experiment folder `dir` at the
+/// iterations `at` (`None`: each trial's last).
+pub fn compare(
+    dir: &Path,
+    pairs: &[(String, String)],
+    at: &[Option<usize>],
+) -> Result<Vec<PairedRow>> {
+    let config = read_folder_config(dir)?.ok_or_else(|| {
+        InputError(format!(
+            "{}: no experiment here (no config.json)",
+            dir.display()
+        ))
+    })?;
+    let plan = config.experiments.ok_or_else(|| {
+        InputError(format!(
+            "{}: not an experiment folder (a run folder has one arm; compare two arms of an experiment)",
+            dir.display()
+        ))
+    })?;
+    let experiments = plan.experiments();
+    let names: Vec<String> = experiments
+        .iter()
+        .flat_map(|e| {
+            e.arms
+                .iter()
+                .map(move |a| format!("{} ({})", a.name, e.name))
+        })
+        .collect();
+    let mut rows = Vec::new();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    for (arm, against) in pairs {
+        let found = experiments.iter().find_map(|e| {
+            let i = e.arms.iter().position(|x| &x.name == arm)?;
+            let j = e.arms.iter().position(|x| &x.name == against)?;
+            Some((e, i, j))
+        });
+        let Some((exp, i, j)) = found else {
+            let missing: Vec<&str> = [arm, against]
+                .into_iter()
+                .filter(|n| {
+                    !experiments
+                        .iter()
+                        .any(|e| e.arms.iter().any(|a| &a.name == *n))
+                })
+                .map(String::as_str)
+                .collect();
+            return Err(InputError(format!(
+                "{}: {}; the arms there: {}",
+                dir.display(),
+                if missing.is_empty() {
+                    format!("arms {arm} and {against} are not of one experiment")
+                } else {
+                    format!("no arm {}", missing.join(", no arm "))
+                },
+                names.join(", ")
+            ))
+            .into());
+        };
+        let (mine, theirs) = (trials_of(dir, exp, i)?, trials_of(dir, exp, j)?);
+        let matched: Vec<(&FinishedTrial, &FinishedTrial)> = mine
+            .iter()
+            .filter_map(|t| {
+                theirs
+                    .iter()
+                    .find(|b| b.trial == t.trial && b.seed == t.seed)
+                    .map(|b| (t, b))
+            })
+            .collect();
+        if matched.is_empty() {
+            return Err(InputError(format!(
+                "{}: arms {arm} and {against} share no finished trial of the same seed (each has {} and {} finished)",
+                dir.display(),
+                mine.len(),
+                theirs.len()
+            ))
+            .into());
+        }
+        for &k in at {
+            for (tasks, train) in [("train", true), ("test", false)] {
+                let errors = |t: &FinishedTrial| {
+                    let e = if train {
+                        &t.train_errors
+                    } else {
+                        &t.test_errors
+                    };
+                    let at = k.unwrap_or(e.len().saturating_sub(1));
+                    e.get(at).copied().flatten()
+                };
+                let d: Vec<f64> = matched
+                    .iter()
+                    .filter_map(|(a, b)| Some(errors(a)? - errors(b)?))
+                    .collect();
+                if d.is_empty() {
+                    continue;
+                }
+                let interval =
+                    bootstrap_median_interval(&d, LEVEL, RESAMPLES, |n| rng.random_range(0..n));
+                let last = matched[0].0.train_errors.len().saturating_sub(1);
+                rows.push(PairedRow {
+                    arm: arm.clone(),
+                    against: against.clone(),
+                    k: k.unwrap_or(last),
+                    tasks,
+                    pairs: d.len(),
+                    median: median(&d),
+                    interval,
+                    better: d.iter().filter(|x| **x < 0.0).count(),
+                    worse: d.iter().filter(|x| **x > 0.0).count(),
+                    test: signed_rank(&d),
+                });
+            }
+        }
+    }
+    Ok(rows)
+}
+
+/// The pairs of `--against ARM`: every other arm of its experiment against it.
+pub fn against_all(dir: &Path, reference: &str) -> Result<Vec<(String, String)>> {
+    let plan = read_folder_config(dir)?
+        .and_then(|c| c.experiments)
+        .ok_or_else(|| InputError(format!("{}: not an experiment folder", dir.display())))?;
+    let experiments = plan.experiments();
+    let exp = experiments
+        .iter()
+        .find(|e| e.arms.iter().any(|a| a.name == reference))
+        .ok_or_else(|| {
+            let names: Vec<&str> = experiments
+                .iter()
+                .flat_map(|e| e.arms.iter().map(|a| a.name.as_str()))
+                .collect();
+            InputError(format!(
+                "{}: --against {reference}: no such arm; the arms there: {}",
+                dir.display(),
+                names.join(", ")
+            ))
+        })?;
+    Ok(exp
+        .arms
+        .iter()
+        .filter(|a| a.name != reference)
+        .map(|a| (a.name.clone(), reference.to_string()))
+        .collect())
+}
