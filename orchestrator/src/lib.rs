@@ -28,7 +28,7 @@ pub use experiment::slurm::{on_path, read_jobs, shard_dir, Jobs as SlurmJobs};
 pub use experiment::{load_record, run_experiment, summarise, trial_key, Experiment, RunOptions};
 pub use figures::DEFAULT_FONT;
 pub use results::{export_nav2, CostScale, SmacPenalties};
-pub use results::{load_state_file, OutDir, TrialKey, CSV_HEADER};
+pub use results::{load_state_file, OutDir, Table, TrialKey, CSV_HEADER};
 pub use results::{motion_order_right, pearson, MotionWeightsFile};
 pub use runner::{run_in_process, run_over_ipc, start_state, PAUSE_ENV};
 pub use trial::ipc::{find_binary, Children};

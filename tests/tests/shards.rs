@@ -835,3 +835,60 @@ fn compare_prints_the_paired_test_of_the_recorded_errors_and_refuses_unknown_arm
         ],
     );
 }
+
+/// The experiment's table is saved beside `summary.json` as CSV, Markdown and LaTeX with the
+/// cells printed (the CSV, laid out as the table is printed, is in the output verbatim), its
+/// medians are `summary.json`'s, and a column without values (no arm gives `paper`) is left out.
+#[test]
+fn the_saved_table_is_the_printed_one_and_agrees_with_the_summary() {
+    let dir = lfc_tests::fresh_dir("shards", "table");
+    let file = write(&dir, "small.yaml", SMALL);
+    let out = dir.join("out");
+    let printed = ok(&[
+        "experiment",
+        "--config",
+        s(&file),
+        "--in-process",
+        "--out",
+        s(&out),
+    ]);
+    let csv = std::fs::read_to_string(out.join("table_small.csv")).expect("table_small.csv");
+    let mut lines = csv
+        .lines()
+        .map(|l| l.split(',').map(String::from).collect::<Vec<_>>());
+    let header = lines.next().expect("a header");
+    let table = orchestrator::Table {
+        header: header.clone(),
+        rows: lines.collect(),
+    };
+    assert!(
+        printed.contains(&table.text()),
+        "printed:\n{printed}\nsaved:\n{}",
+        table.text()
+    );
+    assert!(!header.iter().any(|h| h.starts_with("paper")), "{header:?}");
+    for ext in ["md", "tex"] {
+        let text = std::fs::read_to_string(out.join(format!("table_small.{ext}"))).expect(ext);
+        assert!(
+            text.contains("final train") && text.contains("lambda=0.5"),
+            "{text}"
+        );
+    }
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("summary.json")).expect("summary.json"),
+    )
+    .expect("JSON");
+    let col = header
+        .iter()
+        .position(|h| h == "final train")
+        .expect("a final train column");
+    for (row, arm) in table
+        .rows
+        .iter()
+        .zip(summary["arms"].as_array().expect("arms"))
+    {
+        assert_eq!(row[0], arm["arm"].as_str().unwrap_or_default());
+        let median = arm["final_train_median"].as_f64().expect("a median");
+        assert_eq!(row[col], format!("{median:.3}"), "{row:?}");
+    }
+}

@@ -221,6 +221,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
             &json!({ "arms": all, "wall": walls, "total_wall_s": earlier_total + started.elapsed().as_secs_f64(),
                 "provenance": crate::results::provenance() }),
         )?;
+        save_arm_table(&out, &exp.name, &summaries)?;
         print_table(&exp.title, &exp.name, &summaries, wall)?;
     }
     let figures = crate::cli::plot::draw_or_warn(out.root());
@@ -261,6 +262,64 @@ fn earlier_wall_times(dir: &Path) -> (f64, std::collections::HashMap<String, f64
     (total, walls)
 }
 
+/// The arms' table: one row per arm, the initial and final medians with their quartiles, the
+/// share of trials at 0, the motion order and the cell-weight correlation, and what the paper
+/// reports; the same cells printed and saved ([`save_arm_table`]).
+pub fn arm_table(arms: &[ArmSummary]) -> crate::results::Table {
+    let mut t = crate::results::Table::new(&[
+        "arm",
+        "trials",
+        "k=0 train",
+        "k=0 test",
+        "final train",
+        "train q1",
+        "train q3",
+        "final test",
+        "test q1",
+        "test q3",
+        "train=0",
+        "L>R>S u",
+        "median r",
+        "paper (train / test)",
+    ]);
+    let share = |x: Option<f64>| x.map_or(String::new(), |v| format!("{:.0} %", 100.0 * v));
+    let r = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:.3}"));
+    let f = |x: f64| format!("{x:.3}");
+    for a in arms {
+        t.push(vec![
+            a.arm.clone(),
+            a.trials.to_string(),
+            f(a.initial_train_median),
+            f(a.initial_test_median),
+            f(a.final_train_median),
+            f(a.final_train_quartiles[0]),
+            f(a.final_train_quartiles[1]),
+            f(a.final_test_median),
+            f(a.final_test_quartiles[0]),
+            f(a.final_test_quartiles[1]),
+            format!("{:.0} %", 100.0 * a.share_train_zero),
+            share(a.motion_order_right_share),
+            r(a.cell_weight_correlation_median),
+            a.paper.clone(),
+        ]);
+    }
+    t
+}
+
+/// Save the arms' table of experiment `name` as `table_<name>.csv`, `.md` and `.tex` in `out`
+/// (the columns without values left out, as printed).
+pub fn save_arm_table(
+    out: &crate::results::OutDir,
+    name: &str,
+    arms: &[ArmSummary],
+) -> anyhow::Result<()> {
+    let t = arm_table(arms).without_empty_columns();
+    for (ext, text) in [("csv", t.csv()), ("md", t.markdown()), ("tex", t.latex())] {
+        out.write_text(Path::new(&format!("table_{name}.{ext}")), &text)?;
+    }
+    Ok(())
+}
+
 /// Print one experiment's table.
 pub fn print_table(
     title: &str,
@@ -269,38 +328,8 @@ pub fn print_table(
     wall_s: f64,
 ) -> std::io::Result<()> {
     crate::outln!("\n{name}: {title}  ({:.1} s)", wall_s)?;
-    crate::outln!(
-        "{:<12} {:>6} {:>15} {:>22} {:>22} {:>8} {:>9} {:>8}   paper (train / test)",
-        "arm",
-        "trials",
-        "k=0 train/test",
-        "final train [q1, q3]",
-        "final test [q1, q3]",
-        "train=0",
-        "L>R>S u",
-        "median r"
-    )?;
+    crate::out!("{}", arm_table(arms).without_empty_columns().text())?;
     let share = |x: Option<f64>| x.map_or("-".into(), |v| format!("{:.0} %", 100.0 * v));
-    let r = |x: Option<f64>| x.map_or("-".into(), |v| format!("{v:.3}"));
-    for a in arms {
-        crate::outln!(
-            "{:<12} {:>6} {:>7.3}/{:<7.3} {:>7.3} [{:.3}, {:.3}] {:>7.3} [{:.3}, {:.3}] {:>7.0} % {:>9} {:>8}   {}",
-            a.arm,
-            a.trials,
-            a.initial_train_median,
-            a.initial_test_median,
-            a.final_train_median,
-            a.final_train_quartiles[0],
-            a.final_train_quartiles[1],
-            a.final_test_median,
-            a.final_test_quartiles[0],
-            a.final_test_quartiles[1],
-            100.0 * a.share_train_zero,
-            share(a.motion_order_right_share),
-            r(a.cell_weight_correlation_median),
-            a.paper
-        )?;
-    }
     crate::outln!(
         "L>R>S u: share of trials whose learned motion weights put every left turn above every right turn above straight (hidden: 4, 1.5, 1); median r: median Pearson correlation of learned and hidden cell weights over the cells the trial's paths and corrections touched"
     )?;

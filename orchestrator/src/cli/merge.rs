@@ -27,6 +27,9 @@ pub fn run(args: &MergeArgs) -> Result<()> {
     let wall = started.elapsed().as_secs_f64();
     let figures = crate::cli::plot::draw_or_warn(out.root());
     for (exp, arms) in merged.experiments.iter().zip(&merged.summaries) {
+        crate::cli::experiment::save_arm_table(&out, &exp.name, arms)?;
+    }
+    for (exp, arms) in merged.experiments.iter().zip(&merged.summaries) {
         crate::cli::experiment::print_table(&exp.title, &exp.name, arms, wall)?;
     }
     crate::cli::plot::print_drawn(&figures)?;

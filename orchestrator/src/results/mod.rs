@@ -5,6 +5,7 @@
 mod export;
 mod folder;
 mod provenance;
+mod table;
 mod weights;
 
 pub use export::{export_nav2, CostScale, SmacPenalties};
@@ -12,6 +13,7 @@ pub use folder::{
     fresh_out_dir, load_state_file, OutDir, TrialKey, CSV_HEADER, DEFAULT_OUT_PARENT, LOCK_FILE,
 };
 pub use provenance::provenance;
+pub use table::Table;
 pub use weights::{
     arm_figures, finish_trial, hidden_of, leave_final_weights, left_above_right_share,
     motion_order_right, pearson, save_iteration, Comparison, MotionWeightsFile,
