@@ -15,7 +15,7 @@ use orchestrator::report;
     after_help = "Without a command, `orchestrator` is `orchestrator run` with its defaults: one trial on the embedded campus map. `orchestrator COMMAND --help` lists a command's options."
 )]
 struct Cli {
-    /// Only warnings and errors (and where the results are).
+    /// Only warnings and errors (`run`: and where its results are; `experiment`: its tables).
     #[arg(long, global = true, help_heading = "Global options")]
     quiet: bool,
     /// More detail (repeat for even more).

@@ -892,3 +892,58 @@ fn the_saved_table_is_the_printed_one_and_agrees_with_the_summary() {
         assert_eq!(row[col], format!("{median:.3}"), "{row:?}");
     }
 }
+
+/// `trials_<experiment>.csv` has a row per trial with the swept option as a column, and its
+/// final errors give `summary.json`'s medians; each arm of `summary.json` names its value.
+#[test]
+fn the_tidy_trials_table_has_the_swept_options_and_gives_the_summarys_medians() {
+    let dir = lfc_tests::fresh_dir("shards", "tidy");
+    let file = write(&dir, "small.yaml", SMALL);
+    let out = dir.join("out");
+    ok(&[
+        "experiment",
+        "--config",
+        s(&file),
+        "--in-process",
+        "--out",
+        s(&out),
+    ]);
+    let csv = std::fs::read_to_string(out.join("trials_small.csv")).expect("trials_small.csv");
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("no {name} in {header:?}"))
+    };
+    let (arm, lambda, train) = (col("arm"), col("lambda"), col("final_train_error"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 6, "2 arms × 3 trials");
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("summary.json")).expect("summary.json"),
+    )
+    .expect("JSON");
+    for a in summary["arms"].as_array().expect("arms") {
+        let name = a["arm"].as_str().expect("a name");
+        let mine: Vec<&Vec<&str>> = rows.iter().filter(|r| r[arm] == name).collect();
+        let value = a["parameters"]["lambda"]
+            .as_f64()
+            .expect("the arm's lambda");
+        assert!(
+            mine.iter()
+                .all(|r| r[lambda].parse::<f64>().ok() == Some(value)),
+            "{name}"
+        );
+        let errors: Vec<f64> = mine
+            .iter()
+            .map(|r| r[train].parse().expect("a number"))
+            .collect();
+        let median = lfc_shared::stats::median(&errors);
+        assert!(
+            (median - a["final_train_median"].as_f64().expect("a median")).abs() < 1e-12,
+            "{name}: {median} from the trials, {} in summary.json",
+            a["final_train_median"]
+        );
+    }
+}

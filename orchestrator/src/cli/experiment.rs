@@ -213,6 +213,9 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
             .collect();
         crate::experiment::paired::annotate(exp, &trials, &mut summaries);
         crate::experiment::paired::annotate_updates(exp, &trials, &mut summaries);
+        crate::experiment::tidy::annotate_parameters(exp, &mut summaries);
+        let tidy = crate::experiment::tidy::trials_table(exp, &trials);
+        out.write_text(Path::new(&format!("trials_{}.csv", exp.name)), &tidy.csv())?;
         walls.push(json!({"experiment": exp.name, "wall_s": wall}));
         all.extend(summaries.iter().cloned());
         // Saved before it is printed: a reader that goes away ends the printing, not the results.

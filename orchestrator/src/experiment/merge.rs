@@ -271,6 +271,12 @@ pub fn merge(dirs: &[PathBuf], out_dir: &Path, overwrite: bool) -> Result<(OutDi
             .collect();
         crate::experiment::paired::annotate(exp, arms, &mut these);
         crate::experiment::paired::annotate_updates(exp, arms, &mut these);
+        crate::experiment::tidy::annotate_parameters(exp, &mut these);
+        let tidy = crate::experiment::tidy::trials_table(exp, arms);
+        out.write_text(
+            std::path::Path::new(&format!("trials_{}.csv", exp.name)),
+            &tidy.csv(),
+        )?;
         summaries.push(these);
     }
     let all: Vec<&ArmSummary> = summaries.iter().flatten().collect();

@@ -12,6 +12,7 @@ pub(crate) mod shard;
 pub(crate) mod slurm;
 pub(crate) mod status;
 mod summary;
+pub(crate) mod tidy;
 
 pub use arms::{trial_key, Arm, Experiment};
 pub use run::{load_record, run_experiment, RunOptions};

@@ -77,6 +77,10 @@ pub struct ArmSummary {
     pub experiment: String,
     /// Arm name.
     pub arm: String,
+    /// Its values of the options in which the experiment's arms differ (a sweep's values, the
+    /// arms' own options), by the configuration's key.
+    #[serde(default)]
+    pub parameters: std::collections::BTreeMap<String, serde_json::Value>,
     /// Trials that finished.
     pub trials: usize,
     /// Median training error at iteration 0 (the prior).
@@ -168,6 +172,7 @@ pub fn summarise(experiment: &str, arm: &Arm, trials: &[FinishedTrial]) -> ArmSu
     ArmSummary {
         experiment: experiment.into(),
         arm: arm.name.clone(),
+        parameters: Default::default(),
         trials: trials.len(),
         initial_train_median: train_m.first().copied().unwrap_or(f64::NAN),
         initial_test_median: test_m.first().copied().unwrap_or(f64::NAN),
