@@ -9,6 +9,7 @@ use std::sync::OnceLock;
 
 use anyhow::{anyhow, Context, Result};
 use plotters::coord::Shift;
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
 use crate::experiment::ArmSummary;
@@ -33,12 +34,91 @@ fn ensure_font() -> Result<()> {
     .map_err(|e| anyhow!(e))
 }
 
-const PALETTE: [RGBColor; 4] = [
+/// Twelve colours that tell apart on screen and in print (Tableau 10, and two more).
+const PALETTE: [RGBColor; 12] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+    RGBColor(0, 0, 128),
+    RGBColor(128, 128, 0),
 ];
+
+/// The dashes of the line styles, `(dash, gap)` in pixels (`None`: solid).
+const DASHES: [Option<(i32, i32)>; 3] = [None, Some((10, 5)), Some((3, 4))];
+
+/// Arm `i`'s colour and dashes: every one of the first 12 arms its own colour, and the line
+/// style changing too, so that arms stay apart in grey print.
+fn arm_style(i: usize) -> (RGBColor, Option<(i32, i32)>) {
+    (PALETTE[i % PALETTE.len()], DASHES[i % DASHES.len()])
+}
+
+/// The width of the legend column right of the curves (none for one arm).
+fn legend_width(arms: usize) -> u32 {
+    if arms > 1 {
+        280
+    } else {
+        0
+    }
+}
+
+/// A line of `points` in arm `i`'s style.
+fn styled_line<DB: DrawingBackend, CT: plotters::coord::CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'_, DB, CT>,
+    points: Vec<(f64, f64)>,
+    i: usize,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let (color, dash) = arm_style(i);
+    let style = color.stroke_width(2);
+    match dash {
+        None => chart
+            .draw_series(LineSeries::new(points, style))
+            .map(|_| ()),
+        Some((d, g)) => chart
+            .draw_series(DashedLineSeries::new(points, d, g, style))
+            .map(|_| ()),
+    }
+    .map_err(|e| anyhow!("{e}"))
+}
+
+/// The legend in a column of its own: a sample of each arm's line and its name.
+fn draw_side_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    names: &[String],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e}");
+    let text = ("sans-serif", 13).into_font();
+    let step = (area.dim_in_pixel().1 as i32 - 40).max(20) / (names.len() as i32).max(1);
+    let step = step.clamp(10, 22);
+    for (i, name) in names.iter().enumerate() {
+        let y = 30 + step * i as i32;
+        let (color, dash) = arm_style(i);
+        let style = color.stroke_width(2);
+        match dash {
+            None => area
+                .draw(&PathElement::new([(8, y), (40, y)], style))
+                .map_err(e)?,
+            Some((d, g)) => area
+                .draw(&DashedPathElement::new([(8, y), (40, y)], d, g, style))
+                .map_err(e)?,
+        }
+        area.draw(&Text::new(name.clone(), (48, y - 7), text.clone()))
+            .map_err(e)?;
+    }
+    Ok(())
+}
 
 fn draw_curves<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
@@ -49,8 +129,12 @@ where
     DB::ErrorType: 'static,
 {
     area.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let panels = area.split_evenly((1, 2));
-    for (p, (panel, train)) in panels.iter().zip([true, false]).enumerate() {
+    let width = area.dim_in_pixel().0;
+    let (plots, legend) = area.split_horizontally(width.saturating_sub(legend_width(arms.len())));
+    let panels = plots.split_evenly((1, 2));
+    // the quartile bands of many arms blur into one: drawn for up to four
+    let bands = arms.len() <= 4;
+    for (panel, train) in panels.iter().zip([true, false]) {
         let k = arms
             .iter()
             .map(|a| a.train_curve_median.len())
@@ -92,53 +176,67 @@ where
             .draw()
             .map_err(|e| anyhow!("{e}"))?;
         for (i, arm) in arms.iter().enumerate() {
-            let color = PALETTE[i % PALETTE.len()];
+            let (color, _) = arm_style(i);
             let (median, quart) = if train {
                 (&arm.train_curve_median, &arm.train_curve_quartiles)
             } else {
                 (&arm.test_curve_median, &arm.test_curve_quartiles)
             };
-            let band: Vec<(f64, f64)> = quart
+            if bands {
+                let band: Vec<(f64, f64)> = quart
+                    .iter()
+                    .enumerate()
+                    .map(|(x, q)| (x as f64, q[1]))
+                    .chain(
+                        quart
+                            .iter()
+                            .enumerate()
+                            .rev()
+                            .map(|(x, q)| (x as f64, q[0])),
+                    )
+                    .filter(|p| p.1.is_finite())
+                    .collect();
+                chart
+                    .draw_series(std::iter::once(Polygon::new(
+                        band,
+                        color.mix(0.18).filled(),
+                    )))
+                    .map_err(|e| anyhow!("{e}"))?;
+            }
+            let points: Vec<(f64, f64)> = median
                 .iter()
                 .enumerate()
-                .map(|(x, q)| (x as f64, q[1]))
-                .chain(
-                    quart
-                        .iter()
-                        .enumerate()
-                        .rev()
-                        .map(|(x, q)| (x as f64, q[0])),
-                )
-                .filter(|p| p.1.is_finite())
+                .filter(|(_, y)| y.is_finite())
+                .map(|(x, &y)| (x as f64, y))
                 .collect();
-            chart
-                .draw_series(std::iter::once(Polygon::new(
-                    band,
-                    color.mix(0.18).filled(),
-                )))
-                .map_err(|e| anyhow!("{e}"))?;
-            let series = chart
-                .draw_series(LineSeries::new(
-                    median
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, y)| y.is_finite())
-                        .map(|(x, &y)| (x as f64, y)),
-                    color.stroke_width(2),
-                ))
-                .map_err(|e| anyhow!("{e}"))?;
-            if p == 0 {
-                series.label(arm.arm.clone()).legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 18, y)], color.stroke_width(2))
-                });
-            }
+            styled_line(&mut chart, points, i)?;
         }
-        if p == 0 {
-            draw_legend(&mut chart)?;
-        }
+    }
+    if arms.len() > 1 {
+        let names: Vec<String> = arms.iter().map(|a| a.arm.clone()).collect();
+        draw_side_legend(&legend, &names)?;
     }
     area.present().map_err(|e| anyhow!("{e}"))?;
     Ok(())
+}
+
+/// The learning curves of `arms` drawn into an RGB buffer, as the PNG of [`learning_curves`]
+/// has them: the pixels and the size (for a caller that looks at the figure, such as a test).
+pub fn learning_curves_rgb(title: &str, arms: &[&ArmSummary]) -> Result<(Vec<u8>, (u32, u32))> {
+    ensure_font()?;
+    let size = (1200 + legend_width(arms.len()), 460);
+    let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        draw_curves(&root, title, arms)?;
+    }
+    Ok((buf, size))
+}
+
+/// The colour of arm `i`'s line in the learning curves, as `(r, g, b)`.
+pub fn arm_colour(i: usize) -> (u8, u8, u8) {
+    let c = arm_style(i).0;
+    (c.0, c.1, c.2)
 }
 
 /// The learning curves of one experiment (median and interquartile band per arm over
@@ -153,11 +251,13 @@ pub fn learning_curves(
     let png = dir.join(format!("{name}.png"));
     let svg = dir.join(format!("{name}.svg"));
     {
-        let root = BitMapBackend::new(&png, (1200, 460)).into_drawing_area();
+        let size = (1200 + legend_width(arms.len()), 460);
+        let root = BitMapBackend::new(&png, size).into_drawing_area();
         draw_curves(&root, title, arms).with_context(|| format!("drawing {}", png.display()))?;
     }
     {
-        let root = SVGBackend::new(&svg, (1200, 460)).into_drawing_area();
+        let size = (1200 + legend_width(arms.len()), 460);
+        let root = SVGBackend::new(&svg, size).into_drawing_area();
         draw_curves(&root, title, arms).with_context(|| format!("drawing {}", svg.display()))?;
     }
     Ok(vec![png, svg])

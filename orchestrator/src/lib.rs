@@ -25,8 +25,10 @@ pub use experiment::file::{
 pub use experiment::merge::{merge, Merged};
 pub use experiment::shard::Shard;
 pub use experiment::slurm::{on_path, read_jobs, shard_dir, Jobs as SlurmJobs};
-pub use experiment::{load_record, run_experiment, summarise, trial_key, Experiment, RunOptions};
-pub use figures::DEFAULT_FONT;
+pub use experiment::{
+    load_record, run_experiment, summarise, trial_key, ArmSummary, Experiment, RunOptions,
+};
+pub use figures::{arm_colour, learning_curves_rgb, DEFAULT_FONT};
 pub use results::{export_nav2, CostScale, SmacPenalties};
 pub use results::{load_state_file, OutDir, Table, TrialKey, CSV_HEADER};
 pub use results::{motion_order_right, pearson, MotionWeightsFile};
