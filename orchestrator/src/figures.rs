@@ -263,6 +263,220 @@ pub fn learning_curves(
     Ok(vec![png, svg])
 }
 
+/// The numeric options in which `arms` differ (their `parameters`), with their values in
+/// ascending order.
+fn numeric_parameters(arms: &[&ArmSummary]) -> Vec<(String, Vec<f64>)> {
+    let mut keys: Vec<&String> = arms.iter().flat_map(|a| a.parameters.keys()).collect();
+    keys.sort();
+    keys.dedup();
+    keys.into_iter()
+        .filter_map(|k| {
+            let mut v: Vec<f64> = arms
+                .iter()
+                .map(|a| a.parameters.get(k).and_then(|x| x.as_f64()))
+                .collect::<Option<Vec<f64>>>()?;
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+            (v.len() >= 2).then(|| (k.clone(), v))
+        })
+        .collect()
+}
+
+/// An arm's values of the parameters other than `key`, as a label (`epsilon=3`).
+fn others_label(a: &ArmSummary, key: &str) -> String {
+    let parts: Vec<String> = a
+        .parameters
+        .iter()
+        .filter(|(k, _)| k.as_str() != key)
+        .map(|(k, v)| {
+            format!(
+                "{k}={}",
+                v.as_str()
+                    .map(String::from)
+                    .unwrap_or_else(|| v.to_string())
+            )
+        })
+        .collect();
+    if parts.is_empty() {
+        "all arms".into()
+    } else {
+        parts.join(", ")
+    }
+}
+
+fn draw_finals<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    arms: &[&ArmSummary],
+    params: &[(String, Vec<f64>)],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e}");
+    area.fill(&WHITE).map_err(e)?;
+    let width = area.dim_in_pixel().0;
+    let (plots, legend) = area.split_horizontally(width.saturating_sub(legend_width(2)));
+    let rows = plots.split_evenly((2, params.len()));
+    // one line per combination of the other parameters, the same style in every panel
+    let mut groups: Vec<String> = Vec::new();
+    for (p, (key, values)) in params.iter().enumerate() {
+        for (r, train) in [true, false].into_iter().enumerate() {
+            let panel = &rows[r * params.len() + p];
+            let (x0, x1) = (values[0], values[values.len() - 1]);
+            let pad = (x1 - x0) * 0.05;
+            let ymax = arms
+                .iter()
+                .map(|a| {
+                    if train {
+                        a.final_train_quartiles[1]
+                    } else {
+                        a.final_test_quartiles[1]
+                    }
+                })
+                .filter(|x| x.is_finite())
+                .fold(0.0f64, f64::max)
+                .max(0.05)
+                * 1.1;
+            let mut chart = ChartBuilder::on(panel)
+                .caption(
+                    format!(
+                        "{title}: final {} error against {key}",
+                        if train { "training" } else { "test" }
+                    ),
+                    ("sans-serif", 16),
+                )
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(52)
+                .build_cartesian_2d(x0 - pad..x1 + pad, 0f64..ymax)
+                .map_err(|e| anyhow!("{e}"))?;
+            chart
+                .configure_mesh()
+                .x_desc(key.as_str())
+                .y_desc("relative error")
+                .label_style(("sans-serif", 13))
+                .draw()
+                .map_err(|e| anyhow!("{e}"))?;
+            let mut by_group: Vec<(String, Vec<&ArmSummary>)> = Vec::new();
+            for a in arms {
+                let label = others_label(a, key);
+                match by_group.iter_mut().find(|(l, _)| *l == label) {
+                    Some((_, v)) => v.push(a),
+                    None => by_group.push((label, vec![a])),
+                }
+            }
+            for (label, members) in by_group {
+                let g = match groups.iter().position(|l| *l == label) {
+                    Some(g) => g,
+                    None => {
+                        groups.push(label.clone());
+                        groups.len() - 1
+                    }
+                };
+                let mut pts: Vec<(f64, f64, [f64; 2])> = members
+                    .iter()
+                    .filter_map(|a| {
+                        let x = a.parameters.get(key)?.as_f64()?;
+                        Some(if train {
+                            (x, a.final_train_median, a.final_train_quartiles)
+                        } else {
+                            (x, a.final_test_median, a.final_test_quartiles)
+                        })
+                    })
+                    .collect();
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let (color, _) = arm_style(g);
+                chart
+                    .draw_series(pts.iter().map(|&(x, _, q)| {
+                        PathElement::new([(x, q[0]), (x, q[1])], color.stroke_width(1))
+                    }))
+                    .map_err(|e| anyhow!("{e}"))?;
+                chart
+                    .draw_series(
+                        pts.iter()
+                            .map(|&(x, y, _)| Circle::new((x, y), 4, color.filled())),
+                    )
+                    .map_err(|e| anyhow!("{e}"))?;
+                styled_line(&mut chart, pts.iter().map(|&(x, y, _)| (x, y)).collect(), g)?;
+            }
+        }
+    }
+    draw_side_legend(&legend, &groups)?;
+    area.present().map_err(e)?;
+    Ok(())
+}
+
+/// For an experiment whose arms differ in numeric options (a sweep): the final errors'
+/// medians (with their quartiles) against each such option, one line per combination of the
+/// others, training and test, as `<dir>/final_<name>.png` and `.svg`; and with two or more
+/// such options, the learning curves in one row of panels per value of the first,
+/// `<dir>/curves_<name>_by_<option>.png` and `.svg`. The files, none without such options.
+pub fn sweep_figures(
+    dir: &Path,
+    name: &str,
+    title: &str,
+    arms: &[&ArmSummary],
+) -> Result<Vec<PathBuf>> {
+    let params = numeric_parameters(arms);
+    if params.is_empty() {
+        return Ok(Vec::new());
+    }
+    ensure_font()?;
+    let mut files = Vec::new();
+    let size = (520 * params.len() as u32 + legend_width(2), 720);
+    let png = dir.join(format!("final_{name}.png"));
+    let svg = dir.join(format!("final_{name}.svg"));
+    {
+        let root = BitMapBackend::new(&png, size).into_drawing_area();
+        draw_finals(&root, title, arms, &params)
+            .with_context(|| format!("drawing {}", png.display()))?;
+    }
+    {
+        let root = SVGBackend::new(&svg, size).into_drawing_area();
+        draw_finals(&root, title, arms, &params)
+            .with_context(|| format!("drawing {}", svg.display()))?;
+    }
+    files.extend([png, svg]);
+    if params.len() >= 2 {
+        let (key, values) = &params[0];
+        let rows: Vec<(f64, Vec<&ArmSummary>)> = values
+            .iter()
+            .map(|&v| {
+                let of: Vec<&ArmSummary> = arms
+                    .iter()
+                    .copied()
+                    .filter(|a| a.parameters.get(key).and_then(|x| x.as_f64()) == Some(v))
+                    .collect();
+                (v, of)
+            })
+            .collect();
+        let width = 1200 + legend_width(2);
+        let size = (width, 460 * rows.len() as u32);
+        let png = dir.join(format!("curves_{name}_by_{key}.png"));
+        let svg = dir.join(format!("curves_{name}_by_{key}.svg"));
+        let draw_rows = |root: &DrawingArea<_, Shift>| -> Result<()> {
+            for (area, (v, of)) in root.split_evenly((rows.len(), 1)).iter().zip(&rows) {
+                draw_curves(area, &format!("{title}, {key} = {v}"), of)?;
+            }
+            Ok(())
+        };
+        {
+            let root = BitMapBackend::new(&png, size).into_drawing_area();
+            draw_rows(&root).with_context(|| format!("drawing {}", png.display()))?;
+        }
+        {
+            let root = SVGBackend::new(&svg, size).into_drawing_area();
+            for (area, (v, of)) in root.split_evenly((rows.len(), 1)).iter().zip(&rows) {
+                draw_curves(area, &format!("{title}, {key} = {v}"), of)
+                    .with_context(|| format!("drawing {}", svg.display()))?;
+            }
+        }
+        files.extend([png, svg]);
+    }
+    Ok(files)
+}
+
 /// What the map figure shows.
 pub struct MapFigure<'a> {
     /// Map columns.

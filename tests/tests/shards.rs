@@ -947,3 +947,36 @@ fn the_tidy_trials_table_has_the_swept_options_and_gives_the_summarys_medians() 
         );
     }
 }
+
+/// A sweep of two options: the final errors against each, and the learning curves in one row of
+/// panels per value of the first; the tidy table names both (`--epsilon` as
+/// `margin.Absolute`).
+#[test]
+fn a_sweep_of_two_options_gets_its_figures_and_columns() {
+    let dir = lfc_tests::fresh_dir("shards", "sweep2");
+    let file = write(
+        &dir,
+        "sw.yaml",
+        "name: sw\ntrials: 1\noptions: {iterations: 1, train: 2, test: 2}\nsweep:\n  lambda: [0, 0.5]\n  epsilon: [1, 3]\n",
+    );
+    let out = dir.join("out");
+    ok(&[
+        "experiment",
+        "--config",
+        s(&file),
+        "--in-process",
+        "--out",
+        s(&out),
+    ]);
+    for f in [
+        "final_sw.png",
+        "final_sw.svg",
+        "curves_sw_by_lambda.png",
+        "curves_sw_by_lambda.svg",
+    ] {
+        assert!(out.join(f).is_file(), "{f} is drawn");
+    }
+    let csv = std::fs::read_to_string(out.join("trials_sw.csv")).expect("trials_sw.csv");
+    let header = csv.lines().next().unwrap_or_default();
+    assert!(header.contains(",lambda,margin.Absolute,"), "{header}");
+}

@@ -92,6 +92,7 @@ pub fn draw_all(dir: &Path) -> Result<Vec<PathBuf>> {
                 name,
                 &group,
             )?);
+            files.extend(crate::figures::sweep_figures(dir, name, name, &group)?);
         }
     } else if let Some((_, state)) = &pick {
         let arm = Arm {

@@ -9,24 +9,46 @@ use serde_json::Value;
 use crate::experiment::{ArmSummary, Experiment, FinishedTrial};
 use crate::results::Table;
 
-/// The configuration keys (as `config.json` writes them) whose values differ between the arms
-/// of `exp`, with each arm's value, in key order.
+/// `value`'s leaves by their paths (`margin.Absolute`, `noise.beta`): a nested object's keys
+/// joined with `.`; anything else (numbers, strings, lists) a leaf.
+fn leaves(prefix: &str, value: &Value, out: &mut BTreeMap<String, Value>) {
+    match value {
+        Value::Object(m) => {
+            for (k, v) in m {
+                let path = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                leaves(&path, v, out);
+            }
+        }
+        other => {
+            out.insert(prefix.to_string(), other.clone());
+        }
+    }
+}
+
+/// The configuration's leaves (as `config.json` writes them, nested keys joined with `.`:
+/// `lambda`, `margin.Absolute` for `--epsilon`) whose values differ between the arms of `exp`,
+/// with each arm's value, in key order.
 pub fn parameters(exp: &Experiment) -> Vec<(String, Vec<Value>)> {
-    let configs: Vec<serde_json::Map<String, Value>> = exp
+    let configs: Vec<BTreeMap<String, Value>> = exp
         .arms
         .iter()
-        .map(|a| match serde_json::to_value(&a.config) {
-            Ok(Value::Object(m)) => m,
-            _ => serde_json::Map::new(),
+        .map(|a| {
+            let mut m = BTreeMap::new();
+            if let Ok(v) = serde_json::to_value(&a.config) {
+                leaves("", &v, &mut m);
+            }
+            m
         })
         .collect();
-    let Some(first) = configs.first() else {
-        return Vec::new();
-    };
-    let mut keys: Vec<&String> = first.keys().collect();
+    let mut keys: Vec<&String> = configs.iter().flat_map(|c| c.keys()).collect();
     keys.sort();
+    keys.dedup();
     keys.into_iter()
-        .filter(|k| configs.iter().any(|c| c.get(*k) != first.get(*k)))
+        .filter(|k| configs.iter().any(|c| c.get(*k) != configs[0].get(*k)))
         .map(|k| {
             let values = configs
                 .iter()
