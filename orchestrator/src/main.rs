@@ -53,6 +53,9 @@ enum Command {
     /// Compare two arms of an experiment trial by trial on the same seeds: paired differences,
     /// a bootstrap interval of their median and the Wilcoxon signed-rank test.
     Compare(cli::compare::CompareArgs),
+    /// List the results folders under a folder: runs and experiments, when they started, their
+    /// arms and final medians.
+    Runs(cli::runs::RunsArgs),
     /// Write a simulated user's hidden cell weights as a weight grid file.
     Preferences(cli::preferences::PreferencesArgs),
     /// Export a results folder's learned weights for Nav2 (a ROS cost map and Smac parameters).
@@ -152,6 +155,7 @@ fn main() -> ExitCode {
         Command::Merge(a) => cli::merge::run(a),
         Command::Status(a) => cli::merge::status(a),
         Command::Compare(a) => cli::compare::run(a),
+        Command::Runs(a) => cli::runs::run(a),
         Command::Plot(a) => cli::plot::run(a),
         Command::Export(a) => cli::export::run(a),
         Command::Preferences(a) => cli::preferences::run(a),

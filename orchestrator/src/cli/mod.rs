@@ -11,3 +11,4 @@ pub mod plan;
 pub mod plot;
 pub mod preferences;
 pub mod run;
+pub mod runs;

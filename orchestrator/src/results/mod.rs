@@ -10,7 +10,8 @@ mod weights;
 
 pub use export::{export_nav2, CostScale, SmacPenalties};
 pub use folder::{
-    fresh_out_dir, load_state_file, OutDir, TrialKey, CSV_HEADER, DEFAULT_OUT_PARENT, LOCK_FILE,
+    fresh_out_dir, load_state_file, utc_stamp, OutDir, TrialKey, CSV_HEADER, DEFAULT_OUT_PARENT,
+    LOCK_FILE,
 };
 pub use provenance::provenance;
 pub use table::Table;
