@@ -499,6 +499,8 @@ pub struct MapFigure<'a> {
     pub learned_path: &'a [(f64, f64)],
     /// Its path under the hidden weights.
     pub optimal_path: &'a [(f64, f64)],
+    /// The trial it shows (its stem, `exp1-lambda0.5-0`), named in the figure.
+    pub trial: &'a str,
 }
 
 fn weight_color(w: f64) -> RGBColor {
@@ -594,9 +596,15 @@ where
     for (panel, (w, title)) in maps.iter().zip([
         (
             fig.hidden_w,
-            "hidden weights w* (blue: learned path, purple: optimal)",
+            format!(
+                "trial {}: hidden weights w* (blue: learned path, purple: optimal)",
+                fig.trial
+            ),
         ),
-        (fig.learned_w, "learned weights w^K"),
+        (
+            fig.learned_w,
+            format!("trial {}: learned weights w^K", fig.trial),
+        ),
     ]) {
         let mut chart = ChartBuilder::on(panel)
             .caption(title, ("sans-serif", 16))

@@ -304,8 +304,14 @@ fn run_prints_its_table_once_and_quiet_only_the_results_folder() {
     );
     // `runs` lists both folders, with their final medians
     let (runs, _) = output_of(&["runs", &dir.display().to_string()]);
-    assert!(runs.contains(&d) && runs.contains(&q) && runs.contains("2 results folders"), "{runs}");
-    assert!(runs.lines().filter(|l| l.contains(" run ")).count() == 2, "{runs}");
+    assert!(
+        runs.contains(&d) && runs.contains(&q) && runs.contains("2 results folders"),
+        "{runs}"
+    );
+    assert!(
+        runs.lines().filter(|l| l.contains(" run ")).count() == 2,
+        "{runs}"
+    );
     let (help, _) = output_of(&["--help"]);
     assert!(
         help.contains("Without a command, `orchestrator` is `orchestrator run`"),

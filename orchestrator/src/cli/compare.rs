@@ -18,18 +18,30 @@ pub struct CompareArgs {
     /// `ARM_A − ARM_B`: below 0, ARM_A's error is lower).
     #[arg(num_args = 0..=2, value_names = ["ARM_A", "ARM_B"])]
     pub arms: Vec<String>,
-    /// Every other arm of its experiment against this one.
+    /// Every other arm of its experiment against this one (and, with `--with`, this arm too
+    /// against its namesake in the other folder).
     #[arg(long, value_name = "ARM", conflicts_with = "arms")]
     pub against: Option<String>,
     /// The iterations to compare at (repeatable) [default: each trial's last].
     #[arg(long = "at", value_name = "K")]
     pub at: Vec<usize>,
+    /// Take the arm compared with (ARM_B, or `--against`'s) from this folder: another run of
+    /// the same experiment file (ARM_B may then be ARM_A's own name).
+    #[arg(long, value_name = "DIR")]
+    pub with: Option<PathBuf>,
 }
 
 /// Compare and print the table.
 pub fn run(args: &CompareArgs) -> Result<()> {
     let pairs = match (&args.against, args.arms.as_slice()) {
-        (Some(r), []) => against_all(&args.dir, r)?,
+        // with another folder, ARM of this one is compared with ARM of that one too
+        (Some(r), []) => {
+            let mut pairs = against_all(&args.dir, r)?;
+            if args.with.is_some() {
+                pairs.insert(0, (r.clone(), r.clone()));
+            }
+            pairs
+        }
         (None, [a, b]) => vec![(a.clone(), b.clone())],
         _ => {
             return Err(
@@ -42,7 +54,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     } else {
         args.at.iter().map(|&k| Some(k)).collect()
     };
-    let rows = compare(&args.dir, &pairs, &at)?;
+    let rows = compare(&args.dir, args.with.as_deref(), &pairs, &at)?;
     crate::outln!(
         "{:<24} {:<24} {:>4} {:<5} {:>5} {:>5} {:>6} {:>10} {:>23} {:>7} {:>7} {:>8} {:>7}",
         "arm",

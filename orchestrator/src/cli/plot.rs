@@ -107,7 +107,11 @@ pub fn draw_all(dir: &Path) -> Result<Vec<PathBuf>> {
         files.extend(learning_curves(dir, "curves_run", "run", &[&s])?);
     }
     if let Some((path, state)) = &pick {
-        match map_of(state)? {
+        let trial = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        match map_of(state, trial)? {
             Some(f) => files.extend(f(dir)?),
             None => tracing::info!(
                 "{}: no map figure: the user holds no hidden weights known here (a person not in study mode)",
@@ -122,7 +126,7 @@ type Drawer = Box<dyn Fn(&Path) -> Result<Vec<PathBuf>>>;
 
 /// The map figure of a trial: hidden weights rebuilt from the trial's seed (a simulated user's
 /// are a function of the map, the seed and the configuration), learned ones from its state.
-fn map_of(state: &TrialState) -> Result<Option<Drawer>> {
+fn map_of(state: &TrialState, trial: String) -> Result<Option<Drawer>> {
     let world = World::load(&state.config)?;
     let Some(hidden) = hidden_of(&world, &state.config)? else {
         return Ok(None);
@@ -160,6 +164,7 @@ fn map_of(state: &TrialState) -> Result<Option<Drawer>> {
                 primitive_names: &names,
                 learned_path: &learned_path,
                 optimal_path: &optimal_path,
+                trial: &trial,
             },
         )
     })))

@@ -55,13 +55,8 @@ fn trials_of(dir: &Path, exp: &Experiment, a: usize) -> Result<Vec<FinishedTrial
     Ok(out)
 }
 
-/// Compare the arms `pairs` (`(arm, against)` by name) of the experiment folder `dir` at the
-/// iterations `at` (`None`: each trial's last).
-pub fn compare(
-    dir: &Path,
-    pairs: &[(String, String)],
-    at: &[Option<usize>],
-) -> Result<Vec<PairedRow>> {
+/// The experiments of the folder `dir`'s plan.
+fn experiments_of(dir: &Path) -> Result<Vec<Experiment>> {
     let config = read_folder_config(dir)?.ok_or_else(|| {
         InputError(format!(
             "{}: no experiment here (no config.json)",
@@ -74,46 +69,76 @@ pub fn compare(
             dir.display()
         ))
     })?;
-    let experiments = plan.experiments();
-    let names: Vec<String> = experiments
+    Ok(plan.experiments())
+}
+
+/// The arms of `experiments`, as a list for messages.
+fn arm_list(experiments: &[Experiment]) -> String {
+    experiments
         .iter()
         .flat_map(|e| {
             e.arms
                 .iter()
                 .map(move |a| format!("{} ({})", a.name, e.name))
         })
-        .collect();
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The experiment of `experiments` with an arm named `name`, and the arm's index.
+fn find_arm<'a>(experiments: &'a [Experiment], name: &str) -> Option<(&'a Experiment, usize)> {
+    experiments
+        .iter()
+        .find_map(|e| Some((e, e.arms.iter().position(|a| a.name == name)?)))
+}
+
+/// Compare the arms `pairs` (`(arm, against)` by name) of the experiment folder `dir` at the
+/// iterations `at` (`None`: each trial's last); with `other`, each `against` arm is taken from
+/// that folder (a second run of the same experiment file).
+pub fn compare(
+    dir: &Path,
+    other: Option<&Path>,
+    pairs: &[(String, String)],
+    at: &[Option<usize>],
+) -> Result<Vec<PairedRow>> {
+    let experiments = experiments_of(dir)?;
+    let other_dir = other.unwrap_or(dir);
+    let others = match other {
+        Some(o) => experiments_of(o)?,
+        None => experiments.clone(),
+    };
     let mut rows = Vec::new();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     for (arm, against) in pairs {
-        let found = experiments.iter().find_map(|e| {
-            let i = e.arms.iter().position(|x| &x.name == arm)?;
-            let j = e.arms.iter().position(|x| &x.name == against)?;
-            Some((e, i, j))
-        });
-        let Some((exp, i, j)) = found else {
-            let missing: Vec<&str> = [arm, against]
-                .into_iter()
-                .filter(|n| {
-                    !experiments
-                        .iter()
-                        .any(|e| e.arms.iter().any(|a| &a.name == *n))
-                })
-                .map(String::as_str)
-                .collect();
-            return Err(InputError(format!(
-                "{}: {}; the arms there: {}",
-                dir.display(),
-                if missing.is_empty() {
-                    format!("arms {arm} and {against} are not of one experiment")
-                } else {
-                    format!("no arm {}", missing.join(", no arm "))
-                },
-                names.join(", ")
-            ))
-            .into());
+        let (a, b) = (find_arm(&experiments, arm), find_arm(&others, against));
+        let ((exp, i), (exp_b, j)) = match (a, b) {
+            (Some(x), Some(y)) if x.0.name == y.0.name => (x, y),
+            (Some(_), Some(_)) => {
+                return Err(InputError(format!(
+                    "{}: arms {arm} and {against} are not of one experiment; the arms there: {}",
+                    dir.display(),
+                    arm_list(&experiments)
+                ))
+                .into())
+            }
+            (None, _) => {
+                return Err(InputError(format!(
+                    "{}: no arm {arm}; the arms there: {}",
+                    dir.display(),
+                    arm_list(&experiments)
+                ))
+                .into())
+            }
+            (_, None) => {
+                return Err(InputError(format!(
+                    "{}: no arm {against}; the arms there: {}",
+                    other_dir.display(),
+                    arm_list(&others)
+                ))
+                .into())
+            }
         };
-        let (mine, theirs) = (trials_of(dir, exp, i)?, trials_of(dir, exp, j)?);
+        let (mine, theirs) = (trials_of(dir, exp, i)?, trials_of(other_dir, exp_b, j)?);
         let matched: Vec<(&FinishedTrial, &FinishedTrial)> = mine
             .iter()
             .filter_map(|t| {
