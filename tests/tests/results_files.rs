@@ -251,33 +251,62 @@ fn the_pandas_example_of_the_results_doc_loads_a_run_and_plots_it() {
     trial(&run, 9, &[]);
     let script = dir.join("example.py");
     std::fs::write(&script, example).expect("write the example");
-    let out = Command::new(&python)
-        .arg(&script)
-        .arg(&run)
-        .env("MPLBACKEND", "Agg")
-        .output()
-        .expect("run python");
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let exp = dir.join("experiment");
+    let yaml = dir.join("two.yaml");
+    std::fs::write(
+        &yaml,
+        "name: two\ntrials: 2\noptions: {iterations: 2, train: 3, test: 3}\nsweep:\n  lambda: [0, 0.5]\n",
+    )
+    .expect("write the experiment");
+    let made = lfc_tests::quiet_run(&[
+        "experiment",
+        "--config",
+        &yaml.display().to_string(),
+        "--in-process",
+        "--out",
+        &exp.display().to_string(),
+    ]);
     assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
+        made.status.success(),
+        "{}",
+        String::from_utf8_lossy(&made.stderr)
     );
-    let printed: f64 = stdout
-        .lines()
-        .find_map(|l| l.strip_prefix("correlation "))
-        .and_then(|v| v.trim().parse().ok())
-        .unwrap_or_else(|| panic!("no `correlation X` line in {stdout}"));
-    let summary = json(&run.join("summary.json"));
-    let r = summary["cell_weight_correlation"]
-        .as_f64()
+    for folder in [&run, &exp] {
+        let out = Command::new(&python)
+            .arg(&script)
+            .arg(folder)
+            .env("MPLBACKEND", "Agg")
+            .output()
+            .expect("run python");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{}: {stdout}\n{}",
+            folder.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let printed: f64 = stdout
+            .lines()
+            .find_map(|l| l.strip_prefix("correlation "))
+            .and_then(|v| v.trim().parse().ok())
+            .unwrap_or_else(|| panic!("no `correlation X` line in {stdout}"));
+        let summary = json(&folder.join("summary.json"));
+        let r = if folder == &run {
+            summary["cell_weight_correlation"].as_f64()
+        } else {
+            summary["arms"][0]["trial_weights"][0]["cell_weight_correlation"].as_f64()
+        }
         .expect("a correlation in summary.json");
-    assert!((printed - r).abs() < 1e-12, "pandas {printed}, summary {r}");
-    for class in ["left", "right", "straight"] {
-        assert!(stdout.contains(class), "{stdout}");
+        assert!((printed - r).abs() < 1e-12, "pandas {printed}, summary {r}");
+        for class in ["left", "right", "straight"] {
+            assert!(stdout.contains(class), "{stdout}");
+        }
+        if folder == &exp {
+            assert!(stdout.contains("lambda=0.5"), "the arms' medians: {stdout}");
+        }
+        let png = read(&folder.join("learned_vs_hidden.png"));
+        assert!(png.len() > 5_000 && &png[1..4] == b"PNG", "a PNG figure");
     }
-    let png = read(&run.join("learned_vs_hidden.png"));
-    assert!(png.len() > 5_000 && &png[1..4] == b"PNG", "a PNG figure");
 }
 
 /// The `assumption1` column, read with pandas from a run of the mistaken user (p = 0.5) with
