@@ -214,6 +214,7 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
         crate::experiment::paired::annotate(exp, &trials, &mut summaries);
         crate::experiment::paired::annotate_updates(exp, &trials, &mut summaries);
         crate::experiment::tidy::annotate_parameters(exp, &mut summaries);
+        crate::experiment::paired::annotate_first(exp, &trials, &mut summaries);
         let tidy = crate::experiment::tidy::trials_table(exp, &trials);
         out.write_text(Path::new(&format!("trials_{}.csv", exp.name)), &tidy.csv())?;
         walls.push(json!({"experiment": exp.name, "wall_s": wall}));
@@ -269,6 +270,13 @@ fn earlier_wall_times(dir: &Path) -> (f64, std::collections::HashMap<String, f64
 /// share of trials at 0, the motion order and the cell-weight correlation, and what the paper
 /// reports; the same cells printed and saved ([`save_arm_table`]).
 pub fn arm_table(arms: &[ArmSummary]) -> crate::results::Table {
+    let first = arms
+        .iter()
+        .find_map(|a| a.paired_vs_first.as_ref())
+        .map(|d| d.reference.clone())
+        .unwrap_or_default();
+    let vs_train = format!("Δ train vs {first}");
+    let vs_test = format!("Δ test vs {first}");
     let mut t = crate::results::Table::new(&[
         "arm",
         "trials",
@@ -283,6 +291,8 @@ pub fn arm_table(arms: &[ArmSummary]) -> crate::results::Table {
         "train=0",
         "L>R>S u",
         "median r",
+        &vs_train,
+        &vs_test,
         "paper (train / test)",
     ]);
     let share = |x: Option<f64>| x.map_or(String::new(), |v| format!("{:.0} %", 100.0 * v));
@@ -303,6 +313,12 @@ pub fn arm_table(arms: &[ArmSummary]) -> crate::results::Table {
             format!("{:.0} %", 100.0 * a.share_train_zero),
             share(a.motion_order_right_share),
             r(a.cell_weight_correlation_median),
+            a.paired_vs_first
+                .as_ref()
+                .map_or(String::new(), |d| format!("{:+.3}", d.train_median)),
+            a.paired_vs_first
+                .as_ref()
+                .map_or(String::new(), |d| format!("{:+.3}", d.test_median)),
             a.paper.clone(),
         ]);
     }

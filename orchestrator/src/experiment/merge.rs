@@ -272,6 +272,7 @@ pub fn merge(dirs: &[PathBuf], out_dir: &Path, overwrite: bool) -> Result<(OutDi
         crate::experiment::paired::annotate(exp, arms, &mut these);
         crate::experiment::paired::annotate_updates(exp, arms, &mut these);
         crate::experiment::tidy::annotate_parameters(exp, &mut these);
+        crate::experiment::paired::annotate_first(exp, arms, &mut these);
         let tidy = crate::experiment::tidy::trials_table(exp, arms);
         out.write_text(
             std::path::Path::new(&format!("trials_{}.csv", exp.name)),

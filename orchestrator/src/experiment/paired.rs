@@ -171,6 +171,31 @@ pub fn annotate_updates(
     }
 }
 
+/// Fill in `paired_vs_first` of every summary of `exp` but its first arm's: the final errors
+/// against the first arm's on the same seeds (`trials[a]`: arm `a`'s finished trials).
+pub fn annotate_first(
+    exp: &Experiment,
+    trials: &[Vec<FinishedTrial>],
+    summaries: &mut [ArmSummary],
+) {
+    let (Some(first), Some(base)) = (exp.arms.first(), trials.first()) else {
+        return;
+    };
+    for s in summaries.iter_mut() {
+        let Some(a) = exp
+            .arms
+            .iter()
+            .position(|arm| arm.name == s.arm)
+            .filter(|&a| a > 0)
+        else {
+            continue;
+        };
+        if let Some(mine) = trials.get(a) {
+            s.paired_vs_first = difference(&first.name, mine, base);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

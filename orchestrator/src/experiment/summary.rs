@@ -137,6 +137,10 @@ pub struct ArmSummary {
     /// (`super::paired`; `None` for a random arm or where no such arm ran).
     #[serde(default)]
     pub paired_vs_random: Option<PairedDifference>,
+    /// This arm's final errors against the experiment's first arm on the same seeds (`None` for
+    /// the first arm; in the saved table as `Δ train vs …`, `Δ test vs …`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub paired_vs_first: Option<PairedDifference>,
     /// This arm's errors against the paper's QP on the same seeds, at the iterations of
     /// [`COMPARED_AT`] (`super::paired`; only for an arm whose update is not the paper's QP,
     /// where the arm of the paper's QP with its other options ran).
@@ -173,6 +177,7 @@ pub fn summarise(experiment: &str, arm: &Arm, trials: &[FinishedTrial]) -> ArmSu
         experiment: experiment.into(),
         arm: arm.name.clone(),
         parameters: Default::default(),
+        paired_vs_first: None,
         trials: trials.len(),
         initial_train_median: train_m.first().copied().unwrap_or(f64::NAN),
         initial_test_median: test_m.first().copied().unwrap_or(f64::NAN),
