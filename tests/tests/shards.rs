@@ -834,6 +834,53 @@ fn compare_prints_the_paired_test_of_the_recorded_errors_and_refuses_unknown_arm
             "the arms there: lambda=0 (two), lambda=0.5 (two)",
         ],
     );
+    // across two folders of the same file: an arm against its namesake, on the same seeds
+    let other = dir.join("per-direction");
+    ok(&[
+        "experiment",
+        "--config",
+        s(&file),
+        "--in-process",
+        "--motion-weights",
+        "per-direction",
+        "--out",
+        s(&other),
+    ]);
+    let text = ok(&[
+        "compare",
+        s(&other),
+        "lambda=0",
+        "lambda=0",
+        "--with",
+        s(&out),
+    ]);
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("lambda=0 ") && l.split_whitespace().nth(4) == Some("6")),
+        "six pairs across the folders: {text}"
+    );
+    let reseeded = dir.join("reseeded");
+    ok(&[
+        "experiment",
+        "--config",
+        s(&file),
+        "--in-process",
+        "--seed",
+        "900",
+        "--out",
+        s(&reseeded),
+    ]);
+    input_error(
+        &[
+            "compare",
+            s(&reseeded),
+            "lambda=0",
+            "lambda=0",
+            "--with",
+            s(&out),
+        ],
+        &["share no finished trial of the same seed"],
+    );
 }
 
 /// The experiment's table is saved beside `summary.json` as CSV, Markdown and LaTeX with the
