@@ -146,11 +146,7 @@ fn classes(lattice: &Lattice) -> Vec<Value> {
                     let left = -x * a0.sin() + y * a0.cos();
                     let turn = angles.get(f.end_heading).copied().unwrap_or(a0) - a0;
                     let deg = turn.sin().atan2(turn.cos()).to_degrees().abs().round();
-                    let length: f64 = f
-                        .polyline
-                        .windows(2)
-                        .map(|s| (s[1].0 - s[0].0).hypot(s[1].1 - s[0].1))
-                        .sum();
+                    let length = set.motions(0).get(k).map_or(0.0, |m| m.length());
                     let side = |v: f64, name: &str| format!("{} to the {name}", cells_text(v));
                     let text = match class.turn() {
                         Turn::Straight => format!("straight ahead, {}", cells_text(length)),
@@ -388,19 +384,24 @@ impl Board {
         )
     }
 
-    /// Handle one text message of tab `connection` at once (previews included, never
-    /// cancelled); the replies for that tab.
-    pub fn handle(&self, session: &Session, connection: u64, text: &str) -> Vec<Value> {
-        match FromPage::parse(text) {
-            Err(e) => vec![e],
-            Ok(FromPage::Preview { seq, id, edit }) => self
-                .preview(session, connection, seq, id, &edit, &|| false)
+    /// Answer message `msg` of tab `connection`: the replies for that tab. A preview gives up
+    /// (no reply) once `cancelled` says a newer message of the tab made it moot.
+    pub fn handle(
+        &self,
+        session: &Session,
+        connection: u64,
+        msg: FromPage,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Vec<Value> {
+        match msg {
+            FromPage::Preview { seq, id, edit } => self
+                .preview(session, connection, seq, id, &edit, cancelled)
                 .into_iter()
                 .collect(),
-            Ok(FromPage::Submit { id, edit, page_ms }) => {
+            FromPage::Submit { id, edit, page_ms } => {
                 self.submit(session, connection, id, edit, page_ms)
             }
-            Ok(FromPage::Accept { id, page_ms }) => self.accept(session, connection, id, page_ms),
+            FromPage::Accept { id, page_ms } => self.accept(session, connection, id, page_ms),
         }
     }
 

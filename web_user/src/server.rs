@@ -278,21 +278,8 @@ async fn connection(mut socket: WebSocket, app: Arc<App>) {
                     let (app, generation, done) = (Arc::clone(&app), Arc::clone(&generation), done_tx.clone());
                     // accepts are quick; previews and submits snap, off the async threads
                     tokio::task::spawn_blocking(move || {
-                        let replies = match msg {
-                            FromPage::Preview { seq, id: path, edit } => {
-                                let cancelled = || generation.load(Ordering::SeqCst) != mine;
-                                app.board
-                                    .preview(&app.session, id, seq, path, &edit, &cancelled)
-                                    .into_iter()
-                                    .collect()
-                            }
-                            FromPage::Submit { id: path, edit, page_ms } => {
-                                app.board.submit(&app.session, id, path, edit, page_ms)
-                            }
-                            FromPage::Accept { id: path, page_ms } => {
-                                app.board.accept(&app.session, id, path, page_ms)
-                            }
-                        };
+                        let cancelled = || generation.load(Ordering::SeqCst) != mine;
+                        let replies = app.board.handle(&app.session, id, msg, &cancelled);
                         let _ = done.send(replies);
                     });
                 }
