@@ -198,24 +198,14 @@ pub fn compare(
 
 /// The pairs of `--against ARM`: every other arm of its experiment against it.
 pub fn against_all(dir: &Path, reference: &str) -> Result<Vec<(String, String)>> {
-    let plan = read_folder_config(dir)?
-        .and_then(|c| c.experiments)
-        .ok_or_else(|| InputError(format!("{}: not an experiment folder", dir.display())))?;
-    let experiments = plan.experiments();
-    let exp = experiments
-        .iter()
-        .find(|e| e.arms.iter().any(|a| a.name == reference))
-        .ok_or_else(|| {
-            let names: Vec<&str> = experiments
-                .iter()
-                .flat_map(|e| e.arms.iter().map(|a| a.name.as_str()))
-                .collect();
-            InputError(format!(
-                "{}: --against {reference}: no such arm; the arms there: {}",
-                dir.display(),
-                names.join(", ")
-            ))
-        })?;
+    let experiments = experiments_of(dir)?;
+    let (exp, _) = find_arm(&experiments, reference).ok_or_else(|| {
+        InputError(format!(
+            "{}: --against {reference}: no such arm; the arms there: {}",
+            dir.display(),
+            arm_list(&experiments)
+        ))
+    })?;
     Ok(exp
         .arms
         .iter()
