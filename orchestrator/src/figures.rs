@@ -407,6 +407,23 @@ where
     Ok(())
 }
 
+/// The learning curves in one row of panels per value of the option `key` (`rows`: each value
+/// and its arms).
+fn draw_by_value<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    key: &str,
+    rows: &[(f64, Vec<&ArmSummary>)],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    for (area, (v, of)) in root.split_evenly((rows.len(), 1)).iter().zip(rows) {
+        draw_curves(area, &format!("{title}, {key} = {v}"), of)?;
+    }
+    Ok(())
+}
+
 /// For an experiment whose arms differ in numeric options (a sweep): the final errors'
 /// medians (with their quartiles) against each such option, one line per combination of the
 /// others, training and test, as `<dir>/final_<name>.png` and `.svg`; and with two or more
@@ -455,22 +472,15 @@ pub fn sweep_figures(
         let size = (width, 460 * rows.len() as u32);
         let png = dir.join(format!("curves_{name}_by_{key}.png"));
         let svg = dir.join(format!("curves_{name}_by_{key}.svg"));
-        let draw_rows = |root: &DrawingArea<_, Shift>| -> Result<()> {
-            for (area, (v, of)) in root.split_evenly((rows.len(), 1)).iter().zip(&rows) {
-                draw_curves(area, &format!("{title}, {key} = {v}"), of)?;
-            }
-            Ok(())
-        };
         {
             let root = BitMapBackend::new(&png, size).into_drawing_area();
-            draw_rows(&root).with_context(|| format!("drawing {}", png.display()))?;
+            draw_by_value(&root, title, key, &rows)
+                .with_context(|| format!("drawing {}", png.display()))?;
         }
         {
             let root = SVGBackend::new(&svg, size).into_drawing_area();
-            for (area, (v, of)) in root.split_evenly((rows.len(), 1)).iter().zip(&rows) {
-                draw_curves(area, &format!("{title}, {key} = {v}"), of)
-                    .with_context(|| format!("drawing {}", svg.display()))?;
-            }
+            draw_by_value(&root, title, key, &rows)
+                .with_context(|| format!("drawing {}", svg.display()))?;
         }
         files.extend([png, svg]);
     }
