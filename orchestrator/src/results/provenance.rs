@@ -5,6 +5,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::OnceLock;
 
 use serde_json::{json, Value};
 
@@ -15,8 +16,14 @@ const CARGO_LOCK: &str = include_str!("../../../Cargo.lock");
 /// the web server.
 const RECORDED_CRATES: &[&str] = &["iceoryx2", "clarabel", "faer", "axum", "plotters"];
 
-/// The provenance of what this process writes, as JSON.
+/// The provenance of what this process writes, as JSON: taken once, when it is first asked
+/// for (the start of the run), so that every file of the run says the same.
 pub fn provenance() -> Value {
+    static TAKEN: OnceLock<Value> = OnceLock::new();
+    TAKEN.get_or_init(take).clone()
+}
+
+fn take() -> Value {
     let (commit, dirty) = match checkout() {
         Some(dir) => (
             git(&dir, &["rev-parse", "HEAD"]),
